@@ -1,0 +1,1 @@
+"""The autopilot: control laws, guidance, allocation, and the process that runs them."""

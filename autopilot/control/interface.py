@@ -1,0 +1,161 @@
+"""The one interface every trajectory-tracking controller implements.
+
+A controller is a pure object: it is stepped at a fixed period ``dt_s`` with what the
+autopilot measured and the reference it must track, and returns the commanded and the
+saturated generalised forces plus the internal signals the paper plots. It holds its own
+internal states explicitly and integrates them once per step; it does no I/O and reads no
+clock.
+
+Frames: NED earth frame (x north, y east), body x forward / y starboard, heading ``psi``
+from north, clockwise positive, radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+NAN = math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What the autopilot knows about the boat at one control instant.
+
+    ``v_dot_mps2`` is the sway acceleration the second-order sway surface (eq 22) needs
+    (errata row 8): on a boat it comes from the IMU, ``v_dot = a_y - u r``.
+    """
+
+    x_m: float
+    y_m: float
+    psi_rad: float
+    u_mps: float
+    v_mps: float
+    r_radps: float
+    v_dot_mps2: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """A point of a smooth time-parameterised reference trajectory, NED frame."""
+
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    ax_mps2: float
+    ay_mps2: float
+    jx_mps3: float = 0.0
+    jy_mps3: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ForceBox:
+    """The saturation box of eq (2) on the generalised forces (Table 2 defaults)."""
+
+    tau_u_min_N: float = -250.0
+    tau_u_max_N: float = 250.0
+    tau_r_min_Nm: float = -450.0
+    tau_r_max_Nm: float = 450.0
+
+    def __post_init__(self) -> None:
+        if not (self.tau_u_min_N < self.tau_u_max_N and self.tau_r_min_Nm < self.tau_r_max_Nm):
+            raise ValueError(f"force box needs min < max, got {self}")
+
+    def saturate(self, tau_cu_N: float, tau_cr_Nm: float) -> tuple[float, float]:
+        """Eq (2): clamp each commanded force into its limits; NaN becomes 0."""
+        u = tau_cu_N if tau_cu_N == tau_cu_N else 0.0
+        r = tau_cr_Nm if tau_cr_Nm == tau_cr_Nm else 0.0
+        u = self.tau_u_max_N if u > self.tau_u_max_N else (self.tau_u_min_N if u < self.tau_u_min_N else u)
+        r = self.tau_r_max_Nm if r > self.tau_r_max_Nm else (self.tau_r_min_Nm if r < self.tau_r_min_Nm else r)
+        return u, r
+
+
+@dataclass(frozen=True, slots=True)
+class NominalModel:
+    """The controller's nominal model of the hull: eq (4) without the uncertain terms.
+
+    ``yaw_coupling`` names the product in ``f_r``: ``"ur"`` as eq (4) is printed,
+    ``"uv"`` for the Munk-moment form of Fossen's model. It must match the plant the
+    controller was designed for (see docs/controller.md).
+    """
+
+    m11: float = 25.8
+    m22: float = 33.8
+    m33: float = 2.76
+    d11: float = 0.72
+    d22: float = 0.8896
+    d33: float = 1.9
+    yaw_coupling: str = "ur"
+
+    def __post_init__(self) -> None:
+        for name in ("m11", "m22", "m33"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"nominal model: {name} must be > 0")
+        if self.yaw_coupling not in ("ur", "uv"):
+            raise ValueError(f"nominal model: yaw_coupling must be 'ur' or 'uv', got {self.yaw_coupling!r}")
+
+    def f_u(self, u: float, v: float, r: float) -> float:
+        """Eq (4): ``f_u = (m22/m11) v r - (d11/m11) u``."""
+        return (self.m22 * v * r - self.d11 * u) / self.m11
+
+    def f_v(self, u: float, v: float, r: float) -> float:
+        """Eq (4): ``f_v = -(m11/m22) u r - (d22/m22) v``."""
+        return (-self.m11 * u * r - self.d22 * v) / self.m22
+
+    def f_r(self, u: float, v: float, r: float) -> float:
+        """Eq (4): ``f_r = ((m11 - m22)/m33) u r - (d33/m33) r`` (or ``u v``, see class doc)."""
+        c = u * r if self.yaw_coupling == "ur" else u * v
+        return ((self.m11 - self.m22) * c - self.d33 * r) / self.m33
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    """One step's result. Forces in N / N m; signals NaN where a controller has none."""
+
+    tau_cu_N: float
+    tau_cr_Nm: float
+    tau_u_N: float
+    tau_r_Nm: float
+    x_e_m: float = NAN
+    y_e_m: float = NAN
+    u_e_mps: float = NAN
+    v_e_mps: float = NAN
+    s1: float = NAN
+    s2: float = NAN
+    alpha_u_mps: float = NAN
+    alpha_v_mps: float = NAN
+    du_hat_N: float = NAN
+    dr_hat_Nm: float = NAN
+    theta1_hat: float = NAN
+    theta2_hat: float = NAN
+    nn_u_N: float = NAN
+    nn_r: float = NAN
+    zeta_u: float = NAN
+    zeta_r: float = NAN
+    beta_u: float = NAN
+    beta_r: float = NAN
+
+    @property
+    def saturated(self) -> bool:
+        return self.tau_u_N != self.tau_cu_N or self.tau_r_Nm != self.tau_cr_Nm
+
+
+#: The signal names of :class:`ControlOutput`, in order (for logs and figures).
+SIGNALS: tuple[str, ...] = tuple(ControlOutput.__slots__)  # type: ignore[attr-defined]
+
+
+class Controller(Protocol):
+    """A trajectory-tracking controller stepped at a fixed period."""
+
+    name: str
+    dt_s: float
+
+    def step(self, meas: Measurement, ref: Reference) -> ControlOutput:
+        """Advance one control period: compute, saturate, integrate internal states."""
+        ...
+
+    def reset(self) -> None:
+        """Return every internal state to its initial value."""
+        ...

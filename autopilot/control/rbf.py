@@ -1,0 +1,78 @@
+"""The Gaussian RBF network of eq (5) used with the minimum-learning-parameter method.
+
+The MLP laws (18)-(19), (30)-(31) only ever need ``Theta(z)^T Theta(z)``, the squared norm
+of the hidden-layer vector, for ``z = [u, v, r]``. Errata row 7: the paper gives no
+centres, widths or node count. Here the centres form a tensor-product grid (one list of
+centres per input) and each node has a diagonal Gaussian
+``theta_i(z) = exp(-sum_k (z_k - c_ik)^2 / b_k^2)``; then
+
+    Theta^T Theta = prod_k sum_j exp(-2 (z_k - c_kj)^2 / b_k^2)
+
+exactly, so a grid of ``n_u * n_v * n_r`` nodes costs ``n_u + n_v + n_r`` exponentials.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
+    if n == 1:
+        return ((lo + hi) / 2.0,)
+    return tuple(lo + (hi - lo) * i / (n - 1) for i in range(n))
+
+
+@dataclass(frozen=True, slots=True)
+class GaussianGrid:
+    """Centres per input and widths per input; defaults cover the paper circle's range
+    (``u`` up to about 10 m/s, sway of a few m/s, yaw rates of a few tenths of rad/s)."""
+
+    centres_u: tuple[float, ...] = _grid(-2.0, 12.0, 8)
+    centres_v: tuple[float, ...] = _grid(-8.0, 8.0, 5)
+    centres_r: tuple[float, ...] = _grid(-0.6, 0.6, 5)
+    width_u: float = 2.0
+    width_v: float = 4.0
+    width_r: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("width_u", "width_v", "width_r"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"rbf: {name} must be > 0")
+        for name in ("centres_u", "centres_v", "centres_r"):
+            if len(getattr(self, name)) == 0:
+                raise ValueError(f"rbf: {name} must not be empty")
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.centres_u) * len(self.centres_v) * len(self.centres_r)
+
+    def sq_norm(self, u: float, v: float, r: float) -> float:
+        """``Theta(z)^T Theta(z)`` for ``z = [u, v, r]`` (separable, exact)."""
+        exp = math.exp
+        ku = -2.0 / (self.width_u * self.width_u)
+        kv = -2.0 / (self.width_v * self.width_v)
+        kr = -2.0 / (self.width_r * self.width_r)
+        su = 0.0
+        for c in self.centres_u:
+            du = u - c
+            su += exp(ku * du * du)
+        sv = 0.0
+        for c in self.centres_v:
+            dv = v - c
+            sv += exp(kv * dv * dv)
+        sr = 0.0
+        for c in self.centres_r:
+            dr = r - c
+            sr += exp(kr * dr * dr)
+        return su * sv * sr
+
+    def features(self, u: float, v: float, r: float) -> np.ndarray:
+        """The full hidden-layer vector ``Theta(z)`` (for inspection and tests)."""
+        cu, cv, cr = (np.asarray(c, dtype=float) for c in (self.centres_u, self.centres_v, self.centres_r))
+        gu = np.exp(-((u - cu) ** 2) / self.width_u**2)
+        gv = np.exp(-((v - cv) ** 2) / self.width_v**2)
+        gr = np.exp(-((r - cr) ** 2) / self.width_r**2)
+        return np.einsum("i,j,k->ijk", gu, gv, gr).ravel()

@@ -1,0 +1,1 @@
+"""Guidance: smooth time-parameterised references for the trajectory-tracking laws."""

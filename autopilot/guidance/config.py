@@ -1,0 +1,59 @@
+"""The scenario's ``[trajectory]`` table into a reference trajectory."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from autopilot.config import ConfigError
+
+from .trajectory import Circle, StraightLine, Trajectory, paper_circle
+
+_FIELDS = {
+    "paper_circle": set(),
+    "circle": {"radius_m", "omega_radps", "speed_mps", "clockwise", "centre_x_m", "centre_y_m", "phase_rad"},
+    "line": {"x0_m", "y0_m", "vx_mps", "vy_mps"},
+}
+
+
+def _num(table: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
+    if key not in table:
+        if default is None:
+            raise ConfigError(f"missing field [{where}].{key}")
+        return default
+    val = table[key]
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise ConfigError(f"[{where}].{key} must be a finite number, got {val!r}")
+    return float(val)
+
+
+def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajectory:
+    if not isinstance(table, dict):
+        raise ConfigError(f"[{where}] must be a table")
+    kind = table.get("type", "paper_circle")
+    if kind not in _FIELDS:
+        raise ConfigError(f"[{where}].type must be one of {', '.join(_FIELDS)}, got {kind!r}")
+    for key in table:
+        if key != "type" and key not in _FIELDS[kind]:
+            raise ConfigError(f"unknown field [{where}].{key} for type {kind!r} (known: {', '.join(sorted(_FIELDS[kind]))})")
+    try:
+        if kind == "paper_circle":
+            return paper_circle()
+        if kind == "circle":
+            centre = (_num(table, "centre_x_m", where, 0.0), _num(table, "centre_y_m", where, 0.0))
+            phase = _num(table, "phase_rad", where, 0.0)
+            if "speed_mps" in table:
+                if "omega_radps" in table:
+                    raise ConfigError(f"[{where}]: give omega_radps or speed_mps, not both")
+                cw = table.get("clockwise", True)
+                if not isinstance(cw, bool):
+                    raise ConfigError(f"[{where}].clockwise must be true or false")
+                return Circle.from_speed(_num(table, "radius_m", where), _num(table, "speed_mps", where), cw,
+                                         centre[0], centre[1], phase)
+            return Circle(_num(table, "radius_m", where), _num(table, "omega_radps", where), centre[0], centre[1], phase)
+        return StraightLine(_num(table, "x0_m", where, 0.0), _num(table, "y0_m", where, 0.0),
+                            _num(table, "vx_mps", where), _num(table, "vy_mps", where))
+    except ConfigError:
+        raise
+    except ValueError as exc:
+        raise ConfigError(f"[{where}]: {exc}") from None

@@ -1,0 +1,1 @@
+"""Software-in-the-loop simulation: vessel dynamics, environment, sensors, thrusters."""

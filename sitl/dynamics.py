@@ -1,0 +1,61 @@
+"""3-DOF surface-vessel dynamics: kinematics (3) and kinetics (4) with eq (51).
+
+State ``[x_m, y_m, psi_rad, u_mps, v_mps, r_radps]`` (NED position, heading, body
+velocities). Kinetics ``M nu_dot = tau + d(t) + Delta f(nu) - c(nu) - D nu`` where, for the
+paper's model, ``c(nu) = [-m22 v r, m11 u r, (m22 - m11) (u r | u v)]`` reproduces
+``f_u, f_v, f_r`` of eq (4), ``Delta f_i = -q_i d_ii nu_i^2 - k_i d_ii nu_i^3`` (51), and an
+optional sway-yaw inertia/damping coupling (``m23, m32, d23, d32``) is solved exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from .environment import Calm, Environment
+from .integrator import rk4_hold
+from .vessel import VesselModel
+
+
+class Hull:
+    """The plant core: derivative and zero-order-hold RK4 step of one vessel."""
+
+    def __init__(self, vessel: VesselModel, environment: Environment | None = None) -> None:
+        self.vessel = vessel
+        self.environment = environment if environment is not None else Calm()
+        vs = vessel
+        self._det = vs.m22 * vs.m33 - vs.m23 * vs.m32
+        self._uv = vs.yaw_coupling == "uv"
+
+    def unmodeled(self, u: float, v: float, r: float) -> tuple[float, float, float]:
+        """Eq (51) with the vessel's coefficients."""
+        vs = self.vessel
+        q, k = vs.quadratic, vs.cubic
+        return (
+            -q[0] * vs.d11 * u * u - k[0] * vs.d11 * u * u * u,
+            -q[1] * vs.d22 * v * v - k[1] * vs.d22 * v * v * v,
+            -q[2] * vs.d33 * r * r - k[2] * vs.d33 * r * r * r,
+        )
+
+    def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float) -> list[float]:
+        vs = self.vessel
+        _, _, psi, u, v, r = x
+        c = math.cos(psi)
+        s = math.sin(psi)
+        du, dv, dr = self.environment.forces_body(t_s, x)
+        fu, fv, fr = self.unmodeled(u, v, r)
+        yaw_c = u * v if self._uv else u * r
+        rhs_u = vs.m22 * v * r - vs.d11 * u + fu + tau_u_N + du
+        rhs_v = -vs.m11 * u * r - vs.d22 * v - vs.d23 * r + fv + dv
+        rhs_r = (vs.m11 - vs.m22) * yaw_c - vs.d33 * r - vs.d32 * v + fr + tau_r_Nm + dr
+        u_dot = rhs_u / vs.m11
+        v_dot = (vs.m33 * rhs_v - vs.m23 * rhs_r) / self._det
+        r_dot = (vs.m22 * rhs_r - vs.m32 * rhs_v) / self._det
+        return [u * c - v * s, u * s + v * c, r, u_dot, v_dot, r_dot]
+
+    def step(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
+             period_s: float, substeps: int = 1) -> list[float]:
+        """Advance one control period with ``(tau_u, tau_r)`` held (RK4, ``substeps``)."""
+        nxt = rk4_hold(lambda t, y: self.derivative(t, y, tau_u_N, tau_r_Nm), t_s, x, period_s, substeps)
+        self.environment.advance(t_s, period_s)
+        return nxt

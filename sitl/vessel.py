@@ -1,0 +1,150 @@
+"""A vessel description is data: a TOML file in ``sitl/vessels/`` (or any path).
+
+``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
+uncertain ("unmodeled") terms of eq (51) and the generalised force limits of eq (2). A
+second vessel is a second file, not new code.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from autopilot.control.interface import ForceBox, NominalModel
+
+
+class VesselFileError(ValueError):
+    """A vessel file that cannot be used; the message names the file and the field."""
+
+
+@dataclass(frozen=True, slots=True)
+class VesselModel:
+    name: str
+    m11: float
+    m22: float
+    m33: float
+    d11: float
+    d22: float
+    d33: float
+    m23: float = 0.0
+    m32: float = 0.0
+    d23: float = 0.0
+    d32: float = 0.0
+    yaw_coupling: str = "ur"
+    quadratic: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cubic: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tau_u_N: tuple[float, float] = (-250.0, 250.0)
+    tau_r_Nm: tuple[float, float] = (-450.0, 450.0)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not (self.m11 > 0 and self.m22 > 0 and self.m33 > 0):
+            raise ValueError(f"vessel {self.name}: m11, m22, m33 must be > 0")
+        if self.m22 * self.m33 - self.m23 * self.m32 <= 0:
+            raise ValueError(f"vessel {self.name}: the sway-yaw inertia block must be positive definite")
+        if self.yaw_coupling not in ("ur", "uv"):
+            raise ValueError(f"vessel {self.name}: coupling.yaw must be 'ur' or 'uv'")
+
+    def nominal_model(self) -> NominalModel:
+        """The part of the model a controller may know: eq (4) without the uncertain terms."""
+        return NominalModel(self.m11, self.m22, self.m33, self.d11, self.d22, self.d33, self.yaw_coupling)
+
+    def force_box(self) -> ForceBox:
+        return ForceBox(self.tau_u_N[0], self.tau_u_N[1], self.tau_r_Nm[0], self.tau_r_Nm[1])
+
+
+def _num(src: str, table: dict[str, Any], section: str, key: str, default: float | None = None) -> float:
+    if key not in table:
+        if default is None:
+            raise VesselFileError(f"{src}: missing field [{section}].{key}")
+        return default
+    val = table[key]
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise VesselFileError(f"{src}: field [{section}].{key} must be a finite number, got {val!r}")
+    return float(val)
+
+
+def _vec(src: str, table: dict[str, Any], section: str, key: str, n: int, default: tuple) -> tuple:
+    if key not in table:
+        return default
+    val = table[key]
+    if not isinstance(val, list) or len(val) != n:
+        raise VesselFileError(f"{src}: field [{section}].{key} must be a list of {n} numbers, got {val!r}")
+    out = []
+    for i, x in enumerate(val):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise VesselFileError(f"{src}: field [{section}].{key}[{i}] must be a finite number, got {x!r}")
+        out.append(float(x))
+    return tuple(out)
+
+
+def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
+    """Build a vessel from parsed TOML; every error names ``src`` and the field."""
+    known = {"name", "description", "mass", "damping", "coupling", "unmodeled", "limits", "thrusters", "otter"}
+    for key in data:
+        if key not in known:
+            raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
+    mass = data.get("mass", {})
+    damp = data.get("damping", {})
+    coup = data.get("coupling", {})
+    unm = data.get("unmodeled", {})
+    lim = data.get("limits", {})
+    for section, table in (("mass", mass), ("damping", damp), ("coupling", coup), ("unmodeled", unm), ("limits", lim)):
+        if not isinstance(table, dict):
+            raise VesselFileError(f"{src}: [{section}] must be a table")
+    yaw = coup.get("yaw", "ur")
+    if yaw not in ("ur", "uv"):
+        raise VesselFileError(f"{src}: field [coupling].yaw must be 'ur' or 'uv', got {yaw!r}")
+    tau_u = _vec(src, lim, "limits", "tau_u_N", 2, (-250.0, 250.0))
+    tau_r = _vec(src, lim, "limits", "tau_r_Nm", 2, (-450.0, 450.0))
+    if not (tau_u[0] < 0 < tau_u[1] and tau_r[0] < 0 < tau_r[1]):
+        raise VesselFileError(f"{src}: [limits] need min < 0 < max, got tau_u_N={tau_u}, tau_r_Nm={tau_r}")
+    try:
+        return VesselModel(
+            name=str(data.get("name", Path(src).stem)),
+            description=str(data.get("description", "")),
+            m11=_num(src, mass, "mass", "m11"),
+            m22=_num(src, mass, "mass", "m22"),
+            m33=_num(src, mass, "mass", "m33"),
+            m23=_num(src, mass, "mass", "m23", 0.0),
+            m32=_num(src, mass, "mass", "m32", 0.0),
+            d11=_num(src, damp, "damping", "d11"),
+            d22=_num(src, damp, "damping", "d22"),
+            d33=_num(src, damp, "damping", "d33"),
+            d23=_num(src, damp, "damping", "d23", 0.0),
+            d32=_num(src, damp, "damping", "d32", 0.0),
+            yaw_coupling=yaw,
+            quadratic=_vec(src, unm, "unmodeled", "quadratic", 3, (0.0, 0.0, 0.0)),
+            cubic=_vec(src, unm, "unmodeled", "cubic", 3, (0.0, 0.0, 0.0)),
+            tau_u_N=tau_u,
+            tau_r_Nm=tau_r,
+        )
+    except ValueError as exc:
+        if isinstance(exc, VesselFileError):
+            raise
+        raise VesselFileError(f"{src}: {exc}") from None
+
+
+def load_vessel(name_or_path: str | Path) -> VesselModel:
+    """Load ``sitl/vessels/NAME.toml`` or a TOML file at a path."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml":
+        ref = resources.files("sitl") / "vessels" / f"{name_or_path}.toml"
+        if not ref.is_file():
+            shipped = sorted(p.name[:-5] for p in (resources.files("sitl") / "vessels").iterdir() if p.name.endswith(".toml"))
+            raise VesselFileError(f"unknown vessel {name_or_path!r} (shipped: {shipped})")
+        text, src = ref.read_text(), f"vessel {name_or_path}"
+    else:
+        try:
+            text, src = path.read_text(), str(path)
+        except OSError as exc:
+            raise VesselFileError(f"cannot read vessel file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise VesselFileError(f"{src}: not valid TOML: {exc}") from None
+    return vessel_from_dict(data, src)

@@ -1,0 +1,1 @@
+"""Command-line tools of the project: ``usv reproduce``, ``usv bench``, ... (``tools.cli``)."""

@@ -1,0 +1,102 @@
+"""The in-process closed loop: controller and plant cores in one process, no sockets.
+
+For tests, batch studies and ``usv reproduce``. Each control period: sample the
+reference, form the measurement (the state plus the sway acceleration an ideal IMU
+would report under the input currently held), step the controller, then advance the plant
+over the period with the saturated input held (RK4, ``substeps``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from autopilot.control.interface import SIGNALS, Controller, Measurement
+from sitl.dynamics import Hull
+from tools import metrics
+from tools.scenario import Scenario
+
+REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
+STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+
+
+@dataclass
+class RunLog:
+    """Every sample of one run, as arrays (one row per control step)."""
+
+    scenario: str
+    controller: str
+    dt_s: float
+    t_s: np.ndarray
+    state: np.ndarray          # (N, 6) STATE_FIELDS
+    ref: np.ndarray            # (N, 6) REF_FIELDS
+    disturbance: np.ndarray    # (N, 3) true body-frame d_u [N], d_v [N], d_r [N m]
+    signals: dict[str, np.ndarray] = field(default_factory=dict)  # ControlOutput fields
+    diverged_at_s: float | None = None
+
+    def summary(self, steady_after_s: float) -> dict[str, float]:
+        s = self.signals
+        return metrics.summary(self.t_s, s["x_e_m"], s["y_e_m"], s["tau_cu_N"], s["tau_u_N"],
+                               s["tau_cr_Nm"], s["tau_r_Nm"], steady_after_s)
+
+    def save(self, path: str | Path) -> None:
+        np.savez_compressed(path, scenario=self.scenario, controller=self.controller, dt_s=self.dt_s,
+                            t_s=self.t_s, state=self.state, ref=self.ref, disturbance=self.disturbance,
+                            **{f"sig_{k}": v for k, v in self.signals.items()})
+
+    @classmethod
+    def load(cls, path: str | Path) -> "RunLog":
+        with np.load(path) as z:
+            sig = {k[4:]: z[k] for k in z.files if k.startswith("sig_")}
+            return cls(str(z["scenario"]), str(z["controller"]), float(z["dt_s"]), z["t_s"], z["state"],
+                       z["ref"], z["disturbance"], sig)
+
+
+def run_inprocess(scenario: Scenario, controller: str | Controller | None = None,
+                  t_final_s: float | None = None,
+                  progress: Callable[[float], None] | None = None) -> RunLog:
+    """Run ``scenario`` (optionally another controller or length) and return its log."""
+    ctrl = controller if (controller is not None and not isinstance(controller, str)) else scenario.make_controller(controller)
+    env = scenario.make_environment()
+    hull = Hull(scenario.vessel, env)
+    traj = scenario.make_trajectory()
+    dt = scenario.dt_s
+    n = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / dt)) + 1
+    x = list(scenario.initial_state)
+    tau_u = tau_r = 0.0
+    t_arr = np.arange(n) * dt
+    st = np.full((n, 6), np.nan)
+    rf = np.full((n, 6), np.nan)
+    dist = np.full((n, 3), np.nan)
+    sig = {name: np.full(n, np.nan) for name in SIGNALS}
+    cols = [sig[name] for name in SIGNALS]
+    diverged = None
+    every = max(1, n // 100)
+    substeps = scenario.substeps
+    for k in range(n):
+        t = k * dt
+        ref = traj.sample(t)
+        xdot = hull.derivative(t, x, tau_u, tau_r)
+        out = ctrl.step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], xdot[4]), ref)
+        st[k] = x
+        rf[k] = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps, ref.ax_mps2, ref.ay_mps2)
+        dist[k] = env.forces_body(t, x)
+        for col, name in zip(cols, SIGNALS):
+            col[k] = getattr(out, name)
+        tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
+        x = hull.step(t, x, tau_u, tau_r, dt, substeps)
+        if not all(math.isfinite(v) and abs(v) < 1e9 for v in x):
+            diverged = t + dt
+            st, rf, dist = st[: k + 1], rf[: k + 1], dist[: k + 1]
+            t_arr = t_arr[: k + 1]
+            sig = {kk: vv[: k + 1] for kk, vv in sig.items()}
+            break
+        if progress is not None and k % every == 0:
+            progress(t)
+    if progress is not None:
+        progress(t_arr[-1])
+    return RunLog(scenario.name, ctrl.name, dt, t_arr, st, rf, dist, sig, diverged)
