@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -129,14 +128,20 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
         raise VesselFileError(f"{src}: {exc}") from None
 
 
+VESSEL_DIR = Path(__file__).resolve().parent / "vessels"
+
+
+def shipped_vessels() -> list[str]:
+    return sorted(p.stem for p in VESSEL_DIR.glob("*.toml") if not p.stem.startswith("thrusters_"))
+
+
 def load_vessel(name_or_path: str | Path) -> VesselModel:
     """Load ``sitl/vessels/NAME.toml`` or a TOML file at a path."""
     path = Path(name_or_path)
     if path.suffix != ".toml":
-        ref = resources.files("sitl") / "vessels" / f"{name_or_path}.toml"
+        ref = VESSEL_DIR / f"{name_or_path}.toml"
         if not ref.is_file():
-            shipped = sorted(p.name[:-5] for p in (resources.files("sitl") / "vessels").iterdir() if p.name.endswith(".toml"))
-            raise VesselFileError(f"unknown vessel {name_or_path!r} (shipped: {shipped})")
+            raise VesselFileError(f"unknown vessel {name_or_path!r} (shipped: {', '.join(shipped_vessels())}; or give a .toml path)")
         text, src = ref.read_text(), f"vessel {name_or_path}"
     else:
         try:

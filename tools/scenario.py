@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +91,11 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
 
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
 def shipped_scenarios() -> list[str]:
-    return sorted(p.name[:-5] for p in (resources.files("tools") / "scenarios").iterdir() if p.name.endswith(".toml"))
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
 def _read(name_or_path: str | Path) -> tuple[str, str, Path | None]:
@@ -103,10 +105,10 @@ def _read(name_or_path: str | Path) -> tuple[str, str, Path | None]:
             return path.read_text(), str(path), path.parent
         except OSError as exc:
             raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror}") from None
-    ref = resources.files("tools") / "scenarios" / f"{name_or_path}.toml"
+    ref = SCENARIO_DIR / f"{name_or_path}.toml"
     if not ref.is_file():
         raise ScenarioError(f"unknown scenario {name_or_path!r} (shipped: {', '.join(shipped_scenarios())}; or give a .toml path)")
-    return ref.read_text(), f"scenario {name_or_path}", None
+    return ref.read_text(), f"scenario {name_or_path}", SCENARIO_DIR
 
 
 def _num(src: str, data: dict[str, Any], key: str, default: float, positive: bool = True) -> float:

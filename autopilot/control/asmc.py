@@ -11,9 +11,10 @@ Composition, per control period ``dt_s``:
 7. adaptive laws (17), (19), (29), (31)                        -> ``adaptive``
 8. auxiliary systems (20), (32)                                -> ``auxiliary``
 
-Internal states (``AsmcState``) are integrated once per period: explicit Euler for the
-integral of ``u_e``, the shunting outputs and the adaptive estimates; the exact
-frozen-coefficient step of ``auxiliary`` for ``zeta_u, zeta_r``. All values of Table 2 are
+Internal states (``AsmcState``) are integrated once per period with the inputs of that
+period held: explicit Euler for the integral of ``u_e`` and the adaptive estimates; the
+exact step of the (linear-in-state) shunting models; the exact frozen-coefficient step of
+``auxiliary`` for ``zeta_u, zeta_r``. All values of Table 2 are
 the defaults of ``AsmcParams``; the parameters the paper does not give are named there
 with the errata row they resolve (docs/controller.md).
 """
@@ -27,7 +28,7 @@ from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
 from .interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .rbf import GaussianGrid
-from .shunting import shunting_rate
+from .shunting import shunting_rate, shunting_step
 from .surge_law import surge_command, surge_surface
 from .virtual_law import tracking_errors
 from .yaw_law import guard_coefficient, sway_surface, yaw_coefficient, yaw_command
@@ -168,11 +169,7 @@ class AsmcController:
                                    phi_sq, st.theta2_hat, st.dr_hat_Nm, st.zeta_r, g,
                                    m.m33, p.gamma2, p.eps2, p.rho2, p.ks2)
 
-        if not math.isfinite(tau_cu):
-            tau_cu = math.copysign(math.inf, tau_cu) if tau_cu == tau_cu else 0.0
-        if not math.isfinite(tau_cr):
-            tau_cr = math.copysign(math.inf, tau_cr) if tau_cr == tau_cr else 0.0
-        tau_u, tau_r = self.box.saturate(tau_cu, tau_cr)
+        tau_cu, tau_cr, tau_u, tau_r = self.box.command(tau_cu, tau_cr)
         out = ControlOutput(
             tau_cu, tau_cr, tau_u, tau_r,
             vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2, alpha_u, vl.alpha_v_mps,
@@ -181,27 +178,18 @@ class AsmcController:
         )
 
         # integrate the internal states over the period
-        dtu = _finite_diff(tau_u, tau_cu)
-        dtr = _finite_diff(tau_r, tau_cr)
+        dtu = tau_u - tau_cu
+        dtr = tau_r - tau_cr
         cap = p.estimate_max
         st.int_u_e_m += h * u_e
-        st.beta_u += h * beta_u_dot
-        st.beta_r += h * beta_r_dot
+        st.beta_u = shunting_step(st.beta_u, alpha_u, p.A_u, p.B_u, p.D_u, h)
+        st.beta_r = shunting_step(st.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r, h)
         st.du_hat_N = project(st.du_hat_N + h * disturbance_bound_rate(st.du_hat_N, s1, p.eps1, p.Gamma1, p.kappa1, p.du0), cap)
         st.dr_hat_Nm = project(st.dr_hat_Nm + h * disturbance_bound_rate(st.dr_hat_Nm, s2, p.eps2, p.Gamma2, p.kappa2, p.dr0), cap)
         st.theta1_hat = project(st.theta1_hat + h * mlp_weight_rate(st.theta1_hat, s1, phi_sq, p.varsigma1, p.phi1), cap)
         st.theta2_hat = project(st.theta2_hat + h * mlp_weight_rate(st.theta2_hat, s2, phi_sq, p.varsigma2, p.phi2), cap)
         st.zeta_u = auxiliary_step(st.zeta_u, s1, dtu, p.K_zeta_u, p.sigma_u, h, p.dead_zone_rule)
         st.zeta_r = auxiliary_step(st.zeta_r, s2, dtr, p.K_zeta_r, p.sigma_r, h, p.dead_zone_rule)
-        if not (math.isfinite(st.int_u_e_m) and math.isfinite(st.beta_u) and math.isfinite(st.beta_r)):
-            # only reachable with absurd measurements; restart the filters rather than poison them
-            st.int_u_e_m = st.beta_u = st.beta_r = 0.0
+        if not math.isfinite(st.int_u_e_m):
+            st.int_u_e_m = 0.0  # only absurd measurements get here; restart rather than poison
         return out
-
-
-def _finite_diff(tau: float, tau_c: float) -> float:
-    """``tau - tau_c`` for the auxiliary systems, bounded when ``tau_c`` is infinite."""
-    d = tau - tau_c
-    if math.isfinite(d):
-        return d
-    return math.copysign(1.0e12, d) if d == d else 0.0

@@ -50,6 +50,16 @@ class Reference:
     jy_mps3: float = 0.0
 
 
+#: commanded forces beyond this are reported as this (only absurd inputs get there)
+COMMAND_CAP = 1.0e12
+
+
+def _capped(x: float) -> float:
+    if x != x:
+        return 0.0
+    return COMMAND_CAP if x > COMMAND_CAP else (-COMMAND_CAP if x < -COMMAND_CAP else x)
+
+
 @dataclass(frozen=True, slots=True)
 class ForceBox:
     """The saturation box of eq (2) on the generalised forces (Table 2 defaults)."""
@@ -62,6 +72,14 @@ class ForceBox:
     def __post_init__(self) -> None:
         if not (self.tau_u_min_N < self.tau_u_max_N and self.tau_r_min_Nm < self.tau_r_max_Nm):
             raise ValueError(f"force box needs min < max, got {self}")
+
+    def command(self, tau_cu_N: float, tau_cr_Nm: float) -> tuple[float, float, float, float]:
+        """``(tau_cu, tau_cr, tau_u, tau_r)``: the commanded pair made finite (NaN -> 0,
+        magnitudes capped at ``COMMAND_CAP``) and its saturation by eq (2)."""
+        cu = _capped(tau_cu_N)
+        cr = _capped(tau_cr_Nm)
+        u, r = self.saturate(cu, cr)
+        return cu, cr, u, r
 
     def saturate(self, tau_cu_N: float, tau_cr_Nm: float) -> tuple[float, float]:
         """Eq (2): clamp each commanded force into its limits; NaN becomes 0."""

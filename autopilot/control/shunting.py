@@ -12,6 +12,8 @@ Errata row 6: the paper gives only ``A``; the proof needs ``B = D``. Then
 
 from __future__ import annotations
 
+import math
+
 
 def shunting_rate(beta: float, alpha: float, a: float, b: float, d: float) -> float:
     """Eq (14): the rate of the shunting model's output ``beta`` for input ``alpha``."""
@@ -25,3 +27,14 @@ def shunting_steady_state(alpha: float, a: float, b: float, d: float) -> float:
     if alpha >= 0.0:
         return b * alpha / (a + alpha)
     return d * alpha / (a - alpha)
+
+
+def shunting_step(beta: float, alpha: float, a: float, b: float, d: float, dt_s: float) -> float:
+    """Advance ``beta`` over ``dt_s`` with ``alpha`` held: eq (14) is linear in ``beta``,
+    ``beta_dot = -(A + |alpha|) beta + (B f(alpha) - D g(alpha))``, so the step is exact
+    (``beta_ss + (beta - beta_ss) exp(-(A + |alpha|) dt)``) and stable for any input."""
+    rate = a + abs(alpha)
+    if rate <= 0.0:
+        return beta
+    ss = (b * alpha if alpha >= 0.0 else d * alpha) / rate
+    return ss + (beta - ss) * math.exp(-rate * dt_s)

@@ -25,11 +25,12 @@ scheme does not, which is its point.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .asmc import AsmcParams
 from .interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
-from .shunting import shunting_rate
+from .shunting import shunting_rate, shunting_step
 from .virtual_law import tracking_errors
 from .yaw_law import guard_coefficient, sway_surface, yaw_coefficient
 
@@ -124,10 +125,12 @@ class SmcBaseline:
         g = guard_coefficient(yaw_coefficient("paper", alpha_u, u, m.m11, m.m22), p.g_min_mps)
         h2 = m.m33 * (beta_r_dot - r * beta_u_dot - p.gamma2 * (v_dot - alpha_v_dot))
         tau_cr = (h2 - p.k_r_Nm * sat(s2 / p.eps2) - p.rho2 * s2) / g - m.m33 * m.f_r(u, v, r)
-        tau_u, tau_r = self.box.saturate(tau_cu, tau_cr)
+        tau_cu, tau_cr, tau_u, tau_r = self.box.command(tau_cu, tau_cr)
         out = ControlOutput(tau_cu, tau_cr, tau_u, tau_r, vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2,
                             alpha_u, vl.alpha_v_mps, beta_u=self.beta_u, beta_r=self.beta_r)
         self.int_u_e_m += h * u_e
-        self.beta_u += h * beta_u_dot
-        self.beta_r += h * beta_r_dot
+        self.beta_u = shunting_step(self.beta_u, alpha_u, p.A_u, p.B_u, p.D_u, h)
+        self.beta_r = shunting_step(self.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r, h)
+        if not math.isfinite(self.int_u_e_m):
+            self.int_u_e_m = 0.0
         return out

@@ -1,0 +1,51 @@
+"""``usv``: the umbrella command. Each subcommand lives in its own module of ``tools``.
+
+Errors a user can cause (a bad scenario file, an unknown name, an unwritable folder) end
+with a one-line message on stderr and exit code 2; nothing else is swallowed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: subcommand -> module in ``tools`` exposing ``add_arguments(parser)`` and ``main(args) -> int``
+SUBCOMMANDS = {
+    "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
+    "bench": ("tools.bench", "print speed figures as JSON"),
+}
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="usv", description="USV autopilot: adaptive sliding-mode tracking (Qiu et al. 2019)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help()
+        return 2
+    module = importlib.import_module(SUBCOMMANDS[args.command][0])
+    try:
+        return int(module.main(args) or 0)
+    except (UsageError, ValueError, OSError) as exc:
+        print(f"usv {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"usv {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

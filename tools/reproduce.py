@@ -1,0 +1,123 @@
+"""``usv reproduce [--tf SECONDS] [--out DIR]``: the paper's Table 3 and Figures 3-10.
+
+Runs the paper scenario in process for the paper-faithful controller (``asmc``), the
+corrected variant (``asmc_corrected``), the reconstructed sliding-mode baseline
+(``smc_baseline``) and the line-of-sight PID baseline (``los_pid``); prints the table and
+writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from tools.inprocess import RunLog, run_inprocess
+from tools.scenario import DEFAULT_SCENARIO, load_scenario
+
+NAMES = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+#: Table 3 of the paper; the baseline there is "(Zhu et al., 2012)", ref. [28].
+PUBLISHED = {
+    "asmc": {"miac_x_m": 0.318, "miac_y_m": 17.11},
+    "smc_baseline": {"miac_x_m": 2.259, "miac_y_m": 29.45},
+    "ratio_asmc_to_baseline": {"x": 0.1408, "y": 0.5809},
+    "source": "Qiu et al. 2019, Table 3 (t_f not stated; errata row 11)",
+}
+DESCRIPTIONS = {
+    "asmc": "proposed scheme, paper-faithful (eq 33 as printed, guarded)",
+    "asmc_corrected": "proposed scheme, corrected r_dot coefficient (errata row 9)",
+    "smc_baseline": "sliding-mode baseline, reconstruction of (Zhu et al. 2012) (errata row 12)",
+    "los_pid": "LOS guidance + PID turn-rate / PI speed loops (ArduPilot-style)",
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tf", type=float, default=None, metavar="SECONDS",
+                   help="simulation length t_f of eq (53) (default: the scenario's, 600 s)")
+    p.add_argument("--out", type=Path, default=Path("out/reproduce"), metavar="DIR",
+                   help="output folder (default: out/reproduce)")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=argparse.SUPPRESS)
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+
+def _progress(name: str, tf: float):
+    def show(t: float) -> None:
+        frac = min(1.0, t / tf) if tf > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r  {name:<15} [{bar:<30}] {100 * frac:5.1f}%  t={t:6.1f} s")
+        if frac >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def ratios(results: dict[str, dict[str, float]]) -> dict[str, float]:
+    a, b = results.get("asmc"), results.get("smc_baseline")
+    if not a or not b:
+        return {}
+    return {"x": a["miac_x_m"] / b["miac_x_m"] if b["miac_x_m"] > 0 else math.nan,
+            "y": a["miac_y_m"] / b["miac_y_m"] if b["miac_y_m"] > 0 else math.nan}
+
+
+def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: dict[str, float | None]) -> str:
+    pub = PUBLISHED
+    lines = [
+        f"# Table 3 reproduced (paper scenario, t_f = {tf:g} s)",
+        "",
+        "| controller | MIAC x_e [m] | MIAC y_e [m] | max error after steady time [m] | saturated fraction | published MIAC x_e / y_e |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        p = pub.get(name)
+        ptxt = f"{p['miac_x_m']} / {p['miac_y_m']}" if isinstance(p, dict) and "miac_x_m" in p else "-"
+        note = f" (diverged at {diverged[name]:.1f} s)" if diverged.get(name) else ""
+        lines.append(f"| `{name}`{note} | {r['miac_x_m']:.3f} | {r['miac_y_m']:.3f} | {r['steady_max_error_m']:.3f} | "
+                     f"{r['saturated_fraction']:.4f} | {ptxt} |")
+    rt = ratios(results)
+    if rt:
+        lines += ["", f"Ratio asmc / smc_baseline: x {100 * rt['x']:.1f} %, y {100 * rt['y']:.1f} % "
+                      f"(published: 14.08 %, 58.09 %)."]
+    lines += ["", "Controllers:"] + [f"- `{n}`: {DESCRIPTIONS[n]}" for n in results]
+    lines += ["", "The published baseline is (Zhu et al., 2012), whose law is not available; `smc_baseline` is a "
+                  "reconstruction (docs/controller.md). MIAC is eq (53) over [0, t_f]."]
+    return "\n".join(lines) + "\n"
+
+
+def main(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    tf = float(args.tf) if args.tf is not None else sc.t_final_s
+    if not (math.isfinite(tf) and tf > 0):
+        raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
+    steady = sc.steady_after_s if tf > sc.steady_after_s else 0.5 * tf
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)
+    logs: dict[str, RunLog] = {}
+    results: dict[str, dict[str, float]] = {}
+    diverged: dict[str, float | None] = {}
+    for name in NAMES:
+        log = run_inprocess(sc, name, t_final_s=tf, progress=_progress(name, tf))
+        logs[name] = log
+        results[name] = log.summary(steady)
+        diverged[name] = log.diverged_at_s
+    doc = {
+        "t_final_s": tf,
+        "scenario": sc.name,
+        "control_rate_hz": sc.control_rate_hz,
+        "steady_after_s": steady,
+        "controllers": {n: dict(r, description=DESCRIPTIONS[n], diverged_at_s=diverged[n]) for n, r in results.items()},
+        "ratios_asmc_to_smc_baseline": ratios(results),
+        "published": PUBLISHED,
+    }
+    (out / "table3.json").write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
+    md = table_markdown(tf, results, diverged)
+    (out / "table3.md").write_text(md)
+    print(md)
+    if not args.no_figures:
+        from tools.figures import write_figures
+
+        paths = write_figures(logs, out, sc.vessel.force_box())
+        print(f"figures: {', '.join(p.name for p in paths)}", file=sys.stderr)
+    return 0
