@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import math
 
+_FLUSH = 1e-30  # a decayed state below this is exactly zero (no subnormal tails)
+
 
 def auxiliary_step(
     zeta: float, s: float, dtau: float, k: float, sigma: float, dt_s: float, dead_zone_rule: str = "leak"
@@ -34,7 +36,7 @@ def auxiliary_step(
         nxt = ss + (zeta - ss) * math.exp(-rate * dt_s)
         if dtau != 0.0 and (abs(nxt) < sigma or nxt * zeta < 0.0):
             return math.copysign(sigma, dtau)
-        return nxt
+        return nxt if abs(nxt) > _FLUSH else 0.0
     if dead_zone_rule == "paper":
         return zeta
     if k > 0.0:
@@ -44,4 +46,4 @@ def auxiliary_step(
         nxt = zeta + dtau * dt_s
     if abs(nxt) > sigma and dtau != 0.0:
         return math.copysign(sigma, nxt)
-    return nxt
+    return nxt if abs(nxt) > _FLUSH else 0.0

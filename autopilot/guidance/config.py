@@ -7,12 +7,16 @@ from typing import Any
 
 from autopilot.config import ConfigError
 
+from .path import WaypointPath, lawnmower
 from .trajectory import Circle, StraightLine, Trajectory, paper_circle
 
 _FIELDS = {
     "paper_circle": set(),
     "circle": {"radius_m", "omega_radps", "speed_mps", "clockwise", "centre_x_m", "centre_y_m", "phase_rad"},
     "line": {"x0_m", "y0_m", "vx_mps", "vy_mps"},
+    "lawnmower": {"origin_x_m", "origin_y_m", "leg_length_m", "spacing_m", "n_legs", "heading_rad",
+                  "first_turn", "speed_mps", "turn_radius_m", "start_time_s"},
+    "waypoints": {"points_ned_m", "speed_mps", "turn_radius_m", "start_time_s"},
 }
 
 
@@ -51,8 +55,26 @@ def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajec
                 return Circle.from_speed(_num(table, "radius_m", where), _num(table, "speed_mps", where), cw,
                                          centre[0], centre[1], phase)
             return Circle(_num(table, "radius_m", where), _num(table, "omega_radps", where), centre[0], centre[1], phase)
-        return StraightLine(_num(table, "x0_m", where, 0.0), _num(table, "y0_m", where, 0.0),
-                            _num(table, "vx_mps", where), _num(table, "vy_mps", where))
+        if kind == "line":
+            return StraightLine(_num(table, "x0_m", where, 0.0), _num(table, "y0_m", where, 0.0),
+                                _num(table, "vx_mps", where), _num(table, "vy_mps", where))
+        speed = _num(table, "speed_mps", where)
+        radius = _num(table, "turn_radius_m", where)
+        start = _num(table, "start_time_s", where, 0.0)
+        if kind == "lawnmower":
+            n_legs = table.get("n_legs", 4)
+            if isinstance(n_legs, bool) or not isinstance(n_legs, int):
+                raise ConfigError(f"[{where}].n_legs must be an integer, got {n_legs!r}")
+            turn = table.get("first_turn", "starboard")
+            pts = lawnmower(_num(table, "origin_x_m", where, 0.0), _num(table, "origin_y_m", where, 0.0),
+                            _num(table, "leg_length_m", where), _num(table, "spacing_m", where), n_legs,
+                            _num(table, "heading_rad", where, 0.0), turn)
+            return WaypointPath(pts, speed, radius, start)
+        raw = table.get("points_ned_m")
+        if not isinstance(raw, list) or not all(isinstance(p, list) and len(p) == 2 for p in raw):
+            raise ConfigError(f"[{where}].points_ned_m must be a list of [x_m, y_m] pairs")
+        pts = [(_num({"x": p[0]}, "x", f"{where}.points_ned_m"), _num({"y": p[1]}, "y", f"{where}.points_ned_m")) for p in raw]
+        return WaypointPath(pts, speed, radius, start)
     except ConfigError:
         raise
     except ValueError as exc:
