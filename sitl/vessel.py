@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from autopilot.control.interface import ForceBox, NominalModel
+from autopilot.control.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
 class VesselFileError(ValueError):
@@ -33,20 +33,24 @@ class VesselModel:
     m32: float = 0.0
     d23: float = 0.0
     d32: float = 0.0
+    d11_quad: float = 0.0
+    d22_quad: float = 0.0
+    d33_quad: float = 0.0
     yaw_coupling: str = "ur"
     quadratic: tuple[float, float, float] = (0.0, 0.0, 0.0)
     cubic: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tau_u_N: tuple[float, float] = (-250.0, 250.0)
     tau_r_Nm: tuple[float, float] = (-450.0, 450.0)
     description: str = ""
+    thrusters: tuple = ()  # autopilot.thrusters.ThrusterSpec, ESC index order
 
     def __post_init__(self) -> None:
         if not (self.m11 > 0 and self.m22 > 0 and self.m33 > 0):
             raise ValueError(f"vessel {self.name}: m11, m22, m33 must be > 0")
         if self.m22 * self.m33 - self.m23 * self.m32 <= 0:
             raise ValueError(f"vessel {self.name}: the sway-yaw inertia block must be positive definite")
-        if self.yaw_coupling not in ("ur", "uv"):
-            raise ValueError(f"vessel {self.name}: coupling.yaw must be 'ur' or 'uv'")
+        if self.yaw_coupling not in YAW_COUPLINGS:
+            raise ValueError(f"vessel {self.name}: coupling.yaw must be one of {YAW_COUPLINGS}")
 
     def nominal_model(self) -> NominalModel:
         """The part of the model a controller may know: eq (4) without the uncertain terms."""
@@ -83,7 +87,7 @@ def _vec(src: str, table: dict[str, Any], section: str, key: str, n: int, defaul
 
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
     """Build a vessel from parsed TOML; every error names ``src`` and the field."""
-    known = {"name", "description", "mass", "damping", "coupling", "unmodeled", "limits", "thrusters", "otter"}
+    known = {"name", "description", "mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits", "thrusters"}
     for key in data:
         if key not in known:
             raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
@@ -92,12 +96,14 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
     coup = data.get("coupling", {})
     unm = data.get("unmodeled", {})
     lim = data.get("limits", {})
-    for section, table in (("mass", mass), ("damping", damp), ("coupling", coup), ("unmodeled", unm), ("limits", lim)):
+    quad = data.get("damping_quadratic", {})
+    for section, table in (("mass", mass), ("damping", damp), ("damping_quadratic", quad), ("coupling", coup),
+                           ("unmodeled", unm), ("limits", lim)):
         if not isinstance(table, dict):
             raise VesselFileError(f"{src}: [{section}] must be a table")
     yaw = coup.get("yaw", "ur")
-    if yaw not in ("ur", "uv"):
-        raise VesselFileError(f"{src}: field [coupling].yaw must be 'ur' or 'uv', got {yaw!r}")
+    if yaw not in YAW_COUPLINGS:
+        raise VesselFileError(f"{src}: field [coupling].yaw must be one of {', '.join(YAW_COUPLINGS)}, got {yaw!r}")
     tau_u = _vec(src, lim, "limits", "tau_u_N", 2, (-250.0, 250.0))
     tau_r = _vec(src, lim, "limits", "tau_r_Nm", 2, (-450.0, 450.0))
     if not (tau_u[0] < 0 < tau_u[1] and tau_r[0] < 0 < tau_r[1]):
@@ -116,11 +122,15 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
             d33=_num(src, damp, "damping", "d33"),
             d23=_num(src, damp, "damping", "d23", 0.0),
             d32=_num(src, damp, "damping", "d32", 0.0),
+            d11_quad=_num(src, quad, "damping_quadratic", "d11", 0.0),
+            d22_quad=_num(src, quad, "damping_quadratic", "d22", 0.0),
+            d33_quad=_num(src, quad, "damping_quadratic", "d33", 0.0),
             yaw_coupling=yaw,
             quadratic=_vec(src, unm, "unmodeled", "quadratic", 3, (0.0, 0.0, 0.0)),
             cubic=_vec(src, unm, "unmodeled", "cubic", 3, (0.0, 0.0, 0.0)),
             tau_u_N=tau_u,
             tau_r_Nm=tau_r,
+            thrusters=_thrusters(data, src),
         )
     except ValueError as exc:
         if isinstance(exc, VesselFileError):
@@ -133,6 +143,14 @@ VESSEL_DIR = Path(__file__).resolve().parent / "vessels"
 
 def shipped_vessels() -> list[str]:
     return sorted(p.stem for p in VESSEL_DIR.glob("*.toml") if not p.stem.startswith("thrusters_"))
+
+
+def _thrusters(data: dict[str, Any], src: str) -> tuple:
+    if "thrusters" not in data:
+        return ()
+    from .thruster_config import thrusters_from_toml
+
+    return thrusters_from_toml(data["thrusters"], src)
 
 
 def load_vessel(name_or_path: str | Path) -> VesselModel:

@@ -3,7 +3,6 @@
 import math
 import random
 
-import numpy as np
 import pytest
 
 from autopilot.control.adaptive import disturbance_bound_rate, mlp_weight_rate, project

@@ -79,7 +79,6 @@ def test_paper_disturbance_eq52_and_bound():
     assert dv == pytest.approx(1 + 1.2 * math.sin(0.1 * t) + 0.1 * math.cos(0.4 * t))
     assert dr == pytest.approx(1 + 1.3 * math.sin(0.5 * t) + 0.2 * math.cos(0.3 * t))
     bu, bv, br = d.bound()
-    worst = [max(abs(c) for c in d.forces_body(k * 0.05, [0] * 6)[i:i + 1]) for i in range(3) for k in range(1)]
     assert all(abs(x) <= b for x, b in zip((du, dv, dr), (bu, bv, br)))
     samples = [d.forces_body(k * 0.1, [0] * 6) for k in range(20000)]
     for i, b in enumerate((bu, bv, br)):

@@ -1,6 +1,5 @@
 """Scenario files: the shipped default, and clear errors naming a bad field."""
 
-import json
 
 import pytest
 

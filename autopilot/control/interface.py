@@ -13,7 +13,7 @@ from north, clockwise positive, radians.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 NAN = math.nan
@@ -90,13 +90,18 @@ class ForceBox:
         return u, r
 
 
+#: the product in the yaw equation's coupling term (see NominalModel)
+YAW_COUPLINGS = ("ur", "uv", "none")
+
+
 @dataclass(frozen=True, slots=True)
 class NominalModel:
     """The controller's nominal model of the hull: eq (4) without the uncertain terms.
 
     ``yaw_coupling`` names the product in ``f_r``: ``"ur"`` as eq (4) is printed,
-    ``"uv"`` for the Munk-moment form of Fossen's model. It must match the plant the
-    controller was designed for (see docs/controller.md).
+    ``"uv"`` for the Munk-moment form of Fossen's model, ``"none"`` where the model
+    neglects it (the Otter reference model). It must match the plant the controller was
+    designed for (see docs/controller.md).
     """
 
     m11: float = 25.8
@@ -111,8 +116,8 @@ class NominalModel:
         for name in ("m11", "m22", "m33"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"nominal model: {name} must be > 0")
-        if self.yaw_coupling not in ("ur", "uv"):
-            raise ValueError(f"nominal model: yaw_coupling must be 'ur' or 'uv', got {self.yaw_coupling!r}")
+        if self.yaw_coupling not in YAW_COUPLINGS:
+            raise ValueError(f"nominal model: yaw_coupling must be one of {YAW_COUPLINGS}, got {self.yaw_coupling!r}")
 
     def f_u(self, u: float, v: float, r: float) -> float:
         """Eq (4): ``f_u = (m22/m11) v r - (d11/m11) u``."""
@@ -124,7 +129,8 @@ class NominalModel:
 
     def f_r(self, u: float, v: float, r: float) -> float:
         """Eq (4): ``f_r = ((m11 - m22)/m33) u r - (d33/m33) r`` (or ``u v``, see class doc)."""
-        c = u * r if self.yaw_coupling == "ur" else u * v
+        yc = self.yaw_coupling
+        c = u * r if yc == "ur" else (u * v if yc == "uv" else 0.0)
         return ((self.m11 - self.m22) * c - self.d33 * r) / self.m33
 
 
