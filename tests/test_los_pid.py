@@ -233,9 +233,9 @@ def test_reference_at_rest_points_at_it():
 
 
 def test_rate_derivative_term_and_filter():
+    ref = line_ref()
     kd = 0.5
     c = make(dataclasses.replace(LosPidParams(), rate_kd_Nms2_per_rad=kd))
-
     m0 = Measurement(0.0, 0.0, 0.0, 2.0, 0.0, 0.0)
     out0 = c.step(m0, ref)
     assert c.state.de_r_filt_radps2 == 0.0            # no derivative on the first step
@@ -249,7 +249,7 @@ def test_rate_derivative_term_and_filter():
 
 
 def test_reset_restores_every_state():
-
+    ref = line_ref()
     meas = Measurement(-3.0, 1.0, 0.2, 1.5, 0.1, 0.02)
     c = make(dataclasses.replace(LosPidParams(), rate_kd_Nms2_per_rad=0.3))
     first = [c.step(meas, ref) for _ in range(50)]
@@ -267,10 +267,8 @@ def test_saturated_output_inside_box_for_extreme_inputs():
     rng = random.Random(7)
     box = ForceBox()
     c = make()
-
     def big(scale: float) -> float:
         return rng.choice((-1.0, 1.0)) * scale * rng.random() ** 4
-
     for k in range(5000):
         if k % 500 == 0:
             c.reset()
@@ -290,9 +288,9 @@ def test_saturated_output_inside_box_for_extreme_inputs():
 
 
 def test_saturated_from_the_start_freezes_the_integrator():
+    ref = line_ref()
     # a boat that cannot move, 100 m behind: U_cmd = 12, P e_u = 310 N > 250 N from step one
     c = make()
-
     for _ in range(10_000):
         out = c.step(Measurement(-100.0, 0.0, 0.0, 0.0, 0.0, 0.0), ref)
         assert out.saturated
@@ -300,10 +298,10 @@ def test_saturated_from_the_start_freezes_the_integrator():
 
 
 def test_anti_windup_bounds_and_unwinds_the_speed_integrator():
+    ref = line_ref()
     # a persistent 1 m/s shortfall (the hull never speeds up): the integrator grows until the
     # output saturates, then stops; the naive integral over 200 s would be 6.45 * 200 = 1290 N
     c = make()
-
     behind = Measurement(0.0, 0.0, 0.0, 1.0, 0.0, 0.0)         # U_cmd = 2, e_u = +1
     ki_dt = 6.45 * DT
     for _ in range(10_000):
@@ -344,7 +342,6 @@ def test_anti_windup_rate_integrator_freezes_and_is_clamped():
 def test_closed_loop_paper_circle_converges():
     from tools.inprocess import run_inprocess
     from tools.scenario import load_scenario
-
     log = run_inprocess(load_scenario(), "los_pid")
     assert log.diverged_at_s is None and log.controller == "los_pid"
     s = log.summary(200.0)
@@ -359,7 +356,6 @@ def test_closed_loop_paper_circle_converges():
 def test_closed_loop_straight_line_converges_onto_the_line():
     from tools.inprocess import run_inprocess
     from tools.scenario import load_scenario
-
     sc = load_scenario()
     line = dataclasses.replace(sc, trajectory_table={"type": "line", "vx_mps": 2.0, "vy_mps": 0.0,
                                                      "x0_m": 0.0, "y0_m": 20.0}, t_final_s=200.0)
