@@ -9,6 +9,7 @@ from typing import Any
 from autopilot.config import ConfigError
 
 from .environment import Calm, Environment, Sum
+from .environment.config import COMPONENT_NAMES, components_from_table
 from .environment.paper_disturbance import PaperDisturbance
 
 STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
@@ -22,11 +23,12 @@ def _number(table: dict[str, Any], key: str, where: str, default: float) -> floa
 
 
 def build_environment(table: dict[str, Any], where: str = "environment", seed: int = 0) -> Environment:
-    """``disturbance = "paper" | "none"`` (eq 52), ``disturbance_gain``; more components
-    (current, wind, waves) are sub-tables."""
+    """``disturbance = "paper" | "none"`` (eq 52) and ``disturbance_gain``; the current,
+    wind and waves are the sub-tables ``[environment.current]``, ``[environment.wind]``,
+    ``[environment.waves]`` (``sitl.environment.config``), seeded from ``seed``."""
     if not isinstance(table, dict):
         raise ConfigError(f"[{where}] must be a table")
-    known = {"disturbance", "disturbance_gain", "seed"}
+    known = {"disturbance", "disturbance_gain", *COMPONENT_NAMES}
     for key in table:
         if key not in known:
             raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(sorted(known))})")
@@ -36,6 +38,7 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
         parts.append(PaperDisturbance(_number(table, "disturbance_gain", where, 1.0)))
     elif kind != "none":
         raise ConfigError(f"[{where}].disturbance must be 'paper' or 'none', got {kind!r}")
+    parts += components_from_table(table, where, seed)
     if not parts:
         return Calm()
     return parts[0] if len(parts) == 1 else Sum(parts)

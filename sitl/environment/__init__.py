@@ -2,7 +2,9 @@
 
 An environment is pluggable: the hull asks ``forces_body(t, state)`` at every
 Runge-Kutta stage, and ``advance(t, dt)`` is called once per control period for
-components with their own (stochastic) state. ``Sum`` adds components.
+components with their own (stochastic) state. A component with a ``current_ned(t)``
+method (the ocean current) is not a force: the hull uses the velocity relative to it.
+``Sum`` adds components.
 """
 
 from __future__ import annotations
@@ -38,10 +40,21 @@ class Calm:
 
 
 class Sum:
-    """The sum of several environment components."""
+    """The sum of several environment components (forces add; currents add)."""
 
     def __init__(self, parts: Sequence[Environment]) -> None:
         self.parts = tuple(parts)
+        self._currents = tuple(p.current_ned for p in self.parts if hasattr(p, "current_ned"))
+        if self._currents:
+            self.current_ned = self._current_ned
+
+    def _current_ned(self, t_s: float) -> tuple[float, float]:
+        n = e = 0.0
+        for f in self._currents:
+            a, b = f(t_s)
+            n += a
+            e += b
+        return (n, e)
 
     def forces_body(self, t_s: float, state: Sequence[float]) -> tuple[float, float, float]:
         du = dv = dr = 0.0
