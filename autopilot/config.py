@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -62,3 +63,27 @@ def replace_from_table(obj: T, table: dict[str, Any], where: str) -> T:
         return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
     except ValueError as exc:
         raise ConfigError(f"[{where}]: {exc}") from None
+
+
+@dataclass(frozen=True, slots=True)
+class AutopilotConfig:
+    """The autopilot process's own settings (scenario table ``[autopilot]``)."""
+
+    nav_timeout_s: float = 0.5       # navigation older than this -> failsafe: zero thrust
+    source_timeout_s: float = 2.0    # wall time without any MAVLink input -> failsafe
+    node_id: int = 10                # the autopilot's DroneCAN node id
+    esc_node_id: int = 20            # the ESC node it expects status from
+    node_status_rate_hz: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("nav_timeout_s", "source_timeout_s", "node_status_rate_hz"):
+            v = getattr(self, name)
+            if not (v > 0.0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be a finite number > 0")
+        for name in ("node_id", "esc_node_id"):
+            if not 1 <= getattr(self, name) <= 127:
+                raise ValueError(f"{name} must be in 1..127")
+
+
+def autopilot_config(table: dict[str, Any], where: str = "autopilot") -> AutopilotConfig:
+    return replace_from_table(AutopilotConfig(), table, where)

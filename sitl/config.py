@@ -6,13 +6,46 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from autopilot.config import ConfigError
+from dataclasses import dataclass
+
+from autopilot.config import ConfigError, replace_from_table
 
 from .environment import Calm, Environment, Sum
 from .environment.config import COMPONENT_NAMES, components_from_table
 from .environment.paper_disturbance import PaperDisturbance
 
 STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+
+
+@dataclass(frozen=True, slots=True)
+class SitlConfig:
+    """The SITL process's own settings (scenario table ``[sitl]``)."""
+
+    esc_timeout_s: float = 0.3             # a real ESC stops when commands stop (vessels.md 4)
+    esc_status_rate_hz: float = 10.0       # uavcan.equipment.esc.Status per ESC
+    node_status_rate_hz: float = 1.0       # uavcan.protocol.NodeStatus
+    esc_node_id: int = 20                  # the ESC node on the thruster bus
+    autopilot_node_id: int = 10            # RawCommands from other nodes are counted, not obeyed
+    lockstep_timeout_s: float = 2.0        # wall time to wait for a command before running free
+    heartbeat_rate_hz: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("esc_timeout_s", "esc_status_rate_hz", "node_status_rate_hz", "lockstep_timeout_s", "heartbeat_rate_hz"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+        for name in ("esc_node_id", "autopilot_node_id"):
+            if not 1 <= getattr(self, name) <= 127:
+                raise ValueError(f"{name} must be in 1..127")
+
+
+def sitl_config(table: dict[str, Any], where: str = "sitl") -> SitlConfig:
+    return replace_from_table(SitlConfig(), table, where)
+
+
+def sensor_config(table: dict[str, Any], where: str = "sensors"):
+    from .sensors import SensorConfig
+
+    return replace_from_table(SensorConfig(), table, where)
 
 
 def _number(table: dict[str, Any], key: str, where: str, default: float) -> float:

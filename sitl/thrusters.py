@@ -96,6 +96,11 @@ class EscEmulator:
         self._errors = [0] * len(self.specs)
         self._temp_K = [AMBIENT_K] * len(self.specs)
 
+    @property
+    def last_command_s(self) -> float | None:
+        """Simulated time of the last accepted command (None before the first)."""
+        return self._last_cmd_s
+
     def command(self, raw_values: Sequence[int], now_s: float) -> bool:
         """Accept or reject one RawCommand (see class doc); return whether accepted."""
         try:

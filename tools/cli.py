@@ -12,8 +12,11 @@ import sys
 
 #: subcommand -> module in ``tools`` exposing ``add_arguments(parser)`` and ``main(args) -> int``
 SUBCOMMANDS = {
+    "run": ("tools.run", "run a scenario through the SITL and autopilot processes (the main job)"),
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
     "bench": ("tools.bench", "print speed figures as JSON"),
+    "sitl": ("sitl.process", "the SITL process alone (python -m sitl)"),
+    "autopilot": ("autopilot.process", "the autopilot process alone (python -m autopilot)"),
 }
 
 

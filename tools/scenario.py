@@ -19,13 +19,14 @@ from autopilot.control.smc_baseline import switching_gains
 from autopilot.control.interface import Controller
 from autopilot.guidance.config import build_trajectory
 from autopilot.guidance.trajectory import Trajectory
-from sitl.config import build_environment, initial_state
+from autopilot.config import AutopilotConfig, autopilot_config
+from sitl.config import SitlConfig, build_environment, initial_state, sensor_config, sitl_config
 from sitl.environment import Environment
 from sitl.vessel import VesselFileError, VesselModel, load_vessel
 
 DEFAULT_SCENARIO = "paper_circle"
 _TOP = {"name", "description", "t_final_s", "control_rate_hz", "substeps", "steady_after_s", "seed",
-        "vessel", "environment", "trajectory", "initial_state", "controller"}
+        "vessel", "environment", "trajectory", "initial_state", "controller", "sensors", "sitl", "autopilot"}
 
 
 class ScenarioError(ValueError):
@@ -48,6 +49,18 @@ class Scenario:
     initial_state: tuple[float, ...] = (0.0,) * 6
     controller: str = "asmc"
     controller_table: dict[str, Any] = field(default_factory=dict, repr=False)
+    sensors_table: dict[str, Any] = field(default_factory=dict, repr=False)
+    sitl_table: dict[str, Any] = field(default_factory=dict, repr=False)
+    autopilot_table: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def sensor_config(self):
+        return sensor_config(self.sensors_table)
+
+    def sitl_config(self) -> SitlConfig:
+        return sitl_config(self.sitl_table)
+
+    def autopilot_config(self) -> AutopilotConfig:
+        return autopilot_config(self.autopilot_table)
 
     @property
     def dt_s(self) -> float:
@@ -167,7 +180,13 @@ def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
             initial_state=tuple(initial_state(data.get("initial_state", {}))),
             controller=ctrl_name,
             controller_table={k: v for k, v in ctrl_tab.items() if k != "type"},
+            sensors_table=data.get("sensors", {}),
+            sitl_table=data.get("sitl", {}),
+            autopilot_table=data.get("autopilot", {}),
         )
+        sc.sensor_config()
+        sc.sitl_config()
+        sc.autopilot_config()
         # build once so every error surfaces at load time, naming its field
         sc.make_environment()
         sc.make_trajectory()

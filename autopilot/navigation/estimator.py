@@ -1,0 +1,239 @@
+"""Received MAVLink navigation messages into the controller's ``Measurement``. Pure core:
+no sockets, no clock (the caller passes its monotonic time ``now_s``), no pymavlink import
+(messages are read by duck typing: ``get_type()`` and attributes).
+
+Sources, the latest accepted message of each:
+
+* ``GLOBAL_POSITION_INT``: ``lat, lon`` [1e-7 deg] and ``alt`` [mm] to the local NED
+  position at ``home`` with the exact WGS-84 conversion (``drivers.geodesy``), so
+  ``x_m = n``, ``y_m = e``; ``vx, vy`` [cm/s] the NED velocity. (``alt`` must be in the
+  vertical datum of ``home.h0_m``; a datum offset ``dh`` shifts x, y by only
+  ``dh * s / R``.)
+* ``ATTITUDE``: ``psi_rad = yaw`` wrapped into (-pi, pi], ``r_radps = yawspeed``.
+* ``HIGHRES_IMU``: ``yacc`` (body, starboard) and ``zgyro``.
+
+Derived (body-frame velocity by rotating the NED velocity with the ATTITUDE heading)::
+
+    u = vx cos psi + vy sin psi
+    v = -vx sin psi + vy cos psi
+    v_dot = a_y - u r                      (errata row 8; a_y = yacc, r = zgyro of the
+                                            same IMU sample, u from the latest fix)
+
+``measurement`` returns ``None`` until a position, an attitude and (unless
+``require_imu=False``, then ``v_dot = 0``) an IMU sample have been accepted, and while the
+data is older than ``max_age_s``. ``age_s`` is the age, in the caller's clock, of the
+complete navigation data: ``now - min(receive time of the latest of each required
+message)``, i.e. of its stalest part; ``inf`` while incomplete. The failsafe watches it.
+
+Rejections, counted in ``stats`` (never raised): ``nonfinite`` (a NaN/inf or non-numeric
+field), ``out_of_range`` (lat/lon outside the globe, position farther than
+``max_range_m`` from home -- this catches the (0, 0) "no fix" position --, speed above
+``max_speed_mps``, |yaw| > 2 pi, rates or accelerations beyond the limits),
+``out_of_order`` (a time stamp older than the last accepted one of that message, by less
+than ``reorder_window_s``; older by more is taken as a sender reboot, counted in
+``time_reset`` and accepted), ``foreign`` (not from ``source``), ``ignored`` (other
+message types, BAD_DATA, non-messages), ``bad_time`` (non-finite ``now_s``),
+``malformed`` (missing fields or anything else unexpected). Accepted messages are counted
+in ``position``, ``attitude``, ``imu``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+from autopilot.control.interface import Measurement
+from drivers.geodesy import Home, ned_from_geodetic
+
+_TAU = 2.0 * math.pi
+
+
+class _Reject(Exception):
+    """Internal: the message is rejected for the reason named by ``args[0]`` (a stats key)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Position:
+    n_m: float
+    e_m: float
+    d_m: float
+    vn_mps: float
+    ve_mps: float
+    t_rx_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Attitude:
+    psi_rad: float
+    r_radps: float
+    t_rx_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Imu:
+    ay_mps2: float
+    r_radps: float
+    t_rx_s: float
+
+
+def _wrap_pi(a_rad: float) -> float:
+    w = math.remainder(a_rad, _TAU)
+    return math.pi if w <= -math.pi else w
+
+
+def _num(msg: Any, name: str) -> float:
+    """A finite numeric field of ``msg`` (bools and non-numbers are rejected)."""
+    try:
+        val = getattr(msg, name)
+    except Exception as exc:  # noqa: BLE001 - a broken attribute is a malformed message
+        raise _Reject("malformed") from exc
+    if isinstance(val, bool) or not isinstance(val, numbers.Real):
+        raise _Reject("nonfinite" if val is None or isinstance(val, (str, bytes)) else "malformed")
+    x = float(val)
+    if not math.isfinite(x):
+        raise _Reject("nonfinite")
+    return x
+
+
+class NavEstimator:
+    """State machine from received navigation messages to ``Measurement`` (module doc)."""
+
+    def __init__(self, home: Home, *, max_age_s: float = 1.0, require_imu: bool = True,
+                 max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
+                 max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
+                 reorder_window_s: float = 5.0, source: tuple[int, int] | None = None) -> None:
+        if not isinstance(home, Home):
+            raise ValueError(f"navigation: home must be a Home, got {home!r}")
+        for name, val in (("max_age_s", max_age_s), ("max_range_m", max_range_m),
+                          ("max_speed_mps", max_speed_mps), ("max_yaw_rate_radps", max_yaw_rate_radps),
+                          ("max_accel_mps2", max_accel_mps2), ("reorder_window_s", reorder_window_s)):
+            if not (isinstance(val, (int, float)) and val > 0.0):
+                raise ValueError(f"navigation: {name} must be > 0, got {val!r}")
+        self.home = home
+        self.max_age_s = float(max_age_s)
+        self.require_imu = bool(require_imu)
+        self.max_range_m = float(max_range_m)
+        self.max_speed_mps = float(max_speed_mps)
+        self.max_yaw_rate_radps = float(max_yaw_rate_radps)
+        self.max_accel_mps2 = float(max_accel_mps2)
+        self.reorder_window_s = float(reorder_window_s)
+        self.source = source
+        self._handlers = {"GLOBAL_POSITION_INT": self._on_position, "ATTITUDE": self._on_attitude,
+                          "HIGHRES_IMU": self._on_imu}
+        self.stats: dict[str, int] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all navigation data and zero the counters."""
+        self._pos: _Position | None = None
+        self._att: _Attitude | None = None
+        self._imu: _Imu | None = None
+        self._stamp_s: dict[str, float] = {}
+        self.stats = {k: 0 for k in ("position", "attitude", "imu", "ignored", "nonfinite",
+                                     "out_of_range", "out_of_order", "time_reset", "foreign",
+                                     "bad_time", "malformed")}
+
+    # -- input ---------------------------------------------------------------------------
+
+    def feed(self, msg: Any, now_s: float) -> bool:
+        """Take one received message at the caller's time ``now_s``; True if it was used.
+
+        Never raises: whatever ``msg`` is, a rejection only increments a counter.
+        """
+        try:
+            if isinstance(now_s, bool) or not isinstance(now_s, numbers.Real) or not math.isfinite(now_s):
+                raise _Reject("bad_time")
+            try:
+                kind = msg.get_type()
+            except Exception:  # noqa: BLE001 - not a MAVLink message at all
+                raise _Reject("ignored") from None
+            handler = self._handlers.get(kind) if isinstance(kind, str) else None
+            if handler is None:
+                raise _Reject("ignored")
+            if self.source is not None:
+                try:
+                    src = (msg.get_srcSystem(), msg.get_srcComponent())
+                except Exception:  # noqa: BLE001
+                    raise _Reject("malformed") from None
+                if src != tuple(self.source):
+                    raise _Reject("foreign")
+            handler(msg, float(now_s))
+            return True
+        except _Reject as rej:
+            self.stats[rej.args[0]] += 1
+        except Exception:  # noqa: BLE001 - e.g. a field of an absurd type deep in a conversion
+            self.stats["malformed"] += 1
+        return False
+
+    def _check_order(self, kind: str, stamp_s: float) -> None:
+        last = self._stamp_s.get(kind)
+        if last is not None and stamp_s < last:
+            if last - stamp_s < self.reorder_window_s:
+                raise _Reject("out_of_order")
+            self.stats["time_reset"] += 1
+
+    def _on_position(self, msg: Any, now_s: float) -> None:
+        stamp_s = _num(msg, "time_boot_ms") * 1e-3
+        lat_e7, lon_e7, alt_mm = _num(msg, "lat"), _num(msg, "lon"), _num(msg, "alt")
+        vn_mps, ve_mps = _num(msg, "vx") * 0.01, _num(msg, "vy") * 0.01
+        if abs(lat_e7) > 900_000_000 or abs(lon_e7) > 1_800_000_000 or abs(alt_mm) > 1.0e8:
+            raise _Reject("out_of_range")
+        if math.hypot(vn_mps, ve_mps) > self.max_speed_mps:
+            raise _Reject("out_of_range")
+        n_m, e_m, d_m = ned_from_geodetic(lat_e7 * 1e-7, lon_e7 * 1e-7, alt_mm * 1e-3, self.home)
+        if math.hypot(n_m, e_m) > self.max_range_m:
+            raise _Reject("out_of_range")
+        self._check_order("position", stamp_s)
+        self._stamp_s["position"] = stamp_s
+        self._pos = _Position(n_m, e_m, d_m, vn_mps, ve_mps, now_s)
+        self.stats["position"] += 1
+
+    def _on_attitude(self, msg: Any, now_s: float) -> None:
+        stamp_s = _num(msg, "time_boot_ms") * 1e-3
+        yaw, yawspeed = _num(msg, "yaw"), _num(msg, "yawspeed")
+        if abs(yaw) > _TAU or abs(yawspeed) > self.max_yaw_rate_radps:
+            raise _Reject("out_of_range")
+        self._check_order("attitude", stamp_s)
+        self._stamp_s["attitude"] = stamp_s
+        self._att = _Attitude(_wrap_pi(yaw), yawspeed, now_s)
+        self.stats["attitude"] += 1
+
+    def _on_imu(self, msg: Any, now_s: float) -> None:
+        stamp_s = _num(msg, "time_usec") * 1e-6
+        yacc, zgyro = _num(msg, "yacc"), _num(msg, "zgyro")
+        if abs(yacc) > self.max_accel_mps2 or abs(zgyro) > self.max_yaw_rate_radps:
+            raise _Reject("out_of_range")
+        self._check_order("imu", stamp_s)
+        self._stamp_s["imu"] = stamp_s
+        self._imu = _Imu(yacc, zgyro, now_s)
+        self.stats["imu"] += 1
+
+    # -- output --------------------------------------------------------------------------
+
+    def _complete(self) -> bool:
+        return self._pos is not None and self._att is not None and (self._imu is not None or not self.require_imu)
+
+    def age_s(self, now_s: float) -> float:
+        """Age of the complete navigation data (its stalest required part); ``inf`` if incomplete."""
+        if not self._complete():
+            return math.inf
+        assert self._pos is not None and self._att is not None
+        t_rx = min(self._pos.t_rx_s, self._att.t_rx_s)
+        if self.require_imu and self._imu is not None:
+            t_rx = min(t_rx, self._imu.t_rx_s)
+        return max(0.0, float(now_s) - t_rx)
+
+    def measurement(self, now_s: float) -> Measurement | None:
+        """The latest complete ``Measurement``, or ``None`` if incomplete or older than ``max_age_s``."""
+        if not self._complete() or not self.age_s(now_s) <= self.max_age_s:
+            return None
+        pos, att, imu = self._pos, self._att, self._imu
+        assert pos is not None and att is not None
+        c, s = math.cos(att.psi_rad), math.sin(att.psi_rad)
+        u_mps = pos.vn_mps * c + pos.ve_mps * s
+        v_mps = -pos.vn_mps * s + pos.ve_mps * c
+        v_dot_mps2 = imu.ay_mps2 - u_mps * imu.r_radps if imu is not None else 0.0
+        return Measurement(x_m=pos.n_m, y_m=pos.e_m, psi_rad=att.psi_rad, u_mps=u_mps,
+                           v_mps=v_mps, r_radps=att.r_radps, v_dot_mps2=v_dot_mps2)

@@ -1,0 +1,293 @@
+"""The autopilot process: MAVLink navigation in, DroneCAN thruster commands out.
+
+``python -m autopilot`` (also ``usv autopilot``) wires the pure cores (navigation
+estimator, guidance, controller, allocation) to a MAVLink link and a CAN bus and runs the
+controller at a fixed rate on one clock:
+
+- lockstep: the clock is the simulated time of the last ``SYSTEM_TIME`` tick the SITL
+  sent; a step runs as soon as its deadline has come on that clock;
+- real time: the clock is the monotonic wall clock (times a speed-up factor).
+
+Both use the same loop (receive until the next deadline, then run every step that is
+due); ``autopilot.scheduler`` keeps the deadlines without drift and counts overruns.
+
+Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, or
+no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust and a log
+line; a non-finite value never reaches the bus (the allocator maps it to zero).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from drivers.can_bus import CanConfig, open_bus
+from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encode_node_status,
+                                    encode_raw_command)
+from drivers.mavlink_link import MavlinkLink
+from drivers.signals import StopFlag
+
+from .allocation import TwinThrusterAllocator
+from .control.interface import SIGNALS
+from .navigation.estimator import NavEstimator
+from .scheduler import FixedRateSchedule
+
+RAW_COMMAND_DTID = 1030
+NODE_STATUS_DTID = 341
+
+
+class LockstepClock:
+    """Simulated time, advanced by the SITL's ticks."""
+
+    lockstep = True
+
+    def __init__(self) -> None:
+        self.t_s = -math.inf
+
+    def now(self) -> float:
+        return self.t_s
+
+    def tick(self, t_s: float) -> None:
+        self.t_s = t_s
+
+    def receive_timeout(self, next_deadline_s: float) -> float:
+        return 0.1  # wall seconds: only bounds how often the loop looks at its flags
+
+
+class WallClock:
+    """Monotonic wall time since start, times ``speedup``."""
+
+    lockstep = False
+
+    def __init__(self, speedup: float = 1.0) -> None:
+        self.speedup = float(speedup)
+        self.t0 = time.monotonic()
+
+    def now(self) -> float:
+        return (time.monotonic() - self.t0) * self.speedup
+
+    def tick(self, t_s: float) -> None:
+        pass
+
+    def receive_timeout(self, next_deadline_s: float) -> float:
+        return max(0.0, min(0.1, (next_deadline_s - self.now()) / self.speedup))
+
+
+class AutopilotRunner:
+    def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
+                 out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None) -> None:
+        self.scenario = scenario
+        self.cfg = scenario.autopilot_config()
+        vessel = scenario.vessel
+        if not vessel.thrusters:
+            raise ValueError(f"vessel {vessel.name} has no [[thrusters]] to allocate to")
+        self.mav = mav
+        self.bus = bus
+        self.clock = clock
+        self.out_dir = out_dir
+        self.stop = stop
+        self.log = log or (lambda line: print(f"autopilot: {line}", file=sys.stderr, flush=True))
+        self.controller = scenario.make_controller(controller)
+        self.trajectory = scenario.make_trajectory()
+        self.allocator = TwinThrusterAllocator(vessel.thrusters)
+        self.estimator = NavEstimator(scenario.sensor_config().home, max_age_s=self.cfg.nav_timeout_s)
+        self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
+        self.decoder = Decoder()
+        self.tid = TransferIdCounter()
+        self.n_esc = len(vessel.thrusters)
+        self.t_start: float | None = None
+        self.failsafe: str | None = "waiting for navigation"
+        self.last_input_wall = time.monotonic()
+        self.tick_wall = time.monotonic()
+        self.esc_rpm = [0] * self.n_esc
+        self.rows: list[tuple] = []
+        self.latency_s: list[float] = []
+        self.events: list[tuple[float, str]] = []
+        self.counters = {"steps": 0, "failsafe_steps": 0, "commands_sent": 0, "esc_status": 0}
+        self._node_every = max(1, int(round(1.0 / (self.cfg.node_status_rate_hz * scenario.dt_s))))
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def _event(self, t_s: float, text: str) -> None:
+        self.events.append((t_s, text))
+        self.log(f"t={t_s:.2f} s: {text}")
+
+    def _set_failsafe(self, t_s: float, reason: str | None) -> None:
+        if reason == self.failsafe:
+            return
+        if reason is None:
+            self._event(t_s, f"navigation OK ({self.failsafe} cleared): tracking")
+        else:
+            self._event(t_s, f"FAILSAFE: {reason}: zero thrust")
+        self.failsafe = reason
+
+    def _send_command(self, raw) -> None:
+        try:
+            for f in encode_raw_command(raw, self.cfg.node_id, self.tid.next(RAW_COMMAND_DTID)):
+                self.bus.send(f)
+            self.counters["commands_sent"] += 1
+        except Exception as exc:  # noqa: BLE001 - the loop must survive a bus hiccup
+            self.counters["can_send_errors"] = self.counters.get("can_send_errors", 0) + 1
+            if self.counters["can_send_errors"] == 1:
+                self.log(f"CAN send failed: {exc}")
+
+    def _drain_can(self) -> None:
+        while True:
+            try:
+                msg = self.bus.recv(timeout=0.0)
+            except Exception:  # noqa: BLE001
+                return
+            if msg is None:
+                return
+            dec = self.decoder.feed(msg)
+            if isinstance(dec, EscStatus) and dec.esc_index < self.n_esc:
+                self.esc_rpm[dec.esc_index] = dec.rpm
+                self.counters["esc_status"] += 1
+
+    # -- one control step ------------------------------------------------------------------
+
+    def step(self, now_s: float) -> None:
+        start = now_s if self.clock.lockstep else self.clock.now()
+        meas = self.estimator.measurement(now_s)
+        age = self.estimator.age_s(now_s)
+        sig = None
+        if meas is None or not (age <= self.cfg.nav_timeout_s):
+            reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
+            self._set_failsafe(now_s, reason)
+        elif time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
+            self._set_failsafe(now_s, f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
+        else:
+            if self.t_start is None:
+                self.t_start = now_s
+                self._event(now_s, "first navigation fix: reference starts")
+            self._set_failsafe(now_s, None)
+        if self.failsafe is None:
+            ref = self.trajectory.sample(now_s - self.t_start)
+            out = self.controller.step(meas, ref)
+            alloc = self.allocator.allocate(out.tau_u_N, out.tau_r_Nm)
+            raw = alloc.raw
+            sig = tuple(getattr(out, name) for name in SIGNALS)
+            ref_row = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps)
+            meas_row = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps, meas.v_dot_mps2)
+        else:
+            raw = (0,) * self.n_esc
+            self.counters["failsafe_steps"] += 1
+        self._send_command(raw)
+        wall_end = time.monotonic()
+        if self.clock.lockstep:
+            self.latency_s.append(wall_end - self.tick_wall)
+        self.counters["steps"] += 1
+        if sig is not None:
+            self.rows.append((now_s, *meas_row, *ref_row, *sig, *raw, age))
+        self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
+        if self.counters["steps"] % self._node_every == 0:
+            try:
+                for f in encode_node_status(int(max(0.0, now_s)), 0 if self.failsafe is None else 1, 0, 0,
+                                            self.cfg.node_id, self.tid.next(NODE_STATUS_DTID)):
+                    self.bus.send(f)
+            except Exception:  # noqa: BLE001
+                pass
+
+    # -- the loop --------------------------------------------------------------------------
+
+    def _feed(self, msg) -> None:
+        self.last_input_wall = time.monotonic()
+        if msg.get_type() == "SYSTEM_TIME":
+            self.tick_wall = self.last_input_wall
+            self.clock.tick(msg.time_boot_ms / 1000.0)
+            return
+        self.estimator.feed(msg, self.clock.now() if self.clock.now() > -math.inf else 0.0)
+
+    def run(self) -> int:
+        mode = "lockstep" if self.clock.lockstep else f"real time x{self.clock.speedup:g}"
+        self.log(f"{self.scenario.name}: controller {self.controller.name} at {1 / self.scenario.dt_s:g} Hz, {mode}")
+        silent_logged = False
+        while not (self.stop is not None and self.stop.stop):
+            msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
+            if msg is not None:
+                self._feed(msg)
+                silent_logged = False
+            stepped = False
+            while self.schedule.due(self.clock.now()):
+                self.step(self.schedule.next_deadline_s if self.clock.lockstep else self.clock.now())
+                stepped = True
+            if stepped or msg is None:
+                self._drain_can()  # ESC feedback, off the sensor-to-command path
+            if self.clock.lockstep and time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
+                if not silent_logged:
+                    self._set_failsafe(self.clock.now(), f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
+                    self._send_command((0,) * self.n_esc)
+                    silent_logged = True
+        self.log(f"stopped by {self.stop.reason if self.stop else 'request'}")
+        self.write()
+        return 0
+
+    def summary(self) -> dict:
+        lat = sorted(self.latency_s)
+
+        def q(p):
+            return lat[min(len(lat) - 1, int(math.ceil(p * len(lat))) - 1)] if lat else None
+
+        return {
+            "scenario": self.scenario.name,
+            "controller": self.controller.name,
+            "mode": "lockstep" if self.clock.lockstep else "realtime",
+            "loop": self.schedule.stats(),
+            "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
+            "counters": self.counters,
+            "failsafe_at_end": self.failsafe,
+            "events": self.events,
+            "mavlink": dict(self.mav.stats),
+            "can_decoder": dict(self.decoder.stats),
+            "navigation": dict(self.estimator.stats),
+        }
+
+    def write(self) -> None:
+        if self.out_dir is None:
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        cols = (["t_s", "x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps", "v_dot_mps2",
+                 "xd_m", "yd_m", "vxd_mps", "vyd_mps"] + [f"sig_{s}" for s in SIGNALS]
+                + [f"raw_{i}" for i in range(self.n_esc)] + ["nav_age_s"])
+        data = np.array(self.rows, dtype=float) if self.rows else np.zeros((0, len(cols)))
+        np.savez_compressed(self.out_dir / "autopilot.npz", columns=np.array(cols), data=data)
+        (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
+                      help="run on the SITL's simulated time (default)")
+    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="run on the monotonic clock")
+    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
+    p.add_argument("--controller", default=None, help="override the scenario's controller")
+    p.add_argument("--mavlink", default="udpin:127.0.0.1:14560",
+                   help="MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)")
+    p.add_argument("--can-interface", default="remote", help="python-can interface (socketcan on a boat)")
+    p.add_argument("--can-channel", default="ws://127.0.0.1:54701/", help="python-can channel (can0 on a boat)")
+    p.add_argument("--out", type=Path, default=None, help="folder for autopilot.npz and autopilot.json")
+    p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from tools.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+        raise ValueError("--speedup must be a finite number > 0")
+    stop = StopFlag().install()
+    clock = LockstepClock() if args.lockstep else WallClock(args.speedup)
+    with MavlinkLink(args.mavlink, source_system=1, source_component=1) as mav, \
+            open_bus(CanConfig(args.can_interface, args.can_channel)) as bus:
+        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop)
+        if args.ready_file is not None:
+            args.ready_file.touch()
+        return runner.run()

@@ -1,0 +1,564 @@
+"""DroneCAN messages of the thruster bus, to and from python-can frames (pure: no bus here).
+
+Carried on the bus:
+
+- ``uavcan.equipment.esc.RawCommand`` (data type id 1030): ``int14[<=20] cmd``, one value per
+  ESC in [-8191, 8191] (ArduPilot scales a reversible output as ``8191 * u``, u in [-1, 1]);
+- ``uavcan.equipment.esc.Status`` (1034): one ESC's feedback, 14 bytes, so always a
+  multi-frame transfer on classic CAN;
+- ``uavcan.protocol.NodeStatus`` (341): every node's 1 Hz heartbeat.
+
+Serialisation, the 29-bit CAN id, the tail bytes, the frame split and the multi-frame transfer
+CRC all come from the ``dronecan`` package: its DSDL types and ``dronecan.transport.Transfer``
+(``to_frames`` / ``from_frames``) and its CRC-16-CCITT seeded with the data type's signature
+(``dronecan.dsdl.common.crc16_from_bytes``, ``base_crc``). Nothing is hand-packed here.
+
+:class:`Decoder` is the receiving state machine (the part ``dronecan``'s own ``Node`` does
+not offer without a bus and a clock of its own, and which there raises on bad input): it
+reassembles transfers per (source node id, data type id), checks the tail bytes, toggle bits,
+frame lengths, payload length and CRC, and never raises; every frame it is fed is counted in
+exactly one of :data:`FRAME_DISPOSITIONS` of ``decoder.stats``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal, Sequence
+
+import can
+import dronecan
+from dronecan.dsdl import ArrayType, CompoundType, PrimitiveType
+from dronecan.dsdl.common import crc16_from_bytes
+from dronecan.transport import Frame, Transfer
+
+# Transfer priorities (libcanard's names; 0 is the most urgent, 31 the least).
+PRIORITY_HIGHEST = 0
+PRIORITY_HIGH = 8
+PRIORITY_MEDIUM = 16
+PRIORITY_LOW = 24
+PRIORITY_LOWEST = 31
+
+#: ArduPilot publishes RawCommand one above HIGH so that it wins over actuator arrays.
+DEFAULT_RAW_COMMAND_PRIORITY = PRIORITY_HIGH - 1
+DEFAULT_ESC_STATUS_PRIORITY = PRIORITY_MEDIUM
+DEFAULT_NODE_STATUS_PRIORITY = PRIORITY_LOW
+
+RAW_COMMAND_MAX = 8191
+"""Largest magnitude sent in a RawCommand (int14 could carry -8192; it is never sent)."""
+RAW_COMMAND_MAX_ESCS = 20
+
+_RAW_COMMAND = dronecan.uavcan.equipment.esc.RawCommand
+_ESC_STATUS = dronecan.uavcan.equipment.esc.Status
+_NODE_STATUS = dronecan.uavcan.protocol.NodeStatus
+
+RAW_COMMAND_DTID: int = _RAW_COMMAND.default_dtid
+ESC_STATUS_DTID: int = _ESC_STATUS.default_dtid
+NODE_STATUS_DTID: int = _NODE_STATUS.default_dtid
+
+# NodeStatus constants, from the DSDL.
+HEALTH_OK = 0
+HEALTH_WARNING = 1
+HEALTH_ERROR = 2
+HEALTH_CRITICAL = 3
+MODE_OPERATIONAL = 0
+MODE_INITIALIZATION = 1
+MODE_MAINTENANCE = 2
+MODE_SOFTWARE_UPDATE = 3
+MODE_OFFLINE = 7
+
+_CLASSIC_CAN_MAX_DLC = 8
+
+#: Every frame fed to a :class:`Decoder` is counted in exactly one of these.
+FRAME_DISPOSITIONS = (
+    "decoded",  # the frame completed a transfer that was returned
+    "buffered",  # the frame was kept as part of a transfer not yet complete
+    "not_a_message",  # not a can.Message at all
+    "error_frame",
+    "remote_frame",
+    "standard_id",  # 11-bit id: not DroneCAN
+    "fd_frame",  # CAN FD: this bus is classic CAN
+    "malformed",  # bad DLC / data length / id range, or a short frame inside a transfer
+    "service_frame",  # DroneCAN service request/response: not carried here
+    "anonymous",  # source node id 0
+    "unknown_type",  # a message data type id this codec does not decode
+    "bad_toggle",  # toggle bit out of sequence (or set on a start frame)
+    "unexpected_frame",  # a continuation with no transfer in progress or another transfer id / CAN id
+    "too_long",  # a transfer grew past the largest payload of its type
+    "crc_error",  # the last frame of a multi-frame transfer whose CRC did not match
+    "bad_length",  # a complete payload whose length no value of the type serialises to
+    "deserialize_error",  # dronecan could not deserialise the payload
+    "internal_error",  # a bug: an exception inside the decoder (still swallowed)
+)
+#: Further counters: events on partial transfers, not frames.
+EVENT_COUNTERS = (
+    "frames",  # every call to feed()
+    "transfers",  # decoded transfers (messages returned)
+    "expired",  # partial transfers dropped because no frame came for transfer_timeout_s
+    "restarted",  # partial transfers dropped because a new start frame arrived for their key
+)
+
+
+def _as_int(name: str, value: Any) -> int:
+    """``value`` as an int (ints and numpy integers; not bools, not floats), else ValueError."""
+    if isinstance(value, bool) or not (isinstance(value, int) or _is_integral(value)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    return int(value)
+
+
+def _check_int(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an int in [low, high], or ValueError naming ``name``."""
+    value = _as_int(name, value)
+    if not low <= value <= high:
+        raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
+    return value
+
+
+def _is_integral(value: Any) -> bool:
+    """True for integer-like numbers such as numpy integers."""
+    try:
+        return hasattr(value, "__index__") and int(value) == value
+    except (TypeError, ValueError):
+        return False
+
+
+def _finite_float(name: str, value: Any) -> float:
+    try:
+        value_f = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(value_f):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value_f
+
+
+def _clamped_int(name: str, value: Any, low: int, high: int) -> int:
+    """A finite number rounded to the nearest int and saturated to [low, high]."""
+    value_f = _finite_float(name, value)
+    return max(low, min(high, int(round(value_f))))
+
+
+def _frames_to_messages(transfer: Transfer) -> list[can.Message]:
+    return [
+        can.Message(
+            arbitration_id=frame.message_id,
+            data=bytes(frame.bytes),
+            is_extended_id=True,
+            is_fd=False,
+        )
+        for frame in transfer.to_frames()
+    ]
+
+
+def _encode(payload: Any, source_node_id: int, transfer_id: int, priority: int) -> list[can.Message]:
+    source_node_id = _check_int("source_node_id", source_node_id, 1, 127)
+    transfer_id = _check_int("transfer_id", transfer_id, 0, 31)
+    priority = _check_int("priority", priority, 0, 31)
+    transfer = Transfer(
+        transfer_id=transfer_id,
+        source_node_id=source_node_id,
+        payload=payload,
+        transfer_priority=priority,
+        service_not_message=False,
+        canfd=False,
+    )
+    return _frames_to_messages(transfer)
+
+
+def encode_raw_command(
+    cmds: Sequence[float],
+    source_node_id: int,
+    transfer_id: int,
+    priority: int = DEFAULT_RAW_COMMAND_PRIORITY,
+) -> list[can.Message]:
+    """Frames of one ``uavcan.equipment.esc.RawCommand`` transfer.
+
+    ``cmds`` has one value per ESC (1 to 20), each rounded and saturated to
+    [-8191, 8191]; a non-finite value raises ValueError. Up to 4 ESCs fit one frame; more
+    make a multi-frame transfer (with the transfer CRC in front).
+    """
+    try:
+        values = list(cmds)
+    except TypeError:
+        raise ValueError(f"cmds must be a sequence of numbers, got {cmds!r}") from None
+    if not 1 <= len(values) <= RAW_COMMAND_MAX_ESCS:
+        raise ValueError(f"cmds must have 1 to {RAW_COMMAND_MAX_ESCS} values, got {len(values)}")
+    clamped = [_clamped_int(f"cmds[{i}]", v, -RAW_COMMAND_MAX, RAW_COMMAND_MAX) for i, v in enumerate(values)]
+    return _encode(_RAW_COMMAND(cmd=clamped), source_node_id, transfer_id, priority)
+
+
+def encode_esc_status(
+    esc_index: int,
+    rpm: float,
+    voltage: float,
+    current: float,
+    temperature_K: float,
+    power_rating_pct: float,
+    error_count: int,
+    source_node_id: int,
+    transfer_id: int,
+    priority: int = DEFAULT_ESC_STATUS_PRIORITY,
+) -> list[can.Message]:
+    """Frames of one ``uavcan.equipment.esc.Status`` transfer (always 3 frames).
+
+    Units: ``rpm`` in rev/min (int18, saturated to [-131072, 131071]), ``voltage`` in V,
+    ``current`` in A, ``temperature_K`` in kelvin (float16 each: about 3 significant digits,
+    saturated to +-65504), ``power_rating_pct`` in percent (uint7, saturated to [0, 127]),
+    ``error_count`` (uint32, saturated). ``esc_index`` is 0..31. Non-finite values raise.
+    """
+    esc_index = _check_int("esc_index", esc_index, 0, 31)
+    msg = _ESC_STATUS(
+        error_count=max(0, min(0xFFFFFFFF, _as_int("error_count", error_count))),
+        voltage=_finite_float("voltage", voltage),
+        current=_finite_float("current", current),
+        temperature=_finite_float("temperature_K", temperature_K),
+        rpm=_clamped_int("rpm", rpm, -(1 << 17), (1 << 17) - 1),
+        power_rating_pct=_clamped_int("power_rating_pct", power_rating_pct, 0, 127),
+        esc_index=esc_index,
+    )
+    return _encode(msg, source_node_id, transfer_id, priority)
+
+
+def encode_node_status(
+    uptime_sec: int,
+    health: int,
+    mode: int,
+    vendor_specific_status_code: int,
+    source_node_id: int,
+    transfer_id: int,
+    sub_mode: int = 0,
+    priority: int = DEFAULT_NODE_STATUS_PRIORITY,
+) -> list[can.Message]:
+    """Frames of one ``uavcan.protocol.NodeStatus`` transfer (a single frame).
+
+    ``uptime_sec`` in seconds (uint32, saturated), ``health`` 0..3 (HEALTH_*), ``mode`` 0..7
+    (MODE_*), ``sub_mode`` 0..7, ``vendor_specific_status_code`` 0..65535.
+    """
+    uptime_sec = _as_int("uptime_sec", uptime_sec)
+    if uptime_sec < 0:
+        raise ValueError(f"uptime_sec must be >= 0, got {uptime_sec}")
+    msg = _NODE_STATUS(
+        uptime_sec=min(0xFFFFFFFF, uptime_sec),
+        health=_check_int("health", health, 0, 3),
+        mode=_check_int("mode", mode, 0, 7),
+        sub_mode=_check_int("sub_mode", sub_mode, 0, 7),
+        vendor_specific_status_code=_check_int(
+            "vendor_specific_status_code", vendor_specific_status_code, 0, 0xFFFF
+        ),
+    )
+    return _encode(msg, source_node_id, transfer_id, priority)
+
+
+class TransferIdCounter:
+    """The 5-bit transfer id sequence a publishing node keeps per message type."""
+
+    def __init__(self) -> None:
+        self._next_by_dtid: dict[int, int] = {}
+
+    def next(self, data_type_id: int) -> int:
+        """The transfer id to use now for ``data_type_id``; the next call gets the following one."""
+        transfer_id = self._next_by_dtid.get(data_type_id, 0)
+        self._next_by_dtid[data_type_id] = (transfer_id + 1) & 0x1F
+        return transfer_id
+
+
+# ---------------------------------------------------------------------------------------------
+# Decoding
+
+
+@dataclass(frozen=True, kw_only=True)
+class DecodedMessage:
+    """What every decoded transfer carries; see the subclasses for the payloads."""
+
+    source_node_id: int
+    transfer_id: int
+    priority: int
+    timestamp_s: float
+    """Timestamp of the frame that completed the transfer (``can.Message.timestamp``)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RawCommand(DecodedMessage):
+    """``uavcan.equipment.esc.RawCommand``: one int14 per ESC (-8192 is passed on as is)."""
+
+    kind: Literal["raw_command"] = field(default="raw_command", init=False)
+    cmd: tuple[int, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class EscStatus(DecodedMessage):
+    """``uavcan.equipment.esc.Status``; float fields carry float16 precision."""
+
+    kind: Literal["esc_status"] = field(default="esc_status", init=False)
+    esc_index: int
+    rpm: int
+    voltage: float
+    """Volt."""
+    current: float
+    """Ampere."""
+    temperature_K: float
+    power_rating_pct: int
+    error_count: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class NodeStatus(DecodedMessage):
+    """``uavcan.protocol.NodeStatus``."""
+
+    kind: Literal["node_status"] = field(default="node_status", init=False)
+    uptime_sec: int
+    health: int
+    mode: int
+    sub_mode: int
+    vendor_specific_status_code: int
+
+
+def _valid_payload_lengths(dtype: CompoundType) -> frozenset[int]:
+    """Byte lengths that some value of ``dtype`` serialises to (tail array optimisation on).
+
+    For a message ending in a dynamic array of items of at least 8 bits, dronecan (like
+    libcanard) drops the array's length prefix and the receiver infers the count from the
+    payload length; so only the lengths ceil((fixed + n * item) / 8) are valid.
+    """
+    fields = list(dtype.fields)
+    last = fields[-1].type if fields else None
+    if (
+        isinstance(last, ArrayType)
+        and last.mode == ArrayType.MODE_DYNAMIC
+        and isinstance(last.value_type, PrimitiveType)
+        and last.value_type.get_min_bitlen() >= 8
+    ):
+        fixed_bits = 0
+        for f in fields[:-1]:
+            if f.type.get_min_bitlen() != f.type.get_max_bitlen():
+                raise ValueError(f"{dtype.full_name}: variable-size field {f.name} before the tail array")
+            fixed_bits += f.type.get_max_bitlen()
+        item_bits = last.value_type.bitlen
+        return frozenset((fixed_bits + n * item_bits + 7) // 8 for n in range(last.max_size + 1))
+    low_bytes = (dtype.get_min_bitlen() + 7) // 8
+    high_bytes = (dtype.get_max_bitlen() + 7) // 8
+    return frozenset(range(low_bytes, high_bytes + 1))
+
+
+def _to_raw_command(payload: Any, common: dict[str, Any]) -> RawCommand:
+    return RawCommand(cmd=tuple(int(v) for v in payload.cmd), **common)
+
+
+def _to_esc_status(payload: Any, common: dict[str, Any]) -> EscStatus:
+    return EscStatus(
+        esc_index=int(payload.esc_index),
+        rpm=int(payload.rpm),
+        voltage=float(payload.voltage),
+        current=float(payload.current),
+        temperature_K=float(payload.temperature),
+        power_rating_pct=int(payload.power_rating_pct),
+        error_count=int(payload.error_count),
+        **common,
+    )
+
+
+def _to_node_status(payload: Any, common: dict[str, Any]) -> NodeStatus:
+    return NodeStatus(
+        uptime_sec=int(payload.uptime_sec),
+        health=int(payload.health),
+        mode=int(payload.mode),
+        sub_mode=int(payload.sub_mode),
+        vendor_specific_status_code=int(payload.vendor_specific_status_code),
+        **common,
+    )
+
+
+@dataclass(frozen=True)
+class _TypeSpec:
+    dtype: CompoundType
+    valid_lengths: frozenset[int]
+    max_payload_bytes: int
+    convert: Any
+
+
+def _type_spec(dtype: CompoundType, convert: Any) -> _TypeSpec:
+    lengths = _valid_payload_lengths(dtype)
+    return _TypeSpec(dtype, lengths, max(lengths), convert)
+
+
+@dataclass
+class _PartialTransfer:
+    """A multi-frame transfer being reassembled."""
+
+    arbitration_id: int
+    transfer_id: int
+    next_toggle: int
+    crc: int
+    payload: bytearray
+    frames: list[bytes]
+    last_frame_s: float
+
+
+class Decoder:
+    """Receiving state machine for the thruster bus: frames in, decoded messages out.
+
+    ``feed`` never raises. Reassembly follows the DroneCAN transport rules: a transfer is
+    keyed by (source node id, data type id); a start frame (re)starts it; continuation frames
+    must carry the same CAN id and transfer id, the alternating toggle bit, and be full
+    (8 bytes) unless last; the last frame closes it and the transfer CRC is checked with
+    dronecan's CRC seeded with the type's signature. Like libcanard, a continuation frame
+    with the wrong toggle is dropped without dropping the transfer (a duplicate frame does no
+    harm).
+
+    Memory is bounded: only the three known types are buffered, at most one partial transfer
+    per (node, type) (127 x 3), each at most its type's largest payload; a partial transfer
+    with no frame for ``transfer_timeout_s`` is dropped. Time is ``now_s`` when given to
+    ``feed``, else the frame's ``timestamp`` (seconds, any clock used consistently).
+    """
+
+    def __init__(self, transfer_timeout_s: float = 1.0) -> None:
+        if not (isinstance(transfer_timeout_s, (int, float)) and transfer_timeout_s > 0):
+            raise ValueError(f"transfer_timeout_s must be > 0, got {transfer_timeout_s!r}")
+        self.transfer_timeout_s = float(transfer_timeout_s)
+        self._types: dict[int, _TypeSpec] = {
+            RAW_COMMAND_DTID: _type_spec(_RAW_COMMAND, _to_raw_command),
+            ESC_STATUS_DTID: _type_spec(_ESC_STATUS, _to_esc_status),
+            NODE_STATUS_DTID: _type_spec(_NODE_STATUS, _to_node_status),
+        }
+        self._partials: dict[tuple[int, int], _PartialTransfer] = {}
+        self._stats: dict[str, int] = {name: 0 for name in EVENT_COUNTERS + FRAME_DISPOSITIONS}
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """A copy of the counters (:data:`EVENT_COUNTERS` and :data:`FRAME_DISPOSITIONS`)."""
+        return dict(self._stats)
+
+    @property
+    def pending_transfers(self) -> int:
+        """How many multi-frame transfers are being reassembled now."""
+        return len(self._partials)
+
+    def reset(self) -> None:
+        """Drop partial transfers and zero the counters."""
+        self._partials.clear()
+        for name in self._stats:
+            self._stats[name] = 0
+
+    def expire(self, now_s: float) -> int:
+        """Drop partial transfers with no frame for ``transfer_timeout_s``; returns how many."""
+        stale = [
+            key
+            for key, partial in self._partials.items()
+            if abs(now_s - partial.last_frame_s) > self.transfer_timeout_s
+        ]
+        for key in stale:
+            del self._partials[key]
+        self._stats["expired"] += len(stale)
+        return len(stale)
+
+    def feed(self, msg: can.Message, now_s: float | None = None) -> DecodedMessage | None:
+        """Take one frame; return the message it completes, else None (and count why)."""
+        self._stats["frames"] += 1
+        try:
+            disposition, decoded = self._feed(msg, now_s)
+        except Exception:  # noqa: BLE001 - the contract is never to raise on input
+            disposition, decoded = "internal_error", None
+        self._stats[disposition] += 1
+        if decoded is not None:
+            self._stats["transfers"] += 1
+        return decoded
+
+    def _feed(self, msg: Any, now_s: float | None) -> tuple[str, DecodedMessage | None]:
+        if not isinstance(msg, can.Message):
+            return "not_a_message", None
+        if msg.is_error_frame:
+            return "error_frame", None
+        if msg.is_remote_frame:
+            return "remote_frame", None
+        if not msg.is_extended_id:
+            return "standard_id", None
+        if msg.is_fd:
+            return "fd_frame", None
+        data = bytes(msg.data) if msg.data is not None else b""
+        can_id = msg.arbitration_id
+        if not (
+            1 <= len(data) <= _CLASSIC_CAN_MAX_DLC
+            and msg.dlc == len(data)
+            and isinstance(can_id, int)
+            and 0 <= can_id <= 0x1FFFFFFF
+        ):
+            return "malformed", None
+
+        now = float(msg.timestamp) if now_s is None else float(now_s)
+        if self._partials:
+            self.expire(now)
+
+        if can_id & 0x80:
+            return "service_frame", None
+        source_node_id = can_id & 0x7F
+        if source_node_id == 0:
+            return "anonymous", None
+        dtid = (can_id >> 8) & 0xFFFF
+        spec = self._types.get(dtid)
+        if spec is None:
+            return "unknown_type", None
+
+        tail = data[-1]
+        start, end, toggle, transfer_id = bool(tail & 0x80), bool(tail & 0x40), (tail >> 5) & 1, tail & 0x1F
+        key = (source_node_id, dtid)
+
+        if start:
+            if toggle != 0:
+                return "bad_toggle", None
+            if self._partials.pop(key, None) is not None:
+                self._stats["restarted"] += 1
+            if end:
+                return self._complete(spec, can_id, [data], data[:-1], msg.timestamp)
+            if len(data) != _CLASSIC_CAN_MAX_DLC:
+                return "malformed", None
+            self._partials[key] = _PartialTransfer(
+                arbitration_id=can_id,
+                transfer_id=transfer_id,
+                next_toggle=1,
+                crc=data[0] | (data[1] << 8),
+                payload=bytearray(data[2:-1]),
+                frames=[data],
+                last_frame_s=now,
+            )
+            return "buffered", None
+
+        partial = self._partials.get(key)
+        if partial is None or partial.transfer_id != transfer_id or partial.arbitration_id != can_id:
+            return "unexpected_frame", None
+        if toggle != partial.next_toggle:
+            return "bad_toggle", None
+        if not end and len(data) != _CLASSIC_CAN_MAX_DLC:
+            del self._partials[key]
+            return "malformed", None
+        partial.payload += data[:-1]
+        partial.frames.append(data)
+        partial.next_toggle ^= 1
+        partial.last_frame_s = now
+        if len(partial.payload) > spec.max_payload_bytes:
+            del self._partials[key]
+            return "too_long", None
+        if not end:
+            return "buffered", None
+        del self._partials[key]
+        if crc16_from_bytes(bytes(partial.payload), initial=spec.dtype.base_crc) != partial.crc:
+            return "crc_error", None
+        return self._complete(spec, can_id, partial.frames, bytes(partial.payload), msg.timestamp)
+
+    def _complete(
+        self, spec: _TypeSpec, can_id: int, frames: list[bytes], payload: bytes, timestamp_s: float
+    ) -> tuple[str, DecodedMessage | None]:
+        """Deserialise a reassembled transfer with dronecan (which re-checks tails and CRC)."""
+        if len(payload) not in spec.valid_lengths:
+            return "bad_length", None
+        transfer = Transfer()
+        try:
+            transfer.from_frames([Frame(can_id, data) for data in frames])
+            common = {
+                "source_node_id": transfer.source_node_id,
+                "transfer_id": transfer.transfer_id,
+                "priority": transfer.transfer_priority,
+                "timestamp_s": float(timestamp_s),
+            }
+            return "decoded", spec.convert(transfer.payload, common)
+        except Exception:  # noqa: BLE001 - dronecan raises assorted errors on odd payloads
+            return "deserialize_error", None

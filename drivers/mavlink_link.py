@@ -1,0 +1,204 @@
+"""A MAVLink 2 link: a small, non-raising wrapper around ``pymavlink.mavutil``.
+
+Process-wide side effect (the one global of this module): importing it sets the
+environment variable ``MAVLINK20=1`` *before* pymavlink is imported. pymavlink chooses
+the wire version from that variable (it tests only for its presence, so ``MAVLINK20=0``
+also means MAVLink 2) and keeps the chosen dialect module in the global
+``mavutil.mavlink``; both are per process, not per connection. ``MavlinkLink`` also passes
+``dialect=`` explicitly, which makes pymavlink re-read the variable, so a link is MAVLink 2
+even if pymavlink was imported earlier by someone else.
+
+URL forms are pymavlink's (``mavutil.mavlink_connection``):
+
+* ``udpin:HOST:PORT``  bind and listen; replies go to every peer that has sent to us, so a
+  ``udpin`` end cannot send anything before it has received a datagram;
+* ``udpout:HOST:PORT`` send to a fixed peer (and receive its replies);
+* ``tcp:HOST:PORT``    client (pymavlink retries the connect, printing "sleeping");
+* ``tcpin:HOST:PORT``  server, one client, accepted on the first ``recv``;
+* a serial device path such as ``/dev/ttyUSB0`` (``baud=`` applies).
+
+Receiving never raises on bad input: pymavlink's robust parser turns garbage into
+``BAD_DATA`` messages, which ``recv`` counts in ``stats["bad_data"]`` and skips. On UDP
+every datagram is parsed on its own: pymavlink keeps an incomplete packet at the end of
+a datagram in its buffer and would glue the next datagram (often a valid message) onto
+it; this link discards such a truncated tail (counted in ``stats["bad_data"]`` and
+``stats["truncated"]``) before reading the next datagram, since MAVLink over UDP never
+splits a packet across datagrams.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["MAVLINK20"] = "1"  # process-wide; must precede the pymavlink import below
+
+import socket  # noqa: E402
+import struct  # noqa: E402
+import time  # noqa: E402
+from typing import Any  # noqa: E402
+
+from pymavlink import mavutil  # noqa: E402
+
+#: The longest ``recv`` may keep draining garbage past its timeout (a flood of bad data).
+DRAIN_LIMIT_S = 0.02
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port on ``host`` that was free a moment ago (bind to port 0, read, close).
+
+    For tests; another process could take the port before it is used again.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((host, 0))
+        return int(sock.getsockname()[1])
+
+
+class MavlinkLink:
+    """One MAVLink 2 connection with counters; a context manager.
+
+    ``stats``: ``sent``, ``received`` (good messages returned by ``recv``), ``bad_data``
+    (BAD_DATA from the parser plus discarded truncated UDP tails), ``truncated``,
+    ``unknown`` (well-framed messages whose id the dialect does not define; skipped),
+    ``io_errors`` (transport errors swallowed by ``recv``).
+    """
+
+    def __init__(self, url: str, *, source_system: int = 1, source_component: int = 1,
+                 dialect: str = "ardupilotmega", baud: int = 115200) -> None:
+        if not isinstance(url, str) or not url:
+            raise ValueError(f"MAVLink url must be a non-empty string, got {url!r}")
+        for name, val in (("source_system", source_system), ("source_component", source_component)):
+            if isinstance(val, bool) or not isinstance(val, int) or not 0 <= val <= 255:
+                raise ValueError(f"{name} must be an integer in [0, 255], got {val!r}")
+        self.url = url
+        self.stats: dict[str, int] = {"sent": 0, "received": 0, "bad_data": 0, "truncated": 0,
+                                      "unknown": 0, "io_errors": 0}
+        self.last_error: BaseException | None = None
+        self._conn = mavutil.mavlink_connection(url, baud=baud, source_system=source_system,
+                                                source_component=source_component, dialect=dialect)
+        # a datagram transport (udpin/udpout/udp, not multicast or a log file)
+        self._datagram = isinstance(self._conn, mavutil.mavudp)
+        self._closed = False
+
+    # -- properties ---------------------------------------------------------------------
+
+    @property
+    def mav(self) -> Any:
+        """pymavlink's ``MAVLink`` object of this link: ``link.mav.heartbeat_encode(...)``."""
+        return self._conn.mav
+
+    @property
+    def connection(self) -> Any:
+        """The underlying ``mavutil`` connection (escape hatch)."""
+        return self._conn
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # -- sending ------------------------------------------------------------------------
+
+    def send(self, msg: Any) -> None:
+        """Pack ``msg`` with this link's ids and sequence number and write it.
+
+        Raises ``RuntimeError`` on a closed link and ``ValueError`` when a field does not
+        fit its wire type (e.g. an int16 out of range). Transport errors on UDP are
+        swallowed by pymavlink.
+        """
+        if self._closed:
+            raise RuntimeError(f"MAVLink link {self.url} is closed")
+        try:
+            self._conn.mav.send(msg)
+        except struct.error as exc:
+            kind = msg.get_type() if hasattr(msg, "get_type") else type(msg).__name__
+            raise ValueError(f"cannot pack {kind}: {exc}") from exc
+        self.stats["sent"] += 1
+
+    # -- receiving ----------------------------------------------------------------------
+
+    def recv(self, timeout_s: float = 0.0) -> Any | None:
+        """The next good message, waiting up to ``timeout_s``; ``None`` if there is none.
+
+        Never raises on received data: BAD_DATA and unknown ids are counted and skipped;
+        transport errors are counted in ``io_errors`` (``last_error`` keeps the last one).
+        """
+        if self._closed:
+            return None
+        deadline = time.monotonic() + max(0.0, float(timeout_s))
+        while True:
+            msg = self._poll()
+            now = time.monotonic()
+            if msg is None:
+                if now >= deadline or self._closed:
+                    return None
+                self._wait(deadline - now)
+                continue
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
+                self.stats["bad_data"] += 1
+            elif kind.startswith("UNKNOWN_"):
+                self.stats["unknown"] += 1
+            else:
+                self.stats["received"] += 1
+                return msg
+            if now - deadline > DRAIN_LIMIT_S:
+                return None
+
+    def _poll(self) -> Any | None:
+        conn = self._conn
+        try:
+            if self._datagram:
+                mav = conn.mav
+                msg = mav.parse_char(b"")  # messages still buffered from the last datagram
+                if msg is not None:
+                    conn.post_message(msg)
+                    return msg
+                if mav.buf_len() > 0:  # an incomplete packet at the end of that datagram
+                    self._discard_parser_buffer(mav)
+            return conn.recv_msg()
+        except Exception as exc:  # noqa: BLE001 - a link must outlive anything it receives
+            self.stats["io_errors"] += 1
+            self.last_error = exc
+            try:
+                self._discard_parser_buffer(conn.mav)
+            except Exception:  # noqa: BLE001
+                pass
+            return None
+
+    def _discard_parser_buffer(self, mav: Any) -> None:
+        """Reset pymavlink's parser state (``buf``, ``buf_index``, ``expected_length``)."""
+        if mav.buf_len() > 0:
+            self.stats["bad_data"] += 1
+            self.stats["truncated"] += 1
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavutil.mavlink.HEADER_LEN_V1 + 2
+
+    def _wait(self, remaining_s: float) -> None:
+        try:
+            self._conn.select(min(remaining_s, 0.1))
+        except Exception as exc:  # noqa: BLE001
+            self.stats["io_errors"] += 1
+            self.last_error = exc
+            time.sleep(min(remaining_s, 0.01))
+
+    # -- lifetime -----------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Close the transport; calling it again does nothing."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._conn.close()
+        except Exception as exc:  # noqa: BLE001
+            self.last_error = exc
+
+    def __enter__(self) -> MavlinkLink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        return f"MavlinkLink({self.url!r}, {state}, stats={self.stats})"

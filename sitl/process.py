@@ -1,0 +1,293 @@
+"""The SITL process: the simulated boat behind the wires a real boat has.
+
+``python -m sitl`` (also ``usv sitl``) wires the pure cores (hull, environment, sensors,
+thrusters, ESC emulation) to a MAVLink link (sensor messages out) and a CAN bus (DroneCAN
+``RawCommand`` in, ``esc.Status`` and ``NodeStatus`` out), and steps them at the
+scenario's control period ``T``.
+
+Time: the SITL is the time master. Each step ``k`` at ``t_k = k T`` it publishes the
+sensor messages due, then ``SYSTEM_TIME(time_boot_ms = t_k)`` as the step's tick, then
+
+- lockstep: waits for the autopilot's ``RawCommand`` for that step (deterministic, as fast
+  as the machine allows). If none arrives within ``lockstep_timeout_s`` of wall time the
+  autopilot is taken as gone and the simulation runs free (its ESC timeout then stops the
+  thrusters, in simulated time); a later command puts it back in lockstep;
+- real time: waits for the wall-clock deadline ``t0 + (k + 1) T / speedup``, taking
+  whatever commands arrive meanwhile.
+
+Then the ESCs and the hull advance over ``[t_k, t_k + T]`` with the commands held.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from autopilot.thrusters import generalised_forces
+from drivers.can_bus import CanConfig, open_bus
+from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encode_esc_status, encode_node_status
+from drivers.mavlink_link import MavlinkLink
+from drivers.signals import StopFlag
+
+from .dynamics import Hull
+from .thrusters import EscEmulator
+
+SYSTEM_TIME_TICK = "SYSTEM_TIME"
+NODE_STATUS_DTID = 341
+ESC_STATUS_DTID = 1034
+MAV_COMP_ID_GPS = 220
+MAV_TYPE_GPS = 41
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+
+
+@dataclass(frozen=True)
+class Wires:
+    """Where the process's links go (command line / ``usv run``)."""
+
+    mavlink_url: str = "udpout:127.0.0.1:14560"
+    can: CanConfig = CanConfig("remote", "ws://127.0.0.1:54701/")
+
+
+class SitlRunner:
+    """One simulated run; ``run()`` returns the process exit code."""
+
+    def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float = 1.0,
+                 out_dir: Path | None = None, stop: StopFlag | None = None,
+                 log: Callable[[str], None] | None = None, t_final_s: float | None = None) -> None:
+        if not (speedup > 0 and math.isfinite(speedup)):
+            raise ValueError("speedup must be a finite number > 0")
+        vessel = scenario.vessel
+        if not vessel.thrusters:
+            raise ValueError(f"vessel {vessel.name} has no [[thrusters]]: the SITL drives the hull through its ESCs")
+        self.scenario = scenario
+        self.mav = mav
+        self.bus = bus
+        self.lockstep = lockstep
+        self.speedup = float(speedup)
+        self.out_dir = out_dir
+        self.stop = stop or StopFlag()
+        self.log = log or (lambda line: print(f"sitl: {line}", file=sys.stderr, flush=True))
+        self.cfg = scenario.sitl_config()
+        self.env = scenario.make_environment()
+        self.hull = Hull(vessel, self.env)
+        from .sensors import SensorSuite
+
+        self.sensors = SensorSuite(scenario.sensor_config())
+        self.esc = EscEmulator(vessel.thrusters, command_timeout_s=self.cfg.esc_timeout_s)
+        self.decoder = Decoder()
+        self.tid = TransferIdCounter()
+        self.dt = scenario.dt_s
+        self.n_steps = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / self.dt))
+        self.autopilot_present = lockstep
+        self.wait_s = 0.0
+        self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
+                         "foreign_commands": 0}
+
+    # -- CAN -------------------------------------------------------------------------------
+
+    def _take_frame(self, msg, t_s: float) -> bool:
+        """Feed one received frame; True if it completed a RawCommand."""
+        if msg is None:
+            return False
+        self.counters["can_frames_in"] += 1
+        dec = self.decoder.feed(msg)
+        if isinstance(dec, RawCommand):
+            if dec.source_node_id != self.cfg.autopilot_node_id:
+                self.counters["foreign_commands"] += 1
+                return False
+            self.counters["commands"] += 1
+            self.esc.command(list(dec.cmd), t_s)
+            return True
+        return False
+
+    def _drain(self, t_s: float) -> int:
+        """Take every frame already received; returns the number of RawCommands."""
+        n = 0
+        while True:
+            msg = self.bus.recv(timeout=0.0)
+            if msg is None:
+                return n
+            n += self._take_frame(msg, t_s)
+
+    def _wait_command(self, t_s: float) -> None:
+        """Lockstep: block until a RawCommand arrives (or the wall timeout)."""
+        deadline = time.monotonic() + self.cfg.lockstep_timeout_s
+        while not self.stop.stop:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                self.counters["lockstep_timeouts"] += 1
+                self.autopilot_present = False
+                self.log(f"t={t_s:.2f} s: no thruster command for {self.cfg.lockstep_timeout_s:g} s (wall): "
+                         f"running free; the ESCs stop after their {self.cfg.esc_timeout_s:g} s timeout")
+                return
+            if self._take_frame(self.bus.recv(timeout=min(remaining, 0.1)), t_s):
+                return
+
+    def _wait_deadline(self, wall_deadline: float, t_s: float) -> None:
+        while not self.stop.stop:
+            remaining = wall_deadline - time.monotonic()
+            if remaining <= 0.0:
+                return
+            self._take_frame(self.bus.recv(timeout=min(remaining, 0.05)), t_s)
+
+    def _send_frames(self, frames) -> None:
+        for f in frames:
+            try:
+                self.bus.send(f)
+            except Exception as exc:  # a full or closed bus must not kill the simulation
+                self.counters["can_send_errors"] = self.counters.get("can_send_errors", 0) + 1
+                if self.counters["can_send_errors"] == 1:
+                    self.log(f"CAN send failed: {exc}")
+
+    def _publish_can(self, k: int, t_s: float) -> None:
+        cfg = self.cfg
+        node = cfg.esc_node_id
+        if k % max(1, int(round(1.0 / (cfg.esc_status_rate_hz * self.dt)))) == 0:
+            for i in range(len(self.scenario.vessel.thrusters)):
+                st = self.esc.status(i)
+                self._send_frames(encode_esc_status(i, st.rpm, st.voltage_V, st.current_A, st.temperature_K,
+                                                    st.power_rating_pct, st.error_count, node,
+                                                    self.tid.next(ESC_STATUS_DTID)))
+        if k % max(1, int(round(1.0 / (cfg.node_status_rate_hz * self.dt)))) == 0:
+            health = 1 if self.esc.timed_out else 0  # WARNING while the ESCs are in timeout
+            self._send_frames(encode_node_status(int(t_s), health, 0, 0, node, self.tid.next(NODE_STATUS_DTID)))
+
+    # -- MAVLink ---------------------------------------------------------------------------
+
+    def _send_mav(self, msg) -> None:
+        try:
+            self.mav.send(msg)
+        except (OSError, ValueError) as exc:
+            self.counters["mavlink_send_errors"] = self.counters.get("mavlink_send_errors", 0) + 1
+            if self.counters["mavlink_send_errors"] == 1:
+                self.log(f"MAVLink send failed: {exc}")
+
+    # -- the loop --------------------------------------------------------------------------
+
+    def run(self) -> int:
+        sc = self.scenario
+        dt = self.dt
+        n = self.n_steps
+        x = list(sc.initial_state)
+        thrusters = sc.vessel.thrusters
+        log_t = np.zeros(n + 1)
+        log_x = np.zeros((n + 1, 6))
+        log_tau = np.zeros((n + 1, 2))
+        log_thrust = np.zeros((n + 1, len(thrusters)))
+        log_dist = np.zeros((n + 1, 3))
+        log_timeout = np.zeros(n + 1, dtype=bool)
+        log_last_cmd = np.full(n + 1, np.nan)
+        mav = self.mav.mav
+        hb_every = max(1, int(round(1.0 / (self.cfg.heartbeat_rate_hz * dt))))
+        tau_u = tau_r = 0.0
+        wall0 = time.monotonic()
+        self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, "
+                 f"{'lockstep' if self.lockstep else f'real time x{self.speedup:g}'}")
+        k_done = -1
+        for k in range(n + 1):
+            if self.stop.stop:
+                self.log(f"stopped by {self.stop.reason} at t={k * dt:.2f} s")
+                break
+            t = k * dt
+            self._drain(t)
+            d = self.hull.derivative(t, x, tau_u, tau_r)
+            for msg in self.sensors.sample(t, x, (d[3], d[4])):
+                self._send_mav(msg)
+            self._send_mav(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
+            # off the critical path: the autopilot is computing this step's command now
+            if k % hb_every == 0:
+                self._send_mav(mav.heartbeat_encode(MAV_TYPE_GPS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE))
+            self._publish_can(k, t)
+            if k == n:  # the final state: nothing more is applied
+                k_done = k
+                log_t[k], log_x[k], log_tau[k], log_thrust[k] = t, x, (tau_u, tau_r), self.esc.thrusts_N()
+                log_dist[k] = self.env.forces_body(t, x)
+                log_timeout[k] = self.esc.timed_out
+                log_last_cmd[k] = log_last_cmd[k - 1] if k else np.nan
+                break
+            if self.lockstep and self.autopilot_present:
+                w0 = time.monotonic()
+                self._wait_command(t)
+                self.wait_s += time.monotonic() - w0
+            else:
+                if self.lockstep:
+                    self.counters["free_running_steps"] += 1
+                    if self._drain(t):
+                        self.autopilot_present = True  # commands are back: lockstep again
+                else:
+                    self._wait_deadline(wall0 + (k + 1) * dt / self.speedup, t)
+            self.esc.step(t, dt)
+            thrusts = self.esc.thrusts_N()
+            tau_u, tau_r = generalised_forces(thrusts, thrusters)
+            log_t[k], log_x[k], log_tau[k], log_thrust[k] = t, x, (tau_u, tau_r), thrusts
+            log_dist[k] = self.env.forces_body(t, x)
+            log_timeout[k] = self.esc.timed_out
+            last = self.esc.last_command_s
+            log_last_cmd[k] = np.nan if last is None else last
+            x = self.hull.step(t, x, tau_u, tau_r, dt, sc.substeps)
+            k_done = k
+            if not all(math.isfinite(v) for v in x):
+                self.log(f"t={t:.2f} s: the simulation diverged (non-finite state)")
+                self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k, wall0)
+                return 3
+        self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k_done, wall0)
+        return 0
+
+    def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, k_last: int, wall0: float) -> None:
+        wall = time.monotonic() - wall0
+        m = max(0, k_last + 1)
+        summary = {
+            "steps": m,
+            "t_final_s": float(t[m - 1]) if m else 0.0,
+            "wall_s": wall,
+            "lockstep_wait_s": self.wait_s,
+            "realtime_factor": (float(t[m - 1]) / wall) if m and wall > 0 else None,
+            "counters": self.counters,
+            "esc": {"accepted": self.esc.accepted_count, "rejected": self.esc.rejected_count,
+                    "timeouts": self.esc.timeout_count},
+            "can_decoder": dict(self.decoder.stats),
+            "mavlink": dict(self.mav.stats),
+        }
+        self.log(f"done: {summary['t_final_s']:.2f} s simulated in {wall:.2f} s, "
+                 f"{self.counters['commands']} commands, {self.decoder.stats.get('malformed', 0)} malformed CAN frames")
+        if self.out_dir is None:
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(self.out_dir / "sitl.npz", t_s=t[:m], state=x[:m], tau=tau[:m], thrust_N=thrust[:m],
+                            disturbance=dist[:m], esc_timed_out=timeout[:m], last_command_s=last_cmd[:m])
+        (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
+                      help="step when the autopilot's command has arrived (default)")
+    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="step on the wall clock")
+    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
+    p.add_argument("--mavlink", default=Wires.mavlink_url, help="MAVLink URL for the sensor messages")
+    p.add_argument("--can-interface", default="remote", help="python-can interface (remote, socketcan, virtual, ...)")
+    p.add_argument("--can-channel", default="ws://127.0.0.1:54701/", help="python-can channel")
+    p.add_argument("--out", type=Path, default=None, help="folder for sitl.npz and sitl.json")
+    p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
+
+
+def main(args: argparse.Namespace) -> int:
+    from tools.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    stop = StopFlag().install()
+    cfg = CanConfig(args.can_interface, args.can_channel)
+    with MavlinkLink(args.mavlink, source_system=1, source_component=MAV_COMP_ID_GPS) as mav, open_bus(cfg) as bus:
+        runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
+                            stop=stop, t_final_s=args.tf)
+        return runner.run()

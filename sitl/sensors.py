@@ -1,0 +1,267 @@
+"""Simulated navigation sensors: the boat's true state into the MAVLink messages a real
+navigation source (GNSS/INS) publishes. Pure core: no sockets, no clock.
+
+``SensorSuite.sample(t_s, state, accel_body)`` is called by the SITL at its own step with
+the simulated time and returns the messages due at that instant (after latency):
+
+* ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``;
+* ``HIGHRES_IMU`` at ``imu_rate_hz``.
+
+A stream emits at most one message per ``sample`` call, at the first call at or after each
+multiple of its period, so its rate is ``min(rate, call rate)``.
+
+Frames and conventions:
+
+* the simulated world is the flat NED tangent plane at ``config.home``, the boat at
+  ``d = 0``. ``GLOBAL_POSITION_INT`` carries the exact WGS-84 coordinates of the plane
+  point (``drivers.geodesy``): ``lat, lon`` in 1e-7 deg, ``alt`` the geodetic height in
+  mm (``h0_m`` plus the tangent plane's rise ``s^2/2R``, 7.8 cm at 1 km), ``relative_alt``
+  ``alt - h0`` in mm; ``vx, vy`` the NED velocity in cm/s,
+  ``vx = u cos psi - v sin psi``, ``vy = u sin psi + v cos psi``; ``vz = 0``; ``hdg`` the
+  heading in cdeg in [0, 36000).
+* ``ATTITUDE``: level (roll = pitch = 0, their rates 0), ``yaw = psi`` wrapped into
+  (-pi, pi], ``yawspeed = r``.
+* ``HIGHRES_IMU``: body axes forward-starboard-down at the body origin (no lever arm),
+  level. The accelerometer measures specific force ``f = a - g`` with ``g = (0, 0, +g0)``
+  in NED, ``g0 = 9.80665``; for planar motion the body components of the inertial
+  acceleration are ``a_x = u_dot - v r``, ``a_y = v_dot + u r``, so
+  ``xacc = u_dot - v r``, ``yacc = v_dot + u r``, ``zacc = -g0`` (a boat at rest reads
+  -9.80665 on z, the ArduPilot sign). ``xgyro = ygyro = 0``, ``zgyro = r``. Magnetometer,
+  pressure and temperature fields are 0 and not flagged in ``fields_updated``.
+
+Time stamps are the simulated sample time: ``time_boot_ms = round(1000 t_s)`` (mod 2^32),
+``time_usec = round(1e6 t_s)``.
+
+Imperfections, all seeded (``seed``) and drawn from independent streams, so switching one
+on does not change the samples of another:
+
+* white Gaussian noise: position (north and east, each ``position_noise_std_m``), NED
+  velocity (each axis ``velocity_noise_std_mps``), heading (``heading_noise_std_rad``, on
+  ``yaw`` and ``hdg`` alike), gyro (``gyro_noise_std_radps``, on ``yawspeed`` and
+  ``zgyro``, independent draws), accelerometer (``accel_noise_std_mps2`` per axis) plus a
+  constant ``accel_bias_mps2`` (x, y, z);
+* latency: a message sampled at ``t`` is released by the first ``sample`` call with
+  ``t_s >= t + latency_s``, in sampling order; it keeps its sampling time stamp;
+* dropouts: each sampled message is lost with ``dropout_probability`` (counted in
+  ``stats["dropped"]``).
+
+Messages are built by a pymavlink ``MAVLink`` encoder of the MAVLink 2 ``ardupilotmega``
+dialect (``pymavlink.dialects.v20.ardupilotmega``, the module ``mavutil.mavlink`` is
+once ``drivers.mavlink_link`` has set MAVLink 2; imported directly here so this module
+does not depend on pymavlink's process-wide dialect state). ``MavlinkLink.send`` re-packs
+them with the link's own ids and sequence numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from drivers.geodesy import Home, geodetic_from_ned
+
+#: Standard gravity [m/s^2].
+G0_MPS2 = 9.80665
+
+_IMU_FIELDS = (mavlink2.HIGHRES_IMU_UPDATED_XACC | mavlink2.HIGHRES_IMU_UPDATED_YACC
+               | mavlink2.HIGHRES_IMU_UPDATED_ZACC | mavlink2.HIGHRES_IMU_UPDATED_XGYRO
+               | mavlink2.HIGHRES_IMU_UPDATED_YGYRO | mavlink2.HIGHRES_IMU_UPDATED_ZGYRO)
+_INT16 = 32767
+_INT32 = 2**31 - 1
+_EPS_S = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
+    10 Hz navigation / 50 Hz IMU, home in Trondheim harbour."""
+
+    home: Home = field(default_factory=lambda: Home(63.4305, 10.3951, 0.0))
+    nav_rate_hz: float = 10.0
+    imu_rate_hz: float = 50.0
+    position_noise_std_m: float = 0.0
+    velocity_noise_std_mps: float = 0.0
+    heading_noise_std_rad: float = 0.0
+    gyro_noise_std_radps: float = 0.0
+    accel_noise_std_mps2: float = 0.0
+    accel_bias_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    latency_s: float = 0.0
+    dropout_probability: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.home, Home):
+            raise ValueError(f"sensors: home must be a Home, got {self.home!r}")
+        for name in ("nav_rate_hz", "imu_rate_hz"):
+            val = getattr(self, name)
+            if not (_is_finite(val) and val > 0.0):
+                raise ValueError(f"sensors: {name} must be finite and > 0, got {val!r}")
+        for name in ("position_noise_std_m", "velocity_noise_std_mps", "heading_noise_std_rad",
+                     "gyro_noise_std_radps", "accel_noise_std_mps2", "latency_s"):
+            val = getattr(self, name)
+            if not (_is_finite(val) and val >= 0.0):
+                raise ValueError(f"sensors: {name} must be finite and >= 0, got {val!r}")
+        bias = self.accel_bias_mps2
+        if not isinstance(bias, tuple) or len(bias) != 3 or not all(_is_finite(b) for b in bias):
+            raise ValueError(f"sensors: accel_bias_mps2 must be a tuple of 3 finite numbers, got {bias!r}")
+        if not (_is_finite(self.dropout_probability) and 0.0 <= self.dropout_probability <= 1.0):
+            raise ValueError(f"sensors: dropout_probability must be in [0, 1], got {self.dropout_probability!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"sensors: seed must be an integer, got {self.seed!r}")
+
+
+def _is_finite(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def wrap_pi(a_rad: float) -> float:
+    """Angle wrapped into (-pi, pi]."""
+    w = math.remainder(a_rad, 2.0 * math.pi)
+    return math.pi if w <= -math.pi else w
+
+
+def _clamp_int(x: float, lo: int, hi: int) -> int:
+    return max(lo, min(hi, int(round(x))))
+
+
+class _Stream:
+    """Due-time bookkeeping of one periodic stream: emit at the first call with
+    ``t >= k / rate``, then wait for the next multiple after ``t``."""
+
+    __slots__ = ("rate_hz", "next_k")
+
+    def __init__(self, rate_hz: float) -> None:
+        self.rate_hz = rate_hz
+        self.next_k = 0
+
+    def due(self, t_s: float) -> bool:
+        if t_s + _EPS_S < self.next_k / self.rate_hz:
+            return False
+        self.next_k = math.floor(t_s * self.rate_hz + _EPS_S) + 1
+        return True
+
+
+class SensorSuite:
+    """Samples the true state into MAVLink messages (module doc for conventions).
+
+    ``stats``: ``sampled`` (messages generated), ``dropped``, ``released`` (returned by
+    ``sample``); ``pending`` is the number held back by latency.
+    """
+
+    def __init__(self, config: SensorConfig | None = None) -> None:
+        self.config = config if config is not None else SensorConfig()
+        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        seed = self.config.seed
+        # one stream per quantity (str seeds are hashed with SHA-512: stable across runs)
+        self._rng_pos = random.Random(f"{seed}:position")
+        self._rng_vel = random.Random(f"{seed}:velocity")
+        self._rng_hdg = random.Random(f"{seed}:heading")
+        self._rng_rate = random.Random(f"{seed}:attitude-rate")
+        self._rng_acc = random.Random(f"{seed}:accelerometer")
+        self._rng_gyro = random.Random(f"{seed}:gyro")
+        self._rng_drop = random.Random(f"{seed}:dropout")
+        self._nav = _Stream(self.config.nav_rate_hz)
+        self._imu = _Stream(self.config.imu_rate_hz)
+        self._queue: deque[tuple[float, Any]] = deque()
+        self._last_t_s = -math.inf
+        self.stats: dict[str, int] = {"sampled": 0, "dropped": 0, "released": 0}
+
+    @property
+    def pending(self) -> int:
+        return len(self._queue)
+
+    def sample(self, t_s: float, state: Sequence[float], accel_body: Sequence[float]) -> list[Any]:
+        """Messages released at simulated time ``t_s`` (seconds since boot, >= 0, not
+        decreasing) for the true ``state = [x_m, y_m, psi_rad, u_mps, v_mps, r_radps]``
+        and body accelerations ``accel_body = (u_dot_mps2, v_dot_mps2)``.
+
+        Raises ``ValueError`` on a non-finite or malformed input (a diverged simulation
+        must not turn into plausible sensor data).
+        """
+        t_s = float(t_s)
+        if not math.isfinite(t_s) or t_s < 0.0:
+            raise ValueError(f"sensors: t_s must be finite and >= 0, got {t_s!r}")
+        if t_s < self._last_t_s:
+            raise ValueError(f"sensors: time went backwards ({t_s} < {self._last_t_s})")
+        if len(state) != 6 or len(accel_body) != 2:
+            raise ValueError("sensors: state needs 6 values and accel_body 2")
+        x_m, y_m, psi_rad, u_mps, v_mps, r_radps = (float(s) for s in state)
+        u_dot, v_dot = float(accel_body[0]), float(accel_body[1])
+        if not all(math.isfinite(s) for s in (x_m, y_m, psi_rad, u_mps, v_mps, r_radps, u_dot, v_dot)):
+            raise ValueError(f"sensors: non-finite state {list(state)} or acceleration {list(accel_body)}")
+        self._last_t_s = t_s
+
+        fresh: list[Any] = []
+        if self._nav.due(t_s):
+            # one navigation solution: the same heading in GLOBAL_POSITION_INT and ATTITUDE
+            psi_meas = psi_rad + self._noise(self._rng_hdg, self.config.heading_noise_std_rad)
+            fresh.append(self._global_position_int(t_s, x_m, y_m, psi_rad, psi_meas, u_mps, v_mps))
+            fresh.append(self._attitude(t_s, psi_meas, r_radps))
+        if self._imu.due(t_s):
+            fresh.append(self._highres_imu(t_s, u_mps, v_mps, r_radps, u_dot, v_dot))
+        p_drop = self.config.dropout_probability
+        for msg in fresh:
+            self.stats["sampled"] += 1
+            if p_drop > 0.0 and self._rng_drop.random() < p_drop:
+                self.stats["dropped"] += 1
+                continue
+            self._queue.append((t_s + self.config.latency_s, msg))
+
+        out: list[Any] = []
+        while self._queue and self._queue[0][0] <= t_s + _EPS_S:
+            out.append(self._queue.popleft()[1])
+        self.stats["released"] += len(out)
+        return out
+
+    # -- message builders ------------------------------------------------------------------
+
+    @staticmethod
+    def _time_boot_ms(t_s: float) -> int:
+        return int(round(t_s * 1000.0)) % (2**32)
+
+    @staticmethod
+    def _noise(rng: random.Random, std: float) -> float:
+        return rng.gauss(0.0, std) if std > 0.0 else 0.0
+
+    def _global_position_int(self, t_s: float, x_m: float, y_m: float, psi_rad: float,
+                             psi_meas_rad: float, u_mps: float, v_mps: float) -> Any:
+        cfg = self.config
+        n_m = x_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
+        e_m = y_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
+        lat_deg, lon_deg, h_m = geodetic_from_ned(n_m, e_m, 0.0, cfg.home)
+        c, s = math.cos(psi_rad), math.sin(psi_rad)
+        vn = u_mps * c - v_mps * s + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
+        ve = u_mps * s + v_mps * c + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
+        hdg_cdeg = int(round(math.degrees(psi_meas_rad) % 360.0 * 100.0)) % 36000
+        return self.mav.global_position_int_encode(
+            self._time_boot_ms(t_s),
+            _clamp_int(lat_deg * 1e7, -900_000_000, 900_000_000),
+            _clamp_int(lon_deg * 1e7, -1_800_000_000, 1_800_000_000),
+            _clamp_int(h_m * 1000.0, -_INT32 - 1, _INT32),
+            _clamp_int((h_m - cfg.home.h0_m) * 1000.0, -_INT32 - 1, _INT32),
+            _clamp_int(vn * 100.0, -_INT16 - 1, _INT16),
+            _clamp_int(ve * 100.0, -_INT16 - 1, _INT16),
+            0,
+            hdg_cdeg,
+        )
+
+    def _attitude(self, t_s: float, psi_meas_rad: float, r_radps: float) -> Any:
+        yaw = wrap_pi(psi_meas_rad)
+        yawspeed = r_radps + self._noise(self._rng_rate, self.config.gyro_noise_std_radps)
+        return self.mav.attitude_encode(self._time_boot_ms(t_s), 0.0, 0.0, yaw, 0.0, 0.0, yawspeed)
+
+    def _highres_imu(self, t_s: float, u_mps: float, v_mps: float, r_radps: float,
+                     u_dot: float, v_dot: float) -> Any:
+        cfg = self.config
+        bx, by, bz = cfg.accel_bias_mps2
+        std_a = cfg.accel_noise_std_mps2
+        xacc = u_dot - v_mps * r_radps + bx + self._noise(self._rng_acc, std_a)
+        yacc = v_dot + u_mps * r_radps + by + self._noise(self._rng_acc, std_a)
+        zacc = -G0_MPS2 + bz + self._noise(self._rng_acc, std_a)
+        zgyro = r_radps + self._noise(self._rng_gyro, cfg.gyro_noise_std_radps)
+        return self.mav.highres_imu_encode(int(round(t_s * 1e6)), xacc, yacc, zacc, 0.0, 0.0, zgyro,
+                                           0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, _IMU_FIELDS, 0)

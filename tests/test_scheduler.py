@@ -1,0 +1,32 @@
+"""The fixed-rate schedule: deadlines without drift, overruns, skipped deadlines."""
+
+import pytest
+
+from autopilot.scheduler import FixedRateSchedule
+
+
+def test_deadlines_do_not_drift():
+    s = FixedRateSchedule(0.02, t0_s=1.0)
+    t = 1.0
+    for k in range(1000):
+        assert s.due(t)
+        s.complete(t, t + 0.005)            # each step takes 5 ms and starts 0.3 ms late
+        t = s.next_deadline_s + 0.0003
+    assert s.next_deadline_s == pytest.approx(1.0 + 1000 * 0.02)
+    st = s.stats()
+    assert st["overruns"] == 0 and st["missed"] == 0 and st["steps"] == 1000
+    assert st["period_p99_s"] == pytest.approx(0.02, abs=1e-9)
+
+
+def test_overrun_skips_missed_deadlines():
+    s = FixedRateSchedule(0.02)
+    s.complete(0.0, 0.001)
+    assert not s.due(0.019) and s.due(0.02)
+    s.complete(0.02, 0.075)                 # runs past the deadlines at 0.04 and 0.06
+    assert s.overruns == 1 and s.missed == 2
+    assert s.next_deadline_s == pytest.approx(0.08)
+
+
+def test_bad_period():
+    with pytest.raises(ValueError):
+        FixedRateSchedule(0.0)

@@ -1,0 +1,141 @@
+"""``usv run [SCENARIO] [--lockstep | --realtime [--speedup N]] [--out DIR]``: the main job.
+
+Starts the CAN transport (a python-can-remote server on 127.0.0.1), the autopilot and the
+SITL as separate processes, runs headless to the end of the scenario, stops everything
+(also on failure: no orphans; a message naming the process that failed and why; non-zero
+exit), and writes into ``DIR``:
+
+- ``summary.json``: ``scenario, controller, t_final_s, miac_x_m, miac_y_m,
+  steady_max_error_m, saturated_fraction, loop {rate_hz, overruns, period_p99_s, ...},
+  processes {name: exit code}`` plus latency and counters;
+- ``can.asc``: every frame of the thruster bus (python-can ASCII log);
+- ``autopilot.npz/.json``, ``sitl.npz/.json`` and each process's log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tools import metrics
+from tools.scenario import DEFAULT_SCENARIO, load_scenario
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
+                      help="SITL steps when the autopilot's command has arrived (default; deterministic)")
+    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="both processes on the wall clock")
+    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor (with --realtime)")
+    p.add_argument("--controller", default=None, help="override the scenario's controller")
+    p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/run/SCENARIO)")
+    p.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+
+
+def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
+    ap = json.loads((out / "autopilot.json").read_text())
+    z = np.load(out / "autopilot.npz")
+    cols = [str(c) for c in z["columns"]]
+    d = z["data"]
+    col = {name: d[:, i] for i, name in enumerate(cols)}
+    doc: dict = {"scenario": scenario.name, "controller": ap["controller"], "mode": ap["mode"], "t_final_s": tf}
+    steady = scenario.steady_after_s if tf > scenario.steady_after_s else 0.5 * tf
+    if d.shape[0] >= 2:
+        doc.update(metrics.summary(col["t_s"], col["sig_x_e_m"], col["sig_y_e_m"], col["sig_tau_cu_N"],
+                                   col["sig_tau_u_N"], col["sig_tau_cr_Nm"], col["sig_tau_r_Nm"], steady))
+    else:
+        doc.update({k: None for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")})
+    doc["steady_after_s"] = steady
+    doc["loop"] = ap["loop"]
+    doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
+    doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
+    doc["processes"] = codes
+    sitl_json = out / "sitl.json"
+    if sitl_json.exists():
+        s = json.loads(sitl_json.read_text())
+        doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
+                       "can_decoder": s["can_decoder"]}
+    doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"]}
+    return doc
+
+
+def main(args: argparse.Namespace) -> int:
+    from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
+    from drivers.mavlink_link import free_udp_port
+    from tools.supervise import Supervisor, wait_for_file
+
+    sc = load_scenario(args.scenario)
+    tf = float(args.tf) if args.tf is not None else sc.t_final_s
+    if not (math.isfinite(tf) and tf > 0):
+        raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
+    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+        raise ValueError(f"--speedup must be a positive number, got {args.speedup}")
+    if args.controller is not None:
+        sc.make_controller(args.controller)  # unknown name -> clear error now
+    out: Path = args.out or Path("out") / "run" / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json"):
+        (out / stale).unlink(missing_ok=True)
+    scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
+    mav_port = free_udp_port()
+    mode = ["--lockstep"] if args.lockstep else ["--realtime", "--speedup", str(args.speedup)]
+    py = sys.executable
+    print(f"usv run: {sc.description or sc.name} ({'lockstep' if args.lockstep else f'real time x{args.speedup:g}'}, "
+          f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
+    wall0 = time.monotonic()
+    failure = None
+    import can
+
+    with CanRemoteServer(port=find_free_port()) as server, Supervisor(out) as sup:
+        wires = ["--can-interface", "remote", "--can-channel", server.url]
+        logger_bus = open_bus(server.client_config())
+        can_log = can.Logger(str(out / "can.asc"))
+        notifier = can.Notifier(logger_bus, [can_log], timeout=0.1)
+        try:
+            ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
+                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready")]
+            if args.controller:
+                ap_argv += ["--controller", args.controller]
+            ap = sup.start("autopilot", ap_argv)
+            wait_for_file(out / "autopilot.ready", ap, timeout_s=60.0)
+            sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
+                                      *wires, "--out", str(out), "--tf", repr(tf)])
+            while True:
+                if sitl.poll() is not None:
+                    if sitl.returncode != 0:
+                        failure = f"sitl exited with code {sitl.returncode}:\n{sitl.stderr_tail()}"
+                    break
+                if ap.poll() is not None:
+                    failure = f"autopilot exited with code {ap.returncode} during the run:\n{ap.stderr_tail()}"
+                    break
+                if time.monotonic() - wall0 > args.wall_timeout:
+                    failure = f"the run did not finish within --wall-timeout {args.wall_timeout:g} s"
+                    break
+                time.sleep(0.05)
+            sup.stop("autopilot")
+            sup.stop("sitl")
+        finally:
+            notifier.stop()
+            can_log.stop()
+            logger_bus.shutdown()
+        codes = sup.exit_codes()
+    codes["can_server"] = 0
+    if failure is None and codes.get("autopilot") not in (0, None):
+        failure = f"autopilot exited with code {codes['autopilot']} when stopped:\n{sup.children['autopilot'].stderr_tail()}"
+    if failure is not None:
+        print(f"usv run: FAILED: {failure}", file=sys.stderr)
+        return 1
+    doc = summarize(out, sc, codes, tf)
+    doc["wall_s"] = time.monotonic() - wall0
+    (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
+    print(json.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
+                                          "steady_max_error_m", "saturated_fraction")}, indent=2))
+    return 0
