@@ -19,8 +19,10 @@ line; a non-finite value never reaches the bus (the allocator maps it to zero).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
+from array import array
 import sys
 import time
 from pathlib import Path
@@ -107,8 +109,10 @@ class AutopilotRunner:
         self.last_input_wall = time.monotonic()
         self.tick_wall = time.monotonic()
         self.esc_rpm = [0] * self.n_esc
-        self.rows: list[tuple] = []
-        self.latency_s: list[float] = []
+        # flat float buffers: no per-row Python objects for the garbage collector to walk
+        self.rows = array("d")
+        self.n_cols = 0
+        self.latency_s = array("d")
         self.events: list[tuple[float, str]] = []
         self.counters = {"steps": 0, "failsafe_steps": 0, "commands_sent": 0, "esc_status": 0}
         self._node_every = max(1, int(round(1.0 / (self.cfg.node_status_rate_hz * scenario.dt_s))))
@@ -185,7 +189,9 @@ class AutopilotRunner:
             self.latency_s.append(wall_end - self.tick_wall)
         self.counters["steps"] += 1
         if sig is not None:
-            self.rows.append((now_s, *meas_row, *ref_row, *sig, *raw, age))
+            row = (now_s, *meas_row, *ref_row, *sig, *raw, age)
+            self.n_cols = len(row)
+            self.rows.extend(row)
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
         if self.counters["steps"] % self._node_every == 0:
             try:
@@ -209,6 +215,8 @@ class AutopilotRunner:
         mode = "lockstep" if self.clock.lockstep else f"real time x{self.clock.speedup:g}"
         self.log(f"{self.scenario.name}: controller {self.controller.name} at {1 / self.scenario.dt_s:g} Hz, {mode}")
         silent_logged = False
+        gc.collect()
+        gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
         while not (self.stop is not None and self.stop.stop):
             msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
             if msg is not None:
@@ -256,8 +264,10 @@ class AutopilotRunner:
         cols = (["t_s", "x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps", "v_dot_mps2",
                  "xd_m", "yd_m", "vxd_mps", "vyd_mps"] + [f"sig_{s}" for s in SIGNALS]
                 + [f"raw_{i}" for i in range(self.n_esc)] + ["nav_age_s"])
-        data = np.array(self.rows, dtype=float) if self.rows else np.zeros((0, len(cols)))
-        np.savez_compressed(self.out_dir / "autopilot.npz", columns=np.array(cols), data=data)
+        data = np.frombuffer(self.rows, dtype=float).reshape(-1, len(cols)) if self.rows else np.zeros((0, len(cols)))
+        np.savez_compressed(self.out_dir / "autopilot.npz", columns=np.array(cols), data=data,
+                            loop_period_s=np.asarray(self.schedule.periods_s),
+                            loop_step_s=np.asarray(self.schedule.durations_s))
         (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
 
 

@@ -21,6 +21,7 @@ Then the ESCs and the hull advance over ``[t_k, t_k + T]`` with the commands hel
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -189,6 +190,8 @@ class SitlRunner:
         mav = self.mav.mav
         hb_every = max(1, int(round(1.0 / (self.cfg.heartbeat_rate_hz * dt))))
         tau_u = tau_r = 0.0
+        gc.collect()
+        gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
         wall0 = time.monotonic()
         self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, "
                  f"{'lockstep' if self.lockstep else f'real time x{self.speedup:g}'}")

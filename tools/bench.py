@@ -3,14 +3,24 @@
 - ``controller_step_us``: median time of one controller step, per controller, measured
   over ``--steps`` steps of the paper scenario's closed loop (inputs are real states);
 - ``inprocess_realtime_factor``: simulated seconds per wall second of the in-process
-  runner on the paper scenario (controller ``asmc``), including logging.
+  runner on the paper scenario (controller ``asmc``), including logging;
+- ``lockstep_realtime_factor``: the same through the two processes (``usv run``, lockstep,
+  ``--lockstep-tf`` simulated seconds): simulated seconds per wall second of the SITL loop;
+- ``latency_tick_to_can_s``: in that run, from the autopilot receiving a step's tick
+  (``SYSTEM_TIME``, sent right after the step's sensor messages) to its ``RawCommand``
+  handed to the CAN bus, median and p99;
+- ``realtime_loop``: a ``--realtime`` run of ``--realtime-tf`` seconds: the autopilot's
+  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import tempfile
+from pathlib import Path
 import statistics
 import time
 
@@ -19,13 +29,17 @@ from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
-TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0}
+TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0, "lockstep_realtime_factor": 30.0,
+           "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=20000, help="controller steps timed per controller")
     p.add_argument("--tf", type=float, default=600.0, help="simulated seconds for the runner figure")
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
+    p.add_argument("--lockstep-tf", type=float, default=120.0, help="simulated seconds of the two-process lockstep run")
+    p.add_argument("--realtime-tf", type=float, default=20.0, help="seconds of the real-time run (0 skips it)")
+    p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
 
 
 def controller_step_us(scenario, name: str, steps: int) -> float:
@@ -50,6 +64,35 @@ def controller_step_us(scenario, name: str, steps: int) -> float:
     return statistics.median(samples) / 1000.0
 
 
+def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float) -> dict:
+    """Run ``usv run`` in lockstep (and in real time) and read the figures it wrote."""
+    import contextlib
+    import sys
+
+    from tools.cli import main as cli
+
+    def usv(argv):  # its own report goes to stderr: stdout carries only the bench JSON
+        with contextlib.redirect_stdout(sys.stderr):
+            return cli(argv)
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory(prefix="usv-bench-") as tmp:
+        lock = Path(tmp) / "lockstep"
+        if usv(["run", scenario, "--lockstep", "--tf", repr(lockstep_tf), "--out", str(lock)]) != 0:
+            raise RuntimeError(f"the lockstep run failed: see {lock}")
+        s = json.loads((lock / "summary.json").read_text())
+        out["lockstep_realtime_factor"] = round(s["sitl"]["realtime_factor"], 1)
+        out["latency_tick_to_can_s"] = {k: s["latency_tick_to_can_s"][k] for k in ("p50", "p99")}
+        if realtime_tf > 0:
+            rt = Path(tmp) / "realtime"
+            if usv(["run", scenario, "--realtime", "--tf", repr(realtime_tf), "--out", str(rt)]) != 0:
+                raise RuntimeError(f"the real-time run failed: see {rt}")
+            loop = json.loads((rt / "summary.json").read_text())["loop"]
+            out["realtime_loop"] = {k: loop[k] for k in ("rate_hz", "steps", "overruns", "missed", "period_p50_s",
+                                                         "period_p99_s", "jitter_p99_s")}
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     if args.steps < 100 or not args.tf > 0:
         raise ValueError("--steps must be >= 100 and --tf > 0")
@@ -61,12 +104,14 @@ def main(args: argparse.Namespace) -> int:
     run_inprocess(sc, "asmc", t_final_s=args.tf)
     wall = time.perf_counter() - t0
     doc = {
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
         "scenario": sc.name,
         "control_rate_hz": sc.control_rate_hz,
         "controller_step_us": step,
         "inprocess_realtime_factor": round(args.tf / wall, 1),
         "targets": TARGETS,
     }
+    if not args.inprocess_only:
+        doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf))
     print(json.dumps(doc, indent=2))
     return 0
