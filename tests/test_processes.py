@@ -202,3 +202,22 @@ def test_bad_scenario_field_is_named(tmp_path, capsys):
     assert usv(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "usv run: error:" in err and "[sitl].esc_timeout" in err
+
+
+def test_realtime_with_speedup_runs_on_the_wall_clock(tmp_path):
+    out = tmp_path / "rt"
+    t0 = time.monotonic()
+    assert usv(["run", "--realtime", "--speedup", "5", "--tf", "20", "--out", str(out)]) == 0
+    wall = time.monotonic() - t0
+    s = _summary(out)
+    assert s["mode"] == "realtime" and s["processes"]["sitl"] == 0 and s["processes"]["autopilot"] == 0
+    sitl = json.loads((out / "sitl.json").read_text())
+    assert sitl["wall_s"] == pytest.approx(20.0 / 5.0, rel=0.15)   # paced by the wall clock
+    assert wall > 4.0
+    loop = s["loop"]
+    assert loop["rate_hz"] == 50.0 and loop["steps"] > 900        # 50 Hz in simulated seconds
+    assert loop["period_p50_s"] == pytest.approx(0.02, rel=0.05)
+    # the only failsafe is the wait for the first fix while the SITL starts
+    texts = [e[1] for e in s["autopilot"]["events"]]
+    assert not any("stale" in t or "no MAVLink" in t for t in texts)
+    assert sum("navigation OK" in t for t in texts) == 1 and s["miac_y_m"] > 0
