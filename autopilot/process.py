@@ -189,7 +189,7 @@ class AutopilotRunner:
             self.latency_s.append(wall_end - self.tick_wall)
         self.counters["steps"] += 1
         if sig is not None:
-            row = (now_s, *meas_row, *ref_row, *sig, *raw, age)
+            row = (now_s, *meas_row, *ref_row, *sig, *raw, *self.esc_rpm, age)
             self.n_cols = len(row)
             self.rows.extend(row)
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
@@ -263,7 +263,7 @@ class AutopilotRunner:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         cols = (["t_s", "x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps", "v_dot_mps2",
                  "xd_m", "yd_m", "vxd_mps", "vyd_mps"] + [f"sig_{s}" for s in SIGNALS]
-                + [f"raw_{i}" for i in range(self.n_esc)] + ["nav_age_s"])
+                + [f"raw_{i}" for i in range(self.n_esc)] + [f"esc_rpm_{i}" for i in range(self.n_esc)] + ["nav_age_s"])
         data = np.frombuffer(self.rows, dtype=float).reshape(-1, len(cols)) if self.rows else np.zeros((0, len(cols)))
         np.savez_compressed(self.out_dir / "autopilot.npz", columns=np.array(cols), data=data,
                             loop_period_s=np.asarray(self.schedule.periods_s),
