@@ -18,6 +18,24 @@ class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names the field."""
 
 
+_MISSING = object()
+
+
+def number_field(table: dict[str, Any], key: str, where: str, default: Any = _MISSING,
+                 error: type[ValueError] | None = None) -> float:
+    """``table[key]`` as a finite float (``default`` when absent); otherwise an error
+    (``ConfigError`` or ``error``) naming ``[where].key``."""
+    exc = error or ConfigError
+    if key not in table:
+        if default is _MISSING:
+            raise exc(f"missing field [{where}].{key}")
+        return default
+    val = table[key]
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise exc(f"[{where}].{key} must be a finite number, got {val!r}")
+    return float(val)
+
+
 def _coerce(where: str, current: Any, value: Any) -> Any:
     if dataclasses.is_dataclass(current):
         if not isinstance(value, dict):

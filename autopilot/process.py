@@ -30,11 +30,12 @@ from typing import Callable
 
 import numpy as np
 
-from drivers.can_bus import CanConfig, open_bus
+from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encode_node_status,
                                     encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
 from drivers.signals import StopFlag
+from drivers.wires import add_process_arguments, can_config
 
 from .allocation import TwinThrusterAllocator
 from .control.interface import SIGNALS
@@ -272,18 +273,10 @@ class AutopilotRunner:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
-    mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
-                      help="run on the SITL's simulated time (default)")
-    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="run on the monotonic clock")
-    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
+    add_process_arguments(p, "udpin:127.0.0.1:14560",
+                          "MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)",
+                          "run on the SITL's simulated time (default)", "run on the monotonic clock")
     p.add_argument("--controller", default=None, help="override the scenario's controller")
-    p.add_argument("--mavlink", default="udpin:127.0.0.1:14560",
-                   help="MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)")
-    p.add_argument("--can-interface", default="remote", help="python-can interface (socketcan on a boat)")
-    p.add_argument("--can-channel", default="ws://127.0.0.1:54701/", help="python-can channel (can0 on a boat)")
-    p.add_argument("--out", type=Path, default=None, help="folder for autopilot.npz and autopilot.json")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
 
 
@@ -296,7 +289,7 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag().install()
     clock = LockstepClock() if args.lockstep else WallClock(args.speedup)
     with MavlinkLink(args.mavlink, source_system=1, source_component=1) as mav, \
-            open_bus(CanConfig(args.can_interface, args.can_channel)) as bus:
+            open_bus(can_config(args)) as bus:
         runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop)
         if args.ready_file is not None:
             args.ready_file.touch()

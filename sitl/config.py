@@ -3,12 +3,12 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from dataclasses import dataclass
 
 from autopilot.config import ConfigError, replace_from_table
+from autopilot.config import number_field as _num
 
 from .environment import Calm, Environment, Sum
 from .environment.config import COMPONENT_NAMES, components_from_table
@@ -48,13 +48,6 @@ def sensor_config(table: dict[str, Any], where: str = "sensors"):
     return replace_from_table(SensorConfig(), table, where)
 
 
-def _number(table: dict[str, Any], key: str, where: str, default: float) -> float:
-    val = table.get(key, default)
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise ConfigError(f"[{where}].{key} must be a finite number, got {val!r}")
-    return float(val)
-
-
 def build_environment(table: dict[str, Any], where: str = "environment", seed: int = 0) -> Environment:
     """``disturbance = "paper" | "none"`` (eq 52) and ``disturbance_gain``; the current,
     wind and waves are the sub-tables ``[environment.current]``, ``[environment.wind]``,
@@ -68,7 +61,7 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
     parts: list[Environment] = []
     kind = table.get("disturbance", "none")
     if kind == "paper":
-        parts.append(PaperDisturbance(_number(table, "disturbance_gain", where, 1.0)))
+        parts.append(PaperDisturbance(_num(table, "disturbance_gain", where, 1.0)))
     elif kind != "none":
         raise ConfigError(f"[{where}].disturbance must be 'paper' or 'none', got {kind!r}")
     parts += components_from_table(table, where, seed)
@@ -83,4 +76,4 @@ def initial_state(table: dict[str, Any], where: str = "initial_state") -> list[f
     for key in table:
         if key not in STATE_FIELDS:
             raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(STATE_FIELDS)})")
-    return [_number(table, k, where, 0.0) for k in STATE_FIELDS]
+    return [_num(table, k, where, 0.0) for k in STATE_FIELDS]

@@ -26,17 +26,17 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from autopilot.thrusters import generalised_forces
-from drivers.can_bus import CanConfig, open_bus
+from drivers.can_bus import open_bus
 from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encode_esc_status, encode_node_status
 from drivers.mavlink_link import MavlinkLink
 from drivers.signals import StopFlag
+from drivers.wires import add_process_arguments, can_config
 
 from .dynamics import Hull
 from .thrusters import EscEmulator
@@ -48,14 +48,6 @@ MAV_COMP_ID_GPS = 220
 MAV_TYPE_GPS = 41
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
-
-
-@dataclass(frozen=True)
-class Wires:
-    """Where the process's links go (command line / ``usv run``)."""
-
-    mavlink_url: str = "udpout:127.0.0.1:14560"
-    can: CanConfig = CanConfig("remote", "ws://127.0.0.1:54701/")
 
 
 class SitlRunner:
@@ -271,16 +263,8 @@ class SitlRunner:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
-    mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
-                      help="step when the autopilot's command has arrived (default)")
-    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="step on the wall clock")
-    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
-    p.add_argument("--mavlink", default=Wires.mavlink_url, help="MAVLink URL for the sensor messages")
-    p.add_argument("--can-interface", default="remote", help="python-can interface (remote, socketcan, virtual, ...)")
-    p.add_argument("--can-channel", default="ws://127.0.0.1:54701/", help="python-can channel")
-    p.add_argument("--out", type=Path, default=None, help="folder for sitl.npz and sitl.json")
+    add_process_arguments(p, "udpout:127.0.0.1:14560", "MAVLink URL the sensor messages go to",
+                          "step when the autopilot's command has arrived (default)", "step on the wall clock")
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
 
 
@@ -289,8 +273,8 @@ def main(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     stop = StopFlag().install()
-    cfg = CanConfig(args.can_interface, args.can_channel)
-    with MavlinkLink(args.mavlink, source_system=1, source_component=MAV_COMP_ID_GPS) as mav, open_bus(cfg) as bus:
+    with MavlinkLink(args.mavlink, source_system=1, source_component=MAV_COMP_ID_GPS) as mav, \
+            open_bus(can_config(args)) as bus:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf)
         return runner.run()

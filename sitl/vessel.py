@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from autopilot.config import number_field
 from autopilot.control.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
@@ -61,14 +62,11 @@ class VesselModel:
 
 
 def _num(src: str, table: dict[str, Any], section: str, key: str, default: float | None = None) -> float:
-    if key not in table:
-        if default is None:
-            raise VesselFileError(f"{src}: missing field [{section}].{key}")
-        return default
-    val = table[key]
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise VesselFileError(f"{src}: field [{section}].{key} must be a finite number, got {val!r}")
-    return float(val)
+    kw = {} if default is None else {"default": default}
+    try:
+        return number_field(table, key, section, error=VesselFileError, **kw)
+    except VesselFileError as exc:
+        raise VesselFileError(f"{src}: {exc}") from None
 
 
 def _vec(src: str, table: dict[str, Any], section: str, key: str, n: int, default: tuple) -> tuple:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from autopilot.config import ConfigError
+from autopilot.config import ConfigError, number_field
 from autopilot.control.registry import CONTROLLERS, asmc_params, make_controller
 from autopilot.control.smc_baseline import switching_gains
 from autopilot.control.interface import Controller
@@ -125,12 +125,13 @@ def _read(name_or_path: str | Path) -> tuple[str, str, Path | None]:
 
 
 def _num(src: str, data: dict[str, Any], key: str, default: float, positive: bool = True) -> float:
-    val = data.get(key, default)
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise ScenarioError(f"{src}: field {key} must be a finite number, got {val!r}")
+    try:
+        val = number_field(data, key, "", default, error=ScenarioError)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{src}: field {str(exc).replace('[].', '')}") from None
     if positive and not val > 0:
         raise ScenarioError(f"{src}: field {key} must be > 0, got {val!r}")
-    return float(val)
+    return val
 
 
 def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from autopilot.config import ConfigError
+from autopilot.config import number_field as _num
 
 from .path import WaypointPath, lawnmower
 from .trajectory import Circle, StraightLine, Trajectory, paper_circle
@@ -18,17 +18,6 @@ _FIELDS = {
                   "first_turn", "speed_mps", "turn_radius_m", "start_time_s"},
     "waypoints": {"points_ned_m", "speed_mps", "turn_radius_m", "start_time_s"},
 }
-
-
-def _num(table: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
-    if key not in table:
-        if default is None:
-            raise ConfigError(f"missing field [{where}].{key}")
-        return default
-    val = table[key]
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise ConfigError(f"[{where}].{key} must be a finite number, got {val!r}")
-    return float(val)
 
 
 def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajectory:

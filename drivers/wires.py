@@ -1,0 +1,46 @@
+"""The command-line face of the wires every process has: which scenario, which clock,
+where MAVLink and the CAN bus go. Shared by ``python -m sitl`` and ``python -m autopilot``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Callable
+
+from .can_bus import CanConfig
+
+DEFAULT_CAN_INTERFACE = "remote"
+DEFAULT_CAN_CHANNEL = "ws://127.0.0.1:54701/"
+
+
+def add_process_arguments(p: argparse.ArgumentParser, mavlink_default: str, mavlink_help: str,
+                          lockstep_help: str, realtime_help: str) -> None:
+    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help=lockstep_help)
+    mode.add_argument("--realtime", dest="lockstep", action="store_false", help=realtime_help)
+    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
+    p.add_argument("--mavlink", default=mavlink_default, help=mavlink_help)
+    p.add_argument("--can-interface", default=DEFAULT_CAN_INTERFACE,
+                   help="python-can interface: remote (SITL), socketcan (a boat), virtual, ...")
+    p.add_argument("--can-channel", default=DEFAULT_CAN_CHANNEL,
+                   help="python-can channel: ws://127.0.0.1:PORT/ (SITL), can0 (a boat)")
+    p.add_argument("--out", type=Path, default=None, help="folder for this process's logs")
+
+
+def can_config(args: argparse.Namespace) -> CanConfig:
+    return CanConfig(args.can_interface, args.can_channel)
+
+
+def run_process(prog: str, description: str, add_arguments: Callable, main: Callable, argv=None) -> int:
+    """``python -m PROG``: parse, run ``main(args)``; a user error is one line, exit 2."""
+    parser = argparse.ArgumentParser(prog=f"python -m {prog}", description=description)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return main(args)
+    except (ValueError, OSError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
