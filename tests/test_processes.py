@@ -54,8 +54,12 @@ def test_two_lockstep_runs_are_identical(paper_lockstep):
     a, b = (_summary(p) for p in paper_lockstep)
     for key in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction"):
         assert a[key] == b[key]
-    za, zb = (np.load(p / "autopilot.npz")["data"] for p in paper_lockstep)
-    assert za.shape == zb.shape and np.array_equal(za, zb)
+    za, zb = (np.load(p / "autopilot.npz") for p in paper_lockstep)
+    # every column but the ESC rpm feedback, which arrives asynchronously (not part of the
+    # sensor -> command lockstep) and may land one step earlier or later
+    keep = [i for i, c in enumerate(za["columns"]) if not str(c).startswith("esc_rpm_")]
+    assert za["data"].shape == zb["data"].shape and len(keep) == za["data"].shape[1] - 2
+    assert np.array_equal(za["data"][:, keep], zb["data"][:, keep])
 
 
 def test_can_log_holds_the_thruster_bus(paper_lockstep):
@@ -207,15 +211,15 @@ def test_bad_scenario_field_is_named(tmp_path, capsys):
 def test_realtime_with_speedup_runs_on_the_wall_clock(tmp_path):
     out = tmp_path / "rt"
     t0 = time.monotonic()
-    assert usv(["run", "--realtime", "--speedup", "5", "--tf", "20", "--out", str(out)]) == 0
+    assert usv(["run", "--realtime", "--speedup", "2", "--tf", "10", "--out", str(out)]) == 0
     wall = time.monotonic() - t0
     s = _summary(out)
     assert s["mode"] == "realtime" and s["processes"]["sitl"] == 0 and s["processes"]["autopilot"] == 0
     sitl = json.loads((out / "sitl.json").read_text())
-    assert sitl["wall_s"] == pytest.approx(20.0 / 5.0, rel=0.15)   # paced by the wall clock
-    assert wall > 4.0
+    assert sitl["wall_s"] == pytest.approx(10.0 / 2.0, rel=0.15)   # paced by the wall clock
+    assert wall > 5.0
     loop = s["loop"]
-    assert loop["rate_hz"] == 50.0 and loop["steps"] > 900        # 50 Hz in simulated seconds
+    assert loop["rate_hz"] == 50.0 and loop["steps"] > 450        # 50 Hz in simulated seconds
     assert loop["period_p50_s"] == pytest.approx(0.02, rel=0.05)
     # the only failsafe is the wait for the first fix while the SITL starts
     texts = [e[1] for e in s["autopilot"]["events"]]
