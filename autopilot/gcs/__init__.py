@@ -1,0 +1,1 @@
+"""Ground-station services: parameters, missions, modes (MAVLink)."""

@@ -1,0 +1,496 @@
+"""The parameter service: specs, the table, the MAVLink protocol over a real wire round
+trip (pymavlink encoder -> bytes -> fresh parser), and .parm files."""
+
+import math
+import os
+import struct
+
+import pytest
+from pymavlink import mavparm
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.gcs.params import (
+    LoadReport,
+    ParamService,
+    ParamServiceConfig,
+    ParamSpec,
+    ParamTable,
+    ParamType,
+    decode_param_id,
+    format_param_file,
+    format_value,
+    load_params,
+    save_params,
+    to_float32,
+)
+
+VEHICLE = (1, 1)
+GCS = (255, 190)
+
+
+def specs():
+    return [
+        ParamSpec("ASMC_LAMBDA", 4.5, 0.1, 20.0, "m/s", "sliding-surface gain lambda",
+                  reset="adaptive estimates"),
+        ParamSpec("ASMC_EPS2", 1e-4, 1e-7, 1.0, "", "boundary-layer width eps2"),
+        ParamSpec("NAV_TIMEOUT", 0.5, 0.05, 5.0, "s", "navigation age that trips the failsafe"),
+        ParamSpec("CTRL_TYPE", 0, 0, 3, "", "controller: 0 asmc, 1 asmc_corrected, 2 smc, 3 los_pid",
+                  ParamType.INT32, reset="controller state"),
+        ParamSpec("FS_ACTION", 1, 0, 1, "", "failsafe: 0 report only, 1 zero thrust",
+                  ParamType.INT32),
+        ParamSpec("ASMC_ADAPT_GAMMA", 0.05, 0.0, 10.0, "", "adaptation gain (16-char id)"),
+    ]
+
+
+def table():
+    return ParamTable(specs())
+
+
+def service(t=None, **cfg):
+    t = t if t is not None else table()
+    return ParamService(t, mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1]),
+                        ParamServiceConfig(**cfg))
+
+
+def wire(msgs, src=VEHICLE):
+    """Pack ``msgs`` with an encoder of id ``src`` and parse them with a fresh parser."""
+    enc = mavlink2.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
+    data = b"".join(m.pack(enc) for m in msgs)
+    parser = mavlink2.MAVLink(None)
+    out = parser.parse_buffer(data) or []
+    assert all(m.get_type() != "BAD_DATA" for m in out)
+    return out
+
+
+def gcs_encoder():
+    return mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+
+
+def request(build):
+    """A GCS request built by ``build(encoder)``, as the vehicle receives it off the wire."""
+    (msg,) = wire([build(gcs_encoder())], src=GCS)
+    return msg
+
+
+def values_on_wire(msgs):
+    got = wire(msgs)
+    assert all(m.get_type() == "PARAM_VALUE" for m in got)
+    assert all((m.get_srcSystem(), m.get_srcComponent()) == VEHICLE for m in got)
+    return got
+
+
+# -- specs -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(name="ASMC_LAMBDA_TOO_LONG"), "longer than 16"),
+    (dict(name="asmc_lambda"), "A-Z"),
+    (dict(name=""), "non-empty"),
+    (dict(default=25.0), "default 25.0 outside"),
+    (dict(min=5.0, max=1.0, default=3.0), "min 5.0 > max 1.0"),
+    (dict(default=math.nan), "finite"),
+    (dict(max=math.inf), "finite"),
+    (dict(default="4.5"), "must be a number"),
+    (dict(type=42), "type 42"),
+    (dict(type=ParamType.INT32, default=1.5, min=0, max=3), "must be an integer"),
+    (dict(type=ParamType.INT32, default=0, min=0, max=2 ** 25), "range"),
+    (dict(type=ParamType.UINT8, default=0, min=-1, max=3), "UINT8 range"),
+    (dict(description=" "), "description"),
+    (dict(unit=None), "unit must be a string"),
+])
+def test_spec_validation_names_the_problem(kwargs, words):
+    base = dict(name="ASMC_LAMBDA", default=4.5, min=0.1, max=20.0, unit="m/s",
+                description="gain")
+    base.update(kwargs)
+    with pytest.raises(ValueError, match=words):
+        ParamSpec(**base)
+
+
+def test_spec_normalises_types():
+    s = ParamSpec("FS_ACTION", True, False, 1.0, "", "bool", 6)
+    assert s.type is ParamType.INT32 and s.is_integer
+    assert (s.default, s.min, s.max) == (1, 0, 1) and type(s.default) is int
+    f = ParamSpec("X", 1, 0, 2, "m", "real")
+    assert type(f.default) is float and not f.is_integer
+
+
+def test_table_rejects_duplicates_and_non_specs():
+    with pytest.raises(ValueError, match="twice"):
+        ParamTable(specs() + [specs()[0]])
+    with pytest.raises(TypeError):
+        ParamTable(["ASMC_LAMBDA"])
+
+
+# -- table -----------------------------------------------------------------------------
+
+def test_table_lookups_and_defaults():
+    t = table()
+    assert len(t) == 6 and list(t)[0] == "ASMC_LAMBDA"
+    assert t.get("ASMC_LAMBDA") == 4.5 and t.get("CTRL_TYPE") == 0
+    assert t.get("ASMC_EPS2") == to_float32(1e-4)          # REAL32 held as float32
+    assert t.index_of("CTRL_TYPE") == 3 and t.index_of("NOPE") is None and t.index_of(3) is None
+    assert t.by_index(3).name == "CTRL_TYPE"
+    assert t.by_index(6) is None and t.by_index(-1) is None and t.by_index(True) is None
+    with pytest.raises(KeyError, match="NOPE"):
+        t.get("NOPE")
+    snap = t.snapshot()
+    with pytest.raises(TypeError):
+        snap["ASMC_LAMBDA"] = 1.0
+    t.set("ASMC_LAMBDA", 5.0)
+    assert snap["ASMC_LAMBDA"] == 4.5                      # a snapshot is a copy
+
+
+def test_set_accepts_and_refuses_with_value_in_force():
+    t = table()
+    r = t.set("ASMC_LAMBDA", 7.25)
+    assert r.ok and r.value_in_force == 7.25 and r.reason == "" and t.get("ASMC_LAMBDA") == 7.25
+    for bad, words in [(20.5, "not in [0.1, 20.0] m/s"), (0.05, "not in"), (math.nan, "finite"),
+                       (math.inf, "finite"), (-math.inf, "finite"), (1e39, "not in"),
+                       ("8", "must be a number"), (None, "must be a number")]:
+        r = t.set("ASMC_LAMBDA", bad)
+        assert not r.ok and words in r.reason and "ASMC_LAMBDA" in r.reason, (bad, r)
+        assert r.value_in_force == 7.25 and t.get("ASMC_LAMBDA") == 7.25
+    r = t.set("NOPE", 1.0)
+    assert not r.ok and r.value_in_force is None and "unknown parameter 'NOPE'" in r.reason
+    r = t.set("CTRL_TYPE", 1.5)
+    assert not r.ok and "not an integer" in r.reason and t.get("CTRL_TYPE") == 0
+    r = t.set("CTRL_TYPE", 4)
+    assert not r.ok and "CTRL_TYPE: 4 not in [0, 3]" == r.reason
+    r = t.set("CTRL_TYPE", 2.0)
+    assert r.ok and r.value_in_force == 2 and type(t.get("CTRL_TYPE")) is int
+    assert t.set("FS_ACTION", False).value_in_force == 0
+
+
+def test_float32_bounds_are_inside():
+    t = table()
+    lo = struct.unpack("<f", struct.pack("<f", 0.1))[0]    # what a GCS sends for 0.1
+    assert lo > 0.1
+    assert t.set("ASMC_LAMBDA", lo).ok and t.set("ASMC_LAMBDA", 0.1).ok
+    assert t.get("ASMC_LAMBDA") == lo
+
+
+def test_pending_changes_drain_at_step_boundary():
+    t = table()
+    assert t.pending_changes() == ()
+    t.set("ASMC_LAMBDA", 5.0)
+    t.set("CTRL_TYPE", 1)
+    t.set("ASMC_LAMBDA", 6.0)                              # coalesces, keeps the first old
+    t.set("NAV_TIMEOUT", 99.0)                             # refused: no change
+    t.set("FS_ACTION", 0)
+    t.set("FS_ACTION", 1)                                  # back: no change
+    t.set("ASMC_EPS2", t.get("ASMC_EPS2"))                 # same value: no change
+    ch = t.pending_changes()
+    assert [(c.name, c.old, c.new) for c in ch] == [("ASMC_LAMBDA", 4.5, 6.0), ("CTRL_TYPE", 0, 1)]
+    assert ch[0].reset == "adaptive estimates" and ch[1].reset == "controller state"
+    assert t.pending_changes() == ()                       # drained
+
+
+# -- protocol --------------------------------------------------------------------------
+
+def test_list_streams_every_value_paced_across_polls():
+    svc = service(stream_rate_per_s=100.0, stream_burst_max=2)
+    r = svc.handle(request(lambda g: g.param_request_list_encode(1, 1)))
+    assert r.handled and r.messages == () and svc.streaming
+    sent = []
+    counts = []
+    for now_s in (0.0, 0.0, 0.01, 0.015, 0.05, 1.0, 2.0):
+        out = svc.poll(now_s)
+        counts.append(len(out))
+        sent += out
+    assert counts == [2, 0, 1, 0, 2, 1, 0]                 # burst 2, then 100/s, capped
+    got = values_on_wire(sent)
+    t = svc.table
+    assert [m.param_index for m in got] == list(range(6))
+    assert all(m.param_count == 6 for m in got)
+    assert [m.param_id for m in got] == list(t)
+    for m in got:
+        spec = t.spec(m.param_id)
+        assert m.param_type == spec.type
+        assert m.param_value == pytest.approx(t.get(m.param_id), rel=1e-7)
+    assert not svc.streaming and svc.poll(3.0) == []
+
+
+def test_list_at_50hz_never_blocks_and_sends_each_once():
+    big = ParamTable([ParamSpec(f"P{i:03d}", float(i), 0.0, 1000.0, "", "x") for i in range(300)])
+    svc = service(big)                                     # 200/s, burst 10
+    svc.handle(request(lambda g: g.param_request_list_encode(1, 0)))
+    sent, per_poll = [], []
+    for k in range(200):
+        out = svc.poll(k * 0.02)
+        per_poll.append(len(out))
+        sent += out
+        if not svc.streaming:
+            break
+    assert max(per_poll) <= 10 and max(per_poll[1:]) <= 4  # 200/s at 50 Hz: 4 a poll
+    assert len(per_poll) == pytest.approx(1 + (300 - 10) / 4, abs=1)  # about 1.5 s
+    got = values_on_wire(sent)
+    assert [m.param_index for m in got] == list(range(300))
+    assert {m.param_count for m in got} == {300}
+
+
+def test_new_list_request_restarts_stream():
+    svc = service(stream_burst_max=3)
+    req = request(lambda g: g.param_request_list_encode(1, 1))
+    svc.handle(req)
+    first = svc.poll(0.0)
+    svc.handle(req)
+    second = svc.poll(1.0)
+    assert [m.param_index for m in values_on_wire(first)] == [0, 1, 2]
+    assert [m.param_index for m in values_on_wire(second)] == [0, 1, 2]
+    assert svc.stream_remaining == 3
+
+
+def test_poll_tolerates_bad_time():
+    svc = service(stream_burst_max=2, stream_rate_per_s=10.0)
+    svc.handle(request(lambda g: g.param_request_list_encode(1, 1)))
+    assert len(svc.poll(5.0)) == 2
+    assert svc.poll(math.nan) == [] and svc.poll(1.0) == [] and svc.poll("x") == []
+    assert len(svc.poll(5.1)) == 1                         # from the last good time
+
+
+def test_read_by_id_and_by_index():
+    svc = service()
+    r = svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"NAV_TIMEOUT", -1)))
+    (m,) = values_on_wire(r.messages)
+    assert (m.param_id, m.param_index, m.param_count) == ("NAV_TIMEOUT", 2, 6)
+    assert m.param_value == pytest.approx(0.5) and m.param_type == mavlink2.MAV_PARAM_TYPE_REAL32
+    # by index: the id is ignored
+    r = svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"NAV_TIMEOUT", 3)))
+    (m,) = values_on_wire(r.messages)
+    assert (m.param_id, m.param_index) == ("CTRL_TYPE", 3)
+    assert m.param_type == mavlink2.MAV_PARAM_TYPE_INT32 and m.param_value == 0.0
+
+
+def test_read_unknown_sends_nothing_but_a_notice():
+    svc = service()
+    r = svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"NO_SUCH", -1)))
+    assert r.handled and r.messages == () and "unknown parameter 'NO_SUCH'" in r.notice
+    r = svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"", 6)))
+    assert r.handled and r.messages == () and "index 6" in r.notice
+    assert svc.stats["reads_unknown"] == 2
+
+
+def test_set_accepted_and_refused_replies_carry_value_in_force():
+    svc = service()
+
+    def set_(name, value, ptype=mavlink2.MAV_PARAM_TYPE_REAL32):
+        return svc.handle(request(lambda g: g.param_set_encode(1, 1, name, value, ptype)))
+
+    r = set_(b"ASMC_LAMBDA", 6.5)
+    (m,) = values_on_wire(r.messages)
+    assert r.set_result.ok and r.notice == ""
+    assert (m.param_id, m.param_value, m.param_index, m.param_count) == ("ASMC_LAMBDA", 6.5, 0, 6)
+    for bad in (25.0, math.nan, math.inf, -math.inf):
+        r = set_(b"ASMC_LAMBDA", bad)
+        (m,) = values_on_wire(r.messages)
+        assert not r.set_result.ok and "ASMC_LAMBDA" in r.notice
+        assert m.param_value == 6.5                        # the value still in force
+    assert len(r.notice) <= 50                             # fits a STATUSTEXT
+    r = set_(b"NO_SUCH", 1.0)
+    assert r.handled and r.messages == () and "unknown parameter" in r.notice
+    assert svc.table.get("ASMC_LAMBDA") == 6.5
+    assert svc.stats["sets_accepted"] == 1 and svc.stats["sets_refused"] == 4
+    assert [c.name for c in svc.table.pending_changes()] == ["ASMC_LAMBDA"]
+
+
+def test_int_params_are_c_cast_both_ways():
+    svc = service()
+    # MAVProxy / ArduPilot style: the float's value is the integer, param_type ignored
+    r = svc.handle(request(lambda g: g.param_set_encode(1, 1, b"CTRL_TYPE", 2.0,
+                                                         mavlink2.MAV_PARAM_TYPE_REAL32)))
+    (m,) = values_on_wire(r.messages)
+    assert r.set_result.ok and m.param_value == 2.0 and m.param_type == mavlink2.MAV_PARAM_TYPE_INT32
+    assert svc.table.get("CTRL_TYPE") == 2
+    # a byte-wise (PX4 style) 3 is a denormal float: refused, not rounded to 0
+    bytewise3 = struct.unpack("<f", struct.pack("<i", 3))[0]
+    r = svc.handle(request(lambda g: g.param_set_encode(1, 1, b"CTRL_TYPE", bytewise3,
+                                                         mavlink2.MAV_PARAM_TYPE_INT32)))
+    (m,) = values_on_wire(r.messages)
+    assert not r.set_result.ok and "not an integer" in r.notice and m.param_value == 2.0
+
+
+@pytest.mark.parametrize("target, ours", [
+    ((1, 1), True), ((0, 1), True), ((1, 0), True), ((0, 0), True),
+    ((2, 1), False), ((1, 2), False), ((2, 0), False),
+])
+def test_target_filtering(target, ours):
+    svc = service()
+    for build in (lambda g: g.param_request_list_encode(*target),
+                  lambda g: g.param_request_read_encode(*target, b"ASMC_LAMBDA", -1),
+                  lambda g: g.param_set_encode(*target, b"ASMC_LAMBDA", 3.0, 9)):
+        r = svc.handle(request(build))
+        assert r.handled is ours
+        if not ours:
+            assert r.messages == () and r.notice == ""
+    assert svc.table.get("ASMC_LAMBDA") == (3.0 if ours else 4.5)
+    assert svc.streaming is ours
+
+
+def test_other_messages_are_not_ours():
+    svc = service()
+    hb = request(lambda g: g.heartbeat_encode(6, 8, 0, 0, 0))
+    assert not svc.handle(hb).handled
+    assert not svc.handle(object()).handled and not svc.handle(None).handled
+
+
+def test_sixteen_char_ids_without_nul():
+    svc = service()
+    name = b"ASMC_ADAPT_GAMMA"
+    assert len(name) == 16
+    req = request(lambda g: g.param_request_read_encode(1, 1, name, -1))
+    assert req.param_id == "ASMC_ADAPT_GAMMA"
+    (m,) = values_on_wire(svc.handle(req).messages)
+    assert m.param_id == "ASMC_ADAPT_GAMMA" and m.param_index == 5
+    r = svc.handle(request(lambda g: g.param_set_encode(1, 1, name, 0.25, 9)))
+    (m,) = values_on_wire(r.messages)
+    assert r.set_result.ok and m.param_id == "ASMC_ADAPT_GAMMA" and m.param_value == 0.25
+    assert decode_param_id(b"ASMC_ADAPT_GAMMA") == "ASMC_ADAPT_GAMMA"
+    assert decode_param_id(b"CTRL_TYPE\x00\x00\x00\x00\x00\x00\x00") == "CTRL_TYPE"
+    assert decode_param_id("CTRL_TYPE\x00junk") == "CTRL_TYPE"
+    assert decode_param_id(b"\xff\xfe") is None and decode_param_id(7) is None
+
+
+def test_empty_table_ignores_list():
+    svc = service(ParamTable([]))
+    assert svc.handle(request(lambda g: g.param_request_list_encode(1, 1))).handled
+    assert not svc.streaming and svc.poll(1.0) == []
+
+
+def test_config_validation():
+    for kwargs in (dict(system_id=0), dict(component_id=256), dict(stream_rate_per_s=0.0),
+                   dict(stream_rate_per_s=math.inf), dict(stream_burst_max=0)):
+        with pytest.raises(ValueError):
+            ParamServiceConfig(**kwargs)
+    with pytest.raises(TypeError):
+        ParamService(table(), object())
+
+
+# -- files -----------------------------------------------------------------------------
+
+def test_save_load_round_trip(tmp_path):
+    t = table()
+    for name, value in [("ASMC_LAMBDA", 7.3), ("ASMC_EPS2", 1.5e-7), ("CTRL_TYPE", 3),
+                        ("FS_ACTION", 0), ("NAV_TIMEOUT", 0.1)]:
+        assert t.set(name, value).ok
+    path = tmp_path / "usv.parm"
+    rep = save_params(path, t)
+    assert rep.ok and rep.count == 6 and rep.error == ""
+    text = path.read_text()
+    lines = text.splitlines()
+    assert [ln.split()[0] for ln in lines] == sorted(t)
+    assert "CTRL_TYPE        3" in lines and "FS_ACTION        0" in lines  # %-16.16s, no decimals
+    assert "ASMC_ADAPT_GAMMA 0.05" in lines and "ASMC_EPS2        1.5e-07" in lines
+    fresh = table()
+    rep = load_params(path, fresh)
+    assert rep.ok and rep.file_found and set(rep.applied) == set(t)
+    assert dict(fresh.snapshot()) == dict(t.snapshot())
+    assert os.listdir(tmp_path) == ["usv.parm"]            # no temporary file left
+
+
+def test_mavproxy_reads_ours_and_we_read_mavproxys(tmp_path, capsys):
+    t = table()
+    t.set("ASMC_LAMBDA", 9.75)
+    t.set("CTRL_TYPE", 2)
+    ours = tmp_path / "ours.parm"
+    assert save_params(ours, t).ok
+    mp = mavparm.MAVParmDict()
+    assert mp.load(str(ours))                              # MAVProxy's own reader
+    assert mp["ASMC_LAMBDA"] == 9.75 and mp["CTRL_TYPE"] == 2.0 and len(mp) == 6
+    theirs = tmp_path / "theirs.parm"
+    mp.save(str(theirs))                                   # MAVProxy's own writer (%f)
+    fresh = table()
+    rep = load_params(theirs, fresh)
+    assert rep.ok and len(rep.applied) == 6
+    assert dict(fresh.snapshot()) == pytest.approx(dict(t.snapshot()), rel=1e-6, abs=1e-6)
+
+
+def test_hand_written_file_with_comments_and_odd_spacing(tmp_path):
+    path = tmp_path / "hand.parm"
+    path.write_text("# tuned on the lake, 2024-05-01\n"
+                    "\n"
+                    "ASMC_LAMBDA\t\t 5.5   # was 4.5\n"
+                    "   NAV_TIMEOUT    0.8\n"
+                    "CTRL_TYPE,1\n"
+                    "FS_ACTION 0x0\r\n"
+                    "ASMC_EPS2 2e-3\n"
+                    "    # indented comment\n")
+    t = table()
+    rep = load_params(path, t)
+    assert rep.ok, rep
+    assert rep.applied == ("ASMC_LAMBDA", "NAV_TIMEOUT", "CTRL_TYPE", "FS_ACTION", "ASMC_EPS2")
+    assert (t.get("ASMC_LAMBDA"), t.get("CTRL_TYPE"), t.get("FS_ACTION")) == (5.5, 1, 0)
+    assert t.get("NAV_TIMEOUT") == to_float32(0.8) and t.get("ASMC_EPS2") == to_float32(2e-3)
+    assert "5 applied" in rep.summary()
+
+
+def test_unknown_and_refused_are_reported_not_applied(tmp_path):
+    path = tmp_path / "mixed.parm"
+    path.write_text("ASMC_LAMBDA 6\nOLD_PARAM 1\nNAV_TIMEOUT 50\nCTRL_TYPE 1.5\nASMC_EPS2 nan\n")
+    t = table()
+    rep = load_params(path, t)
+    assert not rep.ok and rep.applied == ("ASMC_LAMBDA",) and rep.unknown == ("OLD_PARAM",)
+    assert [n for n, _ in rep.refused] == ["NAV_TIMEOUT", "CTRL_TYPE", "ASMC_EPS2"]
+    assert t.get("NAV_TIMEOUT") == 0.5 and t.get("CTRL_TYPE") == 0 and t.get("ASMC_LAMBDA") == 6.0
+    assert "1 unknown (OLD_PARAM)" in rep.summary() and "3 refused" in rep.summary()
+
+
+@pytest.mark.parametrize("content, words", [
+    (bytes(range(256)) * 4, "not a text file"),
+    (b"ASMC_LAMBDA 5\x00\x00\x00", "NUL"),
+    (b"ASMC_LAMBDA 5.5\nNAV_TIMEOUT\n", "line 2: expected 'NAME VALUE'"),
+    (b"ASMC_LAMBDA 5.5\nCTRL_TYPE notanumber\n", "line 2: CTRL_TYPE value 'notanumber' is not a number"),
+    (b"ASMC_LAMBDA 5.5 extra\n", "line 1"),
+    (b"FS_ACTION 0xZZ\n", "not a number"),
+])
+def test_corrupt_file_keeps_defaults(tmp_path, content, words):
+    path = tmp_path / "bad.parm"
+    path.write_bytes(content)
+    t = table()
+    rep = load_params(path, t)
+    assert rep.file_found and not rep.ok and rep.applied == ()
+    assert any(words in e for e in rep.errors), rep.errors
+    assert "not loaded" in rep.summary() and "table unchanged" in rep.summary()
+    assert dict(t.snapshot()) == dict(table().snapshot()) and t.pending_changes() == ()
+
+
+def test_missing_and_unreadable_files(tmp_path):
+    t = table()
+    rep = load_params(tmp_path / "none.parm", t)
+    assert rep == LoadReport(str(tmp_path / "none.parm"), False) and rep.ok
+    assert "defaults in force" in rep.summary()
+    rep = load_params(tmp_path, t)                         # a directory
+    assert rep.file_found and not rep.ok and "cannot read" in rep.errors[0]
+    big = tmp_path / "big.parm"
+    big.write_bytes(b"# " + b"x" * (1 << 20) + b"\n")
+    assert "larger than" in load_params(big, t).errors[0]
+    assert dict(t.snapshot()) == dict(table().snapshot())
+
+
+def test_atomic_save_keeps_old_file_when_replace_fails(tmp_path, monkeypatch):
+    path = tmp_path / "usv.parm"
+    t = table()
+    assert save_params(path, t).ok
+    before = path.read_bytes()
+
+    def failing_replace(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    t.set("ASMC_LAMBDA", 11.0)
+    rep = save_params(path, t)
+    assert not rep.ok and "No space left on device" in rep.error and str(path) in rep.error
+    assert path.read_bytes() == before                     # old file intact
+    assert os.listdir(tmp_path) == ["usv.parm"]            # temporary file removed
+    monkeypatch.undo()
+    assert save_params(path, t).ok and "ASMC_LAMBDA      11.0" in path.read_text()
+
+
+def test_save_into_missing_directory_is_reported(tmp_path):
+    rep = save_params(tmp_path / "no" / "such" / "usv.parm", table())
+    assert not rep.ok and "No such file or directory" in rep.error
+
+
+def test_format_value():
+    assert format_value(3) == "3" and format_value(-2) == "-2"
+    assert format_value(4.5) == "4.5" and format_value(20.0) == "20.0"
+    assert format_value(to_float32(0.1)) == "0.1" and format_value(1e-7) == "1e-07"
+    assert format_param_file(ParamTable([])) == ""
