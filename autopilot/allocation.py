@@ -120,6 +120,16 @@ class TwinThrusterAllocator:
         self._hi = tuple(s.thrust_max_N for s in self.specs)
         self.zero_thrust_N = float(zero_thrust_N)
         self._r_range = self._yaw_range()
+        # The twin-propeller fast path of allocate(): the same arithmetic as the generic
+        # code (surge_range_N, thrust_to_raw, steady_thrust_from_raw, generalised_forces),
+        # unrolled for two thrusters with the per-thruster constants read once here.
+        # Not taken when a thruster's surge coefficient vanishes (a thruster at y = 0).
+        self._twin: tuple | None = None
+        if n == 2 and all(abs(a) >= 1e-12 for a in self._a):
+            self._twin = tuple(
+                (a, b, lo, hi, s.k_pos, s.k_neg, s.n_max_radps, -s.n_min_radps, s.deadband_raw, s.y_m)
+                for a, b, lo, hi, s in zip(self._a, self._b, self._lo, self._hi, self.specs)
+            )
 
     # -- feasible set -------------------------------------------------------------------
     def thrusts_for(self, tau_u_N: float, tau_r_Nm: float) -> tuple[float, ...]:
@@ -215,6 +225,8 @@ class TwinThrusterAllocator:
             return self._result([0] * len(self.specs), True)
         if not (math.isfinite(u) and math.isfinite(r)):
             return self._result([0] * len(self.specs), True)
+        if self._twin is not None:
+            return self._allocate_twin(u, r)
         r_lo, r_hi = self._r_range
         r_kept = _clip(r, r_lo, r_hi)
         rng = self.surge_range_N(r_kept)
@@ -227,3 +239,75 @@ class TwinThrusterAllocator:
         thrusts = [_clip(t, lo, hi) for t, lo, hi in zip(self.thrusts_for(u_kept, r_kept), self._lo, self._hi)]
         raw = [thrust_to_raw(s, t, self.zero_thrust_N) for s, t in zip(self.specs, thrusts)]
         return self._result(raw, limited)
+
+    def _allocate_twin(self, u: float, r: float) -> AllocationResult:
+        """``allocate`` for two thrusters with finite ``u, r``: the generic code unrolled,
+        operation for operation (so bit for bit the same result; the tests compare)."""
+        (a0, b0, lo0, hi0, kp0, kn0, nx0, nn0, db0, y0), \
+            (a1, b1, lo1, hi1, kp1, kn1, nx1, nn1, db1, y1) = self._twin
+        r_lo, r_hi = self._r_range
+        r_kept = r_lo if r < r_lo else (r_hi if r > r_hi else r)
+        # surge_range_N(r_kept)
+        rem_lo, rem_hi = lo0 - b0 * r_kept, hi0 - b0 * r_kept
+        u1, u2 = rem_lo / a0, rem_hi / a0
+        if u1 > u2:
+            u1, u2 = u2, u1
+        s_lo, s_hi = max(-math.inf, u1), min(math.inf, u2)
+        rem_lo, rem_hi = lo1 - b1 * r_kept, hi1 - b1 * r_kept
+        u1, u2 = rem_lo / a1, rem_hi / a1
+        if u1 > u2:
+            u1, u2 = u2, u1
+        s_lo, s_hi = max(s_lo, u1), min(s_hi, u2)
+        if s_lo > s_hi + _TOL * (1.0 + abs(s_lo) + abs(s_hi)):
+            # only by rounding at the extreme yaw moment: the generic code's fallback
+            r_kept = r_hi if r_kept > 0 else r_lo
+            s_lo, s_hi = self.surge_range_N(r_kept) or (0.0, 0.0)
+        elif s_lo > s_hi:  # rounding at a vertex
+            s_lo = s_hi = 0.5 * (s_lo + s_hi)
+        u_kept = s_lo if u < s_lo else (s_hi if u > s_hi else u)
+        scale = 1.0 + abs(u) + abs(r)
+        limited = abs(u_kept - u) > _TOL * scale or abs(r_kept - r) > _TOL * scale
+        # thrusts_for + clip, thrust_to_raw
+        zero = self.zero_thrust_N
+        t = a0 * u_kept + b0 * r_kept
+        t = lo0 if t < lo0 else (hi0 if t > hi0 else t)
+        c0 = _thrust_to_raw_twin(t, zero, lo0, hi0, kp0, kn0, nx0, nn0, db0)
+        t = a1 * u_kept + b1 * r_kept
+        t = lo1 if t < lo1 else (hi1 if t > hi1 else t)
+        c1 = _thrust_to_raw_twin(t, zero, lo1, hi1, kp1, kn1, nx1, nn1, db1)
+        # _result: steady-state thrusts and their generalised forces
+        t0 = _steady_thrust_twin(c0, kp0, kn0, nx0, nn0, db0)
+        t1 = _steady_thrust_twin(c1, kp1, kn1, nx1, nn1, db1)
+        tau_u = 0.0 + t0 + t1
+        tau_r = 0.0 - y0 * t0 - y1 * t1
+        return AllocationResult((c0, c1), (t0, t1), tau_u, tau_r, limited)
+
+
+def _thrust_to_raw_twin(t: float, zero_thrust_N: float, t_min: float, t_max: float, k_pos: float,
+                        k_neg: float, n_max: float, n_min_abs: float, deadband_raw: int) -> int:
+    """:func:`thrust_to_raw` for a float with the spec's figures passed in (same operations)."""
+    if not math.isfinite(t) or abs(t) <= zero_thrust_N:
+        return 0
+    t = min(t_max, max(t_min, t))
+    if t > 0.0:
+        c = round(RAW_MAX * math.sqrt(t / k_pos) / n_max)
+    else:
+        c = -round(RAW_MAX * math.sqrt(-t / k_neg) / n_min_abs)
+    c = max(-RAW_MAX, min(RAW_MAX, int(c)))
+    edge = deadband_raw + 1
+    if abs(c) < edge:
+        c = edge if t > 0.0 else -edge
+    return c
+
+
+def _steady_thrust_twin(c: int, k_pos: float, k_neg: float, n_max: float, n_min_abs: float,
+                        deadband_raw: int) -> float:
+    """``ThrusterSpec.steady_thrust_from_raw`` of an int command in [-8191, 8191] (same operations)."""
+    if abs(c) <= deadband_raw:
+        n = 0.0
+    elif c > 0:
+        n = c / RAW_MAX * n_max
+    else:
+        n = c / RAW_MAX * n_min_abs
+    k = k_pos if n >= 0.0 else k_neg
+    return k * n * abs(n)

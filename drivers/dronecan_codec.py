@@ -18,19 +18,39 @@ not offer without a bus and a clock of its own, and which there raises on bad in
 reassembles transfers per (source node id, data type id), checks the tail bytes, toggle bits,
 frame lengths, payload length and CRC, and never raises; every frame it is fed is counted in
 exactly one of :data:`FRAME_DISPOSITIONS` of ``decoder.stats``.
+
+Speed (the encoders and ``Decoder.feed`` are on the lockstep critical path): dronecan's
+serialiser works on strings of bits and builds a tree of value objects per message, so
+this module reuses those objects instead of building new ones per call. Encoding keeps
+one dronecan value per type (per thread) and only re-sets the fields that changed, then
+lets dronecan serialise it (``_pack``, the call ``Transfer`` itself makes) and frame it
+(``Transfer.to_frames`` on a reused ``Transfer``); RawCommand payloads are memoised by
+their clamped values. Decoding validates the frames here (as before) and deserialises
+the payload with dronecan's ``_unpack`` into a reused value (exactly the step
+``Transfer.from_frames`` ends with, without its repeated header, tail and CRC checks);
+results are memoised by payload bytes. The multi-frame transfer CRC is CRC-16-CCITT
+seeded with the type's ``base_crc`` (``fastcrc`` when available, the C implementation
+pymavlink already depends on; dronecan's ``crc16_from_bytes`` otherwise). The tests
+check all of this against dronecan's own encoder and decoder.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
-from typing import Any, Literal, Sequence
+from typing import Any, Callable, Literal, Sequence
 
 import can
 import dronecan
 from dronecan.dsdl import ArrayType, CompoundType, PrimitiveType
 from dronecan.dsdl.common import crc16_from_bytes
-from dronecan.transport import Frame, Transfer
+from dronecan.transport import Transfer, bits_from_bytes, bytes_from_bits
+
+try:  # the C CRC-16 that pymavlink depends on; same polynomial, init, no reflection
+    from fastcrc.crc16 import ibm_3740 as _fast_crc16_ccitt
+except Exception:  # noqa: BLE001 - optional speed-up only
+    _fast_crc16_ccitt = None
 
 # Transfer priorities (libcanard's names; 0 is the most urgent, 31 the least).
 PRIORITY_HIGHEST = 0
@@ -138,31 +158,118 @@ def _clamped_int(name: str, value: Any, low: int, high: int) -> int:
     return max(low, min(high, int(round(value_f))))
 
 
-def _frames_to_messages(transfer: Transfer) -> list[can.Message]:
+def transfer_crc(payload: bytes | bytearray, base_crc: int) -> int:
+    """The multi-frame transfer CRC: CRC-16-CCITT of ``payload`` seeded with ``base_crc``.
+
+    Equal to dronecan's ``crc16_from_bytes(payload, initial=base_crc)`` (the tests check it).
+    """
+    if _fast_crc16_ccitt is not None:
+        return _fast_crc16_ccitt(bytes(payload), base_crc)
+    return crc16_from_bytes(bytes(payload), initial=base_crc)
+
+
+def _header_int(name: str, value: Any, low: int, high: int) -> int:
+    """:func:`_check_int`, with the common case (a plain int in range) first."""
+    if type(value) is int and low <= value <= high:
+        return value
+    return _check_int(name, value, low, high)
+
+
+class _Scratch(threading.local):
+    """Per-thread reusable dronecan objects of the encoders (dronecan values are mutable)."""
+
+    def __init__(self) -> None:
+        # a message transfer on classic CAN; _frames sets the rest before each to_frames()
+        self.transfer = Transfer(service_not_message=False, canfd=False)
+        self.raw: dict[int, tuple[Any, Any, list[int]]] = {}  # n -> (value, its cmd array, last cmd)
+        self.status: dict[int, tuple[Any, dict[str, Any]]] = {}  # esc_index -> (value, last fields)
+        self.node: tuple[Any, dict[str, Any]] | None = None
+
+
+_scratch = _Scratch()
+
+#: Clamped RawCommand values -> payload bytes (as dronecan serialised them); bounded.
+_RAW_PAYLOAD_MEMO: dict[tuple[int, ...], bytes] = {}
+_MEMO_MAX = 4096
+
+_RAW_COMMAND_CRC: int = _RAW_COMMAND.base_crc
+_ESC_STATUS_CRC: int = _ESC_STATUS.base_crc
+_NODE_STATUS_CRC: int = _NODE_STATUS.base_crc
+_RAW_COMMAND_SIGNATURE: int = _RAW_COMMAND.get_data_type_signature()
+_ESC_STATUS_SIGNATURE: int = _ESC_STATUS.get_data_type_signature()
+_NODE_STATUS_SIGNATURE: int = _NODE_STATUS.get_data_type_signature()
+
+
+def _serialize(value: Any) -> bytes:
+    """dronecan's payload bytes of ``value``: what ``Transfer(payload=value)`` computes
+    (tail array optimisation on, as on classic CAN; padded to whole bytes)."""
+    return bytes(bytes_from_bits(value._pack(tao=True)))
+
+
+def _set_fields(value: Any, last: dict[str, Any], fields: tuple[tuple[str, Any, Any], ...]) -> None:
+    """Set ``(name, value, key)`` fields on a reused dronecan value, skipping those whose
+    ``key`` equals the one last set (their serialised bits are already there)."""
+    for name, v, key in fields:
+        if last.get(name, _UNSET) != key:
+            last.pop(name, None)
+            setattr(value, name, v)
+            last[name] = key
+
+
+_UNSET = object()
+
+
+def _float_key(v: float) -> tuple[float, float]:
+    """A float's identity for the skip test: -0.0 and 0.0 serialise differently."""
+    return (v, math.copysign(1.0, v))
+
+
+def _frames(payload: bytes, dtid: int, signature: int, base_crc: int,
+            source_node_id: Any, transfer_id: Any, priority: Any) -> list[can.Message]:
+    """Check the header fields, frame ``payload`` with dronecan's ``Transfer.to_frames``."""
+    source_node_id = _header_int("source_node_id", source_node_id, 1, 127)
+    transfer_id = _header_int("transfer_id", transfer_id, 0, 31)
+    priority = _header_int("priority", priority, 0, 31)
+    transfer = _scratch.transfer
+    transfer.transfer_id = transfer_id
+    transfer.source_node_id = source_node_id
+    transfer.transfer_priority = priority
+    transfer.payload = payload
+    transfer.data_type_id = dtid
+    transfer.data_type_signature = signature
+    transfer.data_type_crc = base_crc
+    # Frame.bytes is a fresh bytearray per frame: can.Message keeps it as its data.
     return [
-        can.Message(
-            arbitration_id=frame.message_id,
-            data=bytes(frame.bytes),
-            is_extended_id=True,
-            is_fd=False,
-        )
+        can.Message(arbitration_id=frame.message_id, data=frame.bytes, is_extended_id=True, is_fd=False)
         for frame in transfer.to_frames()
     ]
 
 
-def _encode(payload: Any, source_node_id: int, transfer_id: int, priority: int) -> list[can.Message]:
-    source_node_id = _check_int("source_node_id", source_node_id, 1, 127)
-    transfer_id = _check_int("transfer_id", transfer_id, 0, 31)
-    priority = _check_int("priority", priority, 0, 31)
-    transfer = Transfer(
-        transfer_id=transfer_id,
-        source_node_id=source_node_id,
-        payload=payload,
-        transfer_priority=priority,
-        service_not_message=False,
-        canfd=False,
-    )
-    return _frames_to_messages(transfer)
+def _raw_command_payload(clamped: tuple[int, ...]) -> bytes:
+    """dronecan's RawCommand payload for already clamped ints (memoised)."""
+    payload = _RAW_PAYLOAD_MEMO.get(clamped)
+    if payload is not None:
+        return payload
+    n = len(clamped)
+    entry = _scratch.raw.get(n)
+    if entry is None:
+        value = _RAW_COMMAND(cmd=[0] * n)
+        entry = (value, value.cmd, [0] * n)
+        _scratch.raw[n] = entry
+    value, array, last = entry
+    try:
+        for i, c in enumerate(clamped):
+            if c != last[i]:
+                array[i] = c
+                last[i] = c
+        payload = _serialize(value)
+    except BaseException:
+        del _scratch.raw[n]  # in an unknown state: start afresh next time
+        raise
+    if len(_RAW_PAYLOAD_MEMO) >= _MEMO_MAX:
+        _RAW_PAYLOAD_MEMO.clear()
+    _RAW_PAYLOAD_MEMO[clamped] = payload
+    return payload
 
 
 def encode_raw_command(
@@ -183,8 +290,20 @@ def encode_raw_command(
         raise ValueError(f"cmds must be a sequence of numbers, got {cmds!r}") from None
     if not 1 <= len(values) <= RAW_COMMAND_MAX_ESCS:
         raise ValueError(f"cmds must have 1 to {RAW_COMMAND_MAX_ESCS} values, got {len(values)}")
-    clamped = [_clamped_int(f"cmds[{i}]", v, -RAW_COMMAND_MAX, RAW_COMMAND_MAX) for i, v in enumerate(values)]
-    return _encode(_RAW_COMMAND(cmd=clamped), source_node_id, transfer_id, priority)
+    clamped = []
+    isfinite = math.isfinite
+    for i, v in enumerate(values):  # _clamped_int(f"cmds[{i}]", v, -8191, 8191), inlined
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"cmds[{i}] must be a number, got {v!r}") from None
+        if not isfinite(f):
+            raise ValueError(f"cmds[{i}] must be finite, got {v!r}")
+        clamped.append(RAW_COMMAND_MAX if f >= RAW_COMMAND_MAX else
+                       -RAW_COMMAND_MAX if f <= -RAW_COMMAND_MAX else round(f))
+    payload = _raw_command_payload(tuple(clamped))
+    return _frames(payload, RAW_COMMAND_DTID, _RAW_COMMAND_SIGNATURE, _RAW_COMMAND_CRC,
+                   source_node_id, transfer_id, priority)
 
 
 def encode_esc_status(
@@ -207,16 +326,34 @@ def encode_esc_status(
     ``error_count`` (uint32, saturated). ``esc_index`` is 0..31. Non-finite values raise.
     """
     esc_index = _check_int("esc_index", esc_index, 0, 31)
-    msg = _ESC_STATUS(
-        error_count=max(0, min(0xFFFFFFFF, _as_int("error_count", error_count))),
-        voltage=_finite_float("voltage", voltage),
-        current=_finite_float("current", current),
-        temperature=_finite_float("temperature_K", temperature_K),
-        rpm=_clamped_int("rpm", rpm, -(1 << 17), (1 << 17) - 1),
-        power_rating_pct=_clamped_int("power_rating_pct", power_rating_pct, 0, 127),
-        esc_index=esc_index,
-    )
-    return _encode(msg, source_node_id, transfer_id, priority)
+    # validated in the order of the fields' keyword arguments before (the first bad one raises)
+    error_count_i = max(0, min(0xFFFFFFFF, _as_int("error_count", error_count)))
+    voltage_f = _finite_float("voltage", voltage)
+    current_f = _finite_float("current", current)
+    temperature_f = _finite_float("temperature_K", temperature_K)
+    rpm_i = _clamped_int("rpm", rpm, -(1 << 17), (1 << 17) - 1)
+    pct_i = _clamped_int("power_rating_pct", power_rating_pct, 0, 127)
+    entry = _scratch.status.get(esc_index)
+    if entry is None:
+        entry = (_ESC_STATUS(), {})
+        _scratch.status[esc_index] = entry
+    value, last = entry
+    try:
+        _set_fields(value, last, (
+            ("error_count", error_count_i, error_count_i),
+            ("voltage", voltage_f, _float_key(voltage_f)),
+            ("current", current_f, _float_key(current_f)),
+            ("temperature", temperature_f, _float_key(temperature_f)),
+            ("rpm", rpm_i, rpm_i),
+            ("power_rating_pct", pct_i, pct_i),
+            ("esc_index", esc_index, esc_index),
+        ))
+        payload = _serialize(value)
+    except BaseException:
+        del _scratch.status[esc_index]
+        raise
+    return _frames(payload, ESC_STATUS_DTID, _ESC_STATUS_SIGNATURE, _ESC_STATUS_CRC,
+                   source_node_id, transfer_id, priority)
 
 
 def encode_node_status(
@@ -237,16 +374,29 @@ def encode_node_status(
     uptime_sec = _as_int("uptime_sec", uptime_sec)
     if uptime_sec < 0:
         raise ValueError(f"uptime_sec must be >= 0, got {uptime_sec}")
-    msg = _NODE_STATUS(
-        uptime_sec=min(0xFFFFFFFF, uptime_sec),
-        health=_check_int("health", health, 0, 3),
-        mode=_check_int("mode", mode, 0, 7),
-        sub_mode=_check_int("sub_mode", sub_mode, 0, 7),
-        vendor_specific_status_code=_check_int(
-            "vendor_specific_status_code", vendor_specific_status_code, 0, 0xFFFF
-        ),
-    )
-    return _encode(msg, source_node_id, transfer_id, priority)
+    uptime_sec = min(0xFFFFFFFF, uptime_sec)
+    health = _check_int("health", health, 0, 3)
+    mode = _check_int("mode", mode, 0, 7)
+    sub_mode = _check_int("sub_mode", sub_mode, 0, 7)
+    vendor = _check_int("vendor_specific_status_code", vendor_specific_status_code, 0, 0xFFFF)
+    entry = _scratch.node
+    if entry is None:
+        entry = _scratch.node = (_NODE_STATUS(), {})
+    value, last = entry
+    try:
+        _set_fields(value, last, (
+            ("uptime_sec", uptime_sec, uptime_sec),
+            ("health", health, health),
+            ("mode", mode, mode),
+            ("sub_mode", sub_mode, sub_mode),
+            ("vendor_specific_status_code", vendor, vendor),
+        ))
+        payload = _serialize(value)
+    except BaseException:
+        _scratch.node = None
+        raise
+    return _frames(payload, NODE_STATUS_DTID, _NODE_STATUS_SIGNATURE, _NODE_STATUS_CRC,
+                   source_node_id, transfer_id, priority)
 
 
 class TransferIdCounter:
@@ -340,45 +490,70 @@ def _valid_payload_lengths(dtype: CompoundType) -> frozenset[int]:
     return frozenset(range(low_bytes, high_bytes + 1))
 
 
-def _to_raw_command(payload: Any, common: dict[str, Any]) -> RawCommand:
-    return RawCommand(cmd=tuple(int(v) for v in payload.cmd), **common)
+def _raw_command_fields(value: Any) -> dict[str, Any]:
+    return {"cmd": tuple(map(int, value.cmd))}
 
 
-def _to_esc_status(payload: Any, common: dict[str, Any]) -> EscStatus:
-    return EscStatus(
-        esc_index=int(payload.esc_index),
-        rpm=int(payload.rpm),
-        voltage=float(payload.voltage),
-        current=float(payload.current),
-        temperature_K=float(payload.temperature),
-        power_rating_pct=int(payload.power_rating_pct),
-        error_count=int(payload.error_count),
-        **common,
-    )
+def _esc_status_fields(value: Any) -> dict[str, Any]:
+    return {
+        "esc_index": int(value.esc_index),
+        "rpm": int(value.rpm),
+        "voltage": float(value.voltage),
+        "current": float(value.current),
+        "temperature_K": float(value.temperature),
+        "power_rating_pct": int(value.power_rating_pct),
+        "error_count": int(value.error_count),
+    }
 
 
-def _to_node_status(payload: Any, common: dict[str, Any]) -> NodeStatus:
-    return NodeStatus(
-        uptime_sec=int(payload.uptime_sec),
-        health=int(payload.health),
-        mode=int(payload.mode),
-        sub_mode=int(payload.sub_mode),
-        vendor_specific_status_code=int(payload.vendor_specific_status_code),
-        **common,
-    )
+def _node_status_fields(value: Any) -> dict[str, Any]:
+    return {
+        "uptime_sec": int(value.uptime_sec),
+        "health": int(value.health),
+        "mode": int(value.mode),
+        "sub_mode": int(value.sub_mode),
+        "vendor_specific_status_code": int(value.vendor_specific_status_code),
+    }
 
 
-@dataclass(frozen=True)
 class _TypeSpec:
-    dtype: CompoundType
-    valid_lengths: frozenset[int]
-    max_payload_bytes: int
-    convert: Any
+    """One decodable type: its limits, its dronecan deserialiser and a memo of results."""
 
+    __slots__ = ("dtype", "valid_lengths", "max_payload_bytes", "base_crc", "cls", "extract",
+                 "_value", "_memo", "_memo_max")
 
-def _type_spec(dtype: CompoundType, convert: Any) -> _TypeSpec:
-    lengths = _valid_payload_lengths(dtype)
-    return _TypeSpec(dtype, lengths, max(lengths), convert)
+    def __init__(self, dtype: CompoundType, cls: type, extract: Callable[[Any], dict[str, Any]],
+                 memo_max: int) -> None:
+        self.dtype = dtype
+        self.valid_lengths = _valid_payload_lengths(dtype)
+        self.max_payload_bytes = max(self.valid_lengths)
+        self.base_crc: int = dtype.base_crc
+        self.cls = cls
+        self.extract = extract
+        self._value: Any = None  # a reused dronecan value of dtype
+        self._memo: dict[bytes, dict[str, Any]] = {}
+        self._memo_max = memo_max  # 0: no memo (payloads that never repeat)
+
+    def fields(self, payload: bytes) -> dict[str, Any]:
+        """The message fields dronecan deserialises ``payload`` to (raises if it cannot).
+
+        This is the last step of ``Transfer.from_frames`` (``dtype()._unpack(bits, tao=True)``,
+        classic CAN), into a reused value; results are memoised by payload (bounded).
+        """
+        fields = self._memo.get(payload)
+        if fields is not None:
+            return fields
+        value, self._value = self._value, None  # taken: dropped if _unpack raises midway
+        if value is None:
+            value = self.dtype()
+        value._unpack(bits_from_bytes(payload), True)
+        fields = self.extract(value)
+        self._value = value
+        if self._memo_max > 0:
+            if len(self._memo) >= self._memo_max:
+                self._memo.clear()
+            self._memo[payload] = fields
+        return fields
 
 
 @dataclass
@@ -390,7 +565,6 @@ class _PartialTransfer:
     next_toggle: int
     crc: int
     payload: bytearray
-    frames: list[bytes]
     last_frame_s: float
 
 
@@ -400,8 +574,8 @@ class Decoder:
     ``feed`` never raises. Reassembly follows the DroneCAN transport rules: a transfer is
     keyed by (source node id, data type id); a start frame (re)starts it; continuation frames
     must carry the same CAN id and transfer id, the alternating toggle bit, and be full
-    (8 bytes) unless last; the last frame closes it and the transfer CRC is checked with
-    dronecan's CRC seeded with the type's signature. Like libcanard, a continuation frame
+    (8 bytes) unless last; the last frame closes it and the transfer CRC is checked (the
+    CRC-16-CCITT dronecan uses, seeded with the type's signature). Like libcanard, a continuation frame
     with the wrong toggle is dropped without dropping the transfer (a duplicate frame does no
     harm).
 
@@ -416,9 +590,11 @@ class Decoder:
             raise ValueError(f"transfer_timeout_s must be > 0, got {transfer_timeout_s!r}")
         self.transfer_timeout_s = float(transfer_timeout_s)
         self._types: dict[int, _TypeSpec] = {
-            RAW_COMMAND_DTID: _type_spec(_RAW_COMMAND, _to_raw_command),
-            ESC_STATUS_DTID: _type_spec(_ESC_STATUS, _to_esc_status),
-            NODE_STATUS_DTID: _type_spec(_NODE_STATUS, _to_node_status),
+            # memo sizes: commands repeat (saturation, zero); an idle ESC's status repeats;
+            # a NodeStatus never does (its uptime counts)
+            RAW_COMMAND_DTID: _TypeSpec(_RAW_COMMAND, RawCommand, _raw_command_fields, _MEMO_MAX),
+            ESC_STATUS_DTID: _TypeSpec(_ESC_STATUS, EscStatus, _esc_status_fields, 256),
+            NODE_STATUS_DTID: _TypeSpec(_NODE_STATUS, NodeStatus, _node_status_fields, 0),
         }
         self._partials: dict[tuple[int, int], _PartialTransfer] = {}
         self._stats: dict[str, int] = {name: 0 for name in EVENT_COUNTERS + FRAME_DISPOSITIONS}
@@ -453,14 +629,15 @@ class Decoder:
 
     def feed(self, msg: can.Message, now_s: float | None = None) -> DecodedMessage | None:
         """Take one frame; return the message it completes, else None (and count why)."""
-        self._stats["frames"] += 1
+        stats = self._stats
+        stats["frames"] += 1
         try:
             disposition, decoded = self._feed(msg, now_s)
         except Exception:  # noqa: BLE001 - the contract is never to raise on input
             disposition, decoded = "internal_error", None
-        self._stats[disposition] += 1
+        stats[disposition] += 1
         if decoded is not None:
-            self._stats["transfers"] += 1
+            stats["transfers"] += 1
         return decoded
 
     def _feed(self, msg: Any, now_s: float | None) -> tuple[str, DecodedMessage | None]:
@@ -474,18 +651,21 @@ class Decoder:
             return "standard_id", None
         if msg.is_fd:
             return "fd_frame", None
-        data = bytes(msg.data) if msg.data is not None else b""
+        raw = msg.data
+        data = bytes(raw) if raw is not None else b""
         can_id = msg.arbitration_id
+        n_data = len(data)
         if not (
-            1 <= len(data) <= _CLASSIC_CAN_MAX_DLC
-            and msg.dlc == len(data)
+            1 <= n_data <= _CLASSIC_CAN_MAX_DLC
+            and msg.dlc == n_data
             and isinstance(can_id, int)
             and 0 <= can_id <= 0x1FFFFFFF
         ):
             return "malformed", None
 
         now = float(msg.timestamp) if now_s is None else float(now_s)
-        if self._partials:
+        partials = self._partials
+        if partials:
             self.expire(now)
 
         if can_id & 0x80:
@@ -499,66 +679,67 @@ class Decoder:
             return "unknown_type", None
 
         tail = data[-1]
-        start, end, toggle, transfer_id = bool(tail & 0x80), bool(tail & 0x40), (tail >> 5) & 1, tail & 0x1F
         key = (source_node_id, dtid)
 
-        if start:
-            if toggle != 0:
+        if tail & 0x80:  # start of transfer
+            if tail & 0x20:
                 return "bad_toggle", None
-            if self._partials.pop(key, None) is not None:
+            if partials and partials.pop(key, None) is not None:
                 self._stats["restarted"] += 1
-            if end:
-                return self._complete(spec, can_id, [data], data[:-1], msg.timestamp)
-            if len(data) != _CLASSIC_CAN_MAX_DLC:
+            if tail & 0x40:  # and end: a single-frame transfer
+                return self._complete(spec, can_id, tail, data[:-1], msg.timestamp)
+            if n_data != _CLASSIC_CAN_MAX_DLC:
                 return "malformed", None
-            self._partials[key] = _PartialTransfer(
+            partials[key] = _PartialTransfer(
                 arbitration_id=can_id,
-                transfer_id=transfer_id,
+                transfer_id=tail & 0x1F,
                 next_toggle=1,
                 crc=data[0] | (data[1] << 8),
                 payload=bytearray(data[2:-1]),
-                frames=[data],
                 last_frame_s=now,
             )
             return "buffered", None
 
-        partial = self._partials.get(key)
-        if partial is None or partial.transfer_id != transfer_id or partial.arbitration_id != can_id:
+        end = tail & 0x40
+        partial = partials.get(key)
+        if partial is None or partial.transfer_id != tail & 0x1F or partial.arbitration_id != can_id:
             return "unexpected_frame", None
-        if toggle != partial.next_toggle:
+        if (tail >> 5) & 1 != partial.next_toggle:
             return "bad_toggle", None
-        if not end and len(data) != _CLASSIC_CAN_MAX_DLC:
-            del self._partials[key]
+        if not end and n_data != _CLASSIC_CAN_MAX_DLC:
+            del partials[key]
             return "malformed", None
         partial.payload += data[:-1]
-        partial.frames.append(data)
         partial.next_toggle ^= 1
         partial.last_frame_s = now
         if len(partial.payload) > spec.max_payload_bytes:
-            del self._partials[key]
+            del partials[key]
             return "too_long", None
         if not end:
             return "buffered", None
-        del self._partials[key]
-        if crc16_from_bytes(bytes(partial.payload), initial=spec.dtype.base_crc) != partial.crc:
+        del partials[key]
+        payload = bytes(partial.payload)
+        if transfer_crc(payload, spec.base_crc) != partial.crc:
             return "crc_error", None
-        return self._complete(spec, can_id, partial.frames, bytes(partial.payload), msg.timestamp)
+        return self._complete(spec, can_id, tail, payload, msg.timestamp)
 
     def _complete(
-        self, spec: _TypeSpec, can_id: int, frames: list[bytes], payload: bytes, timestamp_s: float
+        self, spec: _TypeSpec, can_id: int, tail: int, payload: bytes, timestamp_s: float
     ) -> tuple[str, DecodedMessage | None]:
-        """Deserialise a reassembled transfer with dronecan (which re-checks tails and CRC)."""
+        """Deserialise a reassembled, checked transfer with dronecan.
+
+        The header fields are those ``Transfer.from_frames`` reads: source node id and
+        priority from the CAN id, the transfer id from the tail byte.
+        """
         if len(payload) not in spec.valid_lengths:
             return "bad_length", None
-        transfer = Transfer()
         try:
-            transfer.from_frames([Frame(can_id, data) for data in frames])
-            common = {
-                "source_node_id": transfer.source_node_id,
-                "transfer_id": transfer.transfer_id,
-                "priority": transfer.transfer_priority,
-                "timestamp_s": float(timestamp_s),
-            }
-            return "decoded", spec.convert(transfer.payload, common)
+            return "decoded", spec.cls(
+                source_node_id=can_id & 0x7F,
+                transfer_id=tail & 0x1F,
+                priority=(can_id >> 24) & 0x1F,
+                timestamp_s=float(timestamp_s),
+                **spec.fields(payload),
+            )
         except Exception:  # noqa: BLE001 - dronecan raises assorted errors on odd payloads
             return "deserialize_error", None

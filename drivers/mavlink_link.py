@@ -23,7 +23,10 @@ every datagram is parsed on its own: pymavlink keeps an incomplete packet at the
 a datagram in its buffer and would glue the next datagram (often a valid message) onto
 it; this link discards such a truncated tail (counted in ``stats["bad_data"]`` and
 ``stats["truncated"]``) before reading the next datagram, since MAVLink over UDP never
-splits a packet across datagrams.
+splits a packet across datagrams. A datagram that is exactly one frame (the usual case)
+goes straight to pymavlink's ``decode``, skipping the parser's byte-buffer framing, with
+the same result and parser state (see ``_parse_datagram``); pymavlink's connection
+bookkeeping (``post_message``) runs for every message as before.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ os.environ["MAVLINK20"] = "1"  # process-wide; must precede the pymavlink import
 
 import socket  # noqa: E402
 import struct  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -41,6 +45,14 @@ from pymavlink import mavutil  # noqa: E402
 
 #: The longest ``recv`` may keep draining garbage past its timeout (a flood of bad data).
 DRAIN_LIMIT_S = 0.02
+
+# MAVLink framing constants (the same in every dialect module pymavlink generates)
+_MARKER_V1 = 0xFE
+_MARKER_V2 = 0xFD
+_HEADER_LEN_V1 = 6
+_HEADER_LEN_V2 = 10
+_IFLAG_SIGNED = 0x01
+_SIGNATURE_LEN = 13
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -77,6 +89,8 @@ class MavlinkLink:
                                                 source_component=source_component, dialect=dialect)
         # a datagram transport (udpin/udpout/udp, not multicast or a log file)
         self._datagram = isinstance(self._conn, mavutil.mavudp)
+        self._parser_cls: type | None = None
+        self._dialect: Any = None
         self._closed = False
 
     # -- properties ---------------------------------------------------------------------
@@ -123,38 +137,53 @@ class MavlinkLink:
         """
         if self._closed:
             return None
-        deadline = time.monotonic() + max(0.0, float(timeout_s))
+        monotonic = time.monotonic
+        deadline = monotonic() + max(0.0, float(timeout_s))
+        stats = self.stats
         while True:
             msg = self._poll()
-            now = time.monotonic()
             if msg is None:
+                now = monotonic()
                 if now >= deadline or self._closed:
                     return None
                 self._wait(deadline - now)
                 continue
             kind = msg.get_type()
             if kind == "BAD_DATA":
-                self.stats["bad_data"] += 1
+                stats["bad_data"] += 1
             elif kind.startswith("UNKNOWN_"):
-                self.stats["unknown"] += 1
+                stats["unknown"] += 1
             else:
-                self.stats["received"] += 1
+                stats["received"] += 1
                 return msg
-            if now - deadline > DRAIN_LIMIT_S:
+            if monotonic() - deadline > DRAIN_LIMIT_S:
                 return None
 
     def _poll(self) -> Any | None:
         conn = self._conn
         try:
-            if self._datagram:
-                mav = conn.mav
+            if not self._datagram:
+                return conn.recv_msg()
+            mav = conn.mav
+            if mav.buf_len() > 0:
                 msg = mav.parse_char(b"")  # messages still buffered from the last datagram
                 if msg is not None:
                     conn.post_message(msg)
                     return msg
                 if mav.buf_len() > 0:  # an incomplete packet at the end of that datagram
                     self._discard_parser_buffer(mav)
-            return conn.recv_msg()
+            # The parser buffer is empty now: what mavudp.recv_msg does (its pre_message is a
+            # no-op), without feeding the parser when no datagram came (nothing to parse).
+            data = conn.recv()
+            if not data:
+                return None
+            if conn.first_byte:
+                conn.auto_mavlink_version(data)
+                mav = conn.mav  # auto_mavlink_version may replace the parser
+            msg = self._parse_datagram(mav, data)
+            if msg is not None:
+                conn.post_message(msg)
+            return msg
         except Exception as exc:  # noqa: BLE001 - a link must outlive anything it receives
             self.stats["io_errors"] += 1
             self.last_error = exc
@@ -163,6 +192,59 @@ class MavlinkLink:
             except Exception:  # noqa: BLE001
                 pass
             return None
+
+    def _parse_datagram(self, mav: Any, data: bytes) -> Any | None:
+        """``mav.parse_char(data)`` for a parser whose buffer is empty.
+
+        A datagram that is exactly one MAVLink frame (the usual case: one ``send`` is one
+        datagram) goes straight to pymavlink's ``decode``, with the parser state and
+        counters left as ``parse_char`` leaves them (its framing step, by the frame's own
+        length, would hand ``decode`` the same bytes). Anything else -- several frames,
+        a truncated one, garbage, unknown incompatibility flags, a parser with a callback
+        or not in robust mode -- goes through ``parse_char`` itself.
+        """
+        n = len(data)
+        if n < 3 or not mav.robust_parsing or mav.callback is not None:
+            return mav.parse_char(data)
+        magic = data[0]
+        if magic == _MARKER_V2:
+            header_len = _HEADER_LEN_V2
+            flags = data[2]
+            if flags & ~_IFLAG_SIGNED:  # parse_char's BAD_DATA path, with its own message
+                return mav.parse_char(data)
+            expected = data[1] + header_len + 2 + (_SIGNATURE_LEN if flags & _IFLAG_SIGNED else 0)
+        elif magic == _MARKER_V1:
+            header_len = _HEADER_LEN_V1
+            expected = data[1] + header_len + 2
+        else:
+            return mav.parse_char(data)
+        dialect = self._dialect_of(mav)
+        if expected != n or dialect is None:
+            return mav.parse_char(data)
+        mav.total_bytes_received += n
+        mav.have_prefix_error = False
+        mav.expected_length = header_len + 2
+        mbuf = bytearray(data)
+        try:
+            msg = mav.decode(mbuf)
+        except dialect.MAVError as reason:
+            msg = dialect.MAVLink_bad_data(mbuf, reason.message)
+            mav.total_receive_errors += 1
+        mav.total_packets_received += 1
+        return msg
+
+    def _dialect_of(self, mav: Any) -> Any:
+        """The dialect module of a parser (its MAVError and MAVLink_bad_data), else None."""
+        cls = type(mav)
+        if cls is not self._parser_cls:
+            self._dialect = None
+            for base in cls.__mro__:  # the generated MAVLink class, or a subclass of it
+                module = sys.modules.get(base.__module__)
+                if hasattr(module, "MAVError") and hasattr(module, "MAVLink_bad_data"):
+                    self._dialect = module
+                    break
+            self._parser_cls = cls
+        return self._dialect
 
     def _discard_parser_buffer(self, mav: Any) -> None:
         """Reset pymavlink's parser state (``buf``, ``buf_index``, ``expected_length``)."""

@@ -183,15 +183,17 @@ class SensorSuite:
         must not turn into plausible sensor data).
         """
         t_s = float(t_s)
-        if not math.isfinite(t_s) or t_s < 0.0:
+        isfinite = math.isfinite
+        if not isfinite(t_s) or t_s < 0.0:
             raise ValueError(f"sensors: t_s must be finite and >= 0, got {t_s!r}")
         if t_s < self._last_t_s:
             raise ValueError(f"sensors: time went backwards ({t_s} < {self._last_t_s})")
         if len(state) != 6 or len(accel_body) != 2:
             raise ValueError("sensors: state needs 6 values and accel_body 2")
-        x_m, y_m, psi_rad, u_mps, v_mps, r_radps = (float(s) for s in state)
+        x_m, y_m, psi_rad, u_mps, v_mps, r_radps = map(float, state)
         u_dot, v_dot = float(accel_body[0]), float(accel_body[1])
-        if not all(math.isfinite(s) for s in (x_m, y_m, psi_rad, u_mps, v_mps, r_radps, u_dot, v_dot)):
+        if not (isfinite(x_m) and isfinite(y_m) and isfinite(psi_rad) and isfinite(u_mps)
+                and isfinite(v_mps) and isfinite(r_radps) and isfinite(u_dot) and isfinite(v_dot)):
             raise ValueError(f"sensors: non-finite state {list(state)} or acceleration {list(accel_body)}")
         self._last_t_s = t_s
 
@@ -203,18 +205,35 @@ class SensorSuite:
             fresh.append(self._attitude(t_s, psi_meas, r_radps))
         if self._imu.due(t_s):
             fresh.append(self._highres_imu(t_s, u_mps, v_mps, r_radps, u_dot, v_dot))
-        p_drop = self.config.dropout_probability
+        if not fresh and not self._queue:
+            return fresh
+        cfg = self.config
+        stats = self.stats
+        p_drop = cfg.dropout_probability
+        stats["sampled"] += len(fresh)
+        if p_drop > 0.0:
+            rng_drop = self._rng_drop
+            kept = []
+            for msg in fresh:  # one draw per sampled message, in sampling order
+                if rng_drop.random() < p_drop:
+                    stats["dropped"] += 1
+                else:
+                    kept.append(msg)
+            fresh = kept
+        latency_s = cfg.latency_s
+        queue = self._queue
+        if latency_s == 0.0 and not queue:
+            # released at once (t + 0 <= t + eps); the queue would take and give them back
+            stats["released"] += len(fresh)
+            return fresh
         for msg in fresh:
-            self.stats["sampled"] += 1
-            if p_drop > 0.0 and self._rng_drop.random() < p_drop:
-                self.stats["dropped"] += 1
-                continue
-            self._queue.append((t_s + self.config.latency_s, msg))
+            queue.append((t_s + latency_s, msg))
 
         out: list[Any] = []
-        while self._queue and self._queue[0][0] <= t_s + _EPS_S:
-            out.append(self._queue.popleft()[1])
-        self.stats["released"] += len(out)
+        limit = t_s + _EPS_S
+        while queue and queue[0][0] <= limit:
+            out.append(queue.popleft()[1])
+        stats["released"] += len(out)
         return out
 
     # -- message builders ------------------------------------------------------------------
@@ -230,28 +249,37 @@ class SensorSuite:
     def _global_position_int(self, t_s: float, x_m: float, y_m: float, psi_rad: float,
                              psi_meas_rad: float, u_mps: float, v_mps: float) -> Any:
         cfg = self.config
-        n_m = x_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
-        e_m = y_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
+        # noise draws in this order: north, east (position), north, east (velocity)
+        std_p = cfg.position_noise_std_m
+        rng = self._rng_pos
+        n_m = x_m + (rng.gauss(0.0, std_p) if std_p > 0.0 else 0.0)
+        e_m = y_m + (rng.gauss(0.0, std_p) if std_p > 0.0 else 0.0)
         lat_deg, lon_deg, h_m = geodetic_from_ned(n_m, e_m, 0.0, cfg.home)
         c, s = math.cos(psi_rad), math.sin(psi_rad)
-        vn = u_mps * c - v_mps * s + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
-        ve = u_mps * s + v_mps * c + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
+        std_v = cfg.velocity_noise_std_mps
+        rng = self._rng_vel
+        vn = u_mps * c - v_mps * s + (rng.gauss(0.0, std_v) if std_v > 0.0 else 0.0)
+        ve = u_mps * s + v_mps * c + (rng.gauss(0.0, std_v) if std_v > 0.0 else 0.0)
         hdg_cdeg = int(round(math.degrees(psi_meas_rad) % 360.0 * 100.0)) % 36000
-        return self.mav.global_position_int_encode(
-            self._time_boot_ms(t_s),
-            _clamp_int(lat_deg * 1e7, -900_000_000, 900_000_000),
-            _clamp_int(lon_deg * 1e7, -1_800_000_000, 1_800_000_000),
-            _clamp_int(h_m * 1000.0, -_INT32 - 1, _INT32),
-            _clamp_int((h_m - cfg.home.h0_m) * 1000.0, -_INT32 - 1, _INT32),
-            _clamp_int(vn * 100.0, -_INT16 - 1, _INT16),
-            _clamp_int(ve * 100.0, -_INT16 - 1, _INT16),
-            0,
-            hdg_cdeg,
-        )
+        # _clamp_int inlined: round() of a float is an int already
+        lat = round(lat_deg * 1e7)
+        lat = -900_000_000 if lat < -900_000_000 else (900_000_000 if lat > 900_000_000 else lat)
+        lon = round(lon_deg * 1e7)
+        lon = -1_800_000_000 if lon < -1_800_000_000 else (1_800_000_000 if lon > 1_800_000_000 else lon)
+        alt = round(h_m * 1000.0)
+        alt = -_INT32 - 1 if alt < -_INT32 - 1 else (_INT32 if alt > _INT32 else alt)
+        rel = round((h_m - cfg.home.h0_m) * 1000.0)
+        rel = -_INT32 - 1 if rel < -_INT32 - 1 else (_INT32 if rel > _INT32 else rel)
+        vx = round(vn * 100.0)
+        vx = -_INT16 - 1 if vx < -_INT16 - 1 else (_INT16 if vx > _INT16 else vx)
+        vy = round(ve * 100.0)
+        vy = -_INT16 - 1 if vy < -_INT16 - 1 else (_INT16 if vy > _INT16 else vy)
+        return self.mav.global_position_int_encode(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg)
 
     def _attitude(self, t_s: float, psi_meas_rad: float, r_radps: float) -> Any:
         yaw = wrap_pi(psi_meas_rad)
-        yawspeed = r_radps + self._noise(self._rng_rate, self.config.gyro_noise_std_radps)
+        std = self.config.gyro_noise_std_radps
+        yawspeed = r_radps + (self._rng_rate.gauss(0.0, std) if std > 0.0 else 0.0)
         return self.mav.attitude_encode(self._time_boot_ms(t_s), 0.0, 0.0, yaw, 0.0, 0.0, yawspeed)
 
     def _highres_imu(self, t_s: float, u_mps: float, v_mps: float, r_radps: float,
@@ -259,9 +287,16 @@ class SensorSuite:
         cfg = self.config
         bx, by, bz = cfg.accel_bias_mps2
         std_a = cfg.accel_noise_std_mps2
-        xacc = u_dot - v_mps * r_radps + bx + self._noise(self._rng_acc, std_a)
-        yacc = v_dot + u_mps * r_radps + by + self._noise(self._rng_acc, std_a)
-        zacc = -G0_MPS2 + bz + self._noise(self._rng_acc, std_a)
-        zgyro = r_radps + self._noise(self._rng_gyro, cfg.gyro_noise_std_radps)
+        if std_a > 0.0:  # draws in the order x, y, z
+            gauss = self._rng_acc.gauss
+            xacc = u_dot - v_mps * r_radps + bx + gauss(0.0, std_a)
+            yacc = v_dot + u_mps * r_radps + by + gauss(0.0, std_a)
+            zacc = -G0_MPS2 + bz + gauss(0.0, std_a)
+        else:
+            xacc = u_dot - v_mps * r_radps + bx + 0.0
+            yacc = v_dot + u_mps * r_radps + by + 0.0
+            zacc = -G0_MPS2 + bz + 0.0
+        std_g = cfg.gyro_noise_std_radps
+        zgyro = r_radps + (self._rng_gyro.gauss(0.0, std_g) if std_g > 0.0 else 0.0)
         return self.mav.highres_imu_encode(int(round(t_s * 1e6)), xacc, yacc, zacc, 0.0, 0.0, zgyro,
                                            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, _IMU_FIELDS, 0)

@@ -253,3 +253,90 @@ def test_three_thrusters_and_bad_layouts():
         TwinThrusterAllocator(OTTER[:1])
     with pytest.raises(ValueError, match="same lateral position"):
         TwinThrusterAllocator((OTTER[0], OTTER[0]))
+
+
+# -- the twin fast path equals the generic code ------------------------------------------
+
+ASYM = (
+    ThrusterSpec(name="port", y_m=-0.31, k_pos=0.012, k_neg=0.005, n_max_radps=110.0, n_min_radps=-95.0,
+                 time_constant_s=0.1, deadband=0.03),
+    ThrusterSpec(name="stbd", y_m=0.47, k_pos=0.009, k_neg=0.007, n_max_radps=98.0, n_min_radps=-101.0,
+                 time_constant_s=0.1, deadband=0.0),
+)
+
+
+def _generic(specs, zero_thrust_N=1e-6):
+    """An allocator forced onto the generic n-thruster code (the reference)."""
+    alloc = TwinThrusterAllocator(specs, zero_thrust_N)
+    alloc._twin = None
+    return alloc
+
+
+def _same(a, b):
+    # repr tells -0.0 from 0.0 and compares every float exactly
+    return repr(a) == repr(b) and all(type(c) is int for c in a.raw)
+
+
+def _demands(alloc, rng, n):
+    box = alloc.max_forces()
+    r_lo, r_hi = alloc.yaw_range_Nm()
+    special = [0.0, -0.0, 1e-300, -1e-300, 5e-7, -5e-7, 1e300, -1e300, box.tau_u_min_N, box.tau_u_max_N,
+               r_lo, r_hi, r_lo * (1 + 1e-15), r_hi * (1 - 1e-15), r_hi * (1 + 1e-12)]
+    out = [(u, r) for u in special for r in special]
+    for _ in range(n):
+        k = rng.random()
+        if k < 0.6:
+            out.append((rng.uniform(1.3 * box.tau_u_min_N, 1.3 * box.tau_u_max_N),
+                        rng.uniform(1.3 * r_lo, 1.3 * r_hi)))
+        elif k < 0.8:  # small demands: deadband compensation and the zero threshold
+            out.append((rng.uniform(-0.05, 0.05), rng.uniform(-0.01, 0.01)))
+        elif k < 0.9:  # on the yaw limits
+            out.append((rng.uniform(-300.0, 300.0), rng.choice([r_lo, r_hi])))
+        else:
+            out.append((rng.uniform(-1e6, 1e6), rng.uniform(-1e6, 1e6)))
+    return out
+
+
+@pytest.mark.parametrize("specs", [PAPER, OTTER, ASYM, tuple(reversed(ASYM))],
+                         ids=["paper", "otter", "asym", "asym-reversed"])
+def test_twin_fast_path_equals_generic_code(specs):
+    fast, ref = TwinThrusterAllocator(specs), _generic(specs)
+    assert fast._twin is not None
+    rng = random.Random(hash(tuple(s.y_m for s in specs)) & 0xFFFF)
+    for u, r in _demands(fast, rng, 20000):
+        assert _same(fast.allocate(u, r), ref.allocate(u, r)), (u, r)
+    for u, r in [(math.nan, 0.0), (0.0, math.inf), ("1.5", 2), (3, "x"), (None, 0.0), (True, False)]:
+        assert _same(fast.allocate(u, r), ref.allocate(u, r)), (u, r)
+
+
+def test_twin_fast_path_with_another_zero_threshold():
+    fast, ref = TwinThrusterAllocator(OTTER, zero_thrust_N=0.5), _generic(OTTER, zero_thrust_N=0.5)
+    rng = random.Random(3)
+    for _ in range(5000):
+        u, r = rng.uniform(-3.0, 3.0), rng.uniform(-1.0, 1.0)
+        assert _same(fast.allocate(u, r), ref.allocate(u, r))
+
+
+def test_twin_fast_path_not_taken_with_a_thruster_on_the_centreline():
+    centre = ThrusterSpec(name="centre", y_m=0.0, k_pos=0.01108, k_neg=0.006445, n_max_radps=104.0,
+                          n_min_radps=-102.0, time_constant_s=0.1)
+    alloc = TwinThrusterAllocator((centre, OTTER[1]))
+    assert alloc._twin is None  # its surge coefficient is 0: the generic code handles it
+    res = alloc.allocate(30.0, -5.0)
+    assert res.achieved_tau_r_Nm == pytest.approx(-5.0, abs=0.1)
+    assert TwinThrusterAllocator((OTTER[0], centre, OTTER[1]))._twin is None
+
+
+@pytest.mark.parametrize("factor", [1 + 1e-14, 1 + 1e-12, 1 + 1e-10, 1 + 1e-8, 1 + 1e-4])
+def test_twin_fast_path_equals_generic_code_at_the_yaw_vertices(factor):
+    """Widen the yaw range a little past the polygon: the surge interval at the extreme yaw
+    moment is then empty by rounding (a vertex, lo > hi) or truly (the fallback), both branches."""
+    for specs in (PAPER, OTTER, ASYM):
+        fast, ref = TwinThrusterAllocator(specs), _generic(specs)
+        lo, hi = fast.yaw_range_Nm()
+        fast._r_range = ref._r_range = (lo * factor, hi * factor)
+        rng = random.Random(11)
+        for _ in range(300):
+            u = rng.uniform(-300.0, 300.0)
+            for r in (lo * factor, hi * factor, 1e9, -1e9, rng.uniform(lo, hi) * factor):
+                assert _same(fast.allocate(u, r), ref.allocate(u, r)), (u, r, factor)

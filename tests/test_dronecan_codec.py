@@ -491,3 +491,298 @@ def test_fuzz_never_raises_counts_everything_and_recovers():
         (msg,) = feed_all(decoder, frames, now_s=100.0)
         assert msg.transfer_id == frames[0].data[-1] & 0x1F
     print(f"fuzz: {n_feeds} frames in {elapsed_s:.2f} s; stats {stats}")
+
+
+# --- equivalence with dronecan's own encoder and decoder ---------------------------------------
+# The codec reuses dronecan value objects, memoises payloads and deserialises without
+# Transfer.from_frames; these tests hold it to what dronecan itself produces, frame by frame.
+
+import threading  # noqa: E402
+
+import numpy as np  # noqa: E402
+from dronecan.dsdl.common import crc16_from_bytes  # noqa: E402
+
+from drivers import dronecan_codec as codec  # noqa: E402
+
+
+def dronecan_frames(payload, source_node_id, transfer_id, priority):
+    """The reference: a fresh dronecan value in a fresh Transfer, framed by dronecan."""
+    transfer = Transfer(transfer_id=transfer_id, source_node_id=source_node_id, payload=payload,
+                        transfer_priority=priority, service_not_message=False, canfd=False)
+    return [(f.message_id, bytes(f.bytes)) for f in transfer.to_frames()]
+
+
+def as_tuples(frames):
+    for f in frames:
+        assert isinstance(f, can.Message)
+        assert f.is_extended_id and not f.is_fd and not f.is_remote_frame and not f.is_error_frame
+        assert f.dlc == len(f.data) and isinstance(f.data, bytearray)
+    return [(f.arbitration_id, bytes(f.data)) for f in frames]
+
+
+def reference_clamp(v, low=-8191, high=8191):
+    """The codec's documented rounding and saturation (float, round half to even, clip)."""
+    return max(low, min(high, int(round(float(v)))))
+
+
+def random_cmd_value(rng):
+    kind = rng.random()
+    if kind < 0.1:
+        return rng.choice([0, 0.0, -0.0, 8191, -8191, 8191.5, -8191.5, 0.5, -0.5, 1.5, 2.5, 1e9, -1e300])
+    if kind < 0.2:
+        return rng.choice([np.float64(rng.uniform(-9000, 9000)), np.int64(rng.randrange(-9000, 9000)),
+                           np.float32(rng.uniform(-9000, 9000)), True, False])
+    if kind < 0.3:
+        return rng.randrange(-9000, 9000)
+    return rng.uniform(-9000, 9000)
+
+
+def test_raw_command_frames_equal_dronecan_for_random_commands():
+    rng = random.Random(0x1030)
+    history = []
+    for i in range(3000):
+        if history and rng.random() < 0.3:  # repeats: the memo and the reused values
+            cmds = rng.choice(history)
+        else:
+            n = rng.choice([1, 2, 2, 2, 3, 4, 5, 8, 13, 20]) if rng.random() < 0.9 else rng.randrange(1, 21)
+            cmds = [random_cmd_value(rng) for _ in range(n)]
+            if rng.random() < 0.3 and history:  # change only one value of an earlier command
+                cmds = list(rng.choice(history))
+                cmds[rng.randrange(len(cmds))] = random_cmd_value(rng)
+            history.append(cmds)
+        node, tid, prio = rng.randrange(1, 128), rng.randrange(32), rng.randrange(32)
+        ours = as_tuples(encode_raw_command(tuple(cmds) if i % 2 else cmds, node, tid, prio))
+        ref = dronecan_frames(uavcan.equipment.esc.RawCommand(cmd=[reference_clamp(v) for v in cmds]),
+                              node, tid, prio)
+        assert ours == ref, (cmds, node, tid, prio)
+
+
+def test_raw_command_memo_bound_and_default_priority(monkeypatch):
+    monkeypatch.setattr(codec, "_MEMO_MAX", 5)
+    rng = random.Random(5)
+    for _ in range(200):
+        cmds = [rng.randrange(-8191, 8192), rng.randrange(-3, 4)]
+        ours = as_tuples(encode_raw_command(cmds, 10, 3))
+        assert ours == dronecan_frames(uavcan.equipment.esc.RawCommand(cmd=cmds), 10, 3,
+                                       DEFAULT_RAW_COMMAND_PRIORITY)
+        assert len(codec._RAW_PAYLOAD_MEMO) <= 5
+
+
+def random_status_args(rng, last=None):
+    def pick(name, fresh):
+        return last[name] if last is not None and rng.random() < 0.5 else fresh()
+
+    return dict(
+        esc_index=pick("esc_index", lambda: rng.randrange(4)),
+        rpm=pick("rpm", lambda: rng.choice([rng.uniform(-2e5, 2e5), rng.randrange(-(1 << 18), 1 << 18), 0.5, -0.0])),
+        voltage=pick("voltage", lambda: rng.choice([24.0, 12.6, rng.uniform(0, 70000), np.float32(13.1)])),
+        current=pick("current", lambda: rng.choice([0.0, -0.0, rng.uniform(-100, 100), -1e6, 1e-8, -1e-8])),
+        temperature_K=pick("temperature_K", lambda: rng.choice([293.15, rng.uniform(250, 400), 1e5])),
+        power_rating_pct=pick("power_rating_pct", lambda: rng.choice([rng.uniform(-10, 200), 0, 127, 127.5])),
+        error_count=pick("error_count", lambda: rng.choice([0, rng.randrange(1 << 34), -5, np.int64(77)])),
+    )
+
+
+def reference_status(a):
+    return uavcan.equipment.esc.Status(
+        error_count=max(0, min(0xFFFFFFFF, int(a["error_count"]))),
+        voltage=float(a["voltage"]), current=float(a["current"]), temperature=float(a["temperature_K"]),
+        rpm=reference_clamp(a["rpm"], -(1 << 17), (1 << 17) - 1),
+        power_rating_pct=reference_clamp(a["power_rating_pct"], 0, 127),
+        esc_index=int(a["esc_index"]))
+
+
+def test_esc_status_frames_equal_dronecan_for_random_values():
+    rng = random.Random(1034)
+    last = None
+    for _ in range(1500):
+        a = random_status_args(rng, last)
+        last = a
+        node, tid, prio = rng.randrange(1, 128), rng.randrange(32), rng.randrange(32)
+        ours = as_tuples(encode_esc_status(**a, source_node_id=node, transfer_id=tid, priority=prio))
+        assert ours == dronecan_frames(reference_status(a), node, tid, prio), a
+
+
+def test_esc_status_negative_zero_is_not_taken_for_zero():
+    for current in (0.0, -0.0, 0.0, -0.0, -0.0, 0.0):
+        ours = as_tuples(encode_esc_status(0, 0, 12.0, current, 300.0, 0, 0, 5, 1))
+        ref = dronecan_frames(uavcan.equipment.esc.Status(error_count=0, voltage=12.0, current=current,
+                                                          temperature=300.0, rpm=0, power_rating_pct=0,
+                                                          esc_index=0), 5, 1, codec.DEFAULT_ESC_STATUS_PRIORITY)
+        assert ours == ref
+
+
+def test_node_status_frames_equal_dronecan_for_random_values():
+    rng = random.Random(341)
+    for _ in range(1000):
+        a = dict(uptime_sec=rng.choice([0, rng.randrange(1 << 32), rng.randrange(1 << 40), 5]),
+                 health=rng.randrange(4), mode=rng.choice([0, 1, 2, 3, 7]), sub_mode=rng.randrange(8),
+                 vendor_specific_status_code=rng.choice([0, rng.randrange(1 << 16)]))
+        node, tid, prio = rng.randrange(1, 128), rng.randrange(32), rng.randrange(32)
+        ours = as_tuples(encode_node_status(**a, source_node_id=node, transfer_id=tid, priority=prio))
+        ref = dronecan_frames(uavcan.protocol.NodeStatus(**(a | {"uptime_sec": min(a["uptime_sec"], 0xFFFFFFFF)})),
+                              node, tid, prio)
+        assert ours == ref, a
+
+
+def test_failed_encodes_leave_no_state_behind():
+    good = as_tuples(encode_raw_command([100, -100], 10, 3))
+    for bad in ([100, float("nan")], [1e9, "x"]):
+        with pytest.raises(ValueError):
+            encode_raw_command(bad, 10, 3)
+    with pytest.raises(ValueError):
+        encode_raw_command([5, 6], 10, 32)
+    with pytest.raises(ValueError):
+        encode_esc_status(1, 10, 12.0, math.nan, 300.0, 0, 0, 5, 0)
+    assert as_tuples(encode_raw_command([100, -100], 10, 3)) == good
+    assert as_tuples(encode_raw_command([5, 6], 10, 31)) == dronecan_frames(
+        uavcan.equipment.esc.RawCommand(cmd=[5, 6]), 10, 31, DEFAULT_RAW_COMMAND_PRIORITY)
+
+
+def test_encoders_are_thread_safe():
+    errors = []
+
+    def work(seed):
+        rng = random.Random(seed)
+        try:
+            for _ in range(300):
+                cmds = [rng.randrange(-8191, 8192) for _ in range(rng.choice([2, 2, 8]))]
+                assert as_tuples(encode_raw_command(cmds, 10, 1)) == dronecan_frames(
+                    uavcan.equipment.esc.RawCommand(cmd=cmds), 10, 1, DEFAULT_RAW_COMMAND_PRIORITY)
+                a = random_status_args(rng)
+                assert as_tuples(encode_esc_status(**a, source_node_id=9, transfer_id=2)) == dronecan_frames(
+                    reference_status(a), 9, 2, codec.DEFAULT_ESC_STATUS_PRIORITY)
+        except Exception as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(seed,)) for seed in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_transfer_crc_equals_dronecan_crc(monkeypatch, fast):
+    if not fast:
+        monkeypatch.setattr(codec, "_fast_crc16_ccitt", None)
+    rng = random.Random(0xCC17)
+    seeds = [t.base_crc for t in (uavcan.equipment.esc.RawCommand, uavcan.equipment.esc.Status,
+                                  uavcan.protocol.NodeStatus)] + [0, 0xFFFF]
+    for _ in range(500):
+        data = bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 64)))
+        seed = rng.choice(seeds + [rng.getrandbits(16)])
+        assert codec.transfer_crc(data, seed) == crc16_from_bytes(data, initial=seed)
+        assert codec.transfer_crc(bytearray(data), seed) == crc16_from_bytes(data, initial=seed)
+
+
+def frames_of_payload(dtype, payload, source_node_id, transfer_id, priority):
+    """Frames dronecan makes for raw payload bytes (any bytes, valid or not)."""
+    transfer = Transfer(transfer_id=transfer_id, source_node_id=source_node_id, transfer_priority=priority)
+    transfer.payload = bytes(payload)
+    transfer.data_type_id = dtype.default_dtid
+    transfer.data_type_crc = dtype.base_crc
+    return [can.Message(arbitration_id=f.message_id, data=bytes(f.bytes), is_extended_id=True, timestamp=1.5)
+            for f in transfer.to_frames()]
+
+
+def reference_decode(frames):
+    """What dronecan's Transfer.from_frames makes of the frames, in the codec's terms."""
+    t = Transfer()
+    t.from_frames([Frame(f.arbitration_id, f.data) for f in frames])
+    p = t.payload
+    common = dict(source_node_id=t.source_node_id, transfer_id=t.transfer_id, priority=t.transfer_priority,
+                  timestamp_s=float(frames[-1].timestamp))
+    if t.data_type_id == RAW_COMMAND_DTID:
+        return RawCommand(cmd=tuple(int(v) for v in p.cmd), **common)
+    if t.data_type_id == ESC_STATUS_DTID:
+        return EscStatus(esc_index=int(p.esc_index), rpm=int(p.rpm), voltage=float(p.voltage),
+                         current=float(p.current), temperature_K=float(p.temperature),
+                         power_rating_pct=int(p.power_rating_pct), error_count=int(p.error_count), **common)
+    return NodeStatus(uptime_sec=int(p.uptime_sec), health=int(p.health), mode=int(p.mode),
+                      sub_mode=int(p.sub_mode), vendor_specific_status_code=int(p.vendor_specific_status_code),
+                      **common)
+
+
+def same_message(a, b):
+    """Dataclass equality, with NaN equal to NaN and -0.0 told from 0.0 (float16 decodes)."""
+    if type(a) is not type(b):
+        return False
+    for name in a.__dataclass_fields__:
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, float):
+            if not (math.isnan(x) and math.isnan(y)) and (x != y or math.copysign(1, x) != math.copysign(1, y)):
+                return False
+        elif x != y or type(x) is not type(y):
+            return False
+        if isinstance(x, tuple) and not all(type(v) is int for v in x):
+            return False
+    return True
+
+
+@pytest.mark.parametrize("dtype", [uavcan.equipment.esc.RawCommand, uavcan.equipment.esc.Status,
+                                   uavcan.protocol.NodeStatus])
+def test_decoder_equals_dronecan_from_frames_on_random_payloads(dtype):
+    rng = random.Random(dtype.default_dtid)
+    decoder = Decoder()
+    lengths = sorted(decoder._types[dtype.default_dtid].valid_lengths)
+    payloads = []
+    for _ in range(1500):
+        if payloads and rng.random() < 0.2:
+            payload = rng.choice(payloads)  # repeats: the memo
+        else:
+            n = rng.choice(lengths) if rng.random() < 0.9 else rng.randrange(0, max(lengths) + 3)
+            payload = bytes(rng.getrandbits(8) for _ in range(n))
+            payloads.append(payload)
+        if not payload:
+            continue
+        frames = frames_of_payload(dtype, payload, rng.randrange(1, 128), rng.randrange(32), rng.randrange(32))
+        got = feed_all(decoder, frames)
+        if len(payload) not in decoder._types[dtype.default_dtid].valid_lengths:
+            assert got == []
+            continue
+        try:
+            ref = reference_decode(frames)
+        except Exception:  # noqa: BLE001 - dronecan cannot deserialise it: neither can we
+            assert got == []
+            continue
+        assert len(got) == 1 and same_message(got[0], ref), (payload, got, ref)
+    assert dispositions_add_up(decoder) and decoder.stats["internal_error"] == 0
+
+
+def test_decoder_equals_dronecan_on_encoded_traffic(monkeypatch):
+    monkeypatch.setattr(codec, "_MEMO_MAX", 7)  # the memo is cleared over and over
+    rng = random.Random(77)
+    decoder = Decoder()
+    for i in range(1500):
+        kind = rng.random()
+        if kind < 0.6:
+            frames = encode_raw_command([random_cmd_value(rng) for _ in range(rng.choice([2, 2, 4, 7, 20]))],
+                                        rng.randrange(1, 128), rng.randrange(32), rng.randrange(32))
+        elif kind < 0.9:
+            frames = encode_esc_status(**random_status_args(rng), source_node_id=rng.randrange(1, 128),
+                                       transfer_id=rng.randrange(32))
+        else:
+            frames = encode_node_status(rng.randrange(1 << 32), rng.randrange(4), rng.randrange(8), rng.randrange(1 << 16),
+                                        rng.randrange(1, 128), rng.randrange(32), sub_mode=rng.randrange(8))
+        frames = [msg_like(f, timestamp=i * 0.01) for f in frames]
+        (msg,) = feed_all(decoder, frames)
+        assert same_message(msg, reference_decode(frames))
+    assert decoder.stats["decoded"] == 1500 and decoder.pending_transfers == 0
+
+
+def test_decoder_reused_values_survive_deserialize_errors():
+    decoder = Decoder()
+    good = encode_raw_command([1, -2, 3], 10, 1)
+    # a RawCommand payload of 1 byte passes no length check; force the deserialiser to fail
+    spec = decoder._types[RAW_COMMAND_DTID]
+    with pytest.raises(Exception):
+        spec.fields(b"\x01")
+    (msg,) = feed_all(decoder, good)
+    assert msg.cmd == (1, -2, 3)
+    bad_ts = can.Message(arbitration_id=good[0].arbitration_id, data=bytes(good[0].data), timestamp=None)
+    assert decoder.feed(bad_ts, now_s=0.0) is None and decoder.stats["deserialize_error"] == 1
+    assert decoder.feed(bad_ts) is None and decoder.stats["internal_error"] == 1
+    (msg,) = feed_all(decoder, good)
+    assert msg.cmd == (1, -2, 3) and dispositions_add_up(decoder)

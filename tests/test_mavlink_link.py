@@ -163,3 +163,146 @@ def test_tcp_exchange():
         assert hb is not None and hb.get_srcSystem() == 255
         server.send(_boat_heartbeat(server))
         assert _recv_type(client, "HEARTBEAT") is not None
+
+
+# --- the single-frame datagram fast path equals pymavlink's parse_char -------------------------
+
+import struct  # noqa: E402
+
+from pymavlink import mavutil  # noqa: E402
+
+
+def _frame(ml, msgid: int, payload: bytes, *, seq=0, sysid=1, compid=1, v1=False, incompat=0, signature=b"",
+           crc_extra=None, bad_crc=False) -> bytes:
+    """A MAVLink frame built by hand (the test's oracle input, not pymavlink's packer)."""
+    if v1:
+        header = bytes([0xFE, len(payload), seq, sysid, compid, msgid & 0xFF])
+    else:
+        header = bytes([0xFD, len(payload), incompat, 0, seq, sysid, compid]) + struct.pack("<I", msgid)[:3]
+    if crc_extra is None:
+        crc_extra = ml.mavlink_map[msgid].crc_extra if msgid in ml.mavlink_map else 0
+    crc = ml.x25crc(header[1:] + payload + bytes([crc_extra])).crc
+    if bad_crc:
+        crc ^= 0x5A5A
+    return header + payload + struct.pack("<H", crc) + signature
+
+
+def _norm(x, depth=0):
+    """Values for comparison: floats by their bits, objects by their attributes."""
+    if isinstance(x, float):
+        return ("f", struct.pack("<d", x))
+    if isinstance(x, (list, tuple)):
+        return type(x), [_norm(v, depth + 1) for v in x]
+    if isinstance(x, dict):
+        return {k: _norm(v, depth + 1) for k, v in x.items()}
+    if isinstance(x, (bytes, bytearray)):
+        return type(x), bytes(x)
+    if hasattr(x, "__dict__") and depth < 3:
+        return type(x), _norm(vars(x), depth + 1)
+    return x
+
+
+def _parser_state(mav):
+    return (bytes(mav.buf[mav.buf_index:]), mav.expected_length, mav.have_prefix_error, mav.total_bytes_received,
+            mav.total_packets_received, mav.total_receive_errors, mav.signing.sig_count)
+
+
+def _datagrams(rng, ml):
+    ids = sorted(ml.mavlink_map)
+    hot = [ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, ml.MAVLINK_MSG_ID_ATTITUDE, ml.MAVLINK_MSG_ID_HIGHRES_IMU,
+           ml.MAVLINK_MSG_ID_SYSTEM_TIME, ml.MAVLINK_MSG_ID_HEARTBEAT]
+    for msgid in ids + hot * 50:
+        size = ml.mavlink_map[msgid].unpacker.size
+        payload = bytes(rng.getrandbits(8) for _ in range(size))
+        kw = dict(seq=rng.randrange(256), sysid=rng.randrange(256), compid=rng.randrange(256))
+        yield _frame(ml, msgid, payload, **kw)
+        yield _frame(ml, msgid, payload.rstrip(b"\x00")[: rng.randrange(1, size + 1)] or b"\x00", **kw)  # trimmed
+        k = rng.random()
+        if k < 0.1:
+            yield _frame(ml, msgid, payload, bad_crc=True, **kw)
+        elif k < 0.2 and msgid < 256:
+            yield _frame(ml, msgid, payload, v1=True, **kw)
+        elif k < 0.25:
+            yield _frame(ml, msgid, payload, incompat=1, signature=bytes(rng.getrandbits(8) for _ in range(13)), **kw)
+        elif k < 0.3:
+            yield _frame(ml, msgid, payload, incompat=rng.choice([2, 3, 0x80]), **kw)
+        elif k < 0.35:
+            yield _frame(ml, msgid, payload, **kw) + _frame(ml, rng.choice(hot), bytes(8), **kw)  # two frames
+        elif k < 0.4:
+            f = _frame(ml, msgid, payload, **kw)
+            yield f[: rng.randrange(1, len(f))] if rng.random() < 0.5 else f + bytes([rng.getrandbits(8)])
+        elif k < 0.45:
+            yield _frame(ml, rng.randrange(1 << 24), payload, **kw)  # unknown id (most likely)
+        elif k < 0.5:
+            yield bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 40)))
+        elif k < 0.52:
+            yield bytes([rng.choice([0xFD, 0xFE])]) + bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 4)))
+
+
+def test_parse_datagram_equals_parse_char():
+    ml = mavutil.mavlink
+    rng = random.Random(0xFD)
+    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
+    try:
+        ref, fast = ml.MAVLink(None), ml.MAVLink(None)
+        ref.robust_parsing = fast.robust_parsing = True
+        n = 0
+        for data in _datagrams(rng, ml):
+            if not data:
+                continue
+            want = ref.parse_char(data)
+            got = link._parse_datagram(fast, data)
+            assert _norm(got) == _norm(want), data.hex()
+            assert _parser_state(fast) == _parser_state(ref), data.hex()
+            while True:  # drain what is left alike (several frames in one datagram)
+                a, b = ref.parse_char(b""), fast.parse_char(b"")
+                assert _norm(a) == _norm(b)
+                if a is None:
+                    break
+            ref.buf, ref.buf_index, ref.expected_length = bytearray(), 0, ml.HEADER_LEN_V1 + 2
+            fast.buf, fast.buf_index, fast.expected_length = bytearray(), 0, ml.HEADER_LEN_V1 + 2
+            n += 1
+        assert n > 1000 and ref.total_receive_errors > 0
+    finally:
+        link.close()
+
+
+def test_parse_datagram_defers_to_parse_char_with_a_callback_or_strict_parsing():
+    ml = mavutil.mavlink
+    enc = ml.MAVLink(None, srcSystem=3, srcComponent=4)
+    data = enc.attitude_encode(7, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0).pack(enc)
+    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
+    try:
+        seen = []
+        mav = ml.MAVLink(None)
+        mav.robust_parsing = True
+        mav.set_callback(lambda m: seen.append(m))
+        msg = link._parse_datagram(mav, data)
+        assert msg.get_type() == "ATTITUDE" and seen == [msg]
+        strict = ml.MAVLink(None)
+        assert link._parse_datagram(strict, data).time_boot_ms == 7
+        with pytest.raises(ml.MAVError):
+            link._parse_datagram(strict, b"\x01\x02\x03")  # strict pymavlink raises; the link's _poll catches
+    finally:
+        link.close()
+
+
+def test_two_frames_in_one_datagram_and_connection_bookkeeping(udp_pair):
+    server, client, port = udp_pair
+    enc = client.mav
+    frames = enc.attitude_encode(1, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0).pack(enc)
+    frames += enc.system_time_encode(0, 1234).pack(enc)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
+        raw.sendto(frames, (HOST, port))
+        first = _recv_type(server, "ATTITUDE")
+        second = server.recv(0.5)
+    assert first is not None and second is not None and second.get_type() == "SYSTEM_TIME"
+    assert server.stats["received"] == 2 and server.stats["bad_data"] == 0
+    conn = server.connection
+    seen = conn.sysid_state[255].messages  # pymavlink's post_message ran (the client is system 255)
+    assert set(seen) >= {"ATTITUDE", "SYSTEM_TIME"} and conn.last_seq[(255, 190)] == second.get_seq()
+    assert conn.mav.total_packets_received == 2 and len(conn.clients) == 1
+    client.send(enc.attitude_encode(2, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0))
+    msg = _recv_type(server, "ATTITUDE")
+    assert msg.time_boot_ms == 2 and seen["ATTITUDE"] is msg and msg._timestamp > 0
+    assert conn.mav.total_packets_received == 3 and conn.mav.buf_len() == 0

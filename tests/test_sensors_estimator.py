@@ -430,3 +430,297 @@ def test_packing_a_nan_float_field_is_possible_but_ints_are_not():
     assert math.isnan(nan_att.yaw)
     with pytest.raises(struct.error):
         enc.global_position_int_encode(0, 0, 0, 0, 0, 40000, 0, 0, 0).pack(enc)
+
+
+# --- the optimised hot paths equal the straightforward code -------------------------------
+# SensorSuite.sample and NavEstimator.feed/measurement/age_s were written for speed; the
+# reference classes below keep the plain code they replaced (the previous implementation),
+# and every output, counter and random draw must match it exactly.
+
+from fractions import Fraction  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from autopilot.control.interface import Measurement  # noqa: E402
+from autopilot.navigation import estimator as est_mod  # noqa: E402
+from drivers.geodesy import geodetic_from_ned, ned_from_geodetic  # noqa: E402
+from sitl import sensors as sens_mod  # noqa: E402
+
+
+class _ReferenceSuite(SensorSuite):
+    def sample(self, t_s, state, accel_body):
+        t_s = float(t_s)
+        if not math.isfinite(t_s) or t_s < 0.0:
+            raise ValueError(f"sensors: t_s must be finite and >= 0, got {t_s!r}")
+        if t_s < self._last_t_s:
+            raise ValueError(f"sensors: time went backwards ({t_s} < {self._last_t_s})")
+        if len(state) != 6 or len(accel_body) != 2:
+            raise ValueError("sensors: state needs 6 values and accel_body 2")
+        x_m, y_m, psi_rad, u_mps, v_mps, r_radps = (float(s) for s in state)
+        u_dot, v_dot = float(accel_body[0]), float(accel_body[1])
+        if not all(math.isfinite(s) for s in (x_m, y_m, psi_rad, u_mps, v_mps, r_radps, u_dot, v_dot)):
+            raise ValueError("sensors: non-finite state")
+        self._last_t_s = t_s
+        fresh = []
+        if self._nav.due(t_s):
+            psi_meas = psi_rad + self._noise(self._rng_hdg, self.config.heading_noise_std_rad)
+            fresh.append(self._global_position_int(t_s, x_m, y_m, psi_rad, psi_meas, u_mps, v_mps))
+            fresh.append(self._attitude(t_s, psi_meas, r_radps))
+        if self._imu.due(t_s):
+            fresh.append(self._highres_imu(t_s, u_mps, v_mps, r_radps, u_dot, v_dot))
+        p_drop = self.config.dropout_probability
+        for msg in fresh:
+            self.stats["sampled"] += 1
+            if p_drop > 0.0 and self._rng_drop.random() < p_drop:
+                self.stats["dropped"] += 1
+                continue
+            self._queue.append((t_s + self.config.latency_s, msg))
+        out = []
+        while self._queue and self._queue[0][0] <= t_s + sens_mod._EPS_S:
+            out.append(self._queue.popleft()[1])
+        self.stats["released"] += len(out)
+        return out
+
+    def _global_position_int(self, t_s, x_m, y_m, psi_rad, psi_meas_rad, u_mps, v_mps):
+        cfg, clamp, i16, i32 = self.config, sens_mod._clamp_int, sens_mod._INT16, sens_mod._INT32
+        n_m = x_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
+        e_m = y_m + self._noise(self._rng_pos, cfg.position_noise_std_m)
+        lat_deg, lon_deg, h_m = geodetic_from_ned(n_m, e_m, 0.0, cfg.home)
+        c, s = math.cos(psi_rad), math.sin(psi_rad)
+        vn = u_mps * c - v_mps * s + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
+        ve = u_mps * s + v_mps * c + self._noise(self._rng_vel, cfg.velocity_noise_std_mps)
+        hdg_cdeg = int(round(math.degrees(psi_meas_rad) % 360.0 * 100.0)) % 36000
+        return self.mav.global_position_int_encode(
+            self._time_boot_ms(t_s), clamp(lat_deg * 1e7, -900_000_000, 900_000_000),
+            clamp(lon_deg * 1e7, -1_800_000_000, 1_800_000_000), clamp(h_m * 1000.0, -i32 - 1, i32),
+            clamp((h_m - cfg.home.h0_m) * 1000.0, -i32 - 1, i32), clamp(vn * 100.0, -i16 - 1, i16),
+            clamp(ve * 100.0, -i16 - 1, i16), 0, hdg_cdeg)
+
+    def _attitude(self, t_s, psi_meas_rad, r_radps):
+        yaw = wrap_pi(psi_meas_rad)
+        yawspeed = r_radps + self._noise(self._rng_rate, self.config.gyro_noise_std_radps)
+        return self.mav.attitude_encode(self._time_boot_ms(t_s), 0.0, 0.0, yaw, 0.0, 0.0, yawspeed)
+
+    def _highres_imu(self, t_s, u_mps, v_mps, r_radps, u_dot, v_dot):
+        cfg = self.config
+        bx, by, bz = cfg.accel_bias_mps2
+        std_a = cfg.accel_noise_std_mps2
+        xacc = u_dot - v_mps * r_radps + bx + self._noise(self._rng_acc, std_a)
+        yacc = v_dot + u_mps * r_radps + by + self._noise(self._rng_acc, std_a)
+        zacc = -G0_MPS2 + bz + self._noise(self._rng_acc, std_a)
+        zgyro = r_radps + self._noise(self._rng_gyro, cfg.gyro_noise_std_radps)
+        return self.mav.highres_imu_encode(int(round(t_s * 1e6)), xacc, yacc, zacc, 0.0, 0.0, zgyro,
+                                           0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, sens_mod._IMU_FIELDS, 0)
+
+
+def _fields(m):
+    """A message's type and field values, floats by their bits (NaN, -0.0 exact)."""
+    vals = [struct.pack("<d", v) if isinstance(v, float) else (type(v), v) for v in
+            (getattr(m, name) for name in m.get_fieldnames())]
+    return m.get_type(), vals
+
+
+@pytest.mark.parametrize("cfg", [
+    SensorConfig(home=HOME),
+    NOISY,
+    dataclasses.replace(NOISY, latency_s=0.13, dropout_probability=0.2),
+    SensorConfig(home=Home(-33.9, 151.2, 42.5), latency_s=0.02, nav_rate_hz=7.0, imu_rate_hz=33.0),
+    SensorConfig(home=HOME, dropout_probability=0.5, seed=9),
+    dataclasses.replace(NOISY, accel_noise_std_mps2=0.0, heading_noise_std_rad=0.0, latency_s=1e-12),
+], ids=["ideal", "noisy", "noisy-latency-dropout", "other-home-rates", "dropout", "partial-noise"])
+def test_sample_equals_the_reference_code(cfg):
+    rng = random.Random(42)
+    fast, ref = SensorSuite(cfg), _ReferenceSuite(cfg)
+    t = 0.0
+    for k in range(3000):
+        t += rng.choice([0.02, 0.02, 0.01, 0.0, rng.uniform(0.0, 0.07)])
+        state, acc = truth(t)
+        if k % 97 == 0:
+            state = [-0.0, -0.0, -0.0, -0.0, 0.0, -0.0]
+            acc = (-0.0, 0.0)
+        elif k % 101 == 0:
+            state = [3e6, -2e6, 40.0, 500.0, -300.0, 7.0]
+        elif k % 7 == 0:  # other sequence types
+            state, acc = tuple(np.array(state)), np.array(acc)
+        got, want = fast.sample(t, state, acc), ref.sample(t, state, acc)
+        assert [_fields(m) for m in got] == [_fields(m) for m in want], (k, t)
+        assert [m.pack(fast.mav) for m in got] == [m.pack(ref.mav) for m in want]
+        assert fast.stats == ref.stats and fast.pending == ref.pending
+    assert ref.stats["released"] > 0
+
+
+def test_sample_rejects_exactly_what_the_reference_rejects():
+    bad = [(math.nan, [0.0] * 6, (0.0, 0.0)), (-1.0, [0.0] * 6, (0.0, 0.0)), (1.0, [0.0] * 5, (0.0, 0.0)),
+           (1.0, [0.0] * 6, (0.0,)), (1.0, [0.0] * 5 + [math.inf], (0.0, 0.0)), (1.0, [0.0] * 6, (0.0, -math.inf)),
+           (1.0, [0.0] * 6, ("x", 0.0)), (1.0, ["1"] * 6, ("2", "3")), (1.0, [None] * 6, (0.0, 0.0))]
+    for t, state, acc in bad:
+        outcome = []
+        for cls in (SensorSuite, _ReferenceSuite):
+            suite = cls(SensorConfig(home=HOME))
+            try:
+                outcome.append(("ok", [_fields(m) for m in suite.sample(t, state, acc)], dict(suite.stats)))
+            except Exception as exc:  # noqa: BLE001
+                outcome.append((type(exc), None, dict(suite.stats)))
+        assert outcome[0] == outcome[1], (t, state, acc)
+
+
+class _ReferenceEstimator(NavEstimator):
+    """The previous NavEstimator code (frozen dataclasses, the generic numeric checks)."""
+
+    @staticmethod
+    def _num(msg, name):
+        try:
+            val = getattr(msg, name)
+        except Exception as exc:  # noqa: BLE001
+            raise est_mod._Reject("malformed") from exc
+        if isinstance(val, bool) or not isinstance(val, est_mod.numbers.Real):
+            raise est_mod._Reject("nonfinite" if val is None or isinstance(val, (str, bytes)) else "malformed")
+        x = float(val)
+        if not math.isfinite(x):
+            raise est_mod._Reject("nonfinite")
+        return x
+
+    def feed(self, msg, now_s):
+        try:
+            if isinstance(now_s, bool) or not isinstance(now_s, est_mod.numbers.Real) or not math.isfinite(now_s):
+                raise est_mod._Reject("bad_time")
+            try:
+                kind = msg.get_type()
+            except Exception:  # noqa: BLE001
+                raise est_mod._Reject("ignored") from None
+            handler = {"GLOBAL_POSITION_INT": self._ref_position, "ATTITUDE": self._ref_attitude,
+                       "HIGHRES_IMU": self._ref_imu}.get(kind) if isinstance(kind, str) else None
+            if handler is None:
+                raise est_mod._Reject("ignored")
+            if self.source is not None:
+                try:
+                    src = (msg.get_srcSystem(), msg.get_srcComponent())
+                except Exception:  # noqa: BLE001
+                    raise est_mod._Reject("malformed") from None
+                if src != tuple(self.source):
+                    raise est_mod._Reject("foreign")
+            handler(msg, float(now_s))
+            return True
+        except est_mod._Reject as rej:
+            self.stats[rej.args[0]] += 1
+        except Exception:  # noqa: BLE001
+            self.stats["malformed"] += 1
+        return False
+
+    def _ref_position(self, msg, now_s):
+        num = self._num
+        stamp_s = num(msg, "time_boot_ms") * 1e-3
+        lat_e7, lon_e7, alt_mm = num(msg, "lat"), num(msg, "lon"), num(msg, "alt")
+        vn_mps, ve_mps = num(msg, "vx") * 0.01, num(msg, "vy") * 0.01
+        if abs(lat_e7) > 900_000_000 or abs(lon_e7) > 1_800_000_000 or abs(alt_mm) > 1.0e8:
+            raise est_mod._Reject("out_of_range")
+        if math.hypot(vn_mps, ve_mps) > self.max_speed_mps:
+            raise est_mod._Reject("out_of_range")
+        n_m, e_m, d_m = ned_from_geodetic(lat_e7 * 1e-7, lon_e7 * 1e-7, alt_mm * 1e-3, self.home)
+        if math.hypot(n_m, e_m) > self.max_range_m:
+            raise est_mod._Reject("out_of_range")
+        self._check_order("position", stamp_s)
+        self._stamp_s["position"] = stamp_s
+        self._pos = est_mod._Position(n_m, e_m, d_m, vn_mps, ve_mps, now_s)
+        self.stats["position"] += 1
+
+    def _ref_attitude(self, msg, now_s):
+        stamp_s = self._num(msg, "time_boot_ms") * 1e-3
+        yaw, yawspeed = self._num(msg, "yaw"), self._num(msg, "yawspeed")
+        if abs(yaw) > est_mod._TAU or abs(yawspeed) > self.max_yaw_rate_radps:
+            raise est_mod._Reject("out_of_range")
+        self._check_order("attitude", stamp_s)
+        self._stamp_s["attitude"] = stamp_s
+        self._att = est_mod._Attitude(est_mod._wrap_pi(yaw), yawspeed, now_s)
+        self.stats["attitude"] += 1
+
+    def _ref_imu(self, msg, now_s):
+        stamp_s = self._num(msg, "time_usec") * 1e-6
+        yacc, zgyro = self._num(msg, "yacc"), self._num(msg, "zgyro")
+        if abs(yacc) > self.max_accel_mps2 or abs(zgyro) > self.max_yaw_rate_radps:
+            raise est_mod._Reject("out_of_range")
+        self._check_order("imu", stamp_s)
+        self._stamp_s["imu"] = stamp_s
+        self._imu = est_mod._Imu(yacc, zgyro, now_s)
+        self.stats["imu"] += 1
+
+    def age_s(self, now_s):
+        if not self._complete():
+            return math.inf
+        t_rx = min(self._pos.t_rx_s, self._att.t_rx_s)
+        if self.require_imu and self._imu is not None:
+            t_rx = min(t_rx, self._imu.t_rx_s)
+        return max(0.0, float(now_s) - t_rx)
+
+    def measurement(self, now_s):
+        if not self._complete() or not self.age_s(now_s) <= self.max_age_s:
+            return None
+        pos, att, imu = self._pos, self._att, self._imu
+        c, s = math.cos(att.psi_rad), math.sin(att.psi_rad)
+        u_mps = pos.vn_mps * c + pos.ve_mps * s
+        v_mps = -pos.vn_mps * s + pos.ve_mps * c
+        v_dot_mps2 = imu.ay_mps2 - u_mps * imu.r_radps if imu is not None else 0.0
+        return Measurement(x_m=pos.n_m, y_m=pos.e_m, psi_rad=att.psi_rad, u_mps=u_mps,
+                           v_mps=v_mps, r_radps=att.r_radps, v_dot_mps2=v_dot_mps2)
+
+
+def _bits(x):
+    if x is None:
+        return None
+    if isinstance(x, float):
+        return struct.pack("<d", x)
+    return tuple(_bits(getattr(x, f)) for f in x.__slots__) if isinstance(x, Measurement) else x
+
+
+def _odd_messages(rng, enc):
+    """Messages whose fields are of every type the estimator may meet."""
+    odd_values = [True, None, "3", b"3", [1.0], math.nan, -math.inf, 10**400, np.float64(0.25), np.int32(7),
+                  np.float32(1.5), Fraction(1, 3), 0, -0.0, 1e300]
+    kind = rng.choice(["GLOBAL_POSITION_INT", "ATTITUDE", "HIGHRES_IMU"])
+    base = {"GLOBAL_POSITION_INT": dict(time_boot_ms=1000, lat=634305000, lon=103951000, alt=0, vx=10, vy=-5),
+            "ATTITUDE": dict(time_boot_ms=1000, yaw=0.5, yawspeed=0.01),
+            "HIGHRES_IMU": dict(time_usec=10**6, yacc=0.1, zgyro=0.01)}[kind]
+    fields = dict(base)
+    fields[rng.choice(list(fields))] = rng.choice(odd_values)
+    if rng.random() < 0.2:
+        del fields[rng.choice(list(fields))]
+    return _Fake(kind, **fields)
+
+
+@pytest.mark.parametrize("kwargs", [dict(), dict(require_imu=False), dict(source=(1, 1), max_age_s=0.3),
+                                    dict(max_age_s=math.inf), dict(max_range_m=500.0, reorder_window_s=0.5)],
+                         ids=["default", "no-imu", "source", "inf-age", "tight"])
+def test_estimator_equals_the_reference_code(kwargs):
+    rng = random.Random(len(repr(kwargs)))
+    fast, ref = NavEstimator(HOME, **kwargs), _ReferenceEstimator(HOME, **kwargs)
+    suite = SensorSuite(dataclasses.replace(NOISY, dropout_probability=0.2, latency_s=0.04))
+    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    other = mavlink2.MAVLink(None, srcSystem=2, srcComponent=1)
+    t_boot = 0.0
+    for k in range(4000):
+        t = k * 0.01
+        if k % 600 == 300:  # the sender reboots: its time stamps start again
+            suite = SensorSuite(dataclasses.replace(NOISY, seed=k))
+            t_boot = t
+        state, acc = truth(t)
+        msgs = wire(suite.sample(t - t_boot, state, acc)) if k % 300 != 299 else []
+        extra = rng.random()
+        if extra < 0.05:
+            msgs.append(_odd_messages(rng, enc))
+        elif extra < 0.07:
+            msgs.append(wire([other.attitude_encode(k, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0)], src=(2, 1))[0])
+        elif extra < 0.08:
+            msgs.append(rng.choice([None, 42, _Exploding(), enc.heartbeat_encode(1, 0, 0, 0, 0)]))
+        elif extra < 0.1 and msgs:
+            msgs.append(rng.choice(msgs))  # a duplicate: out of order or equal time stamp
+        now = t + rng.uniform(0.0, 0.005)
+        for m in msgs:
+            now_arg = rng.choice([now, now, now, np.float64(now), int(now), True, math.nan, "1.0", Fraction(1, 2)]) \
+                if rng.random() < 0.05 else now
+            assert fast.feed(m, now_arg) == ref.feed(m, now_arg)
+        for q in (now, now + 0.2, now + 2.0, math.nan, -1.0):
+            assert _bits(fast.measurement(q)) == _bits(ref.measurement(q))
+            a, b = fast.age_s(q), ref.age_s(q)
+            assert a == b or (math.isnan(a) and math.isnan(b))
+        assert fast.stats == ref.stats
+    assert ref.stats["position"] > 5 and ref.stats["imu"] > 1000 and ref.stats["out_of_order"] > 0

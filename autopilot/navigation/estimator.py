@@ -41,8 +41,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from autopilot.control.interface import Measurement
 from drivers.geodesy import Home, ned_from_geodetic
@@ -54,8 +53,8 @@ class _Reject(Exception):
     """Internal: the message is rejected for the reason named by ``args[0]`` (a stats key)."""
 
 
-@dataclass(frozen=True, slots=True)
-class _Position:
+# the latest accepted sample of each source (immutable records; tuples for speed)
+class _Position(NamedTuple):
     n_m: float
     e_m: float
     d_m: float
@@ -64,15 +63,13 @@ class _Position:
     t_rx_s: float
 
 
-@dataclass(frozen=True, slots=True)
-class _Attitude:
+class _Attitude(NamedTuple):
     psi_rad: float
     r_radps: float
     t_rx_s: float
 
 
-@dataclass(frozen=True, slots=True)
-class _Imu:
+class _Imu(NamedTuple):
     ay_mps2: float
     r_radps: float
     t_rx_s: float
@@ -83,12 +80,20 @@ def _wrap_pi(a_rad: float) -> float:
     return math.pi if w <= -math.pi else w
 
 
+_isfinite = math.isfinite
+
+
 def _num(msg: Any, name: str) -> float:
     """A finite numeric field of ``msg`` (bools and non-numbers are rejected)."""
     try:
         val = getattr(msg, name)
     except Exception as exc:  # noqa: BLE001 - a broken attribute is a malformed message
         raise _Reject("malformed") from exc
+    tp = type(val)
+    if tp is float or tp is int:  # the common case, before the slower ABC check
+        if _isfinite(val):
+            return float(val)
+        raise _Reject("nonfinite")
     if isinstance(val, bool) or not isinstance(val, numbers.Real):
         raise _Reject("nonfinite" if val is None or isinstance(val, (str, bytes)) else "malformed")
     x = float(val)
@@ -143,7 +148,9 @@ class NavEstimator:
         Never raises: whatever ``msg`` is, a rejection only increments a counter.
         """
         try:
-            if isinstance(now_s, bool) or not isinstance(now_s, numbers.Real) or not math.isfinite(now_s):
+            if type(now_s) is not float and (isinstance(now_s, bool) or not isinstance(now_s, numbers.Real)):
+                raise _Reject("bad_time")
+            if not _isfinite(now_s):
                 raise _Reject("bad_time")
             try:
                 kind = msg.get_type()
@@ -217,23 +224,28 @@ class NavEstimator:
 
     def age_s(self, now_s: float) -> float:
         """Age of the complete navigation data (its stalest required part); ``inf`` if incomplete."""
-        if not self._complete():
+        pos, att, imu = self._pos, self._att, self._imu
+        if pos is None or att is None:
             return math.inf
-        assert self._pos is not None and self._att is not None
-        t_rx = min(self._pos.t_rx_s, self._att.t_rx_s)
-        if self.require_imu and self._imu is not None:
-            t_rx = min(t_rx, self._imu.t_rx_s)
+        if self.require_imu:
+            if imu is None:
+                return math.inf
+            t_rx = min(min(pos.t_rx_s, att.t_rx_s), imu.t_rx_s)
+        else:
+            t_rx = min(pos.t_rx_s, att.t_rx_s)
         return max(0.0, float(now_s) - t_rx)
 
     def measurement(self, now_s: float) -> Measurement | None:
         """The latest complete ``Measurement``, or ``None`` if incomplete or older than ``max_age_s``."""
-        if not self._complete() or not self.age_s(now_s) <= self.max_age_s:
-            return None
         pos, att, imu = self._pos, self._att, self._imu
-        assert pos is not None and att is not None
-        c, s = math.cos(att.psi_rad), math.sin(att.psi_rad)
-        u_mps = pos.vn_mps * c + pos.ve_mps * s
-        v_mps = -pos.vn_mps * s + pos.ve_mps * c
+        if pos is None or att is None or (imu is None and self.require_imu):
+            return None  # incomplete
+        if not self.age_s(now_s) <= self.max_age_s:
+            return None
+        psi = att.psi_rad
+        c, s = math.cos(psi), math.sin(psi)
+        vn, ve = pos.vn_mps, pos.ve_mps
+        u_mps = vn * c + ve * s
+        v_mps = -vn * s + ve * c
         v_dot_mps2 = imu.ay_mps2 - u_mps * imu.r_radps if imu is not None else 0.0
-        return Measurement(x_m=pos.n_m, y_m=pos.e_m, psi_rad=att.psi_rad, u_mps=u_mps,
-                           v_mps=v_mps, r_radps=att.r_radps, v_dot_mps2=v_dot_mps2)
+        return Measurement(pos.n_m, pos.e_m, psi, u_mps, v_mps, att.r_radps, v_dot_mps2)
