@@ -34,6 +34,7 @@ from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encode_node_status,
                                     encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
+from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
 from drivers.wires import add_process_arguments, can_config
 
@@ -85,7 +86,8 @@ class WallClock:
 
 class AutopilotRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
-                 out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None) -> None:
+                 out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
+                 sink: RerunSink | None = None) -> None:
         self.scenario = scenario
         self.cfg = scenario.autopilot_config()
         vessel = scenario.vessel
@@ -117,12 +119,36 @@ class AutopilotRunner:
         self.events: list[tuple[float, str]] = []
         self.counters = {"steps": 0, "failsafe_steps": 0, "commands_sent": 0, "esc_status": 0}
         self._node_every = max(1, int(round(1.0 / (self.cfg.node_status_rate_hz * scenario.dt_s))))
+        self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
+        self._rr_table = self.sink.series(
+            [SIGNAL_PATHS[name] for name in SIGNALS]
+            + [PATHS.thruster(i, "command") for i in range(self.n_esc)]
+            + [PATHS.thruster(i, "rpm") for i in range(self.n_esc)]
+            + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
+        self._last_step_wall: float | None = None
+        self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
+
+    def _log_static(self) -> None:
+        """Force limits as lines, the reference path over the run, once."""
+        if not self.sink.enabled:
+            return
+        box = self.scenario.vessel.force_box()
+        self.sink.set_time(0.0)
+        for path, value in ((PATHS.tau_u_limit_max, box.tau_u_max_N), (PATHS.tau_u_limit_min, box.tau_u_min_N),
+                            (PATHS.tau_r_limit_max, box.tau_r_max_Nm), (PATHS.tau_r_limit_min, box.tau_r_min_Nm)):
+            self.sink.hline(path, value)
+        ts = np.arange(0.0, self.scenario.t_final_s + 1e-9, 0.5)
+        ref = [self.trajectory.sample(float(t)) for t in ts]
+        self.sink.map_static(reference=[(r.x_m, r.y_m) for r in ref],
+                             waypoints=getattr(self.trajectory, "waypoints", None))
 
     def _event(self, t_s: float, text: str) -> None:
         self.events.append((t_s, text))
         self.log(f"t={t_s:.2f} s: {text}")
+        self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO",
+                        t_s=t_s if math.isfinite(t_s) else 0.0)
 
     def _set_failsafe(self, t_s: float, reason: str | None) -> None:
         if reason == self.failsafe:
@@ -189,10 +215,20 @@ class AutopilotRunner:
         if self.clock.lockstep:
             self.latency_s.append(wall_end - self.tick_wall)
         self.counters["steps"] += 1
+        wall_now = time.monotonic()
+        period = (wall_now - self._last_step_wall) if (self._last_step_wall is not None and not self.clock.lockstep) \
+            else self.scenario.dt_s
+        self._last_step_wall = wall_now
         if sig is not None:
             row = (now_s, *meas_row, *ref_row, *sig, *raw, *self.esc_rpm, age)
             self.n_cols = len(row)
             self.rows.extend(row)
+            sink = self.sink
+            if sink.enabled:
+                sink.set_time(now_s)
+                self._rr_table.append((*sig, *raw, *self.esc_rpm, age, period, self.schedule.overruns))
+                if sink.map_due():
+                    sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref_row[0], ref_row[1]))
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
         if self.counters["steps"] % self._node_every == 0:
             try:
@@ -236,6 +272,7 @@ class AutopilotRunner:
                     silent_logged = True
         self.log(f"stopped by {self.stop.reason if self.stop else 'request'}")
         self.write()
+        self.sink.close()
         return 0
 
     def summary(self) -> dict:
@@ -278,6 +315,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "run on the SITL's simulated time (default)", "run on the monotonic clock")
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
+    add_rerun_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -288,9 +326,16 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError("--speedup must be a finite number > 0")
     stop = StopFlag().install()
     clock = LockstepClock() if args.lockstep else WallClock(args.speedup)
+    rr_cfg = config_from_args(args, process="autopilot",
+                              default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
+                              wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),
+                              meta_extra={"scenario": sc.name, "controller": args.controller or sc.controller,
+                                          "t_final_s": sc.t_final_s, "steady_after_s": sc.steady_after_s,
+                                          "control_rate_hz": sc.control_rate_hz,
+                                          "mode": "lockstep" if args.lockstep else "realtime"})
     with MavlinkLink(args.mavlink, source_system=1, source_component=1) as mav, \
-            open_bus(can_config(args)) as bus:
-        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop)
+            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
+        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink)
         if args.ready_file is not None:
             args.ready_file.touch()
         return runner.run()

@@ -35,6 +35,7 @@ from autopilot.thrusters import generalised_forces
 from drivers.can_bus import open_bus
 from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encode_esc_status, encode_node_status
 from drivers.mavlink_link import MavlinkLink
+from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
 from drivers.wires import add_process_arguments, can_config
 
@@ -55,7 +56,8 @@ class SitlRunner:
 
     def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float = 1.0,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
-                 log: Callable[[str], None] | None = None, t_final_s: float | None = None) -> None:
+                 log: Callable[[str], None] | None = None, t_final_s: float | None = None,
+                 sink: RerunSink | None = None) -> None:
         if not (speedup > 0 and math.isfinite(speedup)):
             raise ValueError("speedup must be a finite number > 0")
         vessel = scenario.vessel
@@ -81,6 +83,10 @@ class SitlRunner:
         self.dt = scenario.dt_s
         self.n_steps = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / self.dt))
         self.autopilot_present = lockstep
+        self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
+        self._rr_table = self.sink.series([PATHS.true_d_u, PATHS.true_d_v, PATHS.true_d_r]
+                                          + [PATHS.thruster(i, "thrust") for i in range(len(vessel.thrusters))])
+        self._rr_map_every = max(1, int(round(0.2 / self.dt)))
         self.wait_s = 0.0
         self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
                          "foreign_commands": 0}
@@ -226,6 +232,8 @@ class SitlRunner:
             log_t[k], log_x[k], log_tau[k], log_thrust[k] = t, x, (tau_u, tau_r), thrusts
             log_dist[k] = self.env.forces_body(t, x)
             log_timeout[k] = self.esc.timed_out
+            if self.sink.enabled:
+                self._record(k, t, x, log_dist[k], thrusts)
             last = self.esc.last_command_s
             log_last_cmd[k] = np.nan if last is None else last
             x = self.hull.step(t, x, tau_u, tau_r, dt, sc.substeps)
@@ -235,7 +243,26 @@ class SitlRunner:
                 self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k, wall0)
                 return 3
         self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k_done, wall0)
+        self.sink.close()
         return 0
+
+    def _record(self, k: int, t: float, x, dist, thrusts) -> None:
+        """The truth the autopilot cannot see: disturbance forces, thrusts, current, wind."""
+        sink = self.sink
+        sink.set_time(t)
+        self._rr_table.append((*dist, *thrusts))
+        if k % self._rr_map_every:
+            return
+        origin = [(x[1], -x[0])]  # map frame (east, -north)
+        cur = getattr(self.env, "current_ned", None)
+        if cur is not None:
+            vn, ve = cur(t)
+            sink.log(PATHS.current, _rr_arrows(origin, ve * 10.0, -vn * 10.0))
+        for part in getattr(self.env, "parts", (self.env,)):
+            vel = getattr(part, "velocity_ned", None)
+            if vel is not None and hasattr(part, "gust_mps"):
+                wn, we = vel()
+                sink.log(PATHS.wind, _rr_arrows(origin, we, -wn))
 
     def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, k_last: int, wall0: float) -> None:
         wall = time.monotonic() - wall0
@@ -262,10 +289,17 @@ class SitlRunner:
         (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
+def _rr_arrows(origins, dx: float, dy: float):
+    import rerun as rr
+
+    return rr.Arrows2D(origins=origins, vectors=[(dx, dy)])
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_process_arguments(p, "udpout:127.0.0.1:14560", "MAVLink URL the sensor messages go to",
                           "step when the autopilot's command has arrived (default)", "step on the wall clock")
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
+    add_rerun_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -273,8 +307,11 @@ def main(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     stop = StopFlag().install()
+    rr_cfg = config_from_args(args, process="sitl",
+                              default_path=(args.out / "sitl.rrd") if args.out is not None else None,
+                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
     with MavlinkLink(args.mavlink, source_system=1, source_component=MAV_COMP_ID_GPS) as mav, \
-            open_bus(can_config(args)) as bus:
+            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
-                            stop=stop, t_final_s=args.tf)
+                            stop=stop, t_final_s=args.tf, sink=sink)
         return runner.run()

@@ -38,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/run/SCENARIO)")
     p.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+    p.add_argument("--viewer", nargs="+", default=None, metavar=("spawn|connect", "URL"),
+                   help="live Rerun view: 'spawn' a viewer, or 'connect URL' to one (the recording is written anyway)")
+    p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
 
 
 def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
@@ -67,6 +70,53 @@ def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
     return doc
 
 
+def _rerun_arguments(args: argparse.Namespace) -> list[str]:
+    """The processes' Rerun options: one recording id for the run, the live view if asked."""
+    if args.no_rerun:
+        if args.viewer:
+            raise ValueError("--viewer and --no-rerun exclude each other")
+        return ["--no-rerun"]
+    from drivers.rerun_sink import new_recording_id
+
+    extra = ["--rerun-recording-id", new_recording_id()]
+    if args.viewer:
+        kind = args.viewer[0]
+        if kind == "spawn" and len(args.viewer) == 1:
+            url = _spawn_viewer()
+        elif kind == "connect" and len(args.viewer) == 2:
+            url = args.viewer[1]
+        else:
+            raise ValueError("--viewer takes 'spawn' or 'connect URL'")
+        extra += ["--rerun-connect", url]
+    return extra
+
+
+def _spawn_viewer() -> str:
+    """Start a Rerun viewer (left running for the user) and return its gRPC URL."""
+    import subprocess
+
+    from drivers.rerun_sink import DEFAULT_GRPC_URL, rerun_cli
+
+    exe = rerun_cli()
+    if exe is None:
+        raise ValueError("--viewer spawn needs the 'rerun' viewer next to this Python (pip install rerun-sdk)")
+    subprocess.Popen([str(exe)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                     start_new_session=True)
+    return DEFAULT_GRPC_URL
+
+
+def _merge(out: Path) -> Path:
+    """autopilot.rrd + sitl.rrd -> run.rrd (one recording, one file to open with ``rerun``)."""
+    from drivers.rerun_sink import merge_recordings
+
+    parts = [p for p in (out / "autopilot.rrd", out / "sitl.rrd") if p.exists()]
+    target = out / "run.rrd"
+    merge_recordings(parts, target)
+    for p in parts:
+        p.unlink()
+    return target
+
+
 def main(args: argparse.Namespace) -> int:
     from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
     from drivers.mavlink_link import free_udp_port
@@ -80,9 +130,10 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--speedup must be a positive number, got {args.speedup}")
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now
+    rerun_args = _rerun_arguments(args)
     out: Path = args.out or Path("out") / "run" / sc.name
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json"):
+    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd"):
         (out / stale).unlink(missing_ok=True)
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
     mav_port = free_udp_port()
@@ -101,13 +152,13 @@ def main(args: argparse.Namespace) -> int:
         notifier = can.Notifier(logger_bus, [can_log], timeout=0.1)
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
-                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready")]
+                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), *rerun_args]
             if args.controller:
                 ap_argv += ["--controller", args.controller]
             ap = sup.start("autopilot", ap_argv)
             wait_for_file(out / "autopilot.ready", ap, timeout_s=60.0)
             sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
-                                      *wires, "--out", str(out), "--tf", repr(tf)])
+                                      *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
             while True:
                 if sitl.poll() is not None:
                     if sitl.returncode != 0:
@@ -134,6 +185,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"usv run: FAILED: {failure}", file=sys.stderr)
         return 1
     doc = summarize(out, sc, codes, tf)
+    if not args.no_rerun:
+        doc["recording"] = str(_merge(out))
     doc["wall_s"] = time.monotonic() - wall0
     (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     print(json.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",

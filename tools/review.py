@@ -1,0 +1,198 @@
+"""``usv review RECORDING [--plots DIR] [--json FILE] [--view]``: a verdict on a run.
+
+Reads a recording written by ``usv run`` (``run.rrd``) back in Python without a viewer
+(``tools.review_data``), prints a summary (MIAC, maximum and steady-state errors,
+saturation time, events, failsafes, loop overruns), writes PNG plots with ``--plots``, a
+JSON summary with ``--json``, and opens the Rerun viewer with ``--view``. A recording
+from another application or schema version, or a truncated file, is refused with a clear
+error (exit 2).
+
+MIAC is eq (53) over the logged position errors ``/errors/x_e, /errors/y_e``. They are
+logged at every control step with float64 values and 1 ns time stamps, so the figure
+equals the ``summary.json`` of the same run to rounding (|difference| < 1e-9 m): the
+logging rate is the control rate, there is nothing to interpolate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from drivers.rerun_sink import PATHS
+from tools import metrics
+from tools.review_data import Recording, RecordingError, load_recording
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("recording", type=Path, help="a .rrd written by usv run (run.rrd)")
+    p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG plots here")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--view", action="store_true", help="open the Rerun viewer on the recording")
+    p.add_argument("--steady-after", type=float, default=None, metavar="SECONDS",
+                   help="start of the steady state (default: the scenario's steady_after_s)")
+
+
+def _series(rec: Recording, path: str) -> tuple[np.ndarray, np.ndarray]:
+    s = rec.series.get(path)
+    if s is None or len(s) == 0:
+        raise RecordingError(f"{rec.path}: no samples of {path} (is this a usv run recording?)")
+    return np.asarray(s.t, dtype=float), np.asarray(s.values, dtype=float)
+
+
+def review(rec: Recording, steady_after_s: float | None = None) -> dict:
+    """The summary of a run from its recording."""
+    meta = rec.meta.get("autopilot", {})
+    t, xe = _series(rec, PATHS.x_e)
+    t_y, ye = _series(rec, PATHS.y_e)
+    if t_y.shape != t.shape:
+        raise RecordingError(f"{rec.path}: x_e and y_e have different samples")
+    tf = float(t[-1])
+    steady = steady_after_s if steady_after_s is not None else float(meta.get("steady_after_s", 0.5 * tf))
+    if steady >= tf:
+        steady = 0.5 * tf
+    _, tcu = _series(rec, PATHS.tau_u_commanded)
+    _, tu = _series(rec, PATHS.tau_u_applied)
+    _, tcr = _series(rec, PATHS.tau_r_commanded)
+    _, tr = _series(rec, PATHS.tau_r_applied)
+    err = np.hypot(xe, ye)
+    sat = (tcu != tu) | (tcr != tr)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else math.nan
+    late = t >= steady
+    events = [{"t_s": e.t_s, "level": e.level, "text": e.text} for e in rec.events]
+    overruns = rec.series.get(PATHS.loop_overruns)
+    return {
+        "recording": str(rec.path),
+        "recording_id": rec.recording_id,
+        "complete": rec.complete,
+        "scenario": meta.get("scenario"),
+        "controller": meta.get("controller"),
+        "mode": meta.get("mode"),
+        "t_final_s": tf,
+        "samples": int(t.size),
+        "miac_x_m": metrics.miac(t, xe),
+        "miac_y_m": metrics.miac(t, ye),
+        "max_error_m": float(np.max(err)),
+        "steady_after_s": steady,
+        "steady_max_error_m": float(np.max(err[late])),
+        "steady_mean_error_m": float(np.mean(err[late])),
+        "saturated_fraction": float(np.mean(sat)),
+        "saturated_time_s": float(np.sum(sat) * dt),
+        "loop_overruns": int(overruns.values[-1]) if overruns is not None and len(overruns) else None,
+        "failsafes": [e for e in events if "FAILSAFE" in e["text"]],
+        "events": events,
+    }
+
+
+def print_summary(s: dict) -> None:
+    print(f"{s['recording']}: {s['scenario']} / {s['controller']} ({s['mode']}), {s['t_final_s']:.1f} s, "
+          f"{s['samples']} samples{'' if s['complete'] else ' (INCOMPLETE: a process did not close its recording)'}")
+    print(f"  MIAC x_e {s['miac_x_m']:.3f} m, y_e {s['miac_y_m']:.3f} m (eq 53)")
+    print(f"  max error {s['max_error_m']:.3f} m; after {s['steady_after_s']:g} s: max {s['steady_max_error_m']:.3f} m, "
+          f"mean {s['steady_mean_error_m']:.3f} m")
+    print(f"  saturated {100 * s['saturated_fraction']:.2f} % of steps ({s['saturated_time_s']:.2f} s)")
+    print(f"  loop overruns {s['loop_overruns']}; failsafes {len(s['failsafes'])}")
+    for e in s["events"]:
+        print(f"  t={e['t_s']:8.2f} s  {e['level']:<5} {e['text']}")
+
+
+def write_plots(rec: Recording, out: Path) -> list[Path]:
+    """Map, errors, forces, adaptive estimates vs true disturbances, thrusters, loop."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from tools.figures import plot_series
+
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def panels(name: str, title: str, rows: list[tuple[str, list[tuple[str, str]]]]) -> None:
+        fig = Figure(figsize=(9, 2.4 * len(rows) + 0.6), dpi=110)
+        axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+        for ax, (ylabel, items) in zip(axes, rows):
+            for path, label in items:
+                s = rec.series.get(path)
+                if s is not None and len(s):
+                    plot_series(ax, np.asarray(s.t), np.asarray(s.values), label=label, lw=1.0)
+            ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("simulated time t [s]")
+        fig.suptitle(title)
+        fig.tight_layout()
+        path = out / f"{name}.png"
+        fig.savefig(path)
+        written.append(path)
+
+    # map
+    fig = Figure(figsize=(7, 7), dpi=110)
+    ax = fig.subplots()
+    if PATHS.reference in rec.static:
+        ref = rec.static[PATHS.reference].get("LineStrips2D:strips")
+        if ref:
+            xy = np.asarray(ref[0], dtype=float).reshape(-1, 2)
+            ax.plot(xy[:, 0], -xy[:, 1], "k--", lw=1, label="reference")
+    try:
+        _, ne = rec.map_track()
+        ax.plot(ne[:, 1], ne[:, 0], color="tab:blue", lw=1.2, label="boat (autopilot's estimate)")
+        ax.plot(ne[0, 1], ne[0, 0], "k^", label="start")
+    except KeyError:
+        pass
+    ax.set_xlabel("east y [m]")
+    ax.set_ylabel("north x [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("track (NED)")
+    fig.tight_layout()
+    fig.savefig(out / "map.png")
+    written.append(out / "map.png")
+
+    panels("errors", "tracking errors", [("x_e [m]", [(PATHS.x_e, "x_e")]), ("y_e [m]", [(PATHS.y_e, "y_e")]),
+                                         ("velocity errors [m/s]", [(PATHS.u_e, "u_e"), (PATHS.v_e, "v_e")])])
+    panels("forces", "commanded and applied forces", [
+        ("tau_u [N]", [(PATHS.tau_u_commanded, "commanded"), (PATHS.tau_u_applied, "applied"),
+                       (PATHS.tau_u_limit_max, "limit"), (PATHS.tau_u_limit_min, "")]),
+        ("tau_r [N m]", [(PATHS.tau_r_commanded, "commanded"), (PATHS.tau_r_applied, "applied"),
+                         (PATHS.tau_r_limit_max, "limit"), (PATHS.tau_r_limit_min, "")])])
+    panels("adaptive", "adaptive estimates and the true disturbances (SITL)", [
+        ("surge [N]", [(PATHS.du_hat, "d_u* estimate"), (PATHS.true_d_u, "true d_u")]),
+        ("yaw [N m]", [(PATHS.dr_hat, "d_r* estimate"), (PATHS.true_d_r, "true d_r")]),
+        ("MLP [-]", [(PATHS.theta1, "theta_1"), (PATHS.theta2, "theta_2")])])
+    n = sum(1 for p in rec.series if p.startswith("/thrusters/") and p.endswith("/command"))
+    panels("thrusters", "thrusters", [
+        ("command [int14]", [(PATHS.thruster(i, "command"), f"ESC {i}") for i in range(n)]),
+        ("ESC rpm", [(PATHS.thruster(i, "rpm"), f"ESC {i}") for i in range(n)]),
+        ("thrust [N] (SITL)", [(PATHS.thruster(i, "thrust"), f"ESC {i}") for i in range(n)])])
+    panels("loop", "control loop", [("period [s]", [(PATHS.loop_period, "period")]),
+                                    ("navigation age [s]", [(PATHS.nav_age, "age")]),
+                                    ("overruns", [(PATHS.loop_overruns, "overruns")])])
+    return written
+
+
+def main(args: argparse.Namespace) -> int:
+    rec = load_recording(args.recording)
+    s = review(rec, args.steady_after)
+    print_summary(s)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(s, indent=2) + "\n")
+    if args.plots is not None:
+        paths = write_plots(rec, args.plots)
+        print(f"plots: {', '.join(str(p) for p in paths)}", file=sys.stderr)
+    if args.view:
+        from drivers.rerun_sink import rerun_cli
+
+        exe = rerun_cli()
+        if exe is None:
+            raise ValueError("--view needs the 'rerun' viewer next to this Python (pip install rerun-sdk)")
+        subprocess.Popen([str(exe), str(args.recording)], start_new_session=True)
+    return 0
