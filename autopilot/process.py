@@ -36,6 +36,7 @@ from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encod
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
+from tools.metrics import TrackingMetrics, steady_start
 from drivers.wires import add_process_arguments, can_config
 
 from .allocation import TwinThrusterAllocator
@@ -87,7 +88,7 @@ class WallClock:
 class AutopilotRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
-                 sink: RerunSink | None = None) -> None:
+                 sink: RerunSink | None = None, t_final_s: float | None = None) -> None:
         self.scenario = scenario
         self.cfg = scenario.autopilot_config()
         vessel = scenario.vessel
@@ -119,6 +120,12 @@ class AutopilotRunner:
         self.events: list[tuple[float, str]] = []
         self.counters = {"steps": 0, "failsafe_steps": 0, "commands_sent": 0, "esc_status": 0}
         self._node_every = max(1, int(round(1.0 / (self.cfg.node_status_rate_hz * scenario.dt_s))))
+        self.t_final_s = float(t_final_s) if t_final_s is not None else scenario.t_final_s
+        self.steady_after_s = steady_start(scenario.steady_after_s, self.t_final_s)
+        self.tracking = TrackingMetrics(self.steady_after_s)
+        # the full per-step log (autopilot.npz) only for runs with an end (lockstep); the
+        # recording and the running metrics keep memory flat in long real-time runs
+        self.keep_rows = clock.lockstep
         self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
         self._rr_table = self.sink.series(
             [SIGNAL_PATHS[name] for name in SIGNALS]
@@ -139,7 +146,7 @@ class AutopilotRunner:
         for path, value in ((PATHS.tau_u_limit_max, box.tau_u_max_N), (PATHS.tau_u_limit_min, box.tau_u_min_N),
                             (PATHS.tau_r_limit_max, box.tau_r_max_Nm), (PATHS.tau_r_limit_min, box.tau_r_min_Nm)):
             self.sink.hline(path, value)
-        ts = np.arange(0.0, self.scenario.t_final_s + 1e-9, 0.5)
+        ts = np.arange(0.0, self.t_final_s + 1e-9, 0.5)
         ref = [self.trajectory.sample(float(t)) for t in ts]
         self.sink.map_static(reference=[(r.x_m, r.y_m) for r in ref],
                              waypoints=getattr(self.trajectory, "waypoints", None))
@@ -220,9 +227,11 @@ class AutopilotRunner:
             else self.scenario.dt_s
         self._last_step_wall = wall_now
         if sig is not None:
-            row = (now_s, *meas_row, *ref_row, *sig, *raw, *self.esc_rpm, age)
-            self.n_cols = len(row)
-            self.rows.extend(row)
+            self.tracking.add(now_s - self.t_start, out.x_e_m, out.y_e_m, out.saturated)
+            if self.keep_rows:
+                row = (now_s, *meas_row, *ref_row, *sig, *raw, *self.esc_rpm, age)
+                self.n_cols = len(row)
+                self.rows.extend(row)
             sink = self.sink
             if sink.enabled:
                 sink.set_time(now_s)
@@ -286,6 +295,8 @@ class AutopilotRunner:
             "controller": self.controller.name,
             "mode": "lockstep" if self.clock.lockstep else "realtime",
             "loop": self.schedule.stats(),
+            "tracking": self.tracking.summary(),
+            "steady_after_s": self.steady_after_s,
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
             "counters": self.counters,
             "failsafe_at_end": self.failsafe,
@@ -315,6 +326,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "run on the SITL's simulated time (default)", "run on the monotonic clock")
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
+    p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
     add_rerun_arguments(p)
 
 
@@ -330,12 +342,12 @@ def main(args: argparse.Namespace) -> int:
                               default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),
                               meta_extra={"scenario": sc.name, "controller": args.controller or sc.controller,
-                                          "t_final_s": sc.t_final_s, "steady_after_s": sc.steady_after_s,
+                                          "t_final_s": args.tf or sc.t_final_s, "steady_after_s": sc.steady_after_s,
                                           "control_rate_hz": sc.control_rate_hz,
                                           "mode": "lockstep" if args.lockstep else "realtime"})
     with MavlinkLink(args.mavlink, source_system=1, source_component=1) as mav, \
             open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
-        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink)
+        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf)
         if args.ready_file is not None:
             args.ready_file.touch()
         return runner.run()

@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def steady_start(steady_after_s: float, t_final_s: float) -> float:
+    """Where the steady state starts for a run of ``t_final_s``: the scenario's
+    ``steady_after_s``, or half the run when the run is not longer than that."""
+    return steady_after_s if t_final_s > steady_after_s else 0.5 * t_final_s
 
 
 def miac(t_s: np.ndarray, err: np.ndarray, t0_s: float | None = None, tf_s: float | None = None) -> float:
@@ -41,3 +49,43 @@ def summary(t_s, x_e, y_e, tau_cu, tau_u, tau_cr, tau_r, steady_after_s: float) 
         "steady_max_error_m": steady_max_error(t_s, x_e, y_e, steady_after_s),
         "saturated_fraction": saturated_fraction(tau_cu, tau_u, tau_cr, tau_r),
     }
+
+
+class TrackingMetrics:
+    """The same four numbers as :func:`summary`, accumulated one control step at a time in
+    constant memory (for long real-time runs): trapezoidal MIAC, the largest error at or
+    after ``steady_after_s``, the fraction of saturated steps."""
+
+    def __init__(self, steady_after_s: float) -> None:
+        self.steady_after_s = float(steady_after_s)
+        self.n = 0
+        self.n_saturated = 0
+        self.t0 = self.t_last = None
+        self._ex = self._ey = 0.0
+        self._ix = self._iy = 0.0
+        self.steady_max_error_m = float("nan")
+
+    def add(self, t_s: float, x_e_m: float, y_e_m: float, saturated: bool) -> None:
+        ax, ay = abs(x_e_m), abs(y_e_m)
+        if self.t_last is None:
+            self.t0 = t_s
+        else:
+            h = t_s - self.t_last
+            self._ix += 0.5 * h * (self._ex + ax)
+            self._iy += 0.5 * h * (self._ey + ay)
+        self.t_last, self._ex, self._ey = t_s, ax, ay
+        self.n += 1
+        self.n_saturated += bool(saturated)
+        if t_s >= self.steady_after_s:
+            e = math.hypot(x_e_m, y_e_m)
+            if not e <= self.steady_max_error_m:  # also replaces the initial NaN
+                self.steady_max_error_m = e
+
+    def summary(self) -> dict[str, float]:
+        span = (self.t_last - self.t0) if self.n >= 2 else 0.0
+        return {
+            "miac_x_m": self._ix / span if span > 0 else float("nan"),
+            "miac_y_m": self._iy / span if span > 0 else float("nan"),
+            "steady_max_error_m": self.steady_max_error_m,
+            "saturated_fraction": self.n_saturated / self.n if self.n else 0.0,
+        }

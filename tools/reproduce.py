@@ -14,6 +14,7 @@ import math
 import sys
 from pathlib import Path
 
+from tools import metrics
 from tools.inprocess import RunLog, run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
@@ -90,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
     tf = float(args.tf) if args.tf is not None else sc.t_final_s
     if not (math.isfinite(tf) and tf > 0):
         raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
-    steady = sc.steady_after_s if tf > sc.steady_after_s else 0.5 * tf
+    steady = metrics.steady_start(sc.steady_after_s, tf)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)

@@ -53,9 +53,8 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
     if t_y.shape != t.shape:
         raise RecordingError(f"{rec.path}: x_e and y_e have different samples")
     tf = float(t[-1])
-    steady = steady_after_s if steady_after_s is not None else float(meta.get("steady_after_s", 0.5 * tf))
-    if steady >= tf:
-        steady = 0.5 * tf
+    steady = metrics.steady_start(steady_after_s if steady_after_s is not None
+                                  else float(meta.get("steady_after_s", tf)), tf)
     _, tcu = _series(rec, PATHS.tau_u_commanded)
     _, tu = _series(rec, PATHS.tau_u_applied)
     _, tcr = _series(rec, PATHS.tau_r_commanded)

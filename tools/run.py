@@ -21,9 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from tools import metrics
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
 
@@ -45,18 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
     ap = json.loads((out / "autopilot.json").read_text())
-    z = np.load(out / "autopilot.npz")
-    cols = [str(c) for c in z["columns"]]
-    d = z["data"]
-    col = {name: d[:, i] for i, name in enumerate(cols)}
     doc: dict = {"scenario": scenario.name, "controller": ap["controller"], "mode": ap["mode"], "t_final_s": tf}
-    steady = scenario.steady_after_s if tf > scenario.steady_after_s else 0.5 * tf
-    if d.shape[0] >= 2:
-        doc.update(metrics.summary(col["t_s"], col["sig_x_e_m"], col["sig_y_e_m"], col["sig_tau_cu_N"],
-                                   col["sig_tau_u_N"], col["sig_tau_cr_Nm"], col["sig_tau_r_Nm"], steady))
-    else:
-        doc.update({k: None for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")})
-    doc["steady_after_s"] = steady
+    doc.update(ap["tracking"])
+    doc["steady_after_s"] = ap["steady_after_s"]
     doc["loop"] = ap["loop"]
     doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
     doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
@@ -152,7 +140,8 @@ def main(args: argparse.Namespace) -> int:
         notifier = can.Notifier(logger_bus, [can_log], timeout=0.1)
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
-                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), *rerun_args]
+                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
+                       *rerun_args]
             if args.controller:
                 ap_argv += ["--controller", args.controller]
             ap = sup.start("autopilot", ap_argv)

@@ -30,3 +30,21 @@ def test_overrun_skips_missed_deadlines():
 def test_bad_period():
     with pytest.raises(ValueError):
         FixedRateSchedule(0.0)
+
+
+def test_online_tracking_metrics_equal_the_array_ones():
+    import numpy as np
+
+    from tools.metrics import TrackingMetrics, summary
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 30.0, 0.02)
+    xe, ye = rng.normal(size=t.size) * 5, np.cos(t) * 3
+    cu = rng.normal(size=t.size) * 300
+    u = np.clip(cu, -250, 250)
+    m = TrackingMetrics(steady_after_s=10.0)
+    for k in range(t.size):
+        m.add(t[k], xe[k], ye[k], cu[k] != u[k])
+    a, b = m.summary(), summary(t, xe, ye, cu, u, np.zeros_like(t), np.zeros_like(t), 10.0)
+    for key in a:
+        assert a[key] == pytest.approx(b[key], rel=1e-12)
