@@ -22,6 +22,7 @@ import argparse
 import gc
 import json
 import math
+import os
 from array import array
 import sys
 import time
@@ -46,6 +47,15 @@ from .scheduler import FixedRateSchedule
 
 RAW_COMMAND_DTID = 1030
 NODE_STATUS_DTID = 341
+
+
+def _rss_mb() -> float:
+    """Resident memory of this process [MB] (Linux /proc; NaN elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return math.nan
 
 
 class LockstepClock:
@@ -133,6 +143,7 @@ class AutopilotRunner:
             + [PATHS.thruster(i, "rpm") for i in range(self.n_esc)]
             + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
         self._last_step_wall: float | None = None
+        self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
         self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
@@ -239,6 +250,8 @@ class AutopilotRunner:
                 if sink.map_due():
                     sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref_row[0], ref_row[1]))
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
+        if self.counters["steps"] % int(round(10.0 / self.scenario.dt_s)) == 1:
+            self.rss_samples.append((now_s, _rss_mb()))
         if self.counters["steps"] % self._node_every == 0:
             try:
                 for f in encode_node_status(int(max(0.0, now_s)), 0 if self.failsafe is None else 1, 0, 0,
@@ -300,6 +313,7 @@ class AutopilotRunner:
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
             "counters": self.counters,
             "failsafe_at_end": self.failsafe,
+            "rss_mb": self.rss_samples,
             "events": self.events,
             "mavlink": dict(self.mav.stats),
             "can_decoder": dict(self.decoder.stats),

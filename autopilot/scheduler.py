@@ -3,7 +3,9 @@
 Step ``k`` is due at ``t0 + k T``: deadlines never drift however late a step runs. A step
 that ends after the *next* deadline is an overrun; deadlines it made impossible are skipped
 (counted as ``missed``) rather than run back to back, so a late loop catches up with the
-clock instead of bursting. Start-to-start periods are kept for the loop statistics.
+clock instead of bursting. Start-to-start periods and step durations of the last
+``window`` steps (default 2^16, 22 min at 50 Hz) are kept for the percentiles: memory stays
+bounded however long the run.
 """
 
 from __future__ import annotations
@@ -12,8 +14,15 @@ import math
 from array import array
 
 
+def _ring_put(buf: array, window: int, i: int, value: float) -> None:
+    if len(buf) < window:
+        buf.append(value)
+    else:
+        buf[i % window] = value
+
+
 class FixedRateSchedule:
-    def __init__(self, period_s: float, t0_s: float = 0.0) -> None:
+    def __init__(self, period_s: float, t0_s: float = 0.0, window: int = 1 << 16) -> None:
         if not (period_s > 0.0 and math.isfinite(period_s)):
             raise ValueError("schedule: period_s must be a finite number > 0")
         self.period_s = float(period_s)
@@ -23,6 +32,7 @@ class FixedRateSchedule:
         self.overruns = 0
         self.missed = 0
         self._last_start: float | None = None
+        self.window = int(window)
         self.periods_s = array("d")
         self.durations_s = array("d")
 
@@ -38,9 +48,9 @@ class FixedRateSchedule:
         """Record a step that started at ``start_s`` and ended at ``end_s``."""
         self.steps += 1
         if self._last_start is not None:
-            self.periods_s.append(start_s - self._last_start)
+            _ring_put(self.periods_s, self.window, self.steps - 2, start_s - self._last_start)
         self._last_start = start_s
-        self.durations_s.append(end_s - start_s)
+        _ring_put(self.durations_s, self.window, self.steps - 1, end_s - start_s)
         self.k += 1
         if end_s > self.next_deadline_s + 1e-9 * self.period_s:
             self.overruns += 1

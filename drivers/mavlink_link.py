@@ -39,7 +39,7 @@ import socket  # noqa: E402
 import struct  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import Any  # noqa: E402
+from typing import Any, Sequence  # noqa: E402
 
 from pymavlink import mavutil  # noqa: E402
 
@@ -110,6 +110,30 @@ class MavlinkLink:
         return self._closed
 
     # -- sending ------------------------------------------------------------------------
+
+    def send_many(self, msgs: Sequence[Any]) -> None:
+        """Pack ``msgs`` (in order, consecutive sequence numbers) and write them with one
+        transport write: one UDP datagram for a burst (MAVLink is a byte stream; a datagram
+        may carry several packets, and the receiving parser takes them all). Same errors
+        as :meth:`send`; a message that does not pack leaves nothing written."""
+        if self._closed:
+            raise RuntimeError(f"MAVLink link {self.url} is closed")
+        mav = self._conn.mav
+        seq0 = mav.seq
+        parts = []
+        try:
+            for m in msgs:
+                parts.append(m.pack(mav))
+                mav.seq = (mav.seq + 1) % 256
+        except struct.error as exc:
+            mav.seq = seq0
+            kind = m.get_type() if hasattr(m, "get_type") else type(m).__name__
+            raise ValueError(f"cannot pack {kind}: {exc}") from exc
+        buf = b"".join(parts)
+        mav.total_packets_sent += len(parts)
+        mav.total_bytes_sent += len(buf)
+        self._conn.write(buf)
+        self.stats["sent"] += len(parts)
 
     def send(self, msg: Any) -> None:
         """Pack ``msg`` with this link's ids and sequence number and write it.

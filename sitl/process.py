@@ -164,7 +164,10 @@ class SitlRunner:
 
     def _send_mav(self, msg) -> None:
         try:
-            self.mav.send(msg)
+            if isinstance(msg, list):
+                self.mav.send_many(msg)
+            else:
+                self.mav.send(msg)
         except (OSError, ValueError) as exc:
             self.counters["mavlink_send_errors"] = self.counters.get("mavlink_send_errors", 0) + 1
             if self.counters["mavlink_send_errors"] == 1:
@@ -201,9 +204,9 @@ class SitlRunner:
             t = k * dt
             self._drain(t)
             d = self.hull.derivative(t, x, tau_u, tau_r)
-            for msg in self.sensors.sample(t, x, (d[3], d[4])):
-                self._send_mav(msg)
-            self._send_mav(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
+            burst = list(self.sensors.sample(t, x, (d[3], d[4])))
+            burst.append(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
+            self._send_mav(burst)  # the step's sensor messages and its tick, one datagram
             # off the critical path: the autopilot is computing this step's command now
             if k % hb_every == 0:
                 self._send_mav(mav.heartbeat_encode(MAV_TYPE_GPS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE))

@@ -48,3 +48,13 @@ def test_online_tracking_metrics_equal_the_array_ones():
     a, b = m.summary(), summary(t, xe, ye, cu, u, np.zeros_like(t), np.zeros_like(t), 10.0)
     for key in a:
         assert a[key] == pytest.approx(b[key], rel=1e-12)
+
+
+def test_statistics_window_is_bounded():
+    s = FixedRateSchedule(0.02, window=100)
+    t = 0.0
+    for k in range(1000):
+        s.complete(t, t + (0.001 if k < 900 else 0.002))
+        t += 0.02
+    assert len(s.periods_s) == 100 and len(s.durations_s) == 100
+    assert s.stats()["step_p50_s"] == pytest.approx(0.002)  # the last 100 steps only

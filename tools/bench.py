@@ -10,7 +10,11 @@
   (``SYSTEM_TIME``, sent right after the step's sensor messages) to its ``RawCommand``
   handed to the CAN bus, median and p99;
 - ``realtime_loop``: a ``--realtime`` run of ``--realtime-tf`` seconds: the autopilot's
-  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns.
+  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns;
+- ``lockstep_realtime_factor_no_rerun`` and ``rerun_logging_slowdown``: the lockstep run
+  again with ``--no-rerun``, and the relative slowdown Rerun logging costs (target < 0.2);
+- ``realtime_memory_mb``: the autopilot's resident memory every 10 simulated seconds of a
+  x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from tools.inprocess import run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
 TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0, "lockstep_realtime_factor": 30.0,
-           "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002}
+           "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,6 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     p.add_argument("--lockstep-tf", type=float, default=120.0, help="simulated seconds of the two-process lockstep run")
     p.add_argument("--realtime-tf", type=float, default=20.0, help="seconds of the real-time run (0 skips it)")
+    p.add_argument("--memory-tf", type=float, default=600.0,
+                   help="simulated seconds of a x10 real-time run sampling the autopilot's memory (0 skips it)")
     p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
 
 
@@ -64,7 +70,7 @@ def controller_step_us(scenario, name: str, steps: int) -> float:
     return statistics.median(samples) / 1000.0
 
 
-def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float) -> dict:
+def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, speedup_long_tf: float = 0.0) -> dict:
     """Run ``usv run`` in lockstep (and in real time) and read the figures it wrote."""
     import contextlib
     import sys
@@ -83,6 +89,12 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float) -
         s = json.loads((lock / "summary.json").read_text())
         out["lockstep_realtime_factor"] = round(s["sitl"]["realtime_factor"], 1)
         out["latency_tick_to_can_s"] = {k: s["latency_tick_to_can_s"][k] for k in ("p50", "p99")}
+        bare = Path(tmp) / "lockstep-no-rerun"
+        if usv(["run", scenario, "--lockstep", "--no-rerun", "--tf", repr(lockstep_tf), "--out", str(bare)]) != 0:
+            raise RuntimeError(f"the lockstep run without Rerun failed: see {bare}")
+        rtf_bare = json.loads((bare / "summary.json").read_text())["sitl"]["realtime_factor"]
+        out["lockstep_realtime_factor_no_rerun"] = round(rtf_bare, 1)
+        out["rerun_logging_slowdown"] = round(rtf_bare / s["sitl"]["realtime_factor"] - 1.0, 3)
         if realtime_tf > 0:
             rt = Path(tmp) / "realtime"
             if usv(["run", scenario, "--realtime", "--tf", repr(realtime_tf), "--out", str(rt)]) != 0:
@@ -90,6 +102,13 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float) -
             loop = json.loads((rt / "summary.json").read_text())["loop"]
             out["realtime_loop"] = {k: loop[k] for k in ("rate_hz", "steps", "overruns", "missed", "period_p50_s",
                                                          "period_p99_s", "jitter_p99_s")}
+            if speedup_long_tf > 0:
+                long = Path(tmp) / "realtime-long"
+                if usv(["run", scenario, "--realtime", "--speedup", "10", "--tf", repr(speedup_long_tf),
+                        "--out", str(long)]) != 0:
+                    raise RuntimeError(f"the long real-time run failed: see {long}")
+                rss = json.loads((long / "autopilot.json").read_text())["rss_mb"]
+                out["realtime_memory_mb"] = {"t_s": [round(t, 1) for t, _ in rss], "rss_mb": [round(m, 1) for _, m in rss]}
     return out
 
 
@@ -112,6 +131,6 @@ def main(args: argparse.Namespace) -> int:
         "targets": TARGETS,
     }
     if not args.inprocess_only:
-        doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf))
+        doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
     print(json.dumps(doc, indent=2))
     return 0
