@@ -88,6 +88,7 @@ class AutopilotConfig:
     """The autopilot process's own settings (scenario table ``[autopilot]``)."""
 
     nav_timeout_s: float = 0.5       # navigation older than this -> failsafe: zero thrust
+    nav_extrapolate: bool = True     # dead-reckon the last fix to the control instant
     source_timeout_s: float = 2.0    # wall time without any MAVLink input -> failsafe
     node_id: int = 10                # the autopilot's DroneCAN node id
     esc_node_id: int = 20            # the ESC node it expects status from

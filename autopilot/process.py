@@ -113,7 +113,8 @@ class AutopilotRunner:
         self.controller = scenario.make_controller(controller)
         self.trajectory = scenario.make_trajectory()
         self.allocator = TwinThrusterAllocator(vessel.thrusters)
-        self.estimator = NavEstimator(scenario.sensor_config().home, max_age_s=self.cfg.nav_timeout_s)
+        self.estimator = NavEstimator(scenario.sensor_config().home, max_age_s=self.cfg.nav_timeout_s,
+                                      extrapolate=self.cfg.nav_extrapolate)
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()

@@ -724,3 +724,25 @@ def test_estimator_equals_the_reference_code(kwargs):
             assert a == b or (math.isnan(a) and math.isnan(b))
         assert fast.stats == ref.stats
     assert ref.stats["position"] > 5 and ref.stats["imu"] > 1000 and ref.stats["out_of_order"] > 0
+
+
+def test_extrapolation_carries_the_fix_to_now_and_prefers_the_fresher_gyro():
+    home = Home(63.4305, 10.3951, 0.0)
+    suite = SensorSuite(SensorConfig(home=home, nav_rate_hz=10.0, imu_rate_hz=50.0))
+    plain = NavEstimator(home)
+    dr = NavEstimator(home, extrapolate=True)
+    state = [10.0, -5.0, 0.3, 2.0, 0.1, 0.05]
+    for k in range(6):  # 0.00 .. 0.10 s: nav at 0.0 and 0.1, IMU every 0.02 s
+        t = 0.02 * k
+        for msg in suite.sample(t, state, (0.0, 0.0)):
+            plain.feed(msg, t)
+            dr.feed(msg, t)
+    for msg in suite.sample(0.12, [10.0, -5.0, 0.3, 2.0, 0.1, 0.08], (0.0, 0.0)):  # IMU only, new rate
+        plain.feed(msg, 0.12)
+        dr.feed(msg, 0.12)
+    now = 0.15
+    a, b = plain.measurement(now), dr.measurement(now)
+    vn = 2.0 * math.cos(0.3) - 0.1 * math.sin(0.3)
+    assert b.x_m - a.x_m == pytest.approx(vn * 0.05, abs=2e-3)          # 50 ms past the 0.10 s fix
+    assert a.r_radps == pytest.approx(0.05, abs=1e-6) and b.r_radps == pytest.approx(0.08, abs=1e-6)
+    assert b.psi_rad - a.psi_rad == pytest.approx(0.08 * 0.05, abs=1e-5)

@@ -58,6 +58,20 @@ def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
     return doc
 
 
+def _lockstep_check(out: Path) -> str | None:
+    """A lockstep run where the SITL did not get a command every step has lost its lockstep
+    (e.g. commands that never decoded): say so rather than report its numbers."""
+    try:
+        s = json.loads((out / "sitl.json").read_text())
+    except (OSError, ValueError) as exc:
+        return f"sitl wrote no readable sitl.json: {exc}"
+    steps, got = s["steps"] - 1, s["counters"]["commands"]
+    if got < steps or s["counters"]["free_running_steps"]:
+        return (f"the SITL received {got} thruster commands for {steps} steps and ran "
+                f"{s['counters']['free_running_steps']} steps without the autopilot; CAN decoder: {s['can_decoder']}")
+    return None
+
+
 def _rerun_arguments(args: argparse.Namespace) -> list[str]:
     """The processes' Rerun options: one recording id for the run, the live view if asked."""
     if args.no_rerun:
@@ -170,6 +184,8 @@ def main(args: argparse.Namespace) -> int:
     codes["can_server"] = 0
     if failure is None and codes.get("autopilot") not in (0, None):
         failure = f"autopilot exited with code {codes['autopilot']} when stopped:\n{sup.children['autopilot'].stderr_tail()}"
+    if failure is None and args.lockstep:
+        failure = _lockstep_check(out)
     if failure is not None:
         print(f"usv run: FAILED: {failure}", file=sys.stderr)
         return 1

@@ -184,7 +184,7 @@ class LosPid:
         self._d11 = model.d11
         self._d33 = model.d33
         # FF_r = -m33 f_r(u, v, r_cmd) = d33 r_cmd + c_ff * (u r_cmd | u v)
-        self._c_ff = (model.m22 - model.m11) if p.rate_ff_coupling else 0.0
+        self._c_ff = (model.m22 - model.m11) if (p.rate_ff_coupling and model.yaw_coupling != "none") else 0.0
         self._ff_uv = model.yaw_coupling == "uv"
         self._u_lo, self._u_hi = box.tau_u_min_N, box.tau_u_max_N
         self._r_lo, self._r_hi = box.tau_r_min_Nm, box.tau_r_max_Nm

@@ -108,7 +108,11 @@ class NavEstimator:
     def __init__(self, home: Home, *, max_age_s: float = 1.0, require_imu: bool = True,
                  max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
                  max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
-                 reorder_window_s: float = 5.0, source: tuple[int, int] | None = None) -> None:
+                 reorder_window_s: float = 5.0, source: tuple[int, int] | None = None,
+                 extrapolate: bool = False) -> None:
+        #: carry position and heading from their fix to ``now_s`` and take the yaw rate
+        #: from the fresher of ATTITUDE and the IMU gyro (``measurement``)
+        self.extrapolate = bool(extrapolate)
         if not isinstance(home, Home):
             raise ValueError(f"navigation: home must be a Home, got {home!r}")
         for name, val in (("max_age_s", max_age_s), ("max_range_m", max_range_m),
@@ -248,4 +252,15 @@ class NavEstimator:
         u_mps = vn * c + ve * s
         v_mps = -vn * s + ve * c
         v_dot_mps2 = imu.ay_mps2 - u_mps * imu.r_radps if imu is not None else 0.0
-        return Measurement(pos.n_m, pos.e_m, psi, u_mps, v_mps, att.r_radps, v_dot_mps2)
+        if not self.extrapolate:
+            return Measurement(pos.n_m, pos.e_m, psi, u_mps, v_mps, att.r_radps, v_dot_mps2)
+        # the yaw rate from whichever of ATTITUDE and the IMU gyro is fresher (the IMU usually
+        # runs faster than the navigation solution); position and heading carried from their
+        # fix to now with their own rates (a 10 Hz GNSS at 2 m/s is otherwise up to 0.2 m behind)
+        r_radps = imu.r_radps if (imu is not None and imu.t_rx_s >= att.t_rx_s) else att.r_radps
+        dt_pos = now_s - pos.t_rx_s
+        dt_att = now_s - att.t_rx_s
+        dt_pos = dt_pos if 0.0 < dt_pos <= self.max_age_s else 0.0
+        dt_att = dt_att if 0.0 < dt_att <= self.max_age_s else 0.0
+        return Measurement(pos.n_m + vn * dt_pos, pos.e_m + ve * dt_pos, psi + r_radps * dt_att,
+                           u_mps, v_mps, r_radps, v_dot_mps2)

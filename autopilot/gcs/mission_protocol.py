@@ -1,0 +1,364 @@
+"""The vehicle side of the MAVLink mission protocol, as a pure state machine.
+
+``MissionService`` is fed the MAVLink messages a ground station sends and the time, and
+returns the messages to send back; it owns no socket and reads no clock::
+
+    svc = MissionService(link_mav)               # a pymavlink MAVLink object, used to encode
+    for msg in svc.handle(incoming, now_s):       # every received message
+        conn.mav.send(msg)
+    for msg in svc.poll(now_s):                   # periodically (re-requests, timeouts)
+        conn.mav.send(msg)
+    if svc.changed != seen: seen = svc.changed; rebuild guidance from svc.mission, svc.current_seq
+
+The target is the mavlink.io mission protocol (https://mavlink.io/en/services/mission.html).
+Where ArduPilot differs, this follows the standard:
+
+* **seq 0 is the first mission item, not home** (ArduPilot stores home in seq 0). A file
+  or GCS that puts home in item 0 (MAVProxy/Mission Planner WPL files) uploads it as a
+  waypoint at home; see ``mission_files.load_wpl``.
+* **Uploads are atomic**: the received items are validated (``mission_items``) and replace
+  the active mission only when the whole upload succeeded; on any error, cancellation or
+  timeout the previous mission, its current item and ``changed`` stay untouched.
+* An error MISSION_ACK ends the transfer (the standard's "errors are unrecoverable").
+
+Upload (GCS -> vehicle): MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) ->
+... -> MISSION_ACK(ACCEPTED or the error). Details:
+
+* Each item is checked as it arrives (``validate_item``: unsupported command, frame, bad
+  parameter, coordinates) and an invalid one is answered at once with its specific
+  MAV_MISSION_RESULT; the whole mission is checked again (``validate_mission``) before it
+  replaces the active one. ``count > max_items`` gets MAV_MISSION_NO_SPACE in reply to
+  MISSION_COUNT. ``count == 0`` clears the mission (ACCEPTED), as the standard says.
+* Timeouts (the standard's recommended values, all configurable): an expected item not
+  received within ``item_timeout_s`` (250 ms) is re-requested, at most ``max_retries`` (5)
+  times; the upload is also bounded by ``default_timeout_s`` (1500 ms) without progress
+  (no new item accepted), which also ends a GCS that only ever sends wrong items. With the
+  defaults both limits fall together, 1.5 s after the last progress. When the vehicle gives
+  up it sends MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED) -- the standard's cancellation
+  message, so the GCS stops at once instead of at its own timeout -- and returns to idle.
+* An out-of-sequence item is dropped and the expected item re-requested at once (not an
+  error; it does not use up a retry).
+* A second MISSION_COUNT from the same GCS mid-upload starts a new upload with the new
+  count (the old partial upload is discarded; the GCS restarted). A MISSION_COUNT from a
+  *different* GCS while an upload is in progress gets MAV_MISSION_DENIED (the first upload
+  continues; retry once it has finished or timed out).
+* Cancellation: a MISSION_ACK with any result other than ACCEPTED from the uploading GCS
+  (MAV_MISSION_OPERATION_CANCELLED in particular) ends the upload silently (both sides
+  return to idle, as the standard's "Canceling Operations" describes).
+* If the final ACK is lost the GCS re-sends the last item: the vehicle, idle by then,
+  repeats that ACK. Other items arriving while idle are ignored.
+* Legacy: MISSION_ITEM (float degrees) is accepted in place of MISSION_ITEM_INT; the first
+  request is MISSION_REQUEST_INT, later ones take the form of the last item received
+  (MISSION_REQUEST after a MISSION_ITEM).
+
+Download (vehicle -> GCS): MISSION_REQUEST_LIST -> MISSION_COUNT; each MISSION_REQUEST_INT
+(seq) -> MISSION_ITEM_INT(seq), each legacy MISSION_REQUEST(seq) -> MISSION_ITEM(seq) (the
+form asked for; ``legacy_request_reply="item_int"`` answers MISSION_ITEM_INT instead, as
+the current standard text recommends); a seq beyond the mission -> MISSION_ACK
+(MAV_MISSION_INVALID_SEQUENCE); the GCS's closing MISSION_ACK is consumed. Serving is
+stateless (the GCS drives the retries, and an upload in progress does not affect what is
+served: the active mission). The ``current`` flag of a served item is 1 for ``current_seq``.
+
+A MISSION_REQUEST_LIST or MISSION_CLEAR_ALL from a GCS that is uploading abandons its upload
+(it has started something else).
+
+Others: MISSION_CLEAR_ALL -> mission emptied, MISSION_ACK(ACCEPTED). MISSION_SET_CURRENT(seq)
+-> MISSION_CURRENT broadcast, or a STATUSTEXT broadcast when seq is not in the mission (as
+the standard says); :meth:`set_current` is the same for MAV_CMD_DO_SET_MISSION_CURRENT.
+MISSION_WRITE_PARTIAL_LIST / MISSION_REQUEST_PARTIAL_LIST (ArduPilot extensions, not part of
+the standard) get MISSION_ACK(MAV_MISSION_UNSUPPORTED) at once, so a GCS does not wait for a
+timeout.
+
+Addressing: a message is handled only if ``target_system`` is ours or 0 and
+``target_component`` is ours or 0 (MAV_COMP_ID_ALL); replies go to the system/component
+that sent the request (for an upload: the one that sent MISSION_COUNT). Only
+MAV_MISSION_TYPE_MISSION (0) is supported; requests for fence or rally plans are answered
+with MISSION_ACK(MAV_MISSION_UNSUPPORTED) carrying their mission type, and change nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+from .mission_items import (
+    DEFAULT_MAX_ITEMS,
+    DEFAULT_MAX_JUMP_REPEAT,
+    DEFAULT_MAX_SPEED_MPS,
+    DEFAULT_MAX_STEPS,
+    MISSION_TYPE_MISSION,
+    MavMissionResult,
+    MissionItem,
+    int_xy,
+    renumbered,
+    validate_item,
+    validate_mission,
+)
+
+R = MavMissionResult
+
+#: MAV_SEVERITY_WARNING
+_SEVERITY_WARNING = 4
+#: MISSION_STATE (MISSION_CURRENT.mission_state)
+MISSION_STATE_UNKNOWN = 0
+MISSION_STATE_NO_MISSION = 1
+
+
+@dataclass
+class _Upload:
+    partner: tuple[int, int]
+    count: int
+    items: list[MissionItem] = field(default_factory=list)
+    legacy: bool = False
+    deadline_s: float = 0.0
+    progress_s: float = 0.0
+    retries: int = 0
+
+    @property
+    def expected(self) -> int:
+        return len(self.items)
+
+
+class MissionService:
+    """Vehicle-side mission protocol (module doc). Not thread-safe; one per vehicle.
+
+    ``mav`` is a pymavlink ``MAVLink`` object; only its ``*_encode`` methods are used (the
+    caller sends the returned messages, e.g. with ``conn.mav.send``). Our own ids default
+    to ``mav.srcSystem`` / ``mav.srcComponent``.
+    """
+
+    def __init__(self, mav: Any, *, system_id: int | None = None, component_id: int | None = None,
+                 mission: Sequence[MissionItem] = (), max_items: int = DEFAULT_MAX_ITEMS,
+                 max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, max_jump_repeat: int = DEFAULT_MAX_JUMP_REPEAT,
+                 max_steps: int = DEFAULT_MAX_STEPS, item_timeout_s: float = 0.25, default_timeout_s: float = 1.5,
+                 max_retries: int = 5, legacy_request_reply: str = "item") -> None:
+        if legacy_request_reply not in ("item", "item_int"):
+            raise ValueError("legacy_request_reply must be 'item' or 'item_int'")
+        if not (item_timeout_s > 0 and default_timeout_s > 0 and max_retries >= 0 and max_items >= 0):
+            raise ValueError("timeouts must be > 0, max_retries and max_items >= 0")
+        self._mav = mav
+        self.system_id = int(mav.srcSystem if system_id is None else system_id)
+        self.component_id = int(mav.srcComponent if component_id is None else component_id)
+        self._limits = dict(max_speed_mps=max_speed_mps, max_jump_repeat=max_jump_repeat)
+        self._max_items = max_items
+        self._max_steps = max_steps
+        self.item_timeout_s = float(item_timeout_s)
+        self.default_timeout_s = float(default_timeout_s)
+        self.max_retries = int(max_retries)
+        self._legacy_reply_int = legacy_request_reply == "item_int"
+        mission = renumbered(mission)
+        ok, _, text = validate_mission(mission, max_items=max_items, max_steps=max_steps, **self._limits)
+        if not ok:
+            raise ValueError(f"initial mission: {text}")
+        self._mission: tuple[MissionItem, ...] = mission
+        self._current_seq = 0
+        #: incremented whenever the GCS changes the active mission or its current item
+        self.changed = 0
+        self._upload: _Upload | None = None
+        self._last_ack: tuple[tuple[int, int], int, int] | None = None   # (partner, last seq, result)
+        #: counters for logs and tests
+        self.stats = {"uploads_accepted": 0, "uploads_failed": 0, "re_requests": 0, "ignored": 0}
+        self._handlers: dict[str, Callable[[Any, float, tuple[int, int]], list]] = {
+            "MISSION_COUNT": self._on_count,
+            "MISSION_ITEM_INT": self._on_item,
+            "MISSION_ITEM": self._on_item,
+            "MISSION_REQUEST_LIST": self._on_request_list,
+            "MISSION_REQUEST_INT": self._on_request,
+            "MISSION_REQUEST": self._on_request,
+            "MISSION_ACK": self._on_ack,
+            "MISSION_CLEAR_ALL": self._on_clear_all,
+            "MISSION_SET_CURRENT": self._on_set_current,
+            "MISSION_WRITE_PARTIAL_LIST": self._on_partial,
+            "MISSION_REQUEST_PARTIAL_LIST": self._on_partial,
+        }
+
+    # --- public state -------------------------------------------------------------------
+
+    @property
+    def mission(self) -> tuple[MissionItem, ...]:
+        """The active mission (items numbered 0..n-1)."""
+        return self._mission
+
+    @property
+    def current_seq(self) -> int:
+        return self._current_seq
+
+    @property
+    def uploading(self) -> bool:
+        return self._upload is not None
+
+    # --- entry points -------------------------------------------------------------------
+
+    def handle(self, msg: Any, now_s: float) -> list:
+        """Process one received message; return the messages to send."""
+        handler = self._handlers.get(msg.get_type())
+        if handler is None:
+            return []
+        if getattr(msg, "target_system", 0) not in (0, self.system_id) or \
+                getattr(msg, "target_component", 0) not in (0, self.component_id):
+            return []
+        src = (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
+        mission_type = int(getattr(msg, "mission_type", MISSION_TYPE_MISSION) or 0)
+        if mission_type != MISSION_TYPE_MISSION:
+            if msg.get_type() == "MISSION_ACK":
+                return []
+            return [self._ack(src, R.MAV_MISSION_UNSUPPORTED, mission_type)]
+        return handler(msg, float(now_s), src)
+
+    def poll(self, now_s: float) -> list:
+        """Timeouts: re-request the expected item, or give up (module doc)."""
+        up = self._upload
+        if up is None or now_s < up.deadline_s - 1e-9:
+            return []
+        if up.retries >= self.max_retries or now_s - up.progress_s >= self.default_timeout_s - 1e-9:
+            return self._fail_upload(R.MAV_MISSION_OPERATION_CANCELLED)
+        up.retries += 1
+        self.stats["re_requests"] += 1
+        return [self._request(up, now_s)]
+
+    def set_current(self, seq: int) -> list:
+        """Make ``seq`` the current item (MISSION_SET_CURRENT, MAV_CMD_DO_SET_MISSION_CURRENT):
+        a MISSION_CURRENT broadcast on success, a STATUSTEXT broadcast otherwise."""
+        if not (isinstance(seq, int) and 0 <= seq < len(self._mission)):
+            text = f"Mission set current: seq {seq} not in mission of {len(self._mission)} items"
+            return [self._mav.statustext_encode(_SEVERITY_WARNING, text.encode()[:50])]
+        self._current_seq = seq
+        self.changed += 1
+        return [self.current_message()]
+
+    def note_progress(self, seq: int) -> list:
+        """The autopilot reports the item it is executing (does not bump ``changed``):
+        MISSION_CURRENT when it changed."""
+        if seq == self._current_seq or not 0 <= seq < len(self._mission):
+            return []
+        self._current_seq = seq
+        return [self.current_message()]
+
+    def current_message(self, mission_state: int | None = None) -> Any:
+        """MISSION_CURRENT for the periodic stream (``mission_state`` from the autopilot,
+        else NO_MISSION / UNKNOWN)."""
+        if mission_state is None:
+            mission_state = MISSION_STATE_NO_MISSION if not self._mission else MISSION_STATE_UNKNOWN
+        return self._mav.mission_current_encode(self._current_seq, len(self._mission), mission_state, 0)
+
+    # --- handlers -----------------------------------------------------------------------
+
+    def _on_count(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        up = self._upload
+        if up is not None and up.partner != src:
+            return [self._ack(src, R.MAV_MISSION_DENIED)]
+        self._upload = None  # a new count from the uploading GCS restarts the transfer
+        count = int(msg.count)
+        self._last_ack = None
+        if count > self._max_items:
+            return [self._ack(src, R.MAV_MISSION_NO_SPACE)]
+        if count == 0:
+            self._install(())
+            return [self._ack(src, R.MAV_MISSION_ACCEPTED)]
+        self._upload = _Upload(partner=src, count=count, progress_s=now_s)
+        return [self._request(self._upload, now_s)]
+
+    def _on_item(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        up = self._upload
+        seq = int(msg.seq)
+        if up is None or up.partner != src:
+            last = self._last_ack
+            if up is None and last is not None and last[0] == src and last[1] == seq:
+                return [self._ack(src, R(last[2]))]   # our final ACK was lost: repeat it
+            self.stats["ignored"] += 1
+            return []
+        up.legacy = msg.get_type() == "MISSION_ITEM"
+        if seq != up.expected:
+            if now_s - up.progress_s >= self.default_timeout_s:
+                return self._fail_upload(R.MAV_MISSION_OPERATION_CANCELLED)
+            self.stats["re_requests"] += 1
+            return [self._request(up, now_s)]
+        item = MissionItem.from_message(msg)
+        ok, code, _text = validate_item(item, up.count, **self._limits)
+        if not ok:
+            return self._fail_upload(R(code), last_seq=seq)
+        up.items.append(item)
+        up.progress_s = now_s
+        up.retries = 0
+        if up.expected < up.count:
+            return [self._request(up, now_s)]
+        self._upload = None
+        items = tuple(up.items)
+        ok, code, _text = validate_mission(items, max_items=self._max_items, max_steps=self._max_steps,
+                                           **self._limits)
+        if not ok:
+            self.stats["uploads_failed"] += 1
+            return [self._finish(src, seq, R(code))]
+        self._install(items)
+        self.stats["uploads_accepted"] += 1
+        return [self._finish(src, seq, R.MAV_MISSION_ACCEPTED)]
+
+    def _on_request_list(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        self._abort_from(src)
+        return [self._mav.mission_count_encode(src[0], src[1], len(self._mission), MISSION_TYPE_MISSION)]
+
+    def _on_request(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        seq = int(msg.seq)
+        if not 0 <= seq < len(self._mission):
+            return [self._ack(src, R.MAV_MISSION_INVALID_SEQUENCE)]
+        item = self._mission[seq]
+        current = 1 if seq == self._current_seq else 0
+        if msg.get_type() == "MISSION_REQUEST" and not self._legacy_reply_int:
+            return [self._mav.mission_item_encode(
+                src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
+                item.param2, item.param3, item.param4, item.x, item.y, item.z, MISSION_TYPE_MISSION)]
+        x, y = int_xy(item)
+        return [self._mav.mission_item_int_encode(
+            src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
+            item.param2, item.param3, item.param4, x, y, item.z, MISSION_TYPE_MISSION)]
+
+    def _on_ack(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        up = self._upload
+        if up is not None and up.partner == src and int(msg.type) != R.MAV_MISSION_ACCEPTED:
+            self._upload = None          # cancelled by the GCS: both sides return to idle
+            self.stats["uploads_failed"] += 1
+        return []                        # otherwise: the end of a download
+
+    def _on_clear_all(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        self._abort_from(src)
+        self._install(())
+        return [self._ack(src, R.MAV_MISSION_ACCEPTED)]
+
+    def _on_set_current(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        return self.set_current(int(msg.seq))
+
+    def _on_partial(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+        return [self._ack(src, R.MAV_MISSION_UNSUPPORTED)]
+
+    # --- helpers ------------------------------------------------------------------------
+
+    def _install(self, items: tuple[MissionItem, ...]) -> None:
+        self._mission = items
+        self._current_seq = 0
+        self.changed += 1
+
+    def _abort_from(self, src: tuple[int, int]) -> None:
+        if self._upload is not None and self._upload.partner == src:
+            self._upload = None
+            self.stats["uploads_failed"] += 1
+
+    def _fail_upload(self, code: R, last_seq: int | None = None) -> list:
+        up = self._upload
+        assert up is not None
+        self._upload = None
+        self.stats["uploads_failed"] += 1
+        if last_seq is None:
+            return [self._ack(up.partner, code)]
+        return [self._finish(up.partner, last_seq, code)]
+
+    def _finish(self, partner: tuple[int, int], last_seq: int, code: R) -> Any:
+        self._last_ack = (partner, last_seq, int(code))
+        return self._ack(partner, code)
+
+    def _ack(self, partner: tuple[int, int], code: R, mission_type: int = MISSION_TYPE_MISSION) -> Any:
+        return self._mav.mission_ack_encode(partner[0], partner[1], int(code), mission_type)
+
+    def _request(self, up: _Upload, now_s: float) -> Any:
+        up.deadline_s = now_s + self.item_timeout_s
+        encode = self._mav.mission_request_encode if up.legacy else self._mav.mission_request_int_encode
+        return encode(up.partner[0], up.partner[1], up.expected, MISSION_TYPE_MISSION)

@@ -1,0 +1,257 @@
+"""The realistic-vessel scenarios (docs/otter.md): ``otter_circle`` and ``otter_survey``.
+
+They load; their controller tables follow the documented scaling rule; and in process each
+controller does what docs/otter.md reports. The bounds state behaviour seen in the runs
+the report's tables come from: they are not tuned to pass. One short two-process run
+(los_pid, 60 s) checks the best controller through the SITL and autopilot processes too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.allocation import TwinThrusterAllocator
+from autopilot.control.asmc import AsmcParams
+from tools.cli import main as usv
+from tools.inprocess import run_inprocess
+from tools.scenario import load_scenario
+
+SCENARIOS = ("otter_circle", "otter_survey")
+CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+
+
+@functools.lru_cache(maxsize=None)
+def _run(scenario: str, controller: str, no_m23: bool = False):
+    sc = load_scenario(scenario)
+    if no_m23:  # diagnostic: the paper's diagonal inertia (m23 = m32 = 0)
+        sc = sc.with_overrides(vessel=dataclasses.replace(sc.vessel, m23=0.0, m32=0.0))
+    return sc, run_inprocess(sc, controller)
+
+
+def _error(log) -> tuple[np.ndarray, np.ndarray]:
+    return log.t_s, np.hypot(log.signals["x_e_m"], log.signals["y_e_m"])
+
+
+def _windows(scenario: str):
+    """(steady window end, pattern end): the survey's reference stops dead at its end."""
+    sc = load_scenario(scenario)
+    return sc.steady_after_s, getattr(sc.make_trajectory(), "duration_s", sc.t_final_s)
+
+
+def _steady_max(scenario: str, controller: str, **kw) -> float:
+    """Max position error from steady_after_s to the end of the pattern (circle: t_final)."""
+    _, log = _run(scenario, controller, **kw)
+    t, e = _error(log)
+    t0, t1 = _windows(scenario)
+    return float(e[(t >= t0) & (t <= t1)].max())
+
+
+def _steady_sat(scenario: str, controller: str, **kw) -> tuple[float, float]:
+    """(fraction of steady steps with either force clipped, with |tau_r| at its limit)."""
+    sc, log = _run(scenario, controller, **kw)
+    s = log.signals
+    sel = log.t_s >= sc.steady_after_s
+    sat = (s["tau_cu_N"][sel] != s["tau_u_N"][sel]) | (s["tau_cr_Nm"][sel] != s["tau_r_Nm"][sel])
+    at_limit = np.abs(s["tau_r_Nm"][sel]) >= sc.vessel.force_box().tau_r_max_Nm - 1e-9
+    return float(np.mean(sat)), float(np.mean(at_limit))
+
+
+# -- the scenarios ---------------------------------------------------------------------------
+
+def test_otter_scenarios_load_and_share_the_controller_tables():
+    a, b = (load_scenario(n) for n in SCENARIOS)
+    for sc, name in zip((a, b), SCENARIOS):
+        assert sc.name == name and sc.vessel.name == "otter"
+        assert sc.control_rate_hz == 50.0 and 0.0 < sc.steady_after_s < sc.t_final_s
+        sens = sc.sensor_config()
+        assert (sens.nav_rate_hz, sens.imu_rate_hz) == (10.0, 50.0)
+        for ctrl in CONTROLLERS:
+            sc.make_controller(ctrl)
+    # gains are properties of the boat, designed once at its cruise speed
+    assert a.controller_table == b.controller_table
+    assert a.make_controller("asmc").params == b.make_controller("asmc").params
+
+
+def test_asmc_parameters_follow_the_documented_scaling_rule():
+    """docs/otter.md "Scaling rule": Table 2 carried from CyberShip II at 9 m/s to the Otter at
+    its 2.0 m/s cruise speed, per-axis inertia ratios, rates unchanged, sqrt(M) = hull length."""
+    p0 = AsmcParams()
+    sc = load_scenario("otter_circle")
+    p = sc.make_controller("asmc").params
+    vs = sc.vessel
+    kV, kT = 2.0 / 9.0, 1.0
+    kmu, kmr = vs.m11 / 25.8, vs.m33 / 2.76
+    kFu, kG, kA = kmu * kV / kT, kmr * kV / kT**2, kV / kT
+    expected = {
+        "lam": p0.lam * kV, "big_m": 2.0**2, "gamma1": p0.gamma1, "gamma2": p0.gamma2,
+        "eps1": p0.eps1 * kV, "eps2": p0.eps2 * kA, "rho1": p0.rho1 * kmu / kT, "rho2": p0.rho2 * kmr / kT,
+        "Gamma1": p0.Gamma1 * kFu / (kT * kV), "kappa1": p0.kappa1 * kV / kFu, "du0": p0.du0 * kFu,
+        "Gamma2": p0.Gamma2 * kG / (kT * kA), "kappa2": p0.kappa2 * kA / kG, "dr0": p0.dr0 * kG,
+        "varsigma1": p0.varsigma1 * kFu / (kV**3 * kT), "phi1": p0.phi1 * kV**3 / kFu,
+        "varsigma2": p0.varsigma2 * kG / (kA**3 * kT), "phi2": p0.phi2 * kA**3 / kG,
+        "K_zeta_u": p0.K_zeta_u, "K_zeta_r": p0.K_zeta_r, "ks1": p0.ks1, "ks2": p0.ks2,
+        "sigma_u": p0.sigma_u * kFu, "sigma_r": p0.sigma_r * kG, "g_min_mps": p0.g_min_mps * kV,
+        "A_u": 1.0, "A_r": 1.0, "B_u": 1.0 + 2.0, "D_u": 1.0 + 2.0, "B_r": 1.0 + 2.0, "D_r": 1.0 + 2.0,
+    }
+    for name, val in expected.items():
+        assert getattr(p, name) == pytest.approx(val, rel=1e-3), name
+    # Remark 1: the virtual law never asks for more than the Otter's top speed
+    top_speed = vs.tau_u_N[1] / vs.d11
+    assert sc.reference_speed_bound_mps() + p.lam < top_speed
+    # errata row 7: the paper's node counts, width = spacing, over the operating range
+    g = p.rbf
+    for centres, width, lo, hi, n in ((g.centres_u, g.width_u, -1.0, 3.5, 8), (g.centres_v, g.width_v, -1.0, 1.0, 5),
+                                      (g.centres_r, g.width_r, -0.5, 0.5, 5)):
+        assert len(centres) == n and centres[0] == lo and centres[-1] == hi
+        assert np.allclose(np.diff(centres), width, rtol=1e-3)
+    # the baseline inherits the shared gains and takes its switching gains from its rule
+    smc = sc.make_controller("smc_baseline").params
+    assert (smc.lam, smc.big_m, smc.eps2) == (p.lam, p.big_m, p.eps2)
+    assert (smc.k_u_N, smc.k_r_Nm) == pytest.approx(sc.smc_gains())
+
+
+def test_survey_pattern_and_turning_arithmetic():
+    sc = load_scenario("otter_survey")
+    traj = sc.make_trajectory()
+    assert len(traj.waypoints) == 10 and traj.speed_mps == 1.5 and traj.turn_radius_m == 10.0
+    # 5 x 80 m legs, two 90 deg fillets of 10 m per 20 m cross leg: 445.7 m in 297.1 s
+    assert traj.duration_s == pytest.approx(445.6637 / 1.5, rel=1e-6)
+    assert 0.0 < sc.t_final_s - traj.duration_s <= 5.0          # ends just past the pattern
+    assert math.hypot(*sc.initial_state[:2]) < 5.0 and sc.initial_state[3:] == (0.0, 0.0, 0.0)
+    # the turn is within the Otter's turning ability (docs/otter.md, "Survey")
+    vs = sc.vessel
+    U, R = traj.speed_mps, traj.turn_radius_m
+    r = U / R
+    steady_yaw_moment = vs.d33 * r + vs.d33_quad * r * r                      # 16.7 N m
+    al = TwinThrusterAllocator(vs.thrusters)
+    tau_u_cruise = vs.d11 * (U + 0.2)                                         # against the current
+    lo, hi = al.surge_range_N(steady_yaw_moment)
+    assert lo <= tau_u_cruise <= hi                                           # feasible together
+    assert steady_yaw_moment < 0.5 * 0.395 * (2 * 119.8 - tau_u_cruise)       # < half of what is left
+    sideslip = math.sqrt(vs.m11 * U * r / vs.d22_quad)                        # 0.31 m/s
+    assert sideslip < 0.5
+
+
+# -- in process: the acceptance -------------------------------------------------------------
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_best_controller_stays_within_1m_after_convergence(scenario):
+    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.22 m,
+    survey: 0.47 m in process)."""
+    assert _steady_max(scenario, "los_pid") < 1.0
+    sat, _ = _steady_sat(scenario, "los_pid")
+    assert sat < 0.05
+
+
+# -- in process: what the other controllers do -----------------------------------------------
+
+@pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
+def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
+    """Within 1 m (0.74 / 0.75 m), but the yaw moment sits at +-74 N m for 58 % / 92 % of the
+    steady window (a relay limit cycle of ~3.4 Hz) and the disturbance-bound estimate grows
+    without bound (to ~280 at 300 s). smc_baseline and los_pid: never at the limit."""
+    assert _steady_max("otter_circle", controller) < 1.2
+    sat, at_limit = _steady_sat("otter_circle", controller)
+    assert sat > 0.4 and at_limit > 0.4
+    _, log = _run("otter_circle", controller)
+    dr = log.signals["dr_hat_Nm"]
+    assert dr[-1] > 100.0 and dr[-1] > dr[len(dr) // 2]
+
+
+def test_circle_corrected_variant_chatters_more_than_the_faithful_one():
+    """Its coefficient g = alpha_u - (m11/m22) u is about half the faithful alpha_u, so the
+    same reaching term asks for about twice the yaw moment: a higher loop gain."""
+    assert _steady_sat("otter_circle", "asmc_corrected")[1] > _steady_sat("otter_circle", "asmc")[1]
+
+
+def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
+    """In process the force box (eq 2) is a rectangle; the Otter's two propellers realise a
+    parallelogram (yaw priority in allocation). 68-90 % of the ASMC steps are outside it."""
+    sc, _ = _run("otter_circle", "los_pid")
+    al = TwinThrusterAllocator(sc.vessel.thrusters)
+    for controller, lo, hi in (("asmc", 0.5, 1.0), ("asmc_corrected", 0.5, 1.0), ("los_pid", 0.0, 0.05),
+                               ("smc_baseline", 0.0, 0.05)):
+        s = _run("otter_circle", controller)[1].signals
+        infeasible = np.mean([not al.is_feasible(u, r) for u, r in zip(s["tau_u_N"][::10], s["tau_r_Nm"][::10])])
+        assert lo <= infeasible <= hi, (controller, infeasible)
+
+
+def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
+    """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering: the Otter's
+    m23 = 11 kg m puts tau_r straight into the measured v_dot, i.e. into s2 (docs/otter.md)."""
+    for controller in ("asmc", "asmc_corrected"):
+        sat, at_limit = _steady_sat("otter_circle", controller, no_m23=True)
+        assert sat < 0.05 and at_limit < 0.01
+        assert _steady_max("otter_circle", controller, no_m23=True) < 1.0
+
+
+def test_circle_smc_baseline_within_1m():
+    """0.39 m in process with its rule-based switching gains (14.5 N, 30.6 N m m/s)."""
+    assert _steady_max("otter_circle", "smc_baseline") < 1.0
+    assert _steady_sat("otter_circle", "smc_baseline")[0] < 0.01
+
+
+def test_survey_smc_baseline_loses_the_port_turns():
+    """Starboard turns 2.1-2.3 m, port turns 8.8-9.7 m in process: the switching gain
+    k_r = 21.6 from its rule covers the wind only (the Otter's quadratic damping is not in the
+    rule), so it runs wide and needs ~30 s to recover."""
+    sc, log = _run("otter_survey", "smc_baseline")
+    t, e = _error(log)
+    traj = sc.make_trajectory()
+    v = traj.speed_mps
+    segs = traj._segments
+    turns = [(segs[i].t0_s, segs[i + 1].t0_s + segs[i + 1].length_m / v, segs[i].turn)
+             for i in range(len(segs) - 1) if segs[i].kind == "arc" and segs[i + 1].kind == "arc"]
+    assert len(turns) == 4
+    peak = {+1.0: [], -1.0: []}
+    for a, b, turn in turns:
+        peak[turn].append(float(e[(t >= a) & (t < b + 20.0)].max()))
+    assert max(peak[+1.0]) < 3.0
+    assert min(peak[-1.0]) > 5.0
+
+
+@pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
+def test_survey_asmc_about_1m_with_bang_bang_yaw(controller):
+    """1.02 / 1.01 m over the pattern (worst at the third turn), yaw moment at its limit for
+    56 % / 86 % of the steady window."""
+    assert 0.7 < _steady_max("otter_survey", controller) < 1.5
+    assert _steady_sat("otter_survey", controller)[1] > 0.4
+
+
+def test_survey_final_stop():
+    """After 297.1 s the reference stops dead at the last waypoint (a 1.5 m/s step). With full
+    reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; the sliding-
+    mode controllers stop within 0.48-0.51 m, los_pid (a path follower with a 1 rad/s speed
+    loop that turns round instead of reversing) overshoots 1.1 m."""
+    t1 = _windows("otter_survey")[1]
+    m11, d11, reverse = 85.5, 77.55, 134.0
+    u_inf = reverse / d11
+    t_stop = (m11 / d11) * math.log((1.5 + u_inf) / u_inf)
+    d_min = (1.5 + u_inf) * (m11 / d11) * (1.0 - math.exp(-t_stop * d11 / m11)) - u_inf * t_stop
+    assert d_min == pytest.approx(0.463, abs=0.005)
+    stop = {}
+    for controller in CONTROLLERS:
+        t, e = _error(_run("otter_survey", controller)[1])
+        stop[controller] = float(e[t > t1].max())
+    for controller in ("asmc", "asmc_corrected", "smc_baseline"):
+        assert 0.95 * d_min < stop[controller] < 0.7, (controller, stop[controller])
+    assert stop["los_pid"] > 1.0
+
+
+# -- one short run through the two processes -------------------------------------------------
+
+def test_two_process_los_pid_on_the_otter_circle(tmp_path):
+    """60 s of otter_circle through SITL + autopilot (10 Hz GNSS, thruster lag and deadband,
+    allocation): the best controller is within 1 m after convergence there too."""
+    out = tmp_path / "los"
+    assert usv(["run", "otter_circle", "--controller", "los_pid", "--tf", "60", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["sitl"]["counters"]["commands"] == 3000 and s["failsafe_steps"] == 0
+    assert s["steady_after_s"] == 30.0
+    assert s["steady_max_error_m"] < 1.0
