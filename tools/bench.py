@@ -70,6 +70,41 @@ def controller_step_us(scenario, name: str, steps: int) -> float:
     return statistics.median(samples) / 1000.0
 
 
+def machine_timer_floor(seconds: float = 10.0, rate_hz: float = 50.0) -> dict:
+    """What this machine allows any user-space loop: a bare deadline loop (select with a
+    timeout, no work) at ``rate_hz``, and gaps a spinning thread sees (> 2 ms). On a
+    virtual machine whose vCPUs are preempted by the host both show the host's stalls;
+    ``realtime_loop`` cannot be better than this."""
+    import select
+    import socket
+
+    period = 1.0 / rate_hz
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        t0 = time.monotonic()
+        last = t0
+        periods = []
+        for k in range(1, int(seconds * rate_hz) + 1):
+            deadline = t0 + k * period
+            while (rem := deadline - time.monotonic()) > 0:
+                select.select([sock], [], [], rem)
+            now = time.monotonic()
+            periods.append(now - last)
+            last = now
+    periods.sort()
+    gaps = 0
+    worst = 0.0
+    t0 = last = time.monotonic()
+    while (now := time.monotonic()) - t0 < min(seconds, 5.0):
+        if now - last > 0.002:
+            gaps += 1
+            worst = max(worst, now - last)
+        last = now
+    return {"period_p50_s": periods[len(periods) // 2], "period_p99_s": periods[int(0.99 * len(periods)) - 1],
+            "jitter_p99_s": periods[int(0.99 * len(periods)) - 1] - period,
+            "spin_gaps_over_2ms_per_s": gaps / min(seconds, 5.0), "spin_worst_gap_s": worst}
+
+
 def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, speedup_long_tf: float = 0.0) -> dict:
     """Run ``usv run`` in lockstep (and in real time) and read the figures it wrote."""
     import contextlib
@@ -131,6 +166,7 @@ def main(args: argparse.Namespace) -> int:
         "targets": TARGETS,
     }
     if not args.inprocess_only:
+        doc["machine_timer_floor"] = machine_timer_floor()
         doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
     print(json.dumps(doc, indent=2))
     return 0
