@@ -318,6 +318,7 @@ class AutopilotRunner:
             "events": self.events,
             "mavlink": dict(self.mav.stats),
             "can_decoder": dict(self.decoder.stats),
+            "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
         }
 

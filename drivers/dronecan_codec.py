@@ -598,6 +598,8 @@ class Decoder:
         }
         self._partials: dict[tuple[int, int], _PartialTransfer] = {}
         self._stats: dict[str, int] = {name: 0 for name in EVENT_COUNTERS + FRAME_DISPOSITIONS}
+        #: the last exception behind a ``deserialize_error`` or ``internal_error`` (diagnosis)
+        self.last_error: str | None = None
 
     @property
     def stats(self) -> dict[str, int]:
@@ -633,7 +635,8 @@ class Decoder:
         stats["frames"] += 1
         try:
             disposition, decoded = self._feed(msg, now_s)
-        except Exception:  # noqa: BLE001 - the contract is never to raise on input
+        except Exception as exc:  # noqa: BLE001 - the contract is never to raise on input
+            self.last_error = f"internal: {type(exc).__name__}: {exc}"
             disposition, decoded = "internal_error", None
         stats[disposition] += 1
         if decoded is not None:
@@ -741,5 +744,6 @@ class Decoder:
                 timestamp_s=float(timestamp_s),
                 **spec.fields(payload),
             )
-        except Exception:  # noqa: BLE001 - dronecan raises assorted errors on odd payloads
+        except Exception as exc:  # noqa: BLE001 - dronecan raises assorted errors on odd payloads
+            self.last_error = f"{spec.cls.__name__}: {type(exc).__name__}: {exc}"
             return "deserialize_error", None

@@ -280,6 +280,7 @@ class SitlRunner:
             "esc": {"accepted": self.esc.accepted_count, "rejected": self.esc.rejected_count,
                     "timeouts": self.esc.timeout_count},
             "can_decoder": dict(self.decoder.stats),
+            "can_decoder_last_error": self.decoder.last_error,
             "mavlink": dict(self.mav.stats),
         }
         self.log(f"done: {summary['t_final_s']:.2f} s simulated in {wall:.2f} s, "

@@ -68,7 +68,8 @@ def _lockstep_check(out: Path) -> str | None:
     steps, got = s["steps"] - 1, s["counters"]["commands"]
     if got < steps or s["counters"]["free_running_steps"]:
         return (f"the SITL received {got} thruster commands for {steps} steps and ran "
-                f"{s['counters']['free_running_steps']} steps without the autopilot; CAN decoder: {s['can_decoder']}")
+                f"{s['counters']['free_running_steps']} steps without the autopilot; CAN decoder: {s['can_decoder']}, "
+                f"last decode error: {s.get('can_decoder_last_error')}")
     return None
 
 
