@@ -19,6 +19,7 @@ line; a non-finite value never reaches the bus (the allocator maps it to zero).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import json
 import math
@@ -37,11 +38,13 @@ from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encod
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
+from drivers.tlog import TlogWriter
 from tools.metrics import TrackingMetrics, steady_start
 from drivers.wires import add_process_arguments, can_config
 
 from .allocation import TwinThrusterAllocator
 from .control.interface import SIGNALS
+from .gcs.telemetry import Telemetry, VehicleState
 from .navigation.estimator import NavEstimator
 from .scheduler import FixedRateSchedule
 
@@ -98,7 +101,8 @@ class WallClock:
 class AutopilotRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
-                 sink: RerunSink | None = None, t_final_s: float | None = None) -> None:
+                 sink: RerunSink | None = None, t_final_s: float | None = None,
+                 gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None) -> None:
         self.scenario = scenario
         self.cfg = scenario.autopilot_config()
         vessel = scenario.vessel
@@ -145,6 +149,11 @@ class AutopilotRunner:
             + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
         self._last_step_wall: float | None = None
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
+        # the ground-station link: telemetry out, everything on it in the .tlog
+        self.gcs = gcs
+        self.tlog = tlog
+        self.telemetry = Telemetry(gcs.mav, scenario.sensor_config().home) if gcs is not None else None
+        self.vehicle = VehicleState(raw=(0,) * self.n_esc)
         self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
@@ -188,6 +197,30 @@ class AutopilotRunner:
             if self.counters["can_send_errors"] == 1:
                 self.log(f"CAN send failed: {exc}")
 
+    def _telemetry(self, now_s: float, meas, sig, raw, ref_row) -> None:
+        v = self.vehicle
+        v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
+        v.armed = True  # the SITL scenario runs armed; arming is the ground-station issue's
+        v.mode = "AUTO" if self.failsafe is None else "HOLD"
+        if meas is not None:
+            v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
+                                                                    meas.v_mps, meas.r_radps)
+        if sig is not None and ref_row is not None:
+            v.xd_m, v.yd_m = ref_row[0], ref_row[1]
+            v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
+        for msg in self.telemetry.due(now_s, v):
+            try:
+                self.gcs.send(msg)
+            except (OSError, ValueError):
+                self.counters["gcs_send_errors"] = self.counters.get("gcs_send_errors", 0) + 1
+                continue
+            if self.tlog is not None:
+                self.tlog.write(msg)
+        while (msg := self.gcs.recv(0.0)) is not None:
+            self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
+            if self.tlog is not None:
+                self.tlog.write(msg)
+
     def _drain_can(self) -> None:
         while True:
             try:
@@ -230,6 +263,8 @@ class AutopilotRunner:
             raw = (0,) * self.n_esc
             self.counters["failsafe_steps"] += 1
         self._send_command(raw)
+        if self.telemetry is not None:
+            self._telemetry(now_s, meas, sig, raw, ref_row if sig is not None else None)
         wall_end = time.monotonic()
         if self.clock.lockstep:
             self.latency_s.append(wall_end - self.tick_wall)
@@ -317,6 +352,8 @@ class AutopilotRunner:
             "rss_mb": self.rss_samples,
             "events": self.events,
             "mavlink": dict(self.mav.stats),
+            "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
+            "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
@@ -343,6 +380,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
     p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
+    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
+                   help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
     add_rerun_arguments(p)
 
 
@@ -361,9 +400,17 @@ def main(args: argparse.Namespace) -> int:
                                           "t_final_s": args.tf or sc.t_final_s, "steady_after_s": sc.steady_after_s,
                                           "control_rate_hz": sc.control_rate_hz,
                                           "mode": "lockstep" if args.lockstep else "realtime"})
-    with MavlinkLink(args.mavlink, source_system=1, source_component=1) as mav, \
-            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
-        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf)
+    with contextlib.ExitStack() as stack:
+        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
+        bus = stack.enter_context(open_bus(can_config(args)))
+        sink = stack.enter_context(RerunSink(rr_cfg))
+        gcs = tlog = None
+        if args.gcs and args.gcs != "none":
+            gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
+            if args.out is not None:
+                tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
+        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,
+                                 gcs=gcs, tlog=tlog)
         if args.ready_file is not None:
             args.ready_file.touch()
         return runner.run()

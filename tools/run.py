@@ -38,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--viewer", nargs="+", default=None, metavar=("spawn|connect", "URL"),
                    help="live Rerun view: 'spawn' a viewer, or 'connect URL' to one (the recording is written anyway)")
     p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
+                   help="the autopilot's ground-station link (MAVLink URL, or 'none'); its traffic goes to DIR/gcs.tlog")
 
 
 def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
@@ -136,7 +138,8 @@ def main(args: argparse.Namespace) -> int:
     rerun_args = _rerun_arguments(args)
     out: Path = args.out or Path("out") / "run" / sc.name
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd"):
+    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd",
+                  "gcs.tlog"):
         (out / stale).unlink(missing_ok=True)
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
     mav_port = free_udp_port()
@@ -156,7 +159,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
                        *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-                       *rerun_args]
+                       "--gcs", args.gcs, *rerun_args]
             if args.controller:
                 ap_argv += ["--controller", args.controller]
             ap = sup.start("autopilot", ap_argv)

@@ -1,0 +1,134 @@
+"""Telemetry to the ground station: the messages a boat streams, at their rates.
+
+A pure core fed time and the autopilot's state; it returns the MAVLink messages due (built
+with the pymavlink encoder it is given) and never sends anything itself. Identity: a
+surface boat (``MAV_TYPE_SURFACE_BOAT``) whose custom modes use ArduPilot Rover's numbers,
+so existing ground stations name them (``../shared/reference/protocols.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from drivers.geodesy import Home, geodetic_from_ned
+
+MAV_TYPE_SURFACE_BOAT = 11
+MAV_AUTOPILOT_GENERIC = 0
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
+#: ArduPilot Rover's custom mode numbers
+ROVER_MODES = {"MANUAL": 0, "ACRO": 1, "STEERING": 3, "HOLD": 4, "LOITER": 5, "CIRCLE": 9, "AUTO": 10,
+               "RTL": 11, "SMART_RTL": 12, "GUIDED": 15}
+
+
+@dataclass(frozen=True, slots=True)
+class TelemetryRates:
+    """Stream rates [Hz]; 0 turns a stream off (MAV_CMD_SET_MESSAGE_INTERVAL changes them)."""
+
+    HEARTBEAT: float = 1.0
+    SYS_STATUS: float = 1.0
+    GLOBAL_POSITION_INT: float = 5.0
+    LOCAL_POSITION_NED: float = 5.0
+    ATTITUDE: float = 10.0
+    VFR_HUD: float = 4.0
+    NAV_CONTROLLER_OUTPUT: float = 4.0
+    SERVO_OUTPUT_RAW: float = 4.0
+
+
+@dataclass
+class VehicleState:
+    """What the telemetry reports; the autopilot process fills it each step."""
+
+    t_s: float = 0.0
+    mode: str = "HOLD"
+    armed: bool = False
+    failsafe: bool = True
+    x_m: float = math.nan
+    y_m: float = math.nan
+    psi_rad: float = math.nan
+    u_mps: float = 0.0
+    v_mps: float = 0.0
+    r_radps: float = 0.0
+    x_e_m: float = math.nan
+    y_e_m: float = math.nan
+    xd_m: float = math.nan
+    yd_m: float = math.nan
+    raw: tuple[int, ...] = field(default_factory=tuple)
+
+
+class Telemetry:
+    def __init__(self, mav, home: Home, rates: TelemetryRates | None = None) -> None:
+        self.mav = mav
+        self.home = home
+        self.rates = dict((k, getattr(rates or TelemetryRates(), k)) for k in TelemetryRates.__slots__)
+        self._next: dict[str, float] = {k: 0.0 for k in self.rates}
+        self.boot_s: float | None = None
+
+    def set_rate(self, name: str, rate_hz: float) -> bool:
+        """Change one stream's rate (0 stops it); False for a stream this vehicle has not."""
+        if name not in self.rates or not (rate_hz >= 0.0 and math.isfinite(rate_hz)):
+            return False
+        self.rates[name] = rate_hz
+        return True
+
+    def due(self, now_s: float, st: VehicleState) -> list:
+        """The messages due at ``now_s`` for state ``st``."""
+        if self.boot_s is None:
+            self.boot_s = now_s
+        out = []
+        for name, rate in self.rates.items():
+            if rate <= 0.0 or now_s + 1e-9 < self._next[name]:
+                continue
+            self._next[name] = max(self._next[name] + 1.0 / rate, now_s)
+            msg = self.build(name, now_s, st)
+            if msg is not None:
+                out.append(msg)
+        return out
+
+    def build(self, name: str, now_s: float, st: VehicleState):
+        """One message of stream ``name`` now (also for MAV_CMD_REQUEST_MESSAGE)."""
+        mav = self.mav
+        t_ms = int(max(0.0, now_s - (self.boot_s or 0.0)) * 1000.0) & 0xFFFFFFFF
+        have_nav = math.isfinite(st.x_m) and math.isfinite(st.psi_rad)
+        if name == "HEARTBEAT":
+            base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if st.armed else 0)
+            status = MAV_STATE_CRITICAL if st.failsafe and st.armed else (MAV_STATE_ACTIVE if st.armed else MAV_STATE_STANDBY)
+            return mav.heartbeat_encode(MAV_TYPE_SURFACE_BOAT, MAV_AUTOPILOT_GENERIC, base,
+                                        ROVER_MODES.get(st.mode, 4), status)
+        if name == "SYS_STATUS":
+            sensors = 0x20 | 0x1  # GPS | 3D gyro
+            health = sensors if not st.failsafe else 0
+            return mav.sys_status_encode(sensors, sensors, health, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+        if not have_nav and name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD"):
+            return None
+        c, s = math.cos(st.psi_rad), math.sin(st.psi_rad)
+        vn, ve = st.u_mps * c - st.v_mps * s, st.u_mps * s + st.v_mps * c
+        if name == "GLOBAL_POSITION_INT":
+            lat, lon, h = geodetic_from_ned(st.x_m, st.y_m, 0.0, self.home)
+            hdg = int(round(math.degrees(st.psi_rad) * 100.0)) % 36000
+            return mav.global_position_int_encode(t_ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                                  int(round(h * 1000.0)), 0, _i16(vn * 100.0), _i16(ve * 100.0), 0, hdg)
+        if name == "LOCAL_POSITION_NED":
+            return mav.local_position_ned_encode(t_ms, st.x_m, st.y_m, 0.0, vn, ve, 0.0)
+        if name == "ATTITUDE":
+            return mav.attitude_encode(t_ms, 0.0, 0.0, math.remainder(st.psi_rad, math.tau), 0.0, 0.0, st.r_radps)
+        if name == "VFR_HUD":
+            heading = int(round(math.degrees(st.psi_rad))) % 360
+            return mav.vfr_hud_encode(math.hypot(st.u_mps, st.v_mps), math.hypot(vn, ve), heading, 0, 0.0, 0.0)
+        if name == "NAV_CONTROLLER_OUTPUT":
+            if not (math.isfinite(st.x_e_m) and math.isfinite(st.xd_m) and have_nav):
+                return None
+            dist = math.hypot(st.x_e_m, st.y_e_m)
+            bearing = int(round(math.degrees(math.atan2(st.yd_m - st.y_m, st.xd_m - st.x_m)))) % 360
+            return mav.nav_controller_output_encode(0.0, 0.0, int(round(math.degrees(st.psi_rad))) % 360, bearing,
+                                                    min(65535, int(dist)), 0.0, dist, 0.0)
+        if name == "SERVO_OUTPUT_RAW":
+            pwm = [int(round(1500 + 500 * r / 8191)) for r in st.raw[:8]] + [0] * (8 - min(8, len(st.raw)))
+            return mav.servo_output_raw_encode(int(t_ms * 1000) & 0xFFFFFFFF, 0, *pwm)
+        return None
+
+
+def _i16(x: float) -> int:
+    return max(-32768, min(32767, int(round(x))))

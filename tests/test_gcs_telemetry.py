@@ -1,0 +1,50 @@
+"""The ground-station link's telemetry and its .tlog (a real pymavlink ground-station socket)."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+from pymavlink import mavutil
+
+from drivers.mavlink_link import MavlinkLink, free_udp_port
+from tools.cli import main as usv
+
+
+def test_run_streams_boat_telemetry_and_writes_a_tlog(tmp_path):
+    port = free_udp_port()
+    got: dict[str, list] = {}
+    stop = threading.Event()
+
+    def ground_station():
+        with MavlinkLink(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190) as gs:
+            while not stop.is_set():
+                msg = gs.recv(0.1)
+                if msg is not None:
+                    got.setdefault(msg.get_type(), []).append(msg)
+
+    th = threading.Thread(target=ground_station, daemon=True)
+    th.start()
+    try:
+        assert usv(["run", "--tf", "20", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+                    "--out", str(tmp_path)]) == 0
+    finally:
+        stop.set()
+        th.join(5)
+    hb = got["HEARTBEAT"][-1]
+    assert hb.type == mavutil.mavlink.MAV_TYPE_SURFACE_BOAT and hb.custom_mode == 10  # AUTO, Rover numbering
+    assert hb.base_mode & mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert 15 <= len(got["HEARTBEAT"]) <= 25                     # 1 Hz over 20 simulated seconds
+    gpi = got["GLOBAL_POSITION_INT"][-1]
+    assert abs(gpi.lat / 1e7 - 63.4305) < 0.01 and abs(gpi.lon / 1e7 - 10.3951) < 0.02
+    for name in ("ATTITUDE", "SYS_STATUS", "VFR_HUD", "NAV_CONTROLLER_OUTPUT", "SERVO_OUTPUT_RAW", "LOCAL_POSITION_NED"):
+        assert name in got
+    lp = got["LOCAL_POSITION_NED"][-1]
+    assert math.hypot(lp.x, lp.y) < 400.0
+    # the .tlog reads back with pymavlink's log reader: the same packets, in order
+    log = mavutil.mavlink_connection(str(tmp_path / "gcs.tlog"))
+    kinds = {}
+    while (m := log.recv_match()) is not None:
+        kinds[m.get_type()] = kinds.get(m.get_type(), 0) + 1
+    assert kinds["HEARTBEAT"] == len(got["HEARTBEAT"])
+    assert kinds["GLOBAL_POSITION_INT"] == len(got["GLOBAL_POSITION_INT"])
