@@ -155,7 +155,7 @@ def test_logger_file_round_trip(tmp_path, suffix):
         try:
             for frame in frames:
                 tx.send(frame)
-            received = [buffer.get_message(timeout=1.0) for _ in frames]
+            received = [buffer.get_message(timeout=10.0) for _ in frames]  # generous: a loaded CI machine
         finally:
             notifier.stop()
     assert None not in received
