@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from reference_checks import check_derivatives
 
 from autopilot.gcs import mission_items as mi
 from autopilot.gcs.mission_guidance import MissionReference
@@ -46,17 +47,6 @@ def assert_smooth_and_bounded(ref, t1, v_max, dt=0.02):
     assert np.max(np.linalg.norm(s[:, 4:6], axis=1)) <= a_max + 1e-9
     assert np.max(np.linalg.norm(np.diff(s[:, 0:2], axis=0), axis=1)) <= v_max * dt + 1e-9
     assert np.max(np.linalg.norm(np.diff(s[:, 2:4], axis=0), axis=1)) <= a_max * dt + 1e-9
-
-
-def check_derivatives(ref, ts, h=1e-4, tol=1e-4):
-    for t in ts:
-        a, b, r = ref.sample(t - h), ref.sample(t + h), ref.sample(t)
-        assert (b.x_m - a.x_m) / (2 * h) == pytest.approx(r.vx_mps, abs=tol)
-        assert (b.y_m - a.y_m) / (2 * h) == pytest.approx(r.vy_mps, abs=tol)
-        assert (b.vx_mps - a.vx_mps) / (2 * h) == pytest.approx(r.ax_mps2, abs=tol)
-        assert (b.vy_mps - a.vy_mps) / (2 * h) == pytest.approx(r.ay_mps2, abs=tol)
-        assert (b.ax_mps2 - a.ax_mps2) / (2 * h) == pytest.approx(r.jx_mps3, abs=tol)
-        assert (b.ay_mps2 - a.ay_mps2) / (2 * h) == pytest.approx(r.jy_mps3, abs=tol)
 
 
 def xy(item):

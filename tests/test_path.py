@@ -4,25 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from reference_checks import check_derivatives
 
 from autopilot.guidance.path import WaypointPath, lawnmower
 from autopilot.guidance.trajectory import Circle, paper_circle
 
 
-def _check_derivatives(traj, ts, h=1e-4, tol=1e-4):
-    for t in ts:
-        a, b, r = traj.sample(t - h), traj.sample(t + h), traj.sample(t)
-        assert (b.x_m - a.x_m) / (2 * h) == pytest.approx(r.vx_mps, abs=tol)
-        assert (b.y_m - a.y_m) / (2 * h) == pytest.approx(r.vy_mps, abs=tol)
-        assert (b.vx_mps - a.vx_mps) / (2 * h) == pytest.approx(r.ax_mps2, abs=tol)
-        assert (b.vy_mps - a.vy_mps) / (2 * h) == pytest.approx(r.ay_mps2, abs=tol)
-        assert (b.ax_mps2 - a.ax_mps2) / (2 * h) == pytest.approx(r.jx_mps3, abs=tol)
-        assert (b.ay_mps2 - a.ay_mps2) / (2 * h) == pytest.approx(r.jy_mps3, abs=tol)
-
-
 def test_circle_derivatives_and_paper_circle():
-    _check_derivatives(paper_circle(), [0.3, 17.0, 250.0])
-    _check_derivatives(Circle(20.0, 0.1, 5.0, -3.0, 1.0), [0.3, 17.0])
+    check_derivatives(paper_circle(), [0.3, 17.0, 250.0])
+    check_derivatives(Circle(20.0, 0.1, 5.0, -3.0, 1.0), [0.3, 17.0])
     c = paper_circle()
     for t in (0.0, 33.0, 500.0):
         r = c.sample(t)
@@ -46,7 +36,7 @@ def test_path_is_continuous_with_bounded_speed_and_acceleration():
     assert np.max(np.linalg.norm(acc, axis=1)) <= 1.8**2 / 8.0 + 1e-9         # U^2 / R
     assert np.max(np.linalg.norm(np.diff(pos[inside], axis=0), axis=1)) < 1.8 * 0.05 + 1e-6  # no jumps
     assert np.max(np.linalg.norm(np.diff(vel[inside], axis=0), axis=1)) < 1.8**2 / 8.0 * 0.05 + 1e-6
-    _check_derivatives(path, [3.0, 60.0, path.duration_s / 2 + 0.37])
+    check_derivatives(path, [3.0, 60.0, path.duration_s / 2 + 0.37])
     end = path.sample(path.duration_s + 1.0)
     assert (end.x_m, end.y_m, end.vx_mps) == pytest.approx((pts[-1][0], pts[-1][1], 0.0))
 
