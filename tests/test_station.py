@@ -1,0 +1,75 @@
+"""The ground-station router over real pymavlink messages (no sockets)."""
+
+from __future__ import annotations
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as m2
+
+from autopilot.gcs.params import ParamSpec, ParamTable
+from autopilot.gcs.station import GroundStation
+from autopilot.gcs.telemetry import VehicleState
+from autopilot.gcs.vehicle import VehicleContext
+from drivers.geodesy import Home
+
+HOME = Home(63.4305, 10.3951, 0.0)
+
+
+def gcs_msg(build):
+    gcs = m2.MAVLink(None, srcSystem=255, srcComponent=190)
+    parsed = m2.MAVLink(None).parse_buffer(build(gcs).pack(gcs))
+    return parsed[0]
+
+
+@pytest.fixture
+def station():
+    table = ParamTable([ParamSpec("ASMC_LAMBDA", 4.5, 0.1, 20.0, "m/s", "approach speed"),
+                        ParamSpec("FS_NAV_TIMEOUT", 0.5, 0.05, 10.0, "s", "navigation timeout")])
+    return GroundStation(m2.MAVLink(None, srcSystem=1, srcComponent=1), HOME, table)
+
+
+def kinds(msgs):
+    return [m.get_type() for m in msgs]
+
+
+OK_CTX = VehicleContext(nav_fresh=True, mission_valid=False, escs_reporting=True, x_m=0.0, y_m=0.0, psi_rad=0.0)
+
+
+def test_parameters_list_and_set(station):
+    st = VehicleState()
+    out = station.handle(gcs_msg(lambda g: g.param_request_list_encode(1, 1)), 0.0, OK_CTX, st)
+    for k in range(20):
+        out += station.poll(0.02 * k, OK_CTX, st)
+    values = [m for m in out if m.get_type() == "PARAM_VALUE"]
+    assert sorted(m.param_id for m in values) == ["ASMC_LAMBDA", "FS_NAV_TIMEOUT"]
+    out = station.handle(gcs_msg(lambda g: g.param_set_encode(1, 1, b"ASMC_LAMBDA", 30.0, 9)), 1.0, OK_CTX, st)
+    refused = [m for m in out if m.get_type() == "PARAM_VALUE"][0]
+    assert refused.param_value == pytest.approx(4.5) and "STATUSTEXT" in kinds(out)
+    out = station.handle(gcs_msg(lambda g: g.param_set_encode(1, 1, b"ASMC_LAMBDA", 3.0, 9)), 1.1, OK_CTX, st)
+    assert [m for m in out if m.get_type() == "PARAM_VALUE"][0].param_value == pytest.approx(3.0)
+    assert station.drain_events().params_changed
+
+
+def test_message_interval_request_and_home(station):
+    st = VehicleState(x_m=1.0, y_m=2.0, psi_rad=0.1)
+    att = m2.MAVLINK_MSG_ID_ATTITUDE
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 511, 0, att, 50_000, 0, 0, 0, 0, 0)), 0.0, OK_CTX, st)
+    assert out[0].get_type() == "COMMAND_ACK" and out[0].result == 0
+    assert station.telemetry.rates["ATTITUDE"] == pytest.approx(20.0)
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 512, 0, m2.MAVLINK_MSG_ID_HOME_POSITION,
+                                                               0, 0, 0, 0, 0, 0)), 0.0, OK_CTX, st)
+    assert kinds(out) == ["COMMAND_ACK", "HOME_POSITION"] and out[1].latitude == int(round(63.4305e7))
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 410, 0, 0, 0, 0, 0, 0, 0, 0)), 0.0, OK_CTX, st)
+    assert kinds(out) == ["COMMAND_ACK", "HOME_POSITION"]
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 511, 0, 999999, 1000, 0, 0, 0, 0, 0)), 0.0, OK_CTX, st)
+    assert out[0].result == 3  # UNSUPPORTED: no such message
+
+
+def test_arming_needs_fresh_navigation_and_mission_upload_clears(station):
+    st = VehicleState()
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0,
+                         VehicleContext(), st)
+    assert out[0].get_type() == "COMMAND_ACK" and out[0].result != 0 and not station.vehicle.armed
+    out = station.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), 0.1, OK_CTX, st)
+    assert out[0].result == 0 and station.vehicle.armed
+    out = station.handle(gcs_msg(lambda g: g.mission_count_encode(1, 1, 0, 0)), 0.2, OK_CTX, st)
+    assert out and out[-1].get_type() == "MISSION_ACK" and out[-1].type == 0
