@@ -89,6 +89,8 @@ class AutopilotConfig:
 
     nav_timeout_s: float = 0.5       # navigation older than this -> failsafe: zero thrust
     nav_extrapolate: bool = True     # dead-reckon the last fix to the control instant
+    start_mode: str = "AUTO"         # mode at start: AUTO runs the scenario's trajectory (or a mission)
+    start_armed: bool = True         # arm at the first navigation fix (SITL runs); false: wait for the GCS
     source_timeout_s: float = 2.0    # wall time without any MAVLink input -> failsafe
     node_id: int = 10                # the autopilot's DroneCAN node id
     esc_node_id: int = 20            # the ESC node it expects status from
@@ -99,6 +101,8 @@ class AutopilotConfig:
             v = getattr(self, name)
             if not (v > 0.0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be a finite number > 0")
+        if self.start_mode not in ("MANUAL", "HOLD", "AUTO", "GUIDED", "RTL"):
+            raise ValueError(f"start_mode must be MANUAL, HOLD, AUTO, GUIDED or RTL, got {self.start_mode!r}")
         for name in ("node_id", "esc_node_id"):
             if not 1 <= getattr(self, name) <= 127:
                 raise ValueError(f"{name} must be in 1..127")

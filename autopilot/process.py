@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import gc
 import json
 import math
@@ -44,7 +45,12 @@ from drivers.wires import add_process_arguments, can_config
 
 from .allocation import TwinThrusterAllocator
 from .control.interface import SIGNALS
-from .gcs.telemetry import Telemetry, VehicleState
+from .gcs.param_table import apply_changes, build_param_table, effective_configs
+from .gcs.params import load_params, save_params
+from .gcs.pilot import Pilot
+from .gcs.station import GroundStation
+from .gcs.telemetry import VehicleState
+from .gcs.vehicle import VehicleContext
 from .navigation.estimator import NavEstimator
 from .scheduler import FixedRateSchedule
 
@@ -59,6 +65,42 @@ def _rss_mb() -> float:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
     except (OSError, ValueError, IndexError):
         return math.nan
+
+
+_GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
+
+
+class _NullEncoder:
+    """Stands in for a MAVLink encoder when there is no ground-station link: the services
+    run (modes, arming, parameters from a file) but nothing is sent."""
+
+    def __getattr__(self, name):
+        return lambda *a, **k: None
+
+
+def _rebuild_controller(old, configs, scenario, old_name: str, switched: bool):
+    """The controller with new parameters. Internal states carry over (no jump in the
+    command beyond the new gains' own effect) unless the controller type changed, in which
+    case the new one starts from its initial state."""
+    from .control.asmc import AsmcController
+    from .control.los_pid import LosPid
+    from .control.smc_baseline import SmcBaseline
+
+    model = scenario.vessel.nominal_model()
+    name = configs.controller
+    if name in ("asmc", "asmc_corrected"):
+        new = AsmcController(configs.asmc, model, configs.box, old.dt_s)
+    elif name == "smc_baseline":
+        new = SmcBaseline(configs.smc, model, configs.box, old.dt_s)
+    else:
+        new = LosPid(configs.los, model, configs.box, old.dt_s)
+    if not switched and type(new) is type(old):
+        if hasattr(old, "state"):
+            new.state = old.state
+        for attr in ("int_u_e_m", "beta_u", "beta_r"):
+            if hasattr(old, attr) and not hasattr(old, "state"):
+                setattr(new, attr, getattr(old, attr))
+    return new
 
 
 class LockstepClock:
@@ -102,7 +144,8 @@ class AutopilotRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
                  sink: RerunSink | None = None, t_final_s: float | None = None,
-                 gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None) -> None:
+                 gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None,
+                 param_file: Path | None = None) -> None:
         self.scenario = scenario
         self.cfg = scenario.autopilot_config()
         vessel = scenario.vessel
@@ -149,11 +192,35 @@ class AutopilotRunner:
             + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
         self._last_step_wall: float | None = None
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
-        # the ground-station link: telemetry out, everything on it in the .tlog
+        # the ground-station link: its services, telemetry out, everything on it in the .tlog
         self.gcs = gcs
         self.tlog = tlog
-        self.telemetry = Telemetry(gcs.mav, scenario.sensor_config().home) if gcs is not None else None
         self.vehicle = VehicleState(raw=(0,) * self.n_esc)
+        self.controller_name = controller or scenario.controller
+        home = scenario.sensor_config().home
+        self.param_configs = effective_configs(
+            self.controller_name, model=vessel.nominal_model(), box=vessel.force_box(),
+            controller_table=scenario.controller_table, smc_gains=scenario.smc_gains(), autopilot=self.cfg,
+            trajectory=self.trajectory, control_rate_hz=scenario.control_rate_hz)
+        self.param_table = build_param_table(self.param_configs)
+        self.param_file = param_file
+        if param_file is not None:
+            report = load_params(param_file, self.param_table)
+            if report.file_found:
+                self._event(0.0, f"parameters from {param_file}: {report.summary()}")
+            self._apply_params(0.0)
+        g, man = self.param_configs.guidance, self.param_configs.manual
+        self.pilot = Pilot(self.trajectory, home, speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m,
+                           accel_mps2=g.accel_mps2, acceptance_radius_m=g.acceptance_radius_m,
+                           loiter_radius_m=g.loiter_radius_m,
+                           manual_thrust_N=man.thrust_max_N if man else vessel.force_box().tau_u_max_N,
+                           manual_yaw_Nm=man.yaw_max_Nm if man else vessel.force_box().tau_r_max_Nm)
+        gf = self.param_configs.gcs_failsafe
+        self.station = GroundStation(gcs.mav if gcs is not None else _NullEncoder(), home, self.param_table,
+                                     initial_mode=self.cfg.start_mode, gcs_timeout_s=gf.timeout_s,
+                                     gcs_action=_GCS_ACTION[gf.action])
+        self._auto_armed = not self.cfg.start_armed
+        self._esc_status_wall = -math.inf
         self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
@@ -197,18 +264,17 @@ class AutopilotRunner:
             if self.counters["can_send_errors"] == 1:
                 self.log(f"CAN send failed: {exc}")
 
-    def _telemetry(self, now_s: float, meas, sig, raw, ref_row) -> None:
-        v = self.vehicle
-        v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
-        v.armed = True  # the SITL scenario runs armed; arming is the ground-station issue's
-        v.mode = "AUTO" if self.failsafe is None else "HOLD"
-        if meas is not None:
-            v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
-                                                                    meas.v_mps, meas.r_radps)
-        if sig is not None and ref_row is not None:
-            v.xd_m, v.yd_m = ref_row[0], ref_row[1]
-            v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
-        for msg in self.telemetry.due(now_s, v):
+    def _context(self, meas) -> VehicleContext:
+        fresh = meas is not None and self.failsafe is None
+        x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        return VehicleContext(nav_fresh=fresh, mission_valid=True,
+                              escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
+                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None)
+
+    def _gcs_send(self, msgs) -> None:
+        if self.gcs is None:
+            return
+        for msg in msgs:
             try:
                 self.gcs.send(msg)
             except (OSError, ValueError):
@@ -216,10 +282,52 @@ class AutopilotRunner:
                 continue
             if self.tlog is not None:
                 self.tlog.write(msg)
-        while (msg := self.gcs.recv(0.0)) is not None:
-            self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
-            if self.tlog is not None:
-                self.tlog.write(msg)
+
+    def _ground_station(self, now_s: float, meas, ctx, sig, raw, ref_row) -> None:
+        """Receive and answer the ground station, stream telemetry, take its changes."""
+        v = self.vehicle
+        vm = self.station.vehicle
+        v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
+        v.armed, v.mode = vm.armed, vm.mode
+        if meas is not None:
+            v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
+                                                                    meas.v_mps, meas.r_radps)
+        if sig is not None and ref_row is not None:
+            v.xd_m, v.yd_m = ref_row[0], ref_row[1]
+            v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
+        if self.gcs is not None:
+            while (msg := self.gcs.recv(0.0)) is not None:
+                self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
+                if self.tlog is not None:
+                    self.tlog.write(msg)
+                self._gcs_send(self.station.handle(msg, now_s, ctx, v))
+            self._gcs_send(self.station.poll(now_s, ctx, v))
+        else:
+            self.station.vehicle.poll(now_s, ctx)
+        ev = self.station.drain_events()
+        for t_ev, text in ev.texts:
+            self._event(t_ev, text)
+        if ev.mission_changed:
+            self.pilot.set_mission(self.station.missions.mission)
+
+    def _apply_params(self, now_s: float) -> None:
+        """Parameter changes take effect here, at a step boundary (reset rules: param_table)."""
+        changes = self.param_table.pending_changes()
+        if not changes:
+            return
+        res = apply_changes(self.param_configs, changes)
+        for r in res.refused:
+            self._event(now_s, f"parameter {r.name} = {r.value} refused ({r.reason}); {r.value_in_force} stays")
+        if res.configs is not self.param_configs:
+            new = res.configs
+            self.param_configs = new
+            self.controller = _rebuild_controller(self.controller, new, self.scenario, self.controller_name,
+                                                  switched=res.controller_switched)
+            self.controller_name = new.controller
+        for name in res.applied:
+            self._event(now_s, f"parameter {name} = {self.param_table.get(name):g}")
+        if self.param_file is not None and res.applied:
+            save_params(self.param_file, self.param_table)
 
     def _drain_can(self) -> None:
         while True:
@@ -232,6 +340,7 @@ class AutopilotRunner:
             dec = self.decoder.feed(msg)
             if isinstance(dec, EscStatus) and dec.esc_index < self.n_esc:
                 self.esc_rpm[dec.esc_index] = dec.rpm
+                self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
 
     # -- one control step ------------------------------------------------------------------
@@ -251,20 +360,39 @@ class AutopilotRunner:
                 self.t_start = now_s
                 self._event(now_s, "first navigation fix: reference starts")
             self._set_failsafe(now_s, None)
-        if self.failsafe is None:
-            ref = self.trajectory.sample(now_s - self.t_start)
+        self._apply_params(now_s)
+        ctx = self._context(meas)
+        vm = self.station.vehicle
+        if not self._auto_armed and self.failsafe is None:
+            # a scenario that starts armed stands for an operator who armed it: navigation is
+            # checked, the ESC-feedback pre-arm check is the ground station's
+            result, _ = vm.arm(now_s, dataclasses.replace(ctx, escs_reporting=True))
+            self._auto_armed = result == 0
+        demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
+                                   hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
+                                   manual=vm.manual_demand(now_s))
+        for t_ev, text in self.pilot.drain_events():
+            self._event(t_ev, text)
+            self._gcs_send(self.station.text(text))
+            if text == "Mission Complete":
+                vm.set_mode("HOLD", now_s, ctx, reason="mission complete")
+        if demand.kind == "track" and meas is not None:
+            ref = demand.reference
             out = self.controller.step(meas, ref)
             alloc = self.allocator.allocate(out.tau_u_N, out.tau_r_Nm)
             raw = alloc.raw
             sig = tuple(getattr(out, name) for name in SIGNALS)
             ref_row = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps)
             meas_row = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps, meas.v_dot_mps2)
+        elif demand.kind == "manual":
+            tu, tr = self.param_configs.box.saturate(demand.tau_u_N, demand.tau_r_Nm)
+            raw = self.allocator.allocate(tu, tr).raw
         else:
             raw = (0,) * self.n_esc
-            self.counters["failsafe_steps"] += 1
+            self.counters["failsafe_steps" if self.failsafe is not None else "idle_steps"] = \
+                self.counters.get("failsafe_steps" if self.failsafe is not None else "idle_steps", 0) + 1
         self._send_command(raw)
-        if self.telemetry is not None:
-            self._telemetry(now_s, meas, sig, raw, ref_row if sig is not None else None)
+        self._ground_station(now_s, meas, ctx, sig, raw, ref_row if sig is not None else None)
         wall_end = time.monotonic()
         if self.clock.lockstep:
             self.latency_s.append(wall_end - self.tick_wall)
@@ -380,6 +508,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
     p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
+    p.add_argument("--params", type=Path, default=None,
+                   help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
                    help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
     add_rerun_arguments(p)
@@ -410,7 +540,7 @@ def main(args: argparse.Namespace) -> int:
             if args.out is not None:
                 tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
         runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,
-                                 gcs=gcs, tlog=tlog)
+                                 gcs=gcs, tlog=tlog, param_file=args.params)
         if args.ready_file is not None:
             args.ready_file.touch()
         return runner.run()

@@ -519,6 +519,14 @@ class VehicleModes:
             self._event(now_s, text, Severity.WARNING)
         return result, texts
 
+    def arm(self, now_s: float, context: VehicleContext | None = None, *, force: bool = False,
+            who: str = "autopilot") -> tuple[int, list[str]]:
+        """Arm from inside the autopilot (e.g. a scenario that starts armed): the same checks
+        and events as an ARM_DISARM command. Returns (MAV_RESULT, texts)."""
+        ctx = context or VehicleContext()
+        result, texts = self._cmd_arm_disarm((1.0, FORCE_MAGIC if force else 0.0, 0, 0, 0, 0, 0), now_s, ctx, (0, 0))
+        return result, texts
+
     def disarm(self, now_s: float, reason: str = "autopilot") -> None:
         """Disarm from inside the autopilot (always possible)."""
         self._disarm(float(now_s), reason)
@@ -649,7 +657,7 @@ class VehicleModes:
 
     def _cmd_arm_disarm(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
         force = p[1] == FORCE_MAGIC
-        who = f"GCS {src[0]}"
+        who = f"GCS {src[0]}" if src[0] else "autopilot"
         if p[0] == 0.0:
             self._disarm(now_s, who + (" (forced)" if force else ""))
             return MavResult.ACCEPTED, []
