@@ -1,0 +1,116 @@
+"""MAVProxy, a real ground station, driven through its prompt (as ArduPilot's own test
+suite does) against the running autopilot and SITL."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from drivers.geodesy import Home, geodetic_from_ned
+from drivers.mavlink_link import free_udp_port
+
+pexpect = pytest.importorskip("pexpect")
+MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
+pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")
+
+SCENARIO = """
+name = "mavproxy_session"
+t_final_s = 400.0
+control_rate_hz = 50.0
+steady_after_s = 100.0
+[vessel]
+model = "otter"
+[trajectory]
+type = "circle"
+radius_m = 30.0
+speed_mps = 1.8
+centre_y_m = 30.0
+phase_rad = -1.5707963267948966
+[sensors]
+nav_rate_hz = 10.0
+[autopilot]
+start_mode = "HOLD"
+start_armed = false
+[controller]
+type = "los_pid"
+[controller.los_pid]
+rate_ff_coupling = false
+"""
+
+HOME = Home(63.4305, 10.3951, 0.0)
+
+
+def write_wpl(path: Path) -> list[tuple[float, float]]:
+    """QGC WPL 110 as MAVProxy writes it: home first, then two waypoints (NED 25 m N, then 25 m E)."""
+    pts = [geodetic_from_ned(n, e, 0.0, HOME)[:2] for n, e in ((25.0, 0.0), (25.0, 25.0))]
+    lines = ["QGC WPL 110", f"0\t1\t0\t16\t0\t0\t0\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1"]
+    for i, (lat, lon) in enumerate(pts, start=1):
+        lines.append(f"{i}\t0\t3\t16\t0\t3\t0\t0\t{lat:.8f}\t{lon:.8f}\t0.000000\t1")
+    path.write_text("\n".join(lines) + "\n")
+    return pts
+
+
+def _rows(path: Path) -> list[tuple]:
+    rows = []
+    for line in path.read_text().splitlines()[1:]:
+        f = line.split()
+        rows.append((int(f[3]), *(round(float(x), 6) for x in f[4:8]), round(float(f[8]), 7), round(float(f[9]), 7)))
+    return rows
+
+
+def test_mavproxy_session(tmp_path):
+    scen = tmp_path / "mp.toml"
+    scen.write_text(SCENARIO)
+    wpl = tmp_path / "mission.txt"
+    write_wpl(wpl)
+    port = free_udp_port()
+    out = tmp_path / "out"
+    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", str(scen), "--realtime", "--speedup", "2",
+                            "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    child = None
+    try:
+        child = pexpect.spawn(MAVPROXY, [f"--master=udpin:127.0.0.1:{port}", "--no-state",
+                                         "--default-modules=misc,wp,param,arm,mode,cmdlong"],
+                              encoding="utf-8", timeout=60, env={"HOME": str(tmp_path), "PATH": str(Path(MAVPROXY).parent)})
+        child.logfile_read = open(tmp_path / "mavproxy.log", "w")
+        child.expect("Detected vehicle")
+        child.expect(r"Received (\d+) parameters")
+        assert int(child.match.group(1)) >= 80
+        child.sendline("param set LOS_K_ALONG 0.3")
+        time.sleep(0.5)
+        child.sendline("param show LOS_K_ALONG")
+        child.expect(r"LOS_K_ALONG\s+([0-9.]+)")
+        assert float(child.match.group(1)) == pytest.approx(0.3)
+        child.sendline(f"wp load {wpl}")
+        child.expect(r"Sent all (\d+) waypoints|Loaded (\d+) waypoints")
+        child.expect(r"Sent all (\d+) waypoints", timeout=30)
+        child.sendline("wp list")
+        child.expect(r"Requesting (\d+) waypoints")
+        assert int(child.match.group(1)) == 3
+        back = tmp_path / "back.txt"
+        child.sendline(f"wp save {back}")
+        child.expect(r"Saved (\d+) waypoints", timeout=30)
+        # the mission lists back identical, to the precision of MAVProxy's own file (1e-6 deg)
+        for a, b in zip(_rows(back), _rows(wpl), strict=True):
+            assert a[:5] == b[:5] and a[5:] == pytest.approx(b[5:], abs=1.5e-6)
+        child.sendline("arm throttle")
+        child.expect(r"Armed by GCS|ARMED", timeout=30)
+        child.sendline("mode AUTO")
+        child.expect("AUTO>", timeout=30)
+        child.expect("Mission Complete", timeout=120)
+        child.expect("HOLD>", timeout=30)
+    finally:
+        if child is not None:
+            child.sendeof()
+            child.close(force=True)
+        run.terminate()
+        try:
+            run.wait(20)
+        except subprocess.TimeoutExpired:
+            run.kill()
