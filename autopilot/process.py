@@ -324,6 +324,19 @@ class AutopilotRunner:
             self.controller = _rebuild_controller(self.controller, new, self.scenario, self.controller_name,
                                                   switched=res.controller_switched)
             self.controller_name = new.controller
+            self.cfg = new.autopilot
+            self.estimator.max_age_s = self.cfg.nav_timeout_s
+            if hasattr(self, "pilot"):
+                g, man = new.guidance, new.manual
+                p = self.pilot
+                p.speed_mps, p.turn_radius_m, p.accel_mps2 = g.speed_mps, g.turn_radius_m, g.accel_mps2
+                p.acceptance_radius_m, p.loiter_radius_m = g.acceptance_radius_m, g.loiter_radius_m
+                if man is not None:
+                    p.manual_thrust_N, p.manual_yaw_Nm = man.thrust_max_N, man.yaw_max_Nm
+            if hasattr(self, "station"):
+                vm = self.station.vehicle
+                vm.gcs_timeout_s = new.gcs_failsafe.timeout_s
+                vm.gcs_action = _GCS_ACTION[new.gcs_failsafe.action]
         for name in res.applied:
             self._event(now_s, f"parameter {name} = {self.param_table.get(name):g}")
         if self.param_file is not None and res.applied:

@@ -125,3 +125,6 @@ def test_parameters_mission_arm_auto_complete_hold(tmp_path):
     assert r["ack"] == m2.MAV_MISSION_ACCEPTED and r["arm"] == 0 and r["auto"] == 0
     assert "Mission Complete" in gcs.log and r["hold"] == 4
     assert (tmp_path / "o" / "gcs.tlog").stat().st_size > 10_000
+    log = (tmp_path / "o" / "autopilot.log").read_text()
+    assert "parameter LOS_K_ALONG = 0.3" in log          # applied at a step boundary
+    assert "Armed by GCS 255" in log and "Mission Complete" in log

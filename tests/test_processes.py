@@ -126,16 +126,16 @@ def _wait(cond, timeout_s: float, what: str) -> None:
 
 
 def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
-    r = rig(tf=40.0)
+    r = rig(tf=200.0)
     r.start()
-    time.sleep(1.0)                       # lockstep at ~20x: some 20 s of simulated time
+    time.sleep(2.5)                       # the SITL starts, then lockstep at ~20x: tens of seconds
     r.ap.proc.kill()
     _wait(lambda: r.sitl.poll() is not None, 60.0, "the SITL to finish")
     assert r.sitl.returncode == 0
     z = np.load(r.out / "sitl.npz")
     t, thrust, last = z["t_s"], z["thrust_N"], z["last_command_s"]
     t_last = np.nanmax(last)
-    assert 1.0 < t_last < 39.0            # it was killed mid-run
+    assert 1.0 < t_last < 199.0           # it was killed mid-run
     esc_timeout = load_scenario().sitl_config().esc_timeout_s
     after = t > t_last + esc_timeout + 0.02 + 1e-9
     assert np.any(after) and np.all(thrust[after] == 0.0)
