@@ -91,6 +91,7 @@ class AutopilotConfig:
     nav_extrapolate: bool = True     # dead-reckon the last fix to the control instant
     start_mode: str = "AUTO"         # mode at start: AUTO runs the scenario's trajectory (or a mission)
     start_armed: bool = True         # arm at the first navigation fix (SITL runs); false: wait for the GCS
+    signing_passphrase: str = ""     # MAVLink 2 signing on the GCS link (key = sha256, as MAVProxy's)
     source_timeout_s: float = 2.0    # wall time without any MAVLink input -> failsafe
     node_id: int = 10                # the autopilot's DroneCAN node id
     esc_node_id: int = 20            # the ESC node it expects status from

@@ -36,7 +36,7 @@ import numpy as np
 from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encode_node_status,
                                     encode_raw_command)
-from drivers.mavlink_link import MavlinkLink
+from drivers.mavlink_link import MavlinkLink, passphrase_key
 from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
@@ -50,7 +50,7 @@ from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import GroundStation
 from .gcs.telemetry import VehicleState
-from .gcs.vehicle import VehicleContext
+from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
 from .scheduler import FixedRateSchedule
 
@@ -239,9 +239,11 @@ class AutopilotRunner:
         self.sink.map_static(reference=[(r.x_m, r.y_m) for r in ref],
                              waypoints=getattr(self.trajectory, "waypoints", None))
 
-    def _event(self, t_s: float, text: str) -> None:
+    def _event(self, t_s: float, text: str, announce: bool = True) -> None:
         self.events.append((t_s, text))
         self.log(f"t={t_s:.2f} s: {text}")
+        if announce and getattr(self, "station", None) is not None:
+            self._gcs_send(self.station.text(text[:200], 4 if text.startswith("FAILSAFE") else 6))
         self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO",
                         t_s=t_s if math.isfinite(t_s) else 0.0)
 
@@ -300,13 +302,19 @@ class AutopilotRunner:
                 self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
                 if self.tlog is not None:
                     self.tlog.write(msg)
+                if msg.get_type() == "SETUP_SIGNING":
+                    # it reached us: signing was off, or it was signed with the key in force
+                    if getattr(msg, "target_system", 1) in (0, 1):
+                        self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
+                        self._event(now_s, "MAVLink signing enabled by the ground station")
+                    continue
                 self._gcs_send(self.station.handle(msg, now_s, ctx, v))
             self._gcs_send(self.station.poll(now_s, ctx, v))
         else:
             self.station.vehicle.poll(now_s, ctx)
         ev = self.station.drain_events()
         for t_ev, text in ev.texts:
-            self._event(t_ev, text)
+            self._event(t_ev, text, announce=False)  # the services announced them already
         if ev.mission_changed:
             self.pilot.set_mission(self.station.missions.mission)
 
@@ -386,7 +394,6 @@ class AutopilotRunner:
                                    manual=vm.manual_demand(now_s))
         for t_ev, text in self.pilot.drain_events():
             self._event(t_ev, text)
-            self._gcs_send(self.station.text(text))
             if text == "Mission Complete":
                 vm.set_mode("HOLD", now_s, ctx, reason="mission complete")
         if demand.kind == "track" and meas is not None:
@@ -550,6 +557,8 @@ def main(args: argparse.Namespace) -> int:
         gcs = tlog = None
         if args.gcs and args.gcs != "none":
             gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
+            if sc.autopilot_config().signing_passphrase:
+                gcs.enable_signing(passphrase_key(sc.autopilot_config().signing_passphrase), requires_signature)
             if args.out is not None:
                 tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
         runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,

@@ -39,7 +39,7 @@ import socket  # noqa: E402
 import struct  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import Any, Sequence  # noqa: E402
+from typing import Any, Callable, Sequence  # noqa: E402
 
 from pymavlink import mavutil  # noqa: E402
 
@@ -53,6 +53,13 @@ _HEADER_LEN_V1 = 6
 _HEADER_LEN_V2 = 10
 _IFLAG_SIGNED = 0x01
 _SIGNATURE_LEN = 13
+
+
+def passphrase_key(passphrase: str) -> bytes:
+    """The signing key MAVProxy's ``signing setup PASSPHRASE`` uses: sha256 of the text."""
+    import hashlib
+
+    return hashlib.sha256(passphrase.encode("utf-8")).digest()
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -110,6 +117,25 @@ class MavlinkLink:
         return self._closed
 
     # -- sending ------------------------------------------------------------------------
+
+    def enable_signing(self, secret_key: bytes, needs_signature: Callable[[str], bool] | None = None) -> None:
+        """MAVLink 2 signing with a 32-byte key (``passphrase_key`` gives MAVProxy's key of
+        a passphrase): outgoing messages are signed; incoming unsigned messages are accepted
+        only where ``needs_signature(message name)`` is False, and wrongly signed ones never
+        (pymavlink drops both; they count as ``bad_data``)."""
+        if not isinstance(secret_key, (bytes, bytearray)) or len(secret_key) != 32:
+            raise ValueError("MAVLink signing needs a 32-byte key")
+        from pymavlink.dialects.v20 import ardupilotmega as dialect
+
+        def allow_unsigned(_mav: Any, msg_id: int) -> bool:
+            cls = dialect.mavlink_map.get(msg_id)
+            return needs_signature is None or (cls is not None and not needs_signature(cls.msgname))
+
+        self._conn.setup_signing(bytes(secret_key), sign_outgoing=True, allow_unsigned_callback=allow_unsigned)
+
+    @property
+    def signing(self) -> bool:
+        return self._conn.mav.signing.secret_key is not None
 
     def send_many(self, msgs: Sequence[Any]) -> None:
         """Pack ``msgs`` (in order, consecutive sequence numbers) and write them with one

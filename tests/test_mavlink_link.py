@@ -306,3 +306,34 @@ def test_two_frames_in_one_datagram_and_connection_bookkeeping(udp_pair):
     msg = _recv_type(server, "ATTITUDE")
     assert msg.time_boot_ms == 2 and seen["ATTITUDE"] is msg and msg._timestamp > 0
     assert conn.mav.total_packets_received == 3 and conn.mav.buf_len() == 0
+
+
+def test_signing_refuses_unsigned_and_wrongly_signed_state_changes():
+    from autopilot.gcs.vehicle import requires_signature
+    from drivers.mavlink_link import passphrase_key
+
+    port = free_udp_port()
+    key = passphrase_key("sea trial")
+    with MavlinkLink(f"udpin:127.0.0.1:{port}") as boat, \
+            MavlinkLink(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190) as gcs:
+        boat.enable_signing(key, requires_signature)
+        assert boat.signing
+
+        def deliver(msg):
+            gcs.send(msg)
+            got = []
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 0.3:
+                m = boat.recv(0.05)
+                if m is not None:
+                    got.append(m.get_type())
+            return got
+
+        set_msg = lambda: gcs.mav.param_set_encode(1, 1, b"ASMC_LAMBDA", 3.0, 9)  # noqa: E731
+        assert deliver(gcs.mav.heartbeat_encode(6, 8, 0, 0, 4)) == ["HEARTBEAT"]   # unsigned, harmless: in
+        assert deliver(set_msg()) == []                                              # unsigned state change: out
+        gcs.enable_signing(passphrase_key("wrong"))
+        assert deliver(set_msg()) == []                                              # wrong key: out
+        gcs.enable_signing(key)
+        assert deliver(set_msg()) == ["PARAM_SET"]                                  # signed: in
+        assert boat.stats["bad_data"] >= 2

@@ -474,6 +474,7 @@ EXCLUDED_FIELDS: Mapping[tuple[str, str], str] = types.MappingProxyType({
     ("AutopilotConfig", "nav_extrapolate"): "estimator mode, fixed at start ([autopilot] table)",
     ("AutopilotConfig", "start_mode"): "the mode at start ([autopilot] table); the GCS changes modes",
     ("AutopilotConfig", "start_armed"): "arming at start ([autopilot] table); the GCS arms and disarms",
+    ("AutopilotConfig", "signing_passphrase"): "a secret: never served as a parameter ([autopilot] table or SETUP_SIGNING)",
     ("AutopilotConfig", "node_id"): "DroneCAN bus identity, fixed at start ([autopilot] table)",
     ("AutopilotConfig", "esc_node_id"): "DroneCAN bus identity, fixed at start ([autopilot] table)",
     ("AutopilotConfig", "node_status_rate_hz"): "DroneCAN NodeStatus rate, fixed at start ([autopilot] table)",
