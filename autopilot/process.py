@@ -67,6 +67,10 @@ def _rss_mb() -> float:
         return math.nan
 
 
+#: at most this many ground-station messages are taken per control step (a flood waits in
+#: the socket buffer, and what overflows it is lost, not the loop's rate)
+GCS_MESSAGES_PER_STEP = 64
+
 _GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
 
 
@@ -298,7 +302,9 @@ class AutopilotRunner:
             v.xd_m, v.yd_m = ref_row[0], ref_row[1]
             v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
         if self.gcs is not None:
-            while (msg := self.gcs.recv(0.0)) is not None:
+            for _ in range(GCS_MESSAGES_PER_STEP):  # bounded: a flood cannot stall the loop
+                if (msg := self.gcs.recv(0.0)) is None:
+                    break
                 self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
                 if self.tlog is not None:
                     self.tlog.write(msg)

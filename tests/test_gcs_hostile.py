@@ -1,0 +1,155 @@
+"""Hostile input on the ground-station port: 100 000 random and mutated MAVLink frames
+while the autopilot runs in real time. It keeps its rate; mission and parameters stay."""
+
+from __future__ import annotations
+
+import json
+import random
+import socket
+import threading
+import time
+
+from drivers.geodesy import Home, geodetic_from_ned
+from drivers.mavlink_link import MavlinkLink, free_udp_port
+from tools.cli import main as usv
+
+SCENARIO = """
+name = "hostile"
+t_final_s = 50.0
+control_rate_hz = 50.0
+steady_after_s = 20.0
+[vessel]
+model = "otter"
+[trajectory]
+type = "circle"
+radius_m = 30.0
+speed_mps = 1.8
+centre_y_m = 30.0
+phase_rad = -1.5707963267948966
+[autopilot]
+start_mode = "HOLD"
+start_armed = false
+[controller]
+type = "los_pid"
+"""
+N_FRAMES = 100_000
+
+
+class Attacker(threading.Thread):
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.port = port
+        self.error = None
+        self.before: dict = {}
+        self.after: dict = {}
+        self.mission_before = self.mission_after = None
+        self.sent = 0
+        self.blast_s = 0.0
+
+    def run(self) -> None:
+        try:
+            self.attack()
+        except BaseException as exc:  # noqa: BLE001
+            self.error = exc
+
+    def recv(self, gs, kind, timeout_s=15.0, cond=lambda m: True):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout_s:
+            m = gs.recv(0.05)
+            if m is not None and m.get_type() == kind and cond(m):
+                return m
+            gs.send(gs.mav.heartbeat_encode(6, 8, 0, 0, 4))
+        raise AssertionError(f"no {kind}")
+
+    def ask(self, gs, send, kind, cond=lambda m: True):
+        """Send a request until its answer comes (UDP: a flood may have filled the buffer)."""
+        for _ in range(8):
+            send()
+            try:
+                return self.recv(gs, kind, timeout_s=2.0, cond=cond)
+            except AssertionError:
+                continue
+        raise AssertionError(f"no {kind} after 8 requests")
+
+    def params(self, gs) -> dict:
+        first = self.ask(gs, lambda: gs.send(gs.mav.param_request_list_encode(1, 1)), "PARAM_VALUE")
+        vals = {first.param_id: first.param_value}
+        while len(vals) < first.param_count:
+            m = self.recv(gs, "PARAM_VALUE")
+            vals[m.param_id] = m.param_value
+        return vals
+
+    def mission(self, gs) -> list:
+        n = self.ask(gs, lambda: gs.send(gs.mav.mission_request_list_encode(1, 1, 0)), "MISSION_COUNT").count
+        items = []
+        for i in range(n):
+            m = self.ask(gs, lambda i=i: gs.send(gs.mav.mission_request_int_encode(1, 1, i, 0)), "MISSION_ITEM_INT",
+                         cond=lambda m, i=i: m.seq == i)
+            items.append((m.seq, m.command, m.x, m.y, m.param2))
+        gs.send(gs.mav.mission_ack_encode(1, 1, 0, 0))
+        return items
+
+    def attack(self) -> None:
+        with MavlinkLink(f"udpin:127.0.0.1:{self.port}", source_system=255, source_component=190) as gs:
+            self.recv(gs, "HEARTBEAT")
+            home = Home(63.4305, 10.3951, 0.0)
+            pts = [geodetic_from_ned(20.0, 0.0, 0.0, home), geodetic_from_ned(20.0, 20.0, 0.0, home)]
+            gs.send(gs.mav.mission_count_encode(1, 1, 2, 0))
+            for _ in pts:
+                req = self.recv(gs, "MISSION_REQUEST_INT")
+                lat, lon, _ = pts[req.seq]
+                gs.send(gs.mav.mission_item_int_encode(1, 1, req.seq, 6, 16, 0, 1, 0, 2.0, 0, 0,
+                                                       int(lat * 1e7), int(lon * 1e7), 0.0, 0))
+            assert self.recv(gs, "MISSION_ACK").type == 0
+            self.mission_before = self.mission(gs)
+            self.before = self.params(gs)
+            # the autopilot's address, learnt from what it sends us
+            target = gs.connection.last_address or next(iter(gs.connection.clients))
+            rng = random.Random(42)
+            templates = [gs.mav.param_set_encode(1, 1, b"LOS_K_ALONG", 5.0, 9).pack(gs.mav),
+                         gs.mav.mission_count_encode(1, 1, 7, 0).pack(gs.mav),
+                         gs.mav.mission_clear_all_encode(1, 1, 0).pack(gs.mav),
+                         gs.mav.command_long_encode(1, 1, 400, 0, 1, 21196, 0, 0, 0, 0, 0).pack(gs.mav)]
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            t0 = time.monotonic()
+            for i in range(N_FRAMES):
+                if i % 2:
+                    data = bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 64)))
+                else:
+                    buf = bytearray(rng.choice(templates))
+                    for bit in rng.sample(range(8, 8 * len(buf)), rng.randint(1, 3)):  # 1-3 distinct bit errors
+                        buf[bit // 8] ^= 1 << (bit % 8)
+                    data = bytes(buf)
+                sock.sendto(data, target)
+                self.sent += 1
+                if i % 100 == 99:
+                    time.sleep(0.03)  # ~3300 frames/s: about what a 50 Hz loop takes in (64 a step)
+            self.blast_s = time.monotonic() - t0
+            sock.close()
+            time.sleep(0.5)
+            self.after = self.params(gs)
+            self.mission_after = self.mission(gs)
+
+
+def test_flood_leaves_rate_mission_and_parameters(tmp_path):
+    path = tmp_path / "h.toml"
+    path.write_text(SCENARIO)
+    port = free_udp_port()
+    att = Attacker(port)
+    att.start()
+    assert usv(["run", str(path), "--realtime", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+                "--out", str(tmp_path / "o")]) == 0
+    att.join(30)
+    if att.error is not None:
+        raise att.error
+    ap = json.loads((tmp_path / "o" / "autopilot.json").read_text())
+    loop = ap["loop"]
+    print(f"\nhostile: {att.sent} frames in {att.blast_s:.1f} s; link {ap['gcs']}; loop {loop}")
+    assert att.sent == N_FRAMES
+    assert att.before == att.after and len(att.before) >= 80
+    assert att.mission_before == att.mission_after and len(att.mission_before) == 2
+    # the autopilot read the flood itself (pymavlink counts a frame it rejects; random bytes
+    # with no start marker are skipped without a count, and what overflowed the socket
+    # buffer the kernel dropped)
+    assert ap["gcs"]["bad_data"] + ap["gcs"]["unknown"] > 0.25 * N_FRAMES
+    assert loop["steps"] >= 0.9 * 50 * 50 and loop["overruns"] < 0.05 * loop["steps"]
