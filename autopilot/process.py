@@ -78,8 +78,27 @@ class _NullEncoder:
     """Stands in for a MAVLink encoder when there is no ground-station link: the services
     run (modes, arming, parameters from a file) but nothing is sent."""
 
+    srcSystem = 1
+    srcComponent = 1
+
     def __getattr__(self, name):
         return lambda *a, **k: None
+
+
+def load_mission_file(path: Path) -> tuple:
+    """A QGC WPL 110 or QGroundControl .plan mission, validated as an upload would be;
+    a bad file is a ValueError naming it (the CLI's exit 2)."""
+    from .gcs.mission_files import MissionFileError, load_mission
+    from .gcs.mission_items import validate_mission
+
+    try:
+        items = load_mission(path).items
+    except (MissionFileError, OSError) as exc:
+        raise ValueError(f"mission {path}: {exc}") from None
+    ok, _code, message = validate_mission(items)
+    if not ok:
+        raise ValueError(f"mission {path}: {message}")
+    return tuple(items)
 
 
 def _rebuild_controller(old, configs, scenario, old_name: str, switched: bool):
@@ -149,7 +168,7 @@ class AutopilotRunner:
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
                  sink: RerunSink | None = None, t_final_s: float | None = None,
                  gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None,
-                 param_file: Path | None = None) -> None:
+                 param_file: Path | None = None, mission_file: Path | None = None) -> None:
         self.scenario = scenario
         self.cfg = scenario.autopilot_config()
         vessel = scenario.vessel
@@ -220,9 +239,13 @@ class AutopilotRunner:
                            manual_thrust_N=man.thrust_max_N if man else vessel.force_box().tau_u_max_N,
                            manual_yaw_Nm=man.yaw_max_Nm if man else vessel.force_box().tau_r_max_Nm)
         gf = self.param_configs.gcs_failsafe
+        mission = load_mission_file(mission_file) if mission_file is not None else ()
         self.station = GroundStation(gcs.mav if gcs is not None else _NullEncoder(), home, self.param_table,
                                      initial_mode=self.cfg.start_mode, gcs_timeout_s=gf.timeout_s,
-                                     gcs_action=_GCS_ACTION[gf.action])
+                                     gcs_action=_GCS_ACTION[gf.action], mission=mission)
+        if mission:
+            self.pilot.set_mission(mission)
+            self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
         self._auto_armed = not self.cfg.start_armed
         self._esc_status_wall = -math.inf
         self._log_static()
@@ -534,6 +557,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
     p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
+    p.add_argument("--mission", type=Path, default=None,
+                   help="a mission to start with (QGC WPL 110 or QGroundControl .plan); AUTO follows it")
     p.add_argument("--params", type=Path, default=None,
                    help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
@@ -568,7 +593,7 @@ def main(args: argparse.Namespace) -> int:
             if args.out is not None:
                 tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
         runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,
-                                 gcs=gcs, tlog=tlog, param_file=args.params)
+                                 gcs=gcs, tlog=tlog, param_file=args.params, mission_file=args.mission)
         if args.ready_file is not None:
             args.ready_file.touch()
         return runner.run()

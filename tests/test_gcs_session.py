@@ -128,3 +128,26 @@ def test_parameters_mission_arm_auto_complete_hold(tmp_path):
     log = (tmp_path / "o" / "autopilot.log").read_text()
     assert "parameter LOS_K_ALONG = 0.3" in log          # applied at a step boundary
     assert "Armed by GCS 255" in log and "Mission Complete" in log
+
+
+def test_paper_circle_as_a_loiter_mission(tmp_path):
+    """`usv run --mission`: the paper's circle as NAV_LOITER_UNLIM (radius 300 m,
+    anticlockwise) at home; the paper-faithful controller tracks it."""
+    wpl = tmp_path / "loiter.txt"
+    wpl.write_text("QGC WPL 110\n"
+                   "0\t1\t0\t16\t0\t0\t0\t0\t63.43050000\t10.39510000\t0.000000\t1\n"
+                   "1\t0\t3\t17\t0\t0\t-300\t0\t63.43050000\t10.39510000\t0.000000\t1\n")
+    out = tmp_path / "o"
+    assert usv(["run", "paper_circle", "--mission", str(wpl), "--tf", "400", "--no-rerun", "--gcs", "none",
+                "--out", str(out)]) == 0
+    s = __import__("json").loads((out / "summary.json").read_text())
+    assert s["steady_max_error_m"] < 2.0        # after 200 s, on the 300 m circle at 9 m/s
+    log = (out / "autopilot.log").read_text()
+    assert "mission of 1 item from" in log      # the WPL's first line is home, as MAVProxy writes it
+
+
+def test_bad_mission_file_is_refused(tmp_path, capsys):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t95.0\t10.0\t0\t1\n")
+    assert usv(["run", "--mission", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "bad.txt" in capsys.readouterr().err

@@ -38,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--viewer", nargs="+", default=None, metavar=("spawn|connect", "URL"),
                    help="live Rerun view: 'spawn' a viewer, or 'connect URL' to one (the recording is written anyway)")
     p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+    p.add_argument("--mission", type=Path, default=None,
+                   help="a mission (QGC WPL 110 or .plan) for the autopilot to follow in AUTO instead of the scenario's trajectory")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
                    help="the autopilot's ground-station link (MAVLink URL, or 'none'); its traffic goes to DIR/gcs.tlog")
 
@@ -135,6 +137,10 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--speedup must be a positive number, got {args.speedup}")
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now
+    if args.mission is not None:
+        from autopilot.process import load_mission_file
+
+        load_mission_file(args.mission)      # a bad mission file -> clear error now
     rerun_args = _rerun_arguments(args)
     out: Path = args.out or Path("out") / "run" / sc.name
     out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +165,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
                        *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-                       "--gcs", args.gcs, *rerun_args]
+                       "--gcs", args.gcs, *rerun_args] + (["--mission", str(args.mission)] if args.mission else [])
             if args.controller:
                 ap_argv += ["--controller", args.controller]
             ap = sup.start("autopilot", ap_argv)

@@ -43,12 +43,12 @@ class StationEvents:
 
 class GroundStation:
     def __init__(self, mav: Any, home: Home, params: ParamTable, *, rates: TelemetryRates | None = None,
-                 max_mission_items: int = 500, max_speed_mps: float = 20.0, **vehicle_kw: Any) -> None:
+                 max_mission_items: int = 500, max_speed_mps: float = 20.0, mission=(), **vehicle_kw: Any) -> None:
         self.mav = mav
         self.home = home
         self.params = params
         self.param_service = ParamService(params, mav, ParamServiceConfig(system_id=1, component_id=1))
-        self.missions = MissionService(mav, max_items=max_mission_items, max_speed_mps=max_speed_mps)
+        self.missions = MissionService(mav, mission=mission, max_items=max_mission_items, max_speed_mps=max_speed_mps)
         self.vehicle = VehicleModes(mav, home=home, **vehicle_kw)
         self.telemetry = Telemetry(mav, home, rates)
         self.events = StationEvents()
