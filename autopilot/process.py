@@ -421,6 +421,7 @@ class AutopilotRunner:
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
                                    manual=vm.manual_demand(now_s))
+        self._gcs_send(self.station.progress(self.pilot.current_item(now_s)))
         for t_ev, text in self.pilot.drain_events():
             self._event(t_ev, text)
             if text == "Mission Complete":

@@ -113,6 +113,12 @@ class Pilot:
             return Demand("idle")
         return Demand("track", self._traj.sample(now_s - self._t0))
 
+    def current_item(self, now_s: float) -> int | None:
+        """The mission item being executed (AUTO with a mission), else None."""
+        if self._mission_ref is None or self._key is None or self._key[0] != "AUTO":
+            return None
+        return self._mission_ref.item_at(now_s - self._t0)
+
     def drain_events(self) -> list[tuple[float, str]]:
         ev, self.events = self.events, []
         return ev

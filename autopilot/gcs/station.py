@@ -54,6 +54,7 @@ class GroundStation:
         self.events = StationEvents()
         self._mission_changes = self.missions.changed
         self.stats = {"handled": 0, "ignored": 0}
+        self._next_mission_current = 0.0
 
     # -- incoming ---------------------------------------------------------------------------
 
@@ -142,12 +143,19 @@ class GroundStation:
     def poll(self, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         """Streams due, paced parameter lists, mission retries, failsafe texts."""
         out = self.telemetry.due(now_s, state)
+        if now_s >= self._next_mission_current:       # MISSION_CURRENT at 1 Hz
+            self._next_mission_current = now_s + 1.0
+            out.append(self.missions.current_message())
         out += self.param_service.poll(now_s)
         out += self.missions.poll(now_s)
         out += self.vehicle.poll(now_s, ctx)
         for ev in self.vehicle.drain_events():
             self.events.texts.append((ev.t_s, ev.text))
         return out
+
+    def progress(self, seq: int | None) -> list:
+        """The autopilot is executing mission item ``seq``: MISSION_CURRENT when it changes."""
+        return self.missions.note_progress(seq) if seq is not None else []
 
     def drain_events(self) -> StationEvents:
         ev, self.events = self.events, StationEvents()
