@@ -114,3 +114,74 @@ def test_mavproxy_session(tmp_path):
             run.wait(20)
         except subprocess.TimeoutExpired:
             run.kill()
+
+
+PAPER_LOITER = """
+name = "mavproxy_paper_loiter"
+t_final_s = 260.0
+control_rate_hz = 50.0
+steady_after_s = 200.0
+[vessel]
+model = "cybership2_paper"
+[environment]
+disturbance = "paper"
+[trajectory]
+type = "paper_circle"
+[sensors]
+nav_rate_hz = 50.0
+imu_rate_hz = 50.0
+[autopilot]
+start_mode = "HOLD"
+start_armed = false
+[controller]
+type = "asmc"
+"""
+
+
+def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
+    """The paper's circle planned in MAVProxy as NAV_LOITER_UNLIM (300 m, anticlockwise) at
+    home, flown by the paper-faithful controller; the tracking error is checked."""
+    scen = tmp_path / "paper.toml"
+    scen.write_text(PAPER_LOITER)
+    wpl = tmp_path / "loiter.txt"
+    wpl.write_text("QGC WPL 110\n"
+                   f"0\t1\t0\t16\t0\t0\t0\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n"
+                   f"1\t0\t3\t17\t0\t0\t-300\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n")
+    port = free_udp_port()
+    out = tmp_path / "out"
+    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", str(scen), "--realtime", "--speedup", "5",
+                            "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    child = None
+    try:
+        child = pexpect.spawn(MAVPROXY, [f"--master=udpin:127.0.0.1:{port}", "--no-state",
+                                         "--default-modules=misc,wp,param,arm,mode,cmdlong"],
+                              encoding="utf-8", timeout=60, env={"HOME": str(tmp_path), "PATH": str(Path(MAVPROXY).parent)})
+        child.logfile_read = open(tmp_path / "mavproxy.log", "w")
+        child.expect("Detected vehicle")
+        child.expect(r"Received (\d+) parameters")
+        # x5 real time: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
+        child.sendline("param set FS_GCS_TIMEOUT 60")
+        child.sendline(f"wp load {wpl}")
+        child.expect(r"Sent all (\d+) waypoints", timeout=30)
+        child.sendline("arm throttle")
+        child.expect(r"ARMED", timeout=30)
+        child.sendline("mode AUTO")
+        child.expect("AUTO>", timeout=30)
+        run.wait(120)
+    finally:
+        if child is not None:
+            child.sendeof()
+            child.close(force=True)
+        if run.poll() is None:
+            run.terminate()
+            run.wait(20)
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    print(f"\npaper loiter via MAVProxy: MIAC {s['miac_x_m']:.2f} / {s['miac_y_m']:.2f} m, "
+          f"max error after 200 s {s['steady_max_error_m']:.2f} m, loop {s['loop']}")
+    # on the 300 m circle at 9 m/s. In lockstep the same mission tracks within 0.93 m
+    # (tests/test_gcs_session.py); at x5 real time a host stall of 40-60 ms on this VM is
+    # 0.2-0.3 simulated seconds without control (see usv bench machine_timer_floor)
+    assert s["steady_max_error_m"] < 5.0, s
