@@ -13,25 +13,6 @@ from drivers.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
 
-SCENARIO = """
-name = "hostile"
-t_final_s = 50.0
-control_rate_hz = 50.0
-steady_after_s = 20.0
-[vessel]
-model = "otter"
-[trajectory]
-type = "circle"
-radius_m = 30.0
-speed_mps = 1.8
-centre_y_m = 30.0
-phase_rad = -1.5707963267948966
-[autopilot]
-start_mode = "HOLD"
-start_armed = false
-[controller]
-type = "los_pid"
-"""
 N_FRAMES = 100_000
 
 
@@ -132,12 +113,10 @@ class Attacker(threading.Thread):
 
 
 def test_flood_leaves_rate_mission_and_parameters(tmp_path):
-    path = tmp_path / "h.toml"
-    path.write_text(SCENARIO)
     port = free_udp_port()
     att = Attacker(port)
     att.start()
-    assert usv(["run", str(path), "--realtime", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+    assert usv(["run", "otter_gcs", "--tf", "50", "--realtime", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
                 "--out", str(tmp_path / "o")]) == 0
     att.join(30)
     if att.error is not None:

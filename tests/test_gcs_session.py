@@ -12,31 +12,6 @@ from drivers.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
 
-SCENARIO = """
-name = "gcs_session"
-t_final_s = 400.0
-control_rate_hz = 50.0
-steady_after_s = 100.0
-[vessel]
-model = "otter"
-[trajectory]
-type = "circle"
-radius_m = 30.0
-speed_mps = 1.8
-centre_y_m = 30.0
-phase_rad = -1.5707963267948966
-[sensors]
-nav_rate_hz = 10.0
-[autopilot]
-start_mode = "HOLD"
-start_armed = false
-[controller]
-type = "los_pid"
-[controller.los_pid]
-rate_ff_coupling = false
-"""
-
-
 class GroundStation(threading.Thread):
     def __init__(self, port: int) -> None:
         super().__init__(daemon=True)
@@ -110,12 +85,11 @@ class GroundStation(threading.Thread):
 
 
 def test_parameters_mission_arm_auto_complete_hold(tmp_path):
-    path = tmp_path / "gcs.toml"
-    path.write_text(SCENARIO)
     port = free_udp_port()
     gcs = GroundStation(port)
     gcs.start()
-    rc = usv(["run", str(path), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(tmp_path / "o")])
+    rc = usv(["run", "otter_gcs", "--tf", "400", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+              "--out", str(tmp_path / "o")])
     gcs.join(10)
     if gcs.error is not None:
         raise gcs.error

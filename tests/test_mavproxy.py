@@ -3,6 +3,8 @@ suite does) against the running autopilot and SITL."""
 
 from __future__ import annotations
 
+import contextlib
+import json
 import shutil
 import subprocess
 import sys
@@ -17,30 +19,6 @@ from drivers.mavlink_link import free_udp_port
 pexpect = pytest.importorskip("pexpect")
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
 pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")
-
-SCENARIO = """
-name = "mavproxy_session"
-t_final_s = 400.0
-control_rate_hz = 50.0
-steady_after_s = 100.0
-[vessel]
-model = "otter"
-[trajectory]
-type = "circle"
-radius_m = 30.0
-speed_mps = 1.8
-centre_y_m = 30.0
-phase_rad = -1.5707963267948966
-[sensors]
-nav_rate_hz = 10.0
-[autopilot]
-start_mode = "HOLD"
-start_armed = false
-[controller]
-type = "los_pid"
-[controller.los_pid]
-rate_ff_coupling = false
-"""
 
 HOME = Home(63.4305, 10.3951, 0.0)
 
@@ -63,15 +41,14 @@ def _rows(path: Path) -> list[tuple]:
     return rows
 
 
-def test_mavproxy_session(tmp_path):
-    scen = tmp_path / "mp.toml"
-    scen.write_text(SCENARIO)
-    wpl = tmp_path / "mission.txt"
-    write_wpl(wpl)
+@contextlib.contextmanager
+def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, wait_for_run_s: float = 0.0):
+    """``usv run`` in real time and MAVProxy connected to its ground-station port (its own
+    HOME, so no ~/.mavinit.scr); both stopped afterwards, whatever happens."""
     port = free_udp_port()
     out = tmp_path / "out"
-    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", str(scen), "--realtime", "--speedup", "2",
-                            "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
+    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", scenario, "--realtime", "--speedup", str(speedup),
+                            "--tf", str(tf), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     child = None
     try:
@@ -79,6 +56,25 @@ def test_mavproxy_session(tmp_path):
                                          "--default-modules=misc,wp,param,arm,mode,cmdlong"],
                               encoding="utf-8", timeout=60, env={"HOME": str(tmp_path), "PATH": str(Path(MAVPROXY).parent)})
         child.logfile_read = open(tmp_path / "mavproxy.log", "w")
+        yield child, out
+        if wait_for_run_s:
+            run.wait(wait_for_run_s)
+    finally:
+        if child is not None:
+            child.sendeof()
+            child.close(force=True)
+        if run.poll() is None:
+            run.terminate()
+            try:
+                run.wait(20)
+            except subprocess.TimeoutExpired:
+                run.kill()
+
+
+def test_mavproxy_session(tmp_path):
+    wpl = tmp_path / "mission.txt"
+    write_wpl(wpl)
+    with mavproxy_session(tmp_path, "otter_gcs", 2, 400) as (child, _out):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
         assert int(child.match.group(1)) >= 80
@@ -105,15 +101,6 @@ def test_mavproxy_session(tmp_path):
         child.expect("AUTO>", timeout=30)
         child.expect("Mission Complete", timeout=120)
         child.expect("HOLD>", timeout=30)
-    finally:
-        if child is not None:
-            child.sendeof()
-            child.close(force=True)
-        run.terminate()
-        try:
-            run.wait(20)
-        except subprocess.TimeoutExpired:
-            run.kill()
 
 
 PAPER_LOITER = """
@@ -147,17 +134,7 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     wpl.write_text("QGC WPL 110\n"
                    f"0\t1\t0\t16\t0\t0\t0\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n"
                    f"1\t0\t3\t17\t0\t0\t-300\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n")
-    port = free_udp_port()
-    out = tmp_path / "out"
-    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", str(scen), "--realtime", "--speedup", "5",
-                            "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    child = None
-    try:
-        child = pexpect.spawn(MAVPROXY, [f"--master=udpin:127.0.0.1:{port}", "--no-state",
-                                         "--default-modules=misc,wp,param,arm,mode,cmdlong"],
-                              encoding="utf-8", timeout=60, env={"HOME": str(tmp_path), "PATH": str(Path(MAVPROXY).parent)})
-        child.logfile_read = open(tmp_path / "mavproxy.log", "w")
+    with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120) as (child, out):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
         # x5 real time: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
@@ -168,16 +145,6 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
         child.expect(r"ARMED", timeout=30)
         child.sendline("mode AUTO")
         child.expect("AUTO>", timeout=30)
-        run.wait(120)
-    finally:
-        if child is not None:
-            child.sendeof()
-            child.close(force=True)
-        if run.poll() is None:
-            run.terminate()
-            run.wait(20)
-    import json
-
     s = json.loads((out / "summary.json").read_text())
     print(f"\npaper loiter via MAVProxy: MIAC {s['miac_x_m']:.2f} / {s['miac_y_m']:.2f} m, "
           f"max error after 200 s {s['steady_max_error_m']:.2f} m, loop {s['loop']}")
