@@ -1,0 +1,57 @@
+"""What the boat tracks in each mode (autopilot/gcs/pilot.py)."""
+
+import math
+
+import pytest
+
+from autopilot.gcs.mission_items import MissionItem
+from autopilot.gcs.pilot import Pilot
+from autopilot.guidance.trajectory import paper_circle
+from drivers.geodesy import Home, geodetic_from_ned
+
+HOME = Home(63.4305, 10.3951, 0.0)
+
+
+def pilot():
+    return Pilot(paper_circle(), HOME, speed_mps=2.0, turn_radius_m=5.0, manual_thrust_N=100.0, manual_yaw_Nm=40.0)
+
+
+def test_disarmed_is_idle_and_manual_scales_the_sticks():
+    p = pilot()
+    assert p.decide(0.0, (0, 0), "AUTO", False).kind == "idle"
+    d = p.decide(0.0, (0, 0), "MANUAL", True, manual=(0.5, -0.25))
+    assert (d.kind, d.tau_u_N, d.tau_r_Nm) == ("manual", 50.0, -10.0)
+
+
+def test_auto_without_mission_runs_the_scenario_trajectory_from_first_entry():
+    p = pilot()
+    r = p.decide(10.0, (0, 0), "AUTO", True).reference
+    assert (r.x_m, r.y_m) == pytest.approx((0.0, 300.0), abs=1e-9)         # paper circle at t = 0
+    r = p.decide(20.0, (0, 0), "AUTO", True).reference
+    assert (r.x_m, r.y_m) == pytest.approx((300 * math.sin(0.3), 300 * math.cos(0.3)))
+
+
+def test_hold_guided_rtl_references():
+    p = pilot()
+    d = p.decide(0.0, (3.0, 4.0), "HOLD", True, hold_xy=(1.0, 2.0))
+    assert (d.reference.x_m, d.reference.y_m, d.reference.vx_mps) == (1.0, 2.0, 0.0)
+    d0 = p.decide(0.0, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
+    assert math.hypot(d0.reference.vx_mps, d0.reference.vy_mps) == pytest.approx(2.0)
+    d1 = p.decide(100.0, (9.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
+    assert (d1.reference.x_m, d1.reference.y_m, d1.reference.vx_mps) == pytest.approx((10.0, 0.0, 0.0))
+    d = p.decide(200.0, (10.0, 0.0), "RTL", True)
+    assert d.reference.vx_mps == pytest.approx(-2.0)                          # heading home
+
+
+def test_mission_complete_once():
+    p = pilot()
+    lat, lon, _ = geodetic_from_ned(10.0, 0.0, 0.0, HOME)
+    p.set_mission([MissionItem(seq=0, frame=6, command=16, current=0, autocontinue=1, param1=0, param2=1.0,
+                               param3=0, param4=0, x=lat, y=lon, z=0.0)])
+    p.decide(0.0, (0.0, 0.0), "AUTO", True)
+    assert p.current_item(0.0) == 0
+    for k in range(1, 400):
+        p.decide(0.1 * k, (0.0, 0.0), "AUTO", True)
+    events = p.drain_events()
+    assert [text for _, text in events] == ["Mission Complete"] and p.mission_complete
+    assert 0.0 < events[0][0] < 39.9                                          # ~10 m at 2 m/s
