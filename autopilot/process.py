@@ -101,7 +101,7 @@ def load_mission_file(path: Path) -> tuple:
     return tuple(items)
 
 
-def _rebuild_controller(old, configs, scenario, old_name: str, switched: bool):
+def _rebuild_controller(old, configs, scenario, switched: bool):
     """The controller with new parameters. Internal states carry over (no jump in the
     command beyond the new gains' own effect) unless the controller type changed, in which
     case the new one starts from its initial state."""
@@ -338,9 +338,9 @@ class AutopilotRunner:
                         self._event(now_s, "MAVLink signing enabled by the ground station")
                     continue
                 self._gcs_send(self.station.handle(msg, now_s, ctx, v))
-            self._gcs_send(self.station.poll(now_s, ctx, v))
-        else:
-            self.station.vehicle.poll(now_s, ctx)
+        # the same services run without a link (modes, failsafes, events); _gcs_send drops
+        # what they would send
+        self._gcs_send(self.station.poll(now_s, ctx, v))
         ev = self.station.drain_events()
         for t_ev, text in ev.texts:
             self._event(t_ev, text, announce=False)  # the services announced them already
@@ -358,7 +358,7 @@ class AutopilotRunner:
         if res.configs is not self.param_configs:
             new = res.configs
             self.param_configs = new
-            self.controller = _rebuild_controller(self.controller, new, self.scenario, self.controller_name,
+            self.controller = _rebuild_controller(self.controller, new, self.scenario,
                                                   switched=res.controller_switched)
             self.controller_name = new.controller
             self.cfg = new.autopilot
@@ -439,8 +439,8 @@ class AutopilotRunner:
             raw = self.allocator.allocate(tu, tr).raw
         else:
             raw = (0,) * self.n_esc
-            self.counters["failsafe_steps" if self.failsafe is not None else "idle_steps"] = \
-                self.counters.get("failsafe_steps" if self.failsafe is not None else "idle_steps", 0) + 1
+            key = "failsafe_steps" if self.failsafe is not None else "idle_steps"
+            self.counters[key] = self.counters.get(key, 0) + 1
         self._send_command(raw)
         self._ground_station(now_s, meas, ctx, sig, raw, ref_row if sig is not None else None)
         wall_end = time.monotonic()

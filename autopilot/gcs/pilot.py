@@ -105,7 +105,8 @@ class Pilot:
             if key != self._key:
                 self._key, self._traj, self._t0 = key, StraightLine(target[0], target[1], 0.0, 0.0), now_s
         elif mode in ("GUIDED", "RTL"):
-            target = tuple(guided_xy if mode == "GUIDED" else rtl_xy) if (guided_xy is not None or mode == "RTL") else pos
+            goal = rtl_xy if mode == "RTL" else guided_xy
+            target = tuple(goal) if goal is not None else pos   # GUIDED without a target: stay
             key = (mode, target)
             if key != self._key:
                 self._key, self._traj, self._t0 = key, self._path(pos, target), now_s
