@@ -41,7 +41,7 @@ from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
 from tools.metrics import TrackingMetrics, steady_start
-from drivers.wires import add_process_arguments, can_config
+from drivers.wires import add_process_arguments, can_config, clock_name
 
 from .allocation import TwinThrusterAllocator
 from .control.interface import SIGNALS
@@ -485,7 +485,7 @@ class AutopilotRunner:
         self.estimator.feed(msg, self.clock.now() if self.clock.now() > -math.inf else 0.0)
 
     def run(self) -> int:
-        mode = "lockstep" if self.clock.lockstep else f"real time x{self.clock.speedup:g}"
+        mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
         self.log(f"{self.scenario.name}: controller {self.controller.name} at {1 / self.scenario.dt_s:g} Hz, {mode}")
         silent_logged = False
         gc.collect()
@@ -571,10 +571,11 @@ def main(args: argparse.Namespace) -> int:
     from tools.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+    if args.speedup is not None and not (args.speedup > 0 and math.isfinite(args.speedup)):
         raise ValueError("--speedup must be a finite number > 0")
     stop = StopFlag().install()
-    clock = LockstepClock() if args.lockstep else WallClock(args.speedup)
+    # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
+    clock = LockstepClock() if args.lockstep else WallClock(args.speedup if args.speedup is not None else 1.0)
     rr_cfg = config_from_args(args, process="autopilot",
                               default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),

@@ -21,13 +21,21 @@ def add_process_arguments(p: argparse.ArgumentParser, mavlink_default: str, mavl
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help=lockstep_help)
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help=realtime_help)
-    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor")
+    p.add_argument("--speedup", type=float, default=None,
+                   help="real time: speed-up factor (default 1); lockstep: run at most N times real time (default: unpaced)")
     p.add_argument("--mavlink", default=mavlink_default, help=mavlink_help)
     p.add_argument("--can-interface", default=DEFAULT_CAN_INTERFACE,
                    help="python-can interface: remote (SITL), socketcan (a boat), virtual, ...")
     p.add_argument("--can-channel", default=DEFAULT_CAN_CHANNEL,
                    help="python-can channel: ws://127.0.0.1:PORT/ (SITL), can0 (a boat)")
     p.add_argument("--out", type=Path, default=None, help="folder for this process's logs")
+
+
+def clock_name(lockstep: bool, speedup: float | None) -> str:
+    """How a run's clock is named in logs: ``lockstep``, ``lockstep, paced at xN``, ``real time xN``."""
+    if lockstep:
+        return "lockstep" if speedup is None else f"lockstep, paced at x{speedup:g}"
+    return f"real time x{1.0 if speedup is None else speedup:g}"
 
 
 def can_config(args: argparse.Namespace) -> CanConfig:

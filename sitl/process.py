@@ -12,6 +12,11 @@ sensor messages due, then ``SYSTEM_TIME(time_boot_ms = t_k)`` as the step's tick
   as the machine allows). If none arrives within ``lockstep_timeout_s`` of wall time the
   autopilot is taken as gone and the simulation runs free (its ESC timeout then stops the
   thrusters, in simulated time); a later command puts it back in lockstep;
+  With a ``speedup`` N the lockstep is also paced: a step never ends before
+  ``(k + 1) T / N`` of wall time (at most N times real time, for a ground station or a
+  person watching), and after a stall of the host it resumes the pace without catching up.
+  Pacing changes only when a step ends, never what it computes: a paced run equals an
+  unpaced one;
 - real time: waits for the wall-clock deadline ``t0 + (k + 1) T / speedup``, taking
   whatever commands arrive meanwhile.
 
@@ -37,7 +42,7 @@ from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encod
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
-from drivers.wires import add_process_arguments, can_config
+from drivers.wires import add_process_arguments, can_config, clock_name
 
 from .dynamics import Hull
 from .thrusters import EscEmulator
@@ -54,11 +59,11 @@ MAV_STATE_ACTIVE = 4
 class SitlRunner:
     """One simulated run; ``run()`` returns the process exit code."""
 
-    def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float = 1.0,
+    def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
                  sink: RerunSink | None = None) -> None:
-        if not (speedup > 0 and math.isfinite(speedup)):
+        if speedup is not None and not (speedup > 0 and math.isfinite(speedup)):
             raise ValueError("speedup must be a finite number > 0")
         vessel = scenario.vessel
         if not vessel.thrusters:
@@ -67,7 +72,8 @@ class SitlRunner:
         self.mav = mav
         self.bus = bus
         self.lockstep = lockstep
-        self.speedup = float(speedup)
+        # real time: 1x unless told; lockstep: unpaced unless told (then at most N x real time)
+        self.speedup = float(speedup) if speedup is not None else (None if lockstep else 1.0)
         self.out_dir = out_dir
         self.stop = stop or StopFlag()
         self.log = log or (lambda line: print(f"sitl: {line}", file=sys.stderr, flush=True))
@@ -131,6 +137,17 @@ class SitlRunner:
             if self._take_frame(self.bus.recv(timeout=min(remaining, 0.1)), t_s):
                 return
 
+    def _pace(self, k: int, t_s: float) -> None:
+        """Paced lockstep: end step ``k`` no earlier than its wall-clock slot; after a stall
+        (more than one step late) the slots restart from now rather than catching up."""
+        slot = self.dt / self.speedup
+        deadline = self._pace_origin + (k + 1) * slot
+        now = time.monotonic()
+        if now > deadline + slot:
+            self._pace_origin = now - (k + 1) * slot
+            return
+        self._wait_deadline(deadline, t_s)
+
     def _wait_deadline(self, wall_deadline: float, t_s: float) -> None:
         while not self.stop.stop:
             remaining = wall_deadline - time.monotonic()
@@ -193,9 +210,8 @@ class SitlRunner:
         tau_u = tau_r = 0.0
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
-        wall0 = time.monotonic()
-        self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, "
-                 f"{'lockstep' if self.lockstep else f'real time x{self.speedup:g}'}")
+        wall0 = self._pace_origin = time.monotonic()
+        self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, {clock_name(self.lockstep, self.speedup)}")
         k_done = -1
         for k in range(n + 1):
             if self.stop.stop:
@@ -222,6 +238,8 @@ class SitlRunner:
                 w0 = time.monotonic()
                 self._wait_command(t)
                 self.wait_s += time.monotonic() - w0
+                if self.speedup is not None:
+                    self._pace(k, t)
             else:
                 if self.lockstep:
                     self.counters["free_running_steps"] += 1

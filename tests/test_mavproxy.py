@@ -42,12 +42,14 @@ def _rows(path: Path) -> list[tuple]:
 
 
 @contextlib.contextmanager
-def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, wait_for_run_s: float = 0.0):
-    """``usv run`` in real time and MAVProxy connected to its ground-station port (its own
-    HOME, so no ~/.mavinit.scr); both stopped afterwards, whatever happens."""
+def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, wait_for_run_s: float = 0.0,
+                     clock: str = "--realtime"):
+    """``usv run`` at ``speedup`` (real time, or a paced lockstep with ``clock="--lockstep"``)
+    and MAVProxy connected to its ground-station port (its own HOME, so no ~/.mavinit.scr);
+    both stopped afterwards, whatever happens."""
     port = free_udp_port()
     out = tmp_path / "out"
-    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", scenario, "--realtime", "--speedup", str(speedup),
+    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", scenario, clock, "--speedup", str(speedup),
                             "--tf", str(tf), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     child = None
@@ -134,10 +136,12 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     wpl.write_text("QGC WPL 110\n"
                    f"0\t1\t0\t16\t0\t0\t0\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n"
                    f"1\t0\t3\t17\t0\t0\t-300\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n")
-    with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120) as (child, out):
+    # a lockstep paced at x5: the ground station has wall time to act, and no host stall can
+    # take a control step away (the first test above covers MAVProxy against real time)
+    with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120, clock="--lockstep") as (child, out):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
-        # x5 real time: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
+        # x5: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
         child.sendline("param set FS_GCS_TIMEOUT 60")
         child.sendline(f"wp load {wpl}")
         child.expect(r"Sent all (\d+) waypoints", timeout=30)
@@ -148,7 +152,8 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     print(f"\npaper loiter via MAVProxy: MIAC {s['miac_x_m']:.2f} / {s['miac_y_m']:.2f} m, "
           f"max error after 200 s {s['steady_max_error_m']:.2f} m, loop {s['loop']}")
-    # on the 300 m circle at 9 m/s. In lockstep the same mission tracks within 0.93 m
-    # (tests/test_gcs_session.py); at x5 real time a host stall of 40-60 ms on this VM is
-    # 0.2-0.3 simulated seconds without control (see usv bench machine_timer_floor)
-    assert s["steady_max_error_m"] < 5.0, s
+    # on the 300 m circle at 9 m/s; the unpaced lockstep run of the same mission from a
+    # pymavlink ground station tracks within 0.93 m (tests/test_gcs_session.py). When AUTO
+    # starts depends on MAVProxy's wall-clock pace, so the bound has a margin
+    assert s["mode"] == "lockstep" and s["speedup"] == 5.0 and s["loop"]["overruns"] == 0, s
+    assert s["steady_max_error_m"] < 1.5, s

@@ -62,6 +62,23 @@ def test_two_lockstep_runs_are_identical(paper_lockstep):
     assert np.array_equal(za["data"][:, keep], zb["data"][:, keep])
 
 
+def test_paced_lockstep_keeps_the_pace_and_computes_the_same_run(paper_lockstep, tmp_path):
+    """``--lockstep --speedup 4``: at most 4x real time (for a ground station or a person
+    watching), and step for step the same numbers as the unpaced lockstep run."""
+    out = tmp_path / "paced"
+    assert usv(["run", "--lockstep", "--speedup", "4", "--tf", "10", "--out", str(out)]) == 0
+    s = _summary(out)
+    assert s["mode"] == "lockstep" and s["speedup"] == 4.0 and s["loop"]["overruns"] == 0
+    sitl = json.loads((out / "sitl.json").read_text())
+    assert sitl["wall_s"] >= 10.0 / 4.0 * 0.98 and sitl["counters"]["free_running_steps"] == 0
+    assert sitl["realtime_factor"] <= 4.0 * 1.02
+    za, zb = (np.load(p / "autopilot.npz") for p in (paper_lockstep[0], out))
+    keep = [i for i, c in enumerate(za["columns"]) if not str(c).startswith("esc_rpm_")]
+    n = 500  # the 10 s of the paced run, inside the 600 s unpaced one
+    assert zb["data"].shape[0] >= n
+    assert np.array_equal(za["data"][:n, keep], zb["data"][:n, keep])
+
+
 def test_can_log_holds_the_thruster_bus(paper_lockstep):
     import can
 

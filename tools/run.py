@@ -1,4 +1,4 @@
-"""``usv run [SCENARIO] [--lockstep | --realtime [--speedup N]] [--out DIR]``: the main job.
+"""``usv run [SCENARIO] [--lockstep | --realtime] [--speedup N] [--out DIR]``: the main job.
 
 Starts the CAN transport (a python-can-remote server on 127.0.0.1), the autopilot and the
 SITL as separate processes, runs headless to the end of the scenario, stops everything
@@ -30,7 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
                       help="SITL steps when the autopilot's command has arrived (default; deterministic)")
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help="both processes on the wall clock")
-    p.add_argument("--speedup", type=float, default=1.0, help="real-time speed-up factor (with --realtime)")
+    p.add_argument("--speedup", type=float, default=None,
+                   help="--realtime: speed-up factor (default 1); --lockstep: at most N times real time, still "
+                        "deterministic (default: as fast as the machine allows)")
     p.add_argument("--controller", default=None, help="override the scenario's controller")
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/run/SCENARIO)")
@@ -127,13 +129,14 @@ def _merge(out: Path) -> Path:
 def main(args: argparse.Namespace) -> int:
     from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
     from drivers.mavlink_link import free_udp_port
+    from drivers.wires import clock_name
     from tools.supervise import Supervisor, wait_for_file
 
     sc = load_scenario(args.scenario)
     tf = float(args.tf) if args.tf is not None else sc.t_final_s
     if not (math.isfinite(tf) and tf > 0):
         raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
-    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+    if args.speedup is not None and not (args.speedup > 0 and math.isfinite(args.speedup)):
         raise ValueError(f"--speedup must be a positive number, got {args.speedup}")
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now
@@ -149,9 +152,11 @@ def main(args: argparse.Namespace) -> int:
         (out / stale).unlink(missing_ok=True)
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
     mav_port = free_udp_port()
-    mode = ["--lockstep"] if args.lockstep else ["--realtime", "--speedup", str(args.speedup)]
+    mode = ["--lockstep"] if args.lockstep else ["--realtime"]
+    if args.speedup is not None:
+        mode += ["--speedup", repr(args.speedup)]
     py = sys.executable
-    print(f"usv run: {sc.description or sc.name} ({'lockstep' if args.lockstep else f'real time x{args.speedup:g}'}, "
+    print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
           f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
     wall0 = time.monotonic()
     failure = None
@@ -203,6 +208,12 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_rerun:
         doc["recording"] = str(_merge(out))
     doc["wall_s"] = time.monotonic() - wall0
+    doc["speedup"] = args.speedup
+    missed = doc["loop"].get("missed", 0)
+    if not args.lockstep and missed > 0.01 * max(1, doc["loop"].get("steps", 0) + missed):
+        print(f"usv run: warning: the host did not keep up with {clock_name(False, args.speedup)}: {missed} control "
+              f"steps missed (the boat ran on held commands meanwhile); --lockstep --speedup N keeps the pace "
+              f"without losing steps", file=sys.stderr)
     (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     print(json.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
                                           "steady_max_error_m", "saturated_fraction")}, indent=2))
