@@ -225,6 +225,14 @@ def test_bad_scenario_field_is_named(tmp_path, capsys):
     assert "usv run: error:" in err and "[sitl].esc_timeout" in err
 
 
+@pytest.mark.parametrize("clock", ["--lockstep", "--realtime"])
+@pytest.mark.parametrize("speedup", ["0", "-2", "nan", "inf"])
+def test_bad_speedup_is_refused_before_anything_starts(tmp_path, capsys, clock, speedup):
+    assert usv(["run", clock, "--speedup", speedup, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--speedup must be a positive number" in err and not (tmp_path / "o").exists()
+
+
 def test_realtime_with_speedup_runs_on_the_wall_clock(tmp_path):
     out = tmp_path / "rt"
     t0 = time.monotonic()
