@@ -33,7 +33,9 @@ uavcan = dronecan.uavcan
 
 
 def virtual_config(**kw) -> CanConfig:
-    return CanConfig("virtual", f"test-{uuid.uuid4().hex}", **kw)
+    # a name that does not end in digits: python-can's BLF writer reads trailing digits as
+    # the channel number (a 16-bit field), so a random hex tail like ...524374 broke it
+    return CanConfig("virtual", f"test-{uuid.uuid4().hex}-bus", **kw)
 
 
 def recv_decoded(bus: can.BusABC, decoder: Decoder, n: int, timeout_s: float = 2.0) -> list:
