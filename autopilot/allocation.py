@@ -49,7 +49,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from autopilot.control.interface import ForceBox
-from autopilot.thrusters import RAW_MAX, ThrusterSpec, generalised_forces
+from autopilot.thrusters import RAW_MAX, ThrusterSpec, esc_speed_cmd, generalised_forces, thrust_curve
 
 _TOL = 1e-9
 
@@ -74,19 +74,8 @@ def thrust_to_raw(spec: ThrusterSpec, thrust_N: float, zero_thrust_N: float = 1e
     See the module docstring for the formulas. Non-finite thrust -> 0. The thrust is first
     clipped to ``[T_min, T_max]``.
     """
-    t = float(thrust_N)
-    if not math.isfinite(t) or abs(t) <= zero_thrust_N:
-        return 0
-    t = min(spec.thrust_max_N, max(spec.thrust_min_N, t))
-    if t > 0.0:
-        c = round(RAW_MAX * math.sqrt(t / spec.k_pos) / spec.n_max_radps)
-    else:
-        c = -round(RAW_MAX * math.sqrt(-t / spec.k_neg) / (-spec.n_min_radps))
-    c = max(-RAW_MAX, min(RAW_MAX, int(c)))
-    edge = spec.deadband_raw + 1
-    if abs(c) < edge:
-        c = edge if t > 0.0 else -edge
-    return c
+    return _thrust_to_raw(float(thrust_N), zero_thrust_N, spec.thrust_min_N, spec.thrust_max_N, spec.k_pos,
+                          spec.k_neg, spec.n_max_radps, -spec.n_min_radps, spec.deadband_raw)
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -252,7 +241,7 @@ class TwinThrusterAllocator:
         u1, u2 = rem_lo / a0, rem_hi / a0
         if u1 > u2:
             u1, u2 = u2, u1
-        s_lo, s_hi = max(-math.inf, u1), min(math.inf, u2)
+        s_lo, s_hi = u1, u2
         rem_lo, rem_hi = lo1 - b1 * r_kept, hi1 - b1 * r_kept
         u1, u2 = rem_lo / a1, rem_hi / a1
         if u1 > u2:
@@ -271,21 +260,21 @@ class TwinThrusterAllocator:
         zero = self.zero_thrust_N
         t = a0 * u_kept + b0 * r_kept
         t = lo0 if t < lo0 else (hi0 if t > hi0 else t)
-        c0 = _thrust_to_raw_twin(t, zero, lo0, hi0, kp0, kn0, nx0, nn0, db0)
+        c0 = _thrust_to_raw(t, zero, lo0, hi0, kp0, kn0, nx0, nn0, db0)
         t = a1 * u_kept + b1 * r_kept
         t = lo1 if t < lo1 else (hi1 if t > hi1 else t)
-        c1 = _thrust_to_raw_twin(t, zero, lo1, hi1, kp1, kn1, nx1, nn1, db1)
+        c1 = _thrust_to_raw(t, zero, lo1, hi1, kp1, kn1, nx1, nn1, db1)
         # _result: steady-state thrusts and their generalised forces
-        t0 = _steady_thrust_twin(c0, kp0, kn0, nx0, nn0, db0)
-        t1 = _steady_thrust_twin(c1, kp1, kn1, nx1, nn1, db1)
+        t0 = thrust_curve(esc_speed_cmd(c0, nx0, nn0, db0), kp0, kn0)
+        t1 = thrust_curve(esc_speed_cmd(c1, nx1, nn1, db1), kp1, kn1)
         tau_u = 0.0 + t0 + t1
         tau_r = 0.0 - y0 * t0 - y1 * t1
         return AllocationResult((c0, c1), (t0, t1), tau_u, tau_r, limited)
 
 
-def _thrust_to_raw_twin(t: float, zero_thrust_N: float, t_min: float, t_max: float, k_pos: float,
-                        k_neg: float, n_max: float, n_min_abs: float, deadband_raw: int) -> int:
-    """:func:`thrust_to_raw` for a float with the spec's figures passed in (same operations)."""
+def _thrust_to_raw(t: float, zero_thrust_N: float, t_min: float, t_max: float, k_pos: float,
+                   k_neg: float, n_max: float, n_min_abs: float, deadband_raw: int) -> int:
+    """:func:`thrust_to_raw` with the spec's figures passed in (the twin fast path holds them)."""
     if not math.isfinite(t) or abs(t) <= zero_thrust_N:
         return 0
     t = min(t_max, max(t_min, t))
@@ -300,14 +289,3 @@ def _thrust_to_raw_twin(t: float, zero_thrust_N: float, t_min: float, t_max: flo
     return c
 
 
-def _steady_thrust_twin(c: int, k_pos: float, k_neg: float, n_max: float, n_min_abs: float,
-                        deadband_raw: int) -> float:
-    """``ThrusterSpec.steady_thrust_from_raw`` of an int command in [-8191, 8191] (same operations)."""
-    if abs(c) <= deadband_raw:
-        n = 0.0
-    elif c > 0:
-        n = c / RAW_MAX * n_max
-    else:
-        n = c / RAW_MAX * n_min_abs
-    k = k_pos if n >= 0.0 else k_neg
-    return k * n * abs(n)

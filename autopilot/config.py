@@ -45,7 +45,7 @@ def _coerce(where: str, current: Any, value: Any) -> Any:
         if not isinstance(value, bool):
             raise ConfigError(f"{where} must be true or false, got {value!r}")
         return value
-    if isinstance(current, (int, float)) and not isinstance(current, bool):
+    if isinstance(current, (int, float)):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where} must be a number, got {value!r}")
         if not math.isfinite(value):

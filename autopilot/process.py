@@ -41,7 +41,7 @@ from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
 from tools.metrics import TrackingMetrics, steady_start
-from drivers.wires import add_process_arguments, can_config, clock_name
+from drivers.wires import add_process_arguments, can_config, check_speedup, clock_name
 
 from .allocation import TwinThrusterAllocator
 from .control.interface import SIGNALS
@@ -571,11 +571,10 @@ def main(args: argparse.Namespace) -> int:
     from tools.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    if args.speedup is not None and not (args.speedup > 0 and math.isfinite(args.speedup)):
-        raise ValueError("--speedup must be a finite number > 0")
+    speedup = check_speedup(args.speedup)
     stop = StopFlag().install()
     # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
-    clock = LockstepClock() if args.lockstep else WallClock(args.speedup if args.speedup is not None else 1.0)
+    clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)
     rr_cfg = config_from_args(args, process="autopilot",
                               default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),

@@ -27,7 +27,6 @@ class FixedRateSchedule:
             raise ValueError("schedule: period_s must be a finite number > 0")
         self.period_s = float(period_s)
         self.t0_s = float(t0_s)
-        self.k = 0
         self.steps = 0
         self.overruns = 0
         self.missed = 0
@@ -38,7 +37,8 @@ class FixedRateSchedule:
 
     @property
     def next_deadline_s(self) -> float:
-        return self.t0_s + self.k * self.period_s
+        # slot k = steps run + steps missed
+        return self.t0_s + (self.steps + self.missed) * self.period_s
 
     def due(self, now_s: float) -> bool:
         """True when the next step's deadline has come (small float tolerance)."""
@@ -51,11 +51,9 @@ class FixedRateSchedule:
             _ring_put(self.periods_s, self.window, self.steps - 2, start_s - self._last_start)
         self._last_start = start_s
         _ring_put(self.durations_s, self.window, self.steps - 1, end_s - start_s)
-        self.k += 1
         if end_s > self.next_deadline_s + 1e-9 * self.period_s:
             self.overruns += 1
             while self.next_deadline_s <= end_s:
-                self.k += 1
                 self.missed += 1
 
     def stats(self) -> dict[str, float | int]:

@@ -130,16 +130,11 @@ class ThrusterSpec:
         Out-of-range values are clamped to [-8191, 8191]; inside the deadband -> 0.
         """
         c = max(-RAW_MAX, min(RAW_MAX, int(cmd_raw)))
-        if abs(c) <= self.deadband_raw:
-            return 0.0
-        if c > 0:
-            return c / RAW_MAX * self.n_max_radps
-        return c / RAW_MAX * (-self.n_min_radps)
+        return esc_speed_cmd(c, self.n_max_radps, -self.n_min_radps, self.deadband_raw)
 
     def thrust_from_n(self, n_radps: float) -> float:
         """``T = k_pos n|n|`` for ``n >= 0``, ``k_neg n|n|`` for ``n < 0`` [N]."""
-        k = self.k_pos if n_radps >= 0.0 else self.k_neg
-        return k * n_radps * abs(n_radps)
+        return thrust_curve(n_radps, self.k_pos, self.k_neg)
 
     def steady_thrust_from_raw(self, cmd_raw: int) -> float:
         """Thrust once the propeller has settled on the command (``n = n_cmd``) [N]."""
@@ -184,3 +179,19 @@ def generalised_forces_3dof(thrusts_N: Sequence[float], specs: Sequence[Thruster
     """``(tau_X_N, tau_Y_N, tau_N_Nm)`` with ``tau_Y = 0`` for fixed forward-pointing thrusters."""
     u, r = generalised_forces(thrusts_N, specs)
     return u, 0.0, r
+
+
+def esc_speed_cmd(c: int, n_max_radps: float, n_min_abs_radps: float, deadband_raw: int) -> float:
+    """ESC mapping of a RawCommand value already in [-8191, 8191] to a propeller speed
+    [rad/s]: 0 inside the deadband, ``c / 8191`` of ``n_max`` ahead or of ``|n_min|`` astern."""
+    if abs(c) <= deadband_raw:
+        return 0.0
+    if c > 0:
+        return c / RAW_MAX * n_max_radps
+    return c / RAW_MAX * n_min_abs_radps
+
+
+def thrust_curve(n_radps: float, k_pos: float, k_neg: float) -> float:
+    """``T = k_pos n|n|`` for ``n >= 0``, ``k_neg n|n|`` for ``n < 0`` [N]."""
+    k = k_pos if n_radps >= 0.0 else k_neg
+    return k * n_radps * abs(n_radps)

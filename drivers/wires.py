@@ -5,6 +5,7 @@ where MAVLink and the CAN bus go. Shared by ``python -m sitl`` and ``python -m a
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Callable
@@ -29,6 +30,14 @@ def add_process_arguments(p: argparse.ArgumentParser, mavlink_default: str, mavl
     p.add_argument("--can-channel", default=DEFAULT_CAN_CHANNEL,
                    help="python-can channel: ws://127.0.0.1:PORT/ (SITL), can0 (a boat)")
     p.add_argument("--out", type=Path, default=None, help="folder for this process's logs")
+
+
+def check_speedup(speedup: float | None) -> float | None:
+    """``--speedup`` as given (``None``: not given); anything but a positive finite number is
+    a ``ValueError`` naming the flag."""
+    if speedup is not None and not (speedup > 0 and math.isfinite(speedup)):
+        raise ValueError(f"--speedup must be a positive number, got {speedup}")
+    return speedup
 
 
 def clock_name(lockstep: bool, speedup: float | None) -> str:

@@ -42,7 +42,7 @@ from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encod
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
-from drivers.wires import add_process_arguments, can_config, clock_name
+from drivers.wires import add_process_arguments, can_config, check_speedup, clock_name
 
 from .dynamics import Hull
 from .thrusters import EscEmulator
@@ -63,8 +63,7 @@ class SitlRunner:
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
                  sink: RerunSink | None = None) -> None:
-        if speedup is not None and not (speedup > 0 and math.isfinite(speedup)):
-            raise ValueError("speedup must be a finite number > 0")
+        check_speedup(speedup)
         vessel = scenario.vessel
         if not vessel.thrusters:
             raise ValueError(f"vessel {vessel.name} has no [[thrusters]]: the SITL drives the hull through its ESCs")

@@ -62,6 +62,7 @@ from typing import Any, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.angles import wrap_pi
 from drivers.geodesy import Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
@@ -116,12 +117,6 @@ class SensorConfig:
 
 def _is_finite(x: object) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def wrap_pi(a_rad: float) -> float:
-    """Angle wrapped into (-pi, pi]."""
-    w = math.remainder(a_rad, 2.0 * math.pi)
-    return math.pi if w <= -math.pi else w
 
 
 def _clamp_int(x: float, lo: int, hi: int) -> int:

@@ -11,7 +11,8 @@ import pytest
 
 from autopilot.config import ConfigError
 from autopilot.control.interface import ForceBox, Measurement, NominalModel, Reference
-from autopilot.control.los_pid import LosPid, LosPidParams, LosPidState, wrap_angle
+from autopilot.angles import wrap_pi
+from autopilot.control.los_pid import LosPid, LosPidParams, LosPidState
 from autopilot.control.registry import make_controller
 
 DT = 0.02
@@ -102,8 +103,8 @@ def test_registry_builds_it_with_overrides():
     (-1.5 * math.pi, 0.5 * math.pi), (2.0 * math.pi + 0.1, 0.1), (-2.0 * math.pi - 0.1, -0.1),
     (1.0e3, math.remainder(1.0e3, 2.0 * math.pi)),
 ])
-def test_wrap_angle(a, expected):
-    w = wrap_angle(a)
+def test_wrap_pi(a, expected):
+    w = wrap_pi(a)
     assert -math.pi < w <= math.pi
     assert w == pytest.approx(expected, abs=1e-12)
 

@@ -13,7 +13,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.navigation import NavEstimator
 from drivers.geodesy import Home
-from sitl.sensors import G0_MPS2, SensorConfig, SensorSuite, wrap_pi
+from autopilot.angles import wrap_pi
+from sitl.sensors import G0_MPS2, SensorConfig, SensorSuite
 
 HOME = Home(63.4305, 10.3951, 0.0)
 POS_TOL_M = 0.012          # 1e-7 deg on lat and lon (GLOBAL_POSITION_INT)
@@ -631,7 +632,7 @@ class _ReferenceEstimator(NavEstimator):
             raise est_mod._Reject("out_of_range")
         self._check_order("attitude", stamp_s)
         self._stamp_s["attitude"] = stamp_s
-        self._att = est_mod._Attitude(est_mod._wrap_pi(yaw), yawspeed, now_s)
+        self._att = est_mod._Attitude(wrap_pi(yaw), yawspeed, now_s)
         self.stats["attitude"] += 1
 
     def _ref_imu(self, msg, now_s):

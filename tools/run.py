@@ -129,15 +129,14 @@ def _merge(out: Path) -> Path:
 def main(args: argparse.Namespace) -> int:
     from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
     from drivers.mavlink_link import free_udp_port
-    from drivers.wires import clock_name
+    from drivers.wires import check_speedup, clock_name
     from tools.supervise import Supervisor, wait_for_file
 
     sc = load_scenario(args.scenario)
     tf = float(args.tf) if args.tf is not None else sc.t_final_s
     if not (math.isfinite(tf) and tf > 0):
         raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
-    if args.speedup is not None and not (args.speedup > 0 and math.isfinite(args.speedup)):
-        raise ValueError(f"--speedup must be a positive number, got {args.speedup}")
+    check_speedup(args.speedup)
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now
     if args.mission is not None:
@@ -209,8 +208,8 @@ def main(args: argparse.Namespace) -> int:
         doc["recording"] = str(_merge(out))
     doc["wall_s"] = time.monotonic() - wall0
     doc["speedup"] = args.speedup
-    missed = doc["loop"].get("missed", 0)
-    if not args.lockstep and missed > 0.01 * max(1, doc["loop"].get("steps", 0) + missed):
+    missed = doc["loop"]["missed"]
+    if not args.lockstep and missed > 0.01 * (doc["loop"]["steps"] + missed):
         print(f"usv run: warning: the host did not keep up with {clock_name(False, args.speedup)}: {missed} control "
               f"steps missed (the boat ran on held commands meanwhile); --lockstep --speedup N keeps the pace "
               f"without losing steps", file=sys.stderr)

@@ -138,7 +138,6 @@ class AsmcController:
         self.box = box
         self.dt_s = float(dt_s)
         self.name = "asmc" if params.variant == "paper" else "asmc_corrected"
-        self.state = AsmcState()
         self.reset()
 
     def reset(self) -> None:

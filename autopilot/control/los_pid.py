@@ -60,16 +60,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from ..angles import wrap_pi
 from .interface import NAN, ControlOutput, ForceBox, Measurement, NominalModel, Reference
 
-_PI = math.pi
 _TAU = 2.0 * math.pi
-
-
-def wrap_angle(a_rad: float) -> float:
-    """``a`` wrapped to ``(-pi, pi]``."""
-    w = math.remainder(a_rad, _TAU)
-    return w + _TAU if w <= -_PI else w
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,7 +182,6 @@ class LosPid:
         self._ff_uv = model.yaw_coupling == "uv"
         self._u_lo, self._u_hi = box.tau_u_min_N, box.tau_u_max_N
         self._r_lo, self._r_hi = box.tau_r_min_Nm, box.tau_r_max_Nm
-        self.state = LosPidState()
         self.reset()
 
     def reset(self) -> None:
@@ -232,16 +225,16 @@ class LosPid:
         la = self._T_la * U_ref
         if la < self._la_min:
             la = self._la_min
-        course = wrap_angle(chi_d + math.atan2(-cross, la))
+        course = wrap_pi(chi_d + math.atan2(-cross, la))
         U_cmd = U_ref - self._k_along * along
         U_cmd = 0.0 if U_cmd < 0.0 else (self._U_max if U_cmd > self._U_max else U_cmd)
 
         # 2. course-over-ground compensation
         beta = math.atan2(v, u if u > self._u_beta_min else self._u_beta_min)
-        psi_cmd = wrap_angle(course - beta)
+        psi_cmd = wrap_pi(course - beta)
 
         # 3. heading loop
-        e_psi = wrap_angle(psi_cmd - psi)
+        e_psi = wrap_pi(psi_cmd - psi)
         r_cmd = self._k_psi * e_psi + omega_ref
         r_max = self._r_max
         r_cmd = r_max if r_cmd > r_max else (-r_max if r_cmd < -r_max else r_cmd)

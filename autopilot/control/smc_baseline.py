@@ -32,7 +32,8 @@ from .asmc import AsmcParams
 from .interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .shunting import shunting_rate, shunting_step
 from .virtual_law import tracking_errors
-from .yaw_law import guard_coefficient, sway_surface, yaw_coefficient
+from .surge_law import surge_h1, surge_surface
+from .yaw_law import guard_coefficient, sway_surface, yaw_coefficient, yaw_h2
 
 
 def switching_gains(
@@ -117,13 +118,12 @@ class SmcBaseline:
         beta_u_dot = shunting_rate(self.beta_u, alpha_u, p.A_u, p.B_u, p.D_u)
         beta_r_dot = shunting_rate(self.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r)
 
-        s1 = u_e + p.gamma1 * self.int_u_e_m
-        tau_cu = (m.m11 * beta_u_dot - p.gamma1 * m.m11 * u_e - m.m11 * m.f_u(u, v, r)
-                  - p.k_u_N * sat(s1 / p.eps1) - p.rho1 * s1)
+        s1 = surge_surface(u_e, self.int_u_e_m, p.gamma1)
+        tau_cu = surge_h1(beta_u_dot, u_e, m.f_u(u, v, r), m.m11, p.gamma1) - p.k_u_N * sat(s1 / p.eps1) - p.rho1 * s1
         v_dot = meas.v_dot_mps2
         s2 = sway_surface(v_dot, alpha_v_dot, v_e, p.gamma2)
         g = guard_coefficient(yaw_coefficient("paper", alpha_u, u, m.m11, m.m22), p.g_min_mps)
-        h2 = m.m33 * (beta_r_dot - r * beta_u_dot - p.gamma2 * (v_dot - alpha_v_dot))
+        h2 = yaw_h2(v_dot, alpha_v_dot, r, beta_u_dot, beta_r_dot, m.m33, p.gamma2)
         tau_cr = (h2 - p.k_r_Nm * sat(s2 / p.eps2) - p.rho2 * s2) / g - m.m33 * m.f_r(u, v, r)
         tau_cu, tau_cr, tau_u, tau_r = self.box.command(tau_cu, tau_cr)
         out = ControlOutput(tau_cu, tau_cr, tau_u, tau_r, vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2,

@@ -18,6 +18,11 @@ def surge_surface(u_e_mps: float, int_u_e_m: float, gamma1: float) -> float:
     return u_e_mps + gamma1 * int_u_e_m
 
 
+def surge_h1(beta_u_dot: float, u_e_mps: float, f_u: float, m11: float, gamma1: float) -> float:
+    """The model part of (21): ``h1 = m11 beta_u_dot - gamma1 m11 u_e - m11 f_u`` [N]."""
+    return m11 * beta_u_dot - gamma1 * m11 * u_e_mps - m11 * f_u
+
+
 def surge_command(
     s1: float,
     u_e_mps: float,
@@ -35,6 +40,6 @@ def surge_command(
 ) -> tuple[float, float]:
     """Eq (21). Returns ``(tau_cu_N, nn_term_N)``, the NN term being ``s1 theta1 Theta^T Theta / 2``."""
     nn = 0.5 * s1 * theta1_hat * phi_sq
-    h1 = m11 * beta_u_dot - gamma1 * m11 * u_e_mps - m11 * f_u
+    h1 = surge_h1(beta_u_dot, u_e_mps, f_u, m11, gamma1)
     tau = -nn + h1 - du_hat_N * math.tanh(s1 / eps1) - rho1 * s1 + ks1 * zeta_u
     return tau, nn

@@ -41,6 +41,12 @@ def guard_coefficient(g: float, g_min: float) -> float:
     return g if g < -g_min else -g_min
 
 
+def yaw_h2(v_dot_mps2: float, alpha_v_dot_mps2: float, r_radps: float, beta_u_dot: float, beta_r_dot: float,
+           m33: float, gamma2: float) -> float:
+    """The model part of (33): ``h2 = m33 (beta_r_dot - r beta_u_dot - gamma2 (v_dot - alpha_v_dot))``."""
+    return m33 * (beta_r_dot - r_radps * beta_u_dot - gamma2 * (v_dot_mps2 - alpha_v_dot_mps2))
+
+
 def yaw_command(
     s2: float,
     v_dot_mps2: float,
@@ -62,6 +68,6 @@ def yaw_command(
 ) -> tuple[float, float]:
     """Eq (33) with the guarded coefficient ``g``. Returns ``(tau_cr_Nm, nn_term)``."""
     nn = 0.5 * s2 * theta2_hat * phi_sq
-    h2 = m33 * (beta_r_dot - r_radps * beta_u_dot - gamma2 * (v_dot_mps2 - alpha_v_dot_mps2))
+    h2 = yaw_h2(v_dot_mps2, alpha_v_dot_mps2, r_radps, beta_u_dot, beta_r_dot, m33, gamma2)
     inner = h2 - nn - dr_hat_Nm * math.tanh(s2 / eps2) - rho2 * s2 + ks2 * zeta_r
     return inner / g - m33 * f_r, nn

@@ -82,7 +82,6 @@ class WaypointPath:
         segs: list[_Segment] = []
         s = 0.0
         v = self.speed_mps
-        x, y = pts[0]
         for i in range(n - 1):
             h = headings[i]
             start_cut = cut[i]

@@ -43,6 +43,7 @@ import math
 import numbers
 from typing import Any, NamedTuple
 
+from autopilot.angles import wrap_pi
 from autopilot.control.interface import Measurement
 from drivers.geodesy import Home, ned_from_geodetic
 
@@ -73,11 +74,6 @@ class _Imu(NamedTuple):
     ay_mps2: float
     r_radps: float
     t_rx_s: float
-
-
-def _wrap_pi(a_rad: float) -> float:
-    w = math.remainder(a_rad, _TAU)
-    return math.pi if w <= -math.pi else w
 
 
 _isfinite = math.isfinite
@@ -128,10 +124,9 @@ class NavEstimator:
         self.max_yaw_rate_radps = float(max_yaw_rate_radps)
         self.max_accel_mps2 = float(max_accel_mps2)
         self.reorder_window_s = float(reorder_window_s)
-        self.source = source
+        self.source = tuple(source) if source is not None else None
         self._handlers = {"GLOBAL_POSITION_INT": self._on_position, "ATTITUDE": self._on_attitude,
                           "HIGHRES_IMU": self._on_imu}
-        self.stats: dict[str, int] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -140,7 +135,7 @@ class NavEstimator:
         self._att: _Attitude | None = None
         self._imu: _Imu | None = None
         self._stamp_s: dict[str, float] = {}
-        self.stats = {k: 0 for k in ("position", "attitude", "imu", "ignored", "nonfinite",
+        self.stats: dict[str, int] = {k: 0 for k in ("position", "attitude", "imu", "ignored", "nonfinite",
                                      "out_of_range", "out_of_order", "time_reset", "foreign",
                                      "bad_time", "malformed")}
 
@@ -168,7 +163,7 @@ class NavEstimator:
                     src = (msg.get_srcSystem(), msg.get_srcComponent())
                 except Exception:  # noqa: BLE001
                     raise _Reject("malformed") from None
-                if src != tuple(self.source):
+                if src != self.source:
                     raise _Reject("foreign")
             handler(msg, float(now_s))
             return True
@@ -208,7 +203,7 @@ class NavEstimator:
             raise _Reject("out_of_range")
         self._check_order("attitude", stamp_s)
         self._stamp_s["attitude"] = stamp_s
-        self._att = _Attitude(_wrap_pi(yaw), yawspeed, now_s)
+        self._att = _Attitude(wrap_pi(yaw), yawspeed, now_s)
         self.stats["attitude"] += 1
 
     def _on_imu(self, msg: Any, now_s: float) -> None:
