@@ -337,7 +337,14 @@ class AutopilotRunner:
                         self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
                         self._event(now_s, "MAVLink signing enabled by the ground station")
                     continue
-                self._gcs_send(self.station.handle(msg, now_s, ctx, v))
+                try:
+                    replies = self.station.handle(msg, now_s, ctx, v)
+                except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
+                    n = self.counters["gcs_handler_errors"] = self.counters.get("gcs_handler_errors", 0) + 1
+                    if n == 1:
+                        self._event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
+                    continue
+                self._gcs_send(replies)
         # the same services run without a link (modes, failsafes, events); _gcs_send drops
         # what they would send
         self._gcs_send(self.station.poll(now_s, ctx, v))
@@ -345,7 +352,7 @@ class AutopilotRunner:
         for t_ev, text in ev.texts:
             self._event(t_ev, text, announce=False)  # the services announced them already
         if ev.mission_changed:
-            self.pilot.set_mission(self.station.missions.mission)
+            self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: param_table)."""

@@ -55,3 +55,19 @@ def test_mission_complete_once():
     events = p.drain_events()
     assert [text for _, text in events] == ["Mission Complete"] and p.mission_complete
     assert 0.0 < events[0][0] < 39.9                                          # ~10 m at 2 m/s
+
+
+def test_mission_restarted_at_an_item_goes_there_first():
+    """set current / mission start: the mission is re-planned from the boat, from that item."""
+    p = pilot()
+    items = []
+    for seq, (n, e) in enumerate(((10.0, 0.0), (10.0, 10.0), (0.0, 10.0))):
+        lat, lon, _ = geodetic_from_ned(n, e, 0.0, HOME)
+        items.append(MissionItem(seq=seq, frame=6, command=16, param2=1.0, x=lat, y=lon))
+    p.set_mission(items, start_seq=2)
+    d = p.decide(0.0, (0.0, 0.0), "AUTO", True)
+    assert p.current_item(0.0) == 2
+    assert d.reference.vx_mps == pytest.approx(0.0, abs=1e-9) and d.reference.vy_mps >= 0.0   # due east, to (0, 10)
+    for k in range(1, 400):
+        p.decide(0.1 * k, (0.0, 0.0), "AUTO", True)
+    assert [text for _, text in p.drain_events()] == ["Mission Complete"]

@@ -73,3 +73,53 @@ def test_arming_needs_fresh_navigation_and_mission_upload_clears(station):
     assert out[0].result == 0 and station.vehicle.armed
     out = station.handle(gcs_msg(lambda g: g.mission_count_encode(1, 1, 0, 0)), 0.2, OK_CTX, st)
     assert out and out[-1].get_type() == "MISSION_ACK" and out[-1].type == 0
+
+
+def _three_waypoints():
+    from autopilot.gcs.mission_items import MissionItem
+    from drivers.geodesy import geodetic_from_ned
+
+    items = []
+    for seq, (n, e) in enumerate(((10.0, 0.0), (10.0, 10.0), (0.0, 10.0))):
+        lat, lon, _ = geodetic_from_ned(n, e, 0.0, HOME)
+        items.append(MissionItem(seq=seq, frame=6, command=16, param2=1.0, x=lat, y=lon))
+    return items
+
+
+@pytest.fixture
+def station_with_mission():
+    table = ParamTable([ParamSpec("ASMC_LAMBDA", 4.5, 0.1, 20.0, "m/s", "approach speed")])
+    return GroundStation(m2.MAVLink(None, srcSystem=1, srcComponent=1), HOME, table, mission=_three_waypoints())
+
+
+@pytest.mark.parametrize("seq", [float("nan"), float("inf"), -1.0, 1.5, 3.0, 1e30])
+def test_set_mission_current_with_a_bad_item_is_refused_not_a_crash(station_with_mission, seq):
+    st = VehicleState()
+    out = station_with_mission.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 224, 0, seq, 0, 0, 0, 0, 0, 0)),
+                                      0.0, OK_CTX, st)
+    assert kinds(out) == ["COMMAND_ACK"] and out[0].result == 4            # MAV_RESULT_FAILED
+    assert station_with_mission.missions.current_seq == 0
+    assert not station_with_mission.drain_events().mission_changed
+
+
+@pytest.mark.parametrize("how", ["command", "message", "mission_start"])
+def test_set_mission_current_restarts_at_that_item_once(station_with_mission, how):
+    """DO_SET_MISSION_CURRENT, MISSION_SET_CURRENT and MISSION_START(first) move the current
+    item; the pilot hears of it once, as a restart (not as a new mission)."""
+    stn = station_with_mission
+    st = VehicleState()
+    ctx = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=True, x_m=0.0, y_m=0.0, psi_rad=0.0,
+                         mission_count=3)
+    build = {"command": lambda g: g.command_long_encode(1, 1, 224, 0, 2, 0, 0, 0, 0, 0, 0),
+             "message": lambda g: g.mission_set_current_encode(1, 1, 2),
+             "mission_start": lambda g: g.command_long_encode(1, 1, 300, 0, 2, 2, 0, 0, 0, 0, 0)}[how]
+    out = stn.handle(gcs_msg(build), 1.0, ctx, st)
+    assert "MISSION_CURRENT" in kinds(out) and stn.missions.current_seq == 2
+    ev = stn.drain_events()
+    assert ev.mission_changed and (1.0, "mission continues at item 2") in ev.texts
+    assert not any("items accepted" in text for _, text in ev.texts)
+    if how == "mission_start":
+        assert stn.vehicle.mode == "AUTO"
+    # a later download is not a change
+    stn.handle(gcs_msg(lambda g: g.mission_request_list_encode(1, 1, 0)), 2.0, ctx, st)
+    assert not stn.drain_events().mission_changed

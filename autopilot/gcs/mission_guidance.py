@@ -292,7 +292,7 @@ class MissionReference:
                  default_loiter_radius_m: float = 20.0, start_xy_m: Vec = (0.0, 0.0),
                  start_speed_mps: float | None = None, start_time_s: float = 0.0,
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]] = _geodesy_ned,
-                 max_steps: int = DEFAULT_MAX_STEPS) -> None:
+                 max_steps: int = DEFAULT_MAX_STEPS, start_seq: int = 0) -> None:
         for name, val in (("speed_mps", speed_mps), ("min_turn_radius_m", min_turn_radius_m),
                           ("accel_mps2", accel_mps2), ("default_loiter_radius_m", default_loiter_radius_m)):
             if not (math.isfinite(val) and val > 0.0):
@@ -326,7 +326,7 @@ class MissionReference:
         self._start_speed = start_speed_mps
         self._open_end = False
 
-        order = execution_order(self.items, max_steps=max_steps)
+        order = execution_order(self.items, max_steps=max_steps, start_seq=start_seq)
         self._build(order)
         self._layout()
         self._time()

@@ -312,8 +312,10 @@ class JumpExpansionError(ValueError):
         self.jump_seq = jump_seq
 
 
-def execution_order(items: Sequence[MissionItem], *, max_steps: int = DEFAULT_MAX_STEPS) -> list[int]:
-    """Indices of ``items`` in the order they execute, DO_JUMPs expanded (module doc).
+def execution_order(items: Sequence[MissionItem], *, max_steps: int = DEFAULT_MAX_STEPS,
+                    start_seq: int = 0) -> list[int]:
+    """Indices of ``items`` in the order they execute from item ``start_seq`` (MISSION_SET_CURRENT,
+    MISSION_START), DO_JUMPs expanded (module doc).
 
     Execution ends after the last item, at NAV_RETURN_TO_LAUNCH (the vehicle stays home) or
     at NAV_LOITER_UNLIM (it never ends). Jump items appear in the order each time they are
@@ -322,7 +324,7 @@ def execution_order(items: Sequence[MissionItem], *, max_steps: int = DEFAULT_MA
     order: list[int] = []
     counters: dict[int, int] = {}
     last_jump = -1
-    i = 0
+    i = start_seq
     n = len(items)
     while 0 <= i < n:
         if len(order) >= max_steps:

@@ -154,6 +154,8 @@ class MissionService:
         self._current_seq = 0
         #: incremented whenever the GCS changes the active mission or its current item
         self.changed = 0
+        #: incremented whenever a mission is installed (upload, clear)
+        self.installs = 0
         self._upload: _Upload | None = None
         self._last_ack: tuple[tuple[int, int], int, int] | None = None   # (partner, last seq, result)
         #: counters for logs and tests
@@ -336,6 +338,7 @@ class MissionService:
         self._mission = items
         self._current_seq = 0
         self.changed += 1
+        self.installs += 1
 
     def _abort_from(self, src: tuple[int, int]) -> None:
         if self._upload is not None and self._upload.partner == src:

@@ -49,6 +49,7 @@ class Pilot:
         self.manual_thrust_N = manual_thrust_N
         self.manual_yaw_Nm = manual_yaw_Nm
         self.mission: tuple = ()
+        self.start_seq = 0
         self.scenario_t0: float | None = None
         self._key: tuple | None = None
         self._traj: Trajectory | None = None
@@ -57,8 +58,11 @@ class Pilot:
         self.mission_complete = False
         self.events: list[tuple[float, str]] = []
 
-    def set_mission(self, items) -> None:
+    def set_mission(self, items, start_seq: int = 0) -> None:
+        """A new mission, or the same one restarted at item ``start_seq`` (set current, mission
+        start): AUTO re-plans from the boat's position at its next step."""
         self.mission = tuple(items)
+        self.start_seq = int(start_seq)
         self._key = None  # rebuild at the next AUTO step
 
     def _path(self, start, end) -> Trajectory:
@@ -87,7 +91,7 @@ class Pilot:
                     self._mission_ref = MissionReference(
                         self.mission, self.home, speed_mps=self.speed_mps, min_turn_radius_m=self.turn_radius_m,
                         accel_mps2=self.accel_mps2, default_acceptance_radius_m=self.acceptance_radius_m,
-                        default_loiter_radius_m=self.loiter_radius_m, start_xy_m=pos)
+                        default_loiter_radius_m=self.loiter_radius_m, start_xy_m=pos, start_seq=self.start_seq)
                     self._traj = self._mission_ref
                 else:
                     self._mission_ref = None

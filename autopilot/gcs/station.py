@@ -15,6 +15,7 @@ home, the current mission item). It holds no socket and reads no clock.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,12 +54,31 @@ class GroundStation:
         self.telemetry = Telemetry(mav, home, rates)
         self.events = StationEvents()
         self._mission_changes = self.missions.changed
+        self._mission_installs = self.missions.installs
         self.stats = {"handled": 0, "ignored": 0}
         self._next_mission_current = 0.0
 
     # -- incoming ---------------------------------------------------------------------------
 
     def handle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
+        out = self._handle(msg, now_s, ctx, state)
+        self._note_mission_change(now_s)
+        return out
+
+    def _note_mission_change(self, now_s: float) -> None:
+        """Whatever path changed the mission or its current item (upload, clear, MISSION_SET_CURRENT,
+        DO_SET_MISSION_CURRENT, MISSION_START), the pilot hears of it once."""
+        if self.missions.changed == self._mission_changes:
+            return
+        self._mission_changes = self.missions.changed
+        self.events.mission_changed = True
+        if self.missions.installs != self._mission_installs:
+            self._mission_installs = self.missions.installs
+            self.events.texts.append((now_s, f"mission of {len(self.missions.mission)} items accepted"))
+        else:
+            self.events.texts.append((now_s, f"mission continues at item {self.missions.current_seq}"))
+
+    def _handle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         kind = msg.get_type()
         out: list = []
         if kind.startswith("PARAM_"):
@@ -73,16 +93,14 @@ class GroundStation:
             return out
         if kind.startswith("MISSION_"):
             out += self.missions.handle(msg, now_s)
-            if self.missions.changed != self._mission_changes:
-                self._mission_changes = self.missions.changed
-                self.events.mission_changed = True
-                self.events.texts.append((now_s, f"mission of {len(self.missions.mission)} items accepted"))
             self._count(True)
             return out
         reply = self.vehicle.handle(msg, now_s, ctx)
         out += list(reply)
         if reply.deferred is not None:
             out += self._deferred(reply.deferred, now_s, state)
+        if (first := self.vehicle.take_mission_start()) is not None:
+            out += self.missions.set_current(first)      # MISSION_START: AUTO from that item
         self._count(reply.handled)
         for ev in self.vehicle.drain_events():
             self.events.texts.append((ev.t_s, ev.text))
@@ -117,11 +135,10 @@ class GroundStation:
         if cmd == MAV_CMD_GET_HOME_POSITION:
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
         if cmd == MAV_CMD_DO_SET_MISSION_CURRENT:
-            seq = int(d.params[0])
-            if not 0 <= seq < len(self.missions.mission):
+            seq = d.params[0]
+            if not (math.isfinite(seq) and seq == int(seq) and 0 <= seq < len(self.missions.mission)):
                 return [self.vehicle.command_ack(d, MavResult.FAILED)]
-            self.missions.set_current(seq)
-            return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.missions.current_message()]
+            return [self.vehicle.command_ack(d, MavResult.ACCEPTED)] + self.missions.set_current(int(seq))
         return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED)]
 
     def _message_name(self, msg_id: float) -> str | None:
