@@ -150,9 +150,9 @@ def fig_trajectory(logs: dict[str, RunLog]) -> Figure:
                 arrowprops=dict(arrowstyle="-|>", color="black", lw=1.2))
     for name, lg in logs.items():
         c = colour(name, names)
-        _, y = decimate(lg.t_s, lg.state[:, 1])
-        _, x = decimate(lg.t_s, lg.state[:, 0])
-        ax.plot(y, x, color=c, lw=1.2, label=label(name, lg))
+        # a path: the same samples for north and east (decimate() picks per signal)
+        idx = np.unique(np.r_[np.arange(0, len(lg.t_s), max(1, len(lg.t_s) // MAX_POINTS)), len(lg.t_s) - 1])
+        ax.plot(lg.state[idx, 1], lg.state[idx, 0], color=c, lw=1.2, label=label(name, lg))
     starts = {tuple(lg.state[0, :2]) for lg in logs.values()}
     for i, (x0, y0) in enumerate(starts):
         ax.plot(y0, x0, "k^", ms=8, label="vessel start" if i == 0 else None)
