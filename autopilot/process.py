@@ -24,6 +24,7 @@ import dataclasses
 import gc
 import json
 import math
+import operator
 import os
 from array import array
 import sys
@@ -34,8 +35,8 @@ from typing import Callable
 import numpy as np
 
 from drivers.can_bus import open_bus
-from drivers.dronecan_codec import (Decoder, EscStatus, TransferIdCounter, encode_node_status,
-                                    encode_raw_command)
+from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
+                                    Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
 from drivers.mavlink_link import MavlinkLink, passphrase_key
 from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
@@ -52,10 +53,10 @@ from .gcs.station import GroundStation
 from .gcs.telemetry import VehicleState
 from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
-from .scheduler import FixedRateSchedule
+from .scheduler import FixedRateSchedule, steps_per_period
 
-RAW_COMMAND_DTID = 1030
-NODE_STATUS_DTID = 341
+
+_signals_of = operator.attrgetter(*SIGNALS)   # ControlOutput -> its SIGNALS, in order
 
 
 def _rss_mb() -> float:
@@ -196,11 +197,11 @@ class AutopilotRunner:
         self.esc_rpm = [0] * self.n_esc
         # flat float buffers: no per-row Python objects for the garbage collector to walk
         self.rows = array("d")
-        self.n_cols = 0
         self.latency_s = array("d")
         self.events: list[tuple[float, str]] = []
         self.counters = {"steps": 0, "failsafe_steps": 0, "commands_sent": 0, "esc_status": 0}
-        self._node_every = max(1, int(round(1.0 / (self.cfg.node_status_rate_hz * scenario.dt_s))))
+        self._node_every = steps_per_period(1.0 / self.cfg.node_status_rate_hz, scenario.dt_s)
+        self._rss_every = int(round(10.0 / scenario.dt_s))   # a memory sample every 10 s
         self.t_final_s = float(t_final_s) if t_final_s is not None else scenario.t_final_s
         self.steady_after_s = steady_start(scenario.steady_after_s, self.t_final_s)
         self.tracking = TrackingMetrics(self.steady_after_s)
@@ -219,10 +220,9 @@ class AutopilotRunner:
         self.gcs = gcs
         self.tlog = tlog
         self.vehicle = VehicleState(raw=(0,) * self.n_esc)
-        self.controller_name = controller or scenario.controller
         home = scenario.sensor_config().home
         self.param_configs = effective_configs(
-            self.controller_name, model=vessel.nominal_model(), box=vessel.force_box(),
+            controller or scenario.controller, model=vessel.nominal_model(), box=vessel.force_box(),
             controller_table=scenario.controller_table, smc_gains=scenario.smc_gains(), autopilot=self.cfg,
             trajectory=self.trajectory, control_rate_hz=scenario.control_rate_hz)
         self.param_table = build_param_table(self.param_configs)
@@ -312,7 +312,7 @@ class AutopilotRunner:
             if self.tlog is not None:
                 self.tlog.write(msg)
 
-    def _ground_station(self, now_s: float, meas, ctx, sig, raw, ref_row) -> None:
+    def _ground_station(self, now_s: float, meas, ctx, raw, ref_row) -> None:
         """Receive and answer the ground station, stream telemetry, take its changes."""
         v = self.vehicle
         vm = self.station.vehicle
@@ -321,7 +321,7 @@ class AutopilotRunner:
         if meas is not None:
             v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
                                                                     meas.v_mps, meas.r_radps)
-        if sig is not None and ref_row is not None:
+        if ref_row is not None:
             v.xd_m, v.yd_m = ref_row[0], ref_row[1]
             v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
         if self.gcs is not None:
@@ -367,7 +367,6 @@ class AutopilotRunner:
             self.param_configs = new
             self.controller = _rebuild_controller(self.controller, new, self.scenario,
                                                   switched=res.controller_switched)
-            self.controller_name = new.controller
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
             if hasattr(self, "pilot"):
@@ -406,7 +405,7 @@ class AutopilotRunner:
         start = now_s if self.clock.lockstep else self.clock.now()
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
-        sig = None
+        sig = ref_row = None
         if meas is None or not (age <= self.cfg.nav_timeout_s):
             reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
             self._set_failsafe(now_s, reason)
@@ -438,9 +437,8 @@ class AutopilotRunner:
             out = self.controller.step(meas, ref)
             alloc = self.allocator.allocate(out.tau_u_N, out.tau_r_Nm)
             raw = alloc.raw
-            sig = tuple(getattr(out, name) for name in SIGNALS)
+            sig = _signals_of(out)
             ref_row = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps)
-            meas_row = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps, meas.v_dot_mps2)
         elif demand.kind == "manual":
             tu, tr = self.param_configs.box.saturate(demand.tau_u_N, demand.tau_r_Nm)
             raw = self.allocator.allocate(tu, tr).raw
@@ -449,7 +447,7 @@ class AutopilotRunner:
             key = "failsafe_steps" if self.failsafe is not None else "idle_steps"
             self.counters[key] = self.counters.get(key, 0) + 1
         self._send_command(raw)
-        self._ground_station(now_s, meas, ctx, sig, raw, ref_row if sig is not None else None)
+        self._ground_station(now_s, meas, ctx, raw, ref_row)
         wall_end = time.monotonic()
         if self.clock.lockstep:
             self.latency_s.append(wall_end - self.tick_wall)
@@ -461,8 +459,8 @@ class AutopilotRunner:
         if sig is not None:
             self.tracking.add(now_s - self.t_start, out.x_e_m, out.y_e_m, out.saturated)
             if self.keep_rows:
-                row = (now_s, *meas_row, *ref_row, *sig, *raw, *self.esc_rpm, age)
-                self.n_cols = len(row)
+                row = (now_s, meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps, meas.v_dot_mps2,
+                       *ref_row, *sig, *raw, *self.esc_rpm, age)
                 self.rows.extend(row)
             sink = self.sink
             if sink.enabled:
@@ -471,11 +469,12 @@ class AutopilotRunner:
                 if sink.map_due():
                     sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref_row[0], ref_row[1]))
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
-        if self.counters["steps"] % int(round(10.0 / self.scenario.dt_s)) == 1:
+        if self.counters["steps"] % self._rss_every == 1:
             self.rss_samples.append((now_s, _rss_mb()))
         if self.counters["steps"] % self._node_every == 0:
             try:
-                for f in encode_node_status(int(max(0.0, now_s)), 0 if self.failsafe is None else 1, 0, 0,
+                health = HEALTH_OK if self.failsafe is None else HEALTH_WARNING
+                for f in encode_node_status(int(max(0.0, now_s)), health, MODE_OPERATIONAL, 0,
                                             self.cfg.node_id, self.tid.next(NODE_STATUS_DTID)):
                     self.bus.send(f)
             except Exception:  # noqa: BLE001

@@ -21,6 +21,12 @@ def _ring_put(buf: array, window: int, i: int, value: float) -> None:
         buf[i % window] = value
 
 
+def steps_per_period(period_s: float, dt_s: float) -> int:
+    """Control steps of ``dt_s`` between two events ``period_s`` apart (at least 1): a stream
+    at ``rate_hz`` runs every ``steps_per_period(1 / rate_hz, dt_s)`` steps."""
+    return max(1, int(round(period_s / dt_s)))
+
+
 class FixedRateSchedule:
     def __init__(self, period_s: float, t0_s: float = 0.0, window: int = 1 << 16) -> None:
         if not (period_s > 0.0 and math.isfinite(period_s)):

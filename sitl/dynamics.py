@@ -45,12 +45,14 @@ class Hull:
             -q[2] * vs.d33 * r * r - k[2] * vs.d33 * r * r * r,
         )
 
-    def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float) -> list[float]:
+    def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
+                   forces=None) -> list[float]:
+        """``x_dot``; ``forces`` = ``environment.forces_body(t_s, x)`` when the caller has it."""
         vs = self.vessel
         _, _, psi, u, v, r = x
         c = math.cos(psi)
         s = math.sin(psi)
-        du, dv, dr = self.environment.forces_body(t_s, x)
+        du, dv, dr = self.environment.forces_body(t_s, x) if forces is None else forces
         if self._current is not None:
             vc_n, vc_e = self._current(t_s)
             uc = vc_n * c + vc_e * s

@@ -35,10 +35,13 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from pymavlink import mavutil
 
+from autopilot.scheduler import steps_per_period
 from autopilot.thrusters import generalised_forces
 from drivers.can_bus import open_bus
-from drivers.dronecan_codec import Decoder, RawCommand, TransferIdCounter, encode_esc_status, encode_node_status
+from drivers.dronecan_codec import (ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
+                                    RawCommand, TransferIdCounter, encode_esc_status, encode_node_status)
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
@@ -47,13 +50,7 @@ from drivers.wires import add_process_arguments, can_config, check_speedup, cloc
 from .dynamics import Hull
 from .thrusters import EscEmulator
 
-SYSTEM_TIME_TICK = "SYSTEM_TIME"
-NODE_STATUS_DTID = 341
-ESC_STATUS_DTID = 1034
-MAV_COMP_ID_GPS = 220
-MAV_TYPE_GPS = 41
-MAV_AUTOPILOT_INVALID = 8
-MAV_STATE_ACTIVE = 4
+_MAV = mavutil.mavlink
 
 
 class SitlRunner:
@@ -91,7 +88,9 @@ class SitlRunner:
         self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
         self._rr_table = self.sink.series([PATHS.true_d_u, PATHS.true_d_v, PATHS.true_d_r]
                                           + [PATHS.thruster(i, "thrust") for i in range(len(vessel.thrusters))])
-        self._rr_map_every = max(1, int(round(0.2 / self.dt)))
+        self._rr_map_every = steps_per_period(0.2, self.dt)
+        self._esc_every = steps_per_period(1.0 / self.cfg.esc_status_rate_hz, self.dt)
+        self._node_every = steps_per_period(1.0 / self.cfg.node_status_rate_hz, self.dt)
         self.wait_s = 0.0
         self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
                          "foreign_commands": 0}
@@ -166,15 +165,16 @@ class SitlRunner:
     def _publish_can(self, k: int, t_s: float) -> None:
         cfg = self.cfg
         node = cfg.esc_node_id
-        if k % max(1, int(round(1.0 / (cfg.esc_status_rate_hz * self.dt)))) == 0:
+        if k % self._esc_every == 0:
             for i in range(len(self.scenario.vessel.thrusters)):
                 st = self.esc.status(i)
                 self._send_frames(encode_esc_status(i, st.rpm, st.voltage_V, st.current_A, st.temperature_K,
                                                     st.power_rating_pct, st.error_count, node,
                                                     self.tid.next(ESC_STATUS_DTID)))
-        if k % max(1, int(round(1.0 / (cfg.node_status_rate_hz * self.dt)))) == 0:
-            health = 1 if self.esc.timed_out else 0  # WARNING while the ESCs are in timeout
-            self._send_frames(encode_node_status(int(t_s), health, 0, 0, node, self.tid.next(NODE_STATUS_DTID)))
+        if k % self._node_every == 0:
+            health = HEALTH_WARNING if self.esc.timed_out else HEALTH_OK  # while the ESCs are in timeout
+            self._send_frames(encode_node_status(int(t_s), health, MODE_OPERATIONAL, 0, node,
+                                                 self.tid.next(NODE_STATUS_DTID)))
 
     # -- MAVLink ---------------------------------------------------------------------------
 
@@ -205,7 +205,7 @@ class SitlRunner:
         log_timeout = np.zeros(n + 1, dtype=bool)
         log_last_cmd = np.full(n + 1, np.nan)
         mav = self.mav.mav
-        hb_every = max(1, int(round(1.0 / (self.cfg.heartbeat_rate_hz * dt))))
+        hb_every = steps_per_period(1.0 / self.cfg.heartbeat_rate_hz, dt)
         tau_u = tau_r = 0.0
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
@@ -218,18 +218,20 @@ class SitlRunner:
                 break
             t = k * dt
             self._drain(t)
-            d = self.hull.derivative(t, x, tau_u, tau_r)
+            dist = self.env.forces_body(t, x)   # the true disturbance at t_k: IMU and log
+            d = self.hull.derivative(t, x, tau_u, tau_r, dist)
             burst = list(self.sensors.sample(t, x, (d[3], d[4])))
             burst.append(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
             self._send_mav(burst)  # the step's sensor messages and its tick, one datagram
             # off the critical path: the autopilot is computing this step's command now
             if k % hb_every == 0:
-                self._send_mav(mav.heartbeat_encode(MAV_TYPE_GPS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE))
+                self._send_mav(mav.heartbeat_encode(_MAV.MAV_TYPE_GPS, _MAV.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                    _MAV.MAV_STATE_ACTIVE))
             self._publish_can(k, t)
             if k == n:  # the final state: nothing more is applied
                 k_done = k
                 log_t[k], log_x[k], log_tau[k], log_thrust[k] = t, x, (tau_u, tau_r), self.esc.thrusts_N()
-                log_dist[k] = self.env.forces_body(t, x)
+                log_dist[k] = dist
                 log_timeout[k] = self.esc.timed_out
                 log_last_cmd[k] = log_last_cmd[k - 1] if k else np.nan
                 break
@@ -250,7 +252,7 @@ class SitlRunner:
             thrusts = self.esc.thrusts_N()
             tau_u, tau_r = generalised_forces(thrusts, thrusters)
             log_t[k], log_x[k], log_tau[k], log_thrust[k] = t, x, (tau_u, tau_r), thrusts
-            log_dist[k] = self.env.forces_body(t, x)
+            log_dist[k] = dist
             log_timeout[k] = self.esc.timed_out
             if self.sink.enabled:
                 self._record(k, t, x, log_dist[k], thrusts)
@@ -331,7 +333,7 @@ def main(args: argparse.Namespace) -> int:
     rr_cfg = config_from_args(args, process="sitl",
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
-    with MavlinkLink(args.mavlink, source_system=1, source_component=MAV_COMP_ID_GPS) as mav, \
+    with MavlinkLink(args.mavlink, source_system=1, source_component=_MAV.MAV_COMP_ID_GPS) as mav, \
             open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf, sink=sink)

@@ -21,7 +21,6 @@ class Thruster:
     def __init__(self, spec: ThrusterSpec, n_radps: float = 0.0) -> None:
         self.spec = spec
         self.n_radps = float(n_radps)
-        self.n_cmd_radps = 0.0
 
     def step(self, cmd_raw: int, dt_s: float) -> float:
         """Hold ``cmd_raw`` for ``dt_s`` seconds; return the new speed [rad/s].
@@ -34,7 +33,6 @@ class Thruster:
             raise ValueError(f"dt_s must be >= 0, got {dt_s!r}")
         sp = self.spec
         n_cmd = sp.n_cmd_from_raw(cmd_raw)
-        self.n_cmd_radps = n_cmd
         if sp.time_constant_s <= 0.0:
             n = n_cmd
         else:

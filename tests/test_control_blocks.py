@@ -29,8 +29,12 @@ def test_virtual_law_is_rotated_desired_velocity():
         # R(psi)^T [a, b]
         assert vl.alpha_u_mps == pytest.approx(math.cos(psi) * a + math.sin(psi) * b, abs=1e-12)
         assert vl.alpha_v_mps == pytest.approx(-math.sin(psi) * a + math.cos(psi) * b, abs=1e-12)
-        # Remark 1: the pull towards the reference never exceeds lambda
-        assert math.hypot(a - vx, b - vy) < lam
+        # Remark 1: the pull towards the reference never exceeds lambda (from the law's output,
+        # rotated back to NED: alpha_ned - v_d)
+        c, s = math.cos(psi), math.sin(psi)
+        a_n = c * vl.alpha_u_mps - s * vl.alpha_v_mps
+        a_e = s * vl.alpha_u_mps + c * vl.alpha_v_mps
+        assert math.hypot(a_n - vx, a_e - vy) < lam
 
 
 def test_zero_error_gives_reference_velocity_in_body_frame():

@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from drivers.can_bus import find_free_port
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 
 HOST = "127.0.0.1"
@@ -153,9 +154,7 @@ def test_invalid_arguments():
 
 
 def test_tcp_exchange():
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        port = s.getsockname()[1]
+    port = find_free_port(HOST)
     with MavlinkLink(f"tcpin:{HOST}:{port}") as server, \
             MavlinkLink(f"tcp:{HOST}:{port}", source_system=255, source_component=190) as client:
         client.send(_boat_heartbeat(client))

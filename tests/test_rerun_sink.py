@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import socket
 import time
 import warnings
 from pathlib import Path
@@ -11,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drivers.can_bus import find_free_port
 from drivers.rerun_sink import (PATHS, MergeError, RerunConfig, RerunSink, config_from_args, add_rerun_arguments,
                                 default_blueprint, map_to_ned, merge_recordings, ned_to_map, new_recording_id,
                                 rerun_cli)
@@ -170,10 +170,7 @@ def test_disabled_sink_is_free_and_writes_nothing(tmp_path, capsys):
         print(f"\n[rerun] disabled: set_time + append + map median {np.median(costs) * 1e9:.0f} ns")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+_free_port = find_free_port
 
 
 def test_connect_tees_to_grpc_and_still_writes_file(tmp_path):

@@ -79,4 +79,6 @@ def test_no_rerun_writes_no_recording(tmp_path):
     out = tmp_path / "norr"
     assert usv(["run", "--tf", "5", "--no-rerun", "--out", str(out)]) == 0
     assert not list(out.glob("*.rrd"))
-    assert json.loads((out / "summary.json").read_text())["miac_x_m"] >= 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["loop"]["steps"] == 251 and s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}
+    assert "recording" not in s and s["miac_x_m"] > 0

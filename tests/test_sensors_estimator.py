@@ -228,7 +228,7 @@ def test_estimator_keeps_working_through_dropouts_and_goes_stale_without_data():
         if t > 1.0:
             max_age = max(max_age, est.age_s(t))
     assert 0.1 < max_age < 1.0
-    assert est.measurement(10.0) is not None or est.age_s(10.0) > 0.5
+    assert est.age_s(10.0) <= 0.5 and est.measurement(10.0) is not None
     # the link goes silent: the data ages, then the measurement is withheld
     assert est.age_s(10.2) == pytest.approx(est.age_s(10.0) + 0.2)
     assert est.measurement(12.0) is None and est.age_s(12.0) > 1.9

@@ -615,9 +615,20 @@ def test_gcs_loss_needs_every_gcs_silent_and_timeout_is_configurable():
 # --- signing, STATUSTEXT, construction ---------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", sorted(vh.SIGNED_MESSAGES))
+STATE_CHANGING = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE",
+                  "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "PARAM_SET", "MISSION_COUNT",
+                  "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "SETUP_SIGNING"}
+
+
+@pytest.mark.parametrize("name", sorted(STATE_CHANGING))
 def test_state_changing_messages_require_a_signature(name):
     assert vh.requires_signature(name)
+
+
+@pytest.mark.parametrize("name", ["HEARTBEAT", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "MISSION_REQUEST_LIST",
+                                  "MISSION_REQUEST_INT", "MISSION_ACK", "SYSTEM_TIME"])
+def test_reads_and_heartbeats_need_no_signature(name):
+    assert not vh.requires_signature(name)
 
 
 def test_requires_signature_on_messages():

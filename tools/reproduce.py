@@ -79,7 +79,8 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
     rt = ratios(results)
     if rt:
         lines += ["", f"Ratio asmc / smc_baseline: x {100 * rt['x']:.1f} %, y {100 * rt['y']:.1f} % "
-                      f"(published: 14.08 %, 58.09 %)."]
+                      f"(published: {100 * PUBLISHED['ratio_asmc_to_baseline']['x']:.2f} %, "
+                      f"{100 * PUBLISHED['ratio_asmc_to_baseline']['y']:.2f} %)."]
     lines += ["", "Controllers:"] + [f"- `{n}`: {DESCRIPTIONS[n]}" for n in results]
     lines += ["", "The published baseline is (Zhu et al., 2012), whose law is not available; `smc_baseline` is a "
                   "reconstruction (docs/controller.md). MIAC is eq (53) over [0, t_f]."]
@@ -88,9 +89,7 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
 
 def main(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
-    tf = float(args.tf) if args.tf is not None else sc.t_final_s
-    if not (math.isfinite(tf) and tf > 0):
-        raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
+    tf = sc.run_length_s(args.tf)
     steady = metrics.steady_start(sc.steady_after_s, tf)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -59,8 +59,8 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
     _, tu = _series(rec, PATHS.tau_u_applied)
     _, tcr = _series(rec, PATHS.tau_r_commanded)
     _, tr = _series(rec, PATHS.tau_r_applied)
+    m = metrics.summary(t, xe, ye, tcu, tu, tcr, tr, steady)
     err = np.hypot(xe, ye)
-    sat = (tcu != tu) | (tcr != tr)
     dt = float(np.median(np.diff(t))) if t.size > 1 else math.nan
     late = t >= steady
     events = [{"t_s": e.t_s, "level": e.level, "text": e.text} for e in rec.events]
@@ -74,14 +74,14 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
         "mode": meta.get("mode"),
         "t_final_s": tf,
         "samples": int(t.size),
-        "miac_x_m": metrics.miac(t, xe),
-        "miac_y_m": metrics.miac(t, ye),
+        "miac_x_m": m["miac_x_m"],
+        "miac_y_m": m["miac_y_m"],
         "max_error_m": float(np.max(err)),
         "steady_after_s": steady,
-        "steady_max_error_m": float(np.max(err[late])),
+        "steady_max_error_m": m["steady_max_error_m"],
         "steady_mean_error_m": float(np.mean(err[late])),
-        "saturated_fraction": float(np.mean(sat)),
-        "saturated_time_s": float(np.sum(sat) * dt),
+        "saturated_fraction": m["saturated_fraction"],
+        "saturated_time_s": m["saturated_fraction"] * t.size * dt,
         "loop_overruns": int(overruns.values[-1]) if overruns is not None and len(overruns) else None,
         "failsafes": [e for e in events if "FAILSAFE" in e["text"]],
         "events": events,

@@ -28,7 +28,7 @@ import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -342,12 +342,6 @@ def _row(scalar) -> Any:
         return a
     except (TypeError, ValueError):
         return v
-
-
-def iter_series(rec: Recording, prefix: str = "/") -> Iterator[Series]:
-    for p in sorted(rec.series):
-        if p.startswith(prefix):
-            yield rec.series[p]
 
 
 def main(argv: list[str] | None = None) -> int:

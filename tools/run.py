@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -133,9 +132,7 @@ def main(args: argparse.Namespace) -> int:
     from tools.supervise import Supervisor, wait_for_file
 
     sc = load_scenario(args.scenario)
-    tf = float(args.tf) if args.tf is not None else sc.t_final_s
-    if not (math.isfinite(tf) and tf > 0):
-        raise ValueError(f"--tf must be a positive number of seconds, got {args.tf}")
+    tf = sc.run_length_s(args.tf)
     check_speedup(args.speedup)
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now

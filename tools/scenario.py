@@ -66,9 +66,13 @@ class Scenario:
     def dt_s(self) -> float:
         return 1.0 / self.control_rate_hz
 
-    @property
-    def n_steps(self) -> int:
-        return int(round(self.t_final_s * self.control_rate_hz))
+    def run_length_s(self, tf_s: float | None = None) -> float:
+        """``--tf`` if given, else ``t_final_s``; anything but a positive finite length is a
+        ``ValueError`` naming the flag."""
+        tf = float(tf_s) if tf_s is not None else self.t_final_s
+        if not (math.isfinite(tf) and tf > 0):
+            raise ValueError(f"--tf must be a positive number of seconds, got {tf_s}")
+        return tf
 
     def make_environment(self) -> Environment:
         return build_environment(self.environment_table, seed=self.seed)

@@ -34,7 +34,6 @@ class Child:
     proc: subprocess.Popen
     log_path: Path
     returncode: int | None = None
-    stopped_by_us: bool = False
     _log_file: object = field(default=None, repr=False)
 
     def poll(self) -> int | None:
@@ -57,15 +56,13 @@ class Supervisor:
         self.children: dict[str, Child] = {}
         self._closed = False
 
-    def start(self, name: str, argv: list[str], env: dict[str, str] | None = None) -> Child:
+    def start(self, name: str, argv: list[str]) -> Child:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
         log_file = open(log_path, "wb")
         full_env = dict(os.environ)
         full_env["PYTHONUNBUFFERED"] = "1"
         full_env.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
-        if env:
-            full_env.update(env)
         proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
                                 env=full_env, close_fds=True,
                                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
@@ -78,7 +75,6 @@ class Supervisor:
         child = self.children[name]
         if child.poll() is not None:
             return child.returncode
-        child.stopped_by_us = True
         for s in (sig, signal.SIGTERM, signal.SIGKILL):
             try:
                 child.proc.send_signal(s)

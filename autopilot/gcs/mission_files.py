@@ -150,10 +150,7 @@ def load_wpl(path: str | os.PathLike, home_is_item0: bool | None = None) -> Miss
 
 
 def _wpl_int(text: str, where: str, label: str) -> int:
-    try:
-        v = float(text)
-    except ValueError:
-        raise MissionFileError(f"{where}: {label} {text!r} is not a number") from None
+    v = _wpl_float(text, where, label)
     if not (math.isfinite(v) and v.is_integer()):
         raise MissionFileError(f"{where}: {label} {text!r} is not an integer")
     return int(v)

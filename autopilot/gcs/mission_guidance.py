@@ -87,10 +87,6 @@ _EPS_M = 1e-6
 _TAU = 2.0 * math.pi
 
 
-def _sub(a: Vec, b: Vec) -> Vec:
-    return (a[0] - b[0], a[1] - b[1])
-
-
 def _dist(a: Vec, b: Vec) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 

@@ -306,13 +306,11 @@ class MissionService:
         item = self._mission[seq]
         current = 1 if seq == self._current_seq else 0
         if msg.get_type() == "MISSION_REQUEST" and not self._legacy_reply_int:
-            return [self._mav.mission_item_encode(
-                src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
-                item.param2, item.param3, item.param4, item.x, item.y, item.z, MISSION_TYPE_MISSION)]
-        x, y = int_xy(item)
-        return [self._mav.mission_item_int_encode(
-            src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
-            item.param2, item.param3, item.param4, x, y, item.z, MISSION_TYPE_MISSION)]
+            encode, (x, y) = self._mav.mission_item_encode, (item.x, item.y)
+        else:
+            encode, (x, y) = self._mav.mission_item_int_encode, int_xy(item)
+        return [encode(src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
+                       item.param2, item.param3, item.param4, x, y, item.z, MISSION_TYPE_MISSION)]
 
     def _on_ack(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
         up = self._upload

@@ -24,13 +24,8 @@ from drivers.geodesy import Home
 from .mission_protocol import MissionService
 from .params import ParamService, ParamServiceConfig, ParamTable
 from .telemetry import Telemetry, TelemetryRates, VehicleState
-from .vehicle import MavResult, VehicleContext, VehicleModes
-
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_REQUEST_MESSAGE = 512
-MAV_CMD_GET_HOME_POSITION = 410
-MAV_CMD_DO_SET_MISSION_CURRENT = 224
-MAV_SEVERITY_WARNING = 4
+from .vehicle import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_CMD_GET_HOME_POSITION, MAV_CMD_REQUEST_MESSAGE,
+                      MAV_CMD_SET_MESSAGE_INTERVAL, MavResult, Severity, VehicleContext, VehicleModes)
 
 
 @dataclass
@@ -85,7 +80,7 @@ class GroundStation:
             resp = self.param_service.handle(msg)
             out += resp.messages
             if resp.notice:
-                out += self.vehicle.statustext(resp.notice, MAV_SEVERITY_WARNING)
+                out += self.vehicle.statustext(resp.notice, Severity.WARNING)
                 self.events.texts.append((now_s, resp.notice))
             if resp.set_result is not None and resp.set_result.ok:
                 self.events.params_changed = True

@@ -153,8 +153,8 @@ from typing import Any, Callable, Iterable
 from drivers import geodesy
 from drivers.geodesy import Home
 
-from .mission_items import DEFAULT_MAX_SPEED_MPS
-from .telemetry import ROVER_MODES
+from .mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES
+from .telemetry import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ROVER_MODES
 
 
 class MavResult(IntEnum):
@@ -209,7 +209,6 @@ DEFERRED_COMMANDS = frozenset({MAV_CMD_SET_MESSAGE_INTERVAL, MAV_CMD_REQUEST_MES
                                MAV_CMD_GET_HOME_POSITION, MAV_CMD_DO_SET_MISSION_CURRENT})
 
 MAV_TYPE_GCS = 6
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 INT16_MAX = 32767
 RC_RELEASE = 0
 RC_IGNORE = 65535
@@ -218,7 +217,6 @@ TYPEMASK_Y_IGNORE = 2
 LOCAL_ABSOLUTE_FRAMES = frozenset({1, 8})       # LOCAL_NED, BODY_NED (positions as LOCAL_NED)
 LOCAL_OFFSET_FRAMES = frozenset({7})            # LOCAL_OFFSET_NED
 BODY_OFFSET_FRAMES = frozenset({9, 12})         # BODY_OFFSET_NED, BODY_FRD
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_MAX_CHUNKS = 256
@@ -612,8 +610,7 @@ class VehicleModes:
             self._target_refusals.add(why)
             return Reply(self._announce(now_s, f"Target ignored: {why}", Severity.WARNING), handled=True)
         self._target_refusals.clear()
-        self.guided_target = target
-        self.guided_seq += 1
+        self._set_guided(target)
         self.stats["targets_accepted"] += 1
         return Reply(handled=True)
 
