@@ -14,6 +14,9 @@ from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
 
 N_FRAMES = 100_000
+#: the run's length: the attack (about 3 s of set-up, 32-36 s of flood, the read-back) must
+#: end well inside it on a loaded 2-core machine
+TF_S = 75.0
 
 
 class Attacker(threading.Thread):
@@ -53,12 +56,22 @@ class Attacker(threading.Thread):
         raise AssertionError(f"no {kind} after 8 requests")
 
     def params(self, gs) -> dict:
+        """The whole list, as a ground station reads it: what UDP lost is asked for by index."""
         first = self.ask(gs, lambda: gs.send(gs.mav.param_request_list_encode(1, 1)), "PARAM_VALUE")
-        vals = {first.param_id: first.param_value}
-        while len(vals) < first.param_count:
-            m = self.recv(gs, "PARAM_VALUE")
-            vals[m.param_id] = m.param_value
-        return vals
+        vals = {first.param_index: (first.param_id, first.param_value)}
+        for _ in range(8):
+            while len(vals) < first.param_count:
+                try:
+                    m = self.recv(gs, "PARAM_VALUE", timeout_s=2.0)
+                except AssertionError:
+                    break
+                vals[m.param_index] = (m.param_id, m.param_value)
+            missing = [i for i in range(first.param_count) if i not in vals]
+            if not missing:
+                return dict(vals.values())
+            for i in missing:
+                gs.send(gs.mav.param_request_read_encode(1, 1, b"", i))
+        raise AssertionError(f"parameters {missing} never arrived")
 
     def mission(self, gs) -> list:
         n = self.ask(gs, lambda: gs.send(gs.mav.mission_request_list_encode(1, 1, 0)), "MISSION_COUNT").count
@@ -116,7 +129,7 @@ def test_flood_leaves_rate_mission_and_parameters(tmp_path):
     port = free_udp_port()
     att = Attacker(port)
     att.start()
-    assert usv(["run", "otter_gcs", "--tf", "50", "--realtime", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+    assert usv(["run", "otter_gcs", "--tf", repr(TF_S), "--realtime", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
                 "--out", str(tmp_path / "o")]) == 0
     att.join(30)
     if att.error is not None:
@@ -131,4 +144,4 @@ def test_flood_leaves_rate_mission_and_parameters(tmp_path):
     # with no start marker are skipped without a count, and what overflowed the socket
     # buffer the kernel dropped)
     assert ap["gcs"]["bad_data"] + ap["gcs"]["unknown"] > 0.25 * N_FRAMES
-    assert loop["steps"] >= 0.9 * 50 * 50 and loop["overruns"] < 0.05 * loop["steps"]
+    assert loop["steps"] >= 0.9 * 50 * TF_S and loop["overruns"] < 0.05 * loop["steps"]
