@@ -49,8 +49,8 @@ from .control.interface import SIGNALS
 from .gcs.param_table import apply_changes, build_param_table, effective_configs
 from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
-from .gcs.station import GroundStation
-from .gcs.telemetry import VehicleState
+from .gcs.station import MAX_MISSION_ITEMS, GroundStation
+from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
 from .scheduler import FixedRateSchedule, steps_per_period
@@ -75,6 +75,20 @@ GCS_MESSAGES_PER_STEP = 64
 _GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
 
 
+def _pilot_settings(configs) -> dict:
+    """The pilot's guidance and manual limits from the parameters (its attribute names)."""
+    g, man = configs.guidance, configs.manual
+    return dict(speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m, accel_mps2=g.accel_mps2,
+                acceptance_radius_m=g.acceptance_radius_m, loiter_radius_m=g.loiter_radius_m,
+                manual_thrust_N=man.thrust_max_N, manual_yaw_Nm=man.yaw_max_Nm)
+
+
+def _failsafe_settings(configs) -> dict:
+    """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
+    gf = configs.gcs_failsafe
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=_GCS_ACTION[gf.action])
+
+
 class _NullEncoder:
     """Stands in for a MAVLink encoder when there is no ground-station link: the services
     run (modes, arming, parameters from a file) but nothing is sent."""
@@ -96,7 +110,8 @@ def load_mission_file(path: Path) -> tuple:
         items = load_mission(path).items
     except (MissionFileError, OSError) as exc:
         raise ValueError(f"mission {path}: {exc}") from None
-    ok, _code, message = validate_mission(items)
+    # the limits the ground-station link enforces, so a file that loads here is installed there
+    ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
         raise ValueError(f"mission {path}: {message}")
     return tuple(items)
@@ -232,17 +247,15 @@ class AutopilotRunner:
             if report.file_found:
                 self._event(0.0, f"parameters from {param_file}: {report.summary()}")
             self._apply_params(0.0)
-        g, man = self.param_configs.guidance, self.param_configs.manual
-        self.pilot = Pilot(self.trajectory, home, speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m,
-                           accel_mps2=g.accel_mps2, acceptance_radius_m=g.acceptance_radius_m,
-                           loiter_radius_m=g.loiter_radius_m,
-                           manual_thrust_N=man.thrust_max_N if man else vessel.force_box().tau_u_max_N,
-                           manual_yaw_Nm=man.yaw_max_Nm if man else vessel.force_box().tau_r_max_Nm)
-        gf = self.param_configs.gcs_failsafe
+        self.pilot = Pilot(self.trajectory, home, **_pilot_settings(self.param_configs))
         mission = load_mission_file(mission_file) if mission_file is not None else ()
+        # without a link the services still run (modes, failsafes, events); its telemetry
+        # streams, which nobody would receive, are off
+        no_streams = TelemetryRates(**{f.name: 0.0 for f in dataclasses.fields(TelemetryRates)})
         self.station = GroundStation(gcs.mav if gcs is not None else _NullEncoder(), home, self.param_table,
-                                     initial_mode=self.cfg.start_mode, gcs_timeout_s=gf.timeout_s,
-                                     gcs_action=_GCS_ACTION[gf.action], mission=mission)
+                                     rates=None if gcs is not None else no_streams,
+                                     initial_mode=self.cfg.start_mode, mission=mission,
+                                     **_failsafe_settings(self.param_configs))
         if mission:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
@@ -369,17 +382,13 @@ class AutopilotRunner:
                                                   switched=res.controller_switched)
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
-            if hasattr(self, "pilot"):
-                g, man = new.guidance, new.manual
-                p = self.pilot
-                p.speed_mps, p.turn_radius_m, p.accel_mps2 = g.speed_mps, g.turn_radius_m, g.accel_mps2
-                p.acceptance_radius_m, p.loiter_radius_m = g.acceptance_radius_m, g.loiter_radius_m
-                if man is not None:
-                    p.manual_thrust_N, p.manual_yaw_Nm = man.thrust_max_N, man.yaw_max_Nm
-            if hasattr(self, "station"):
-                vm = self.station.vehicle
-                vm.gcs_timeout_s = new.gcs_failsafe.timeout_s
-                vm.gcs_action = _GCS_ACTION[new.gcs_failsafe.action]
+            # a parameter file is applied in __init__, before the pilot and the station exist
+            # (they are then built from these configs)
+            for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
+                                  (getattr(getattr(self, "station", None), "vehicle", None), _failsafe_settings)):
+                if obj is not None:
+                    for key, value in settings(new).items():
+                        setattr(obj, key, value)
         for name in res.applied:
             self._event(now_s, f"parameter {name} = {self.param_table.get(name):g}")
         if self.param_file is not None and res.applied:

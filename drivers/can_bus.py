@@ -266,6 +266,11 @@ class CanRemoteServer:
     def running(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 
+    @property
+    def returncode(self) -> int | None:
+        """The server's exit code once it has exited (None while it runs or before start)."""
+        return self._proc.poll() if self._proc is not None else None
+
     def client_config(self, receive_own_messages: bool = False) -> CanConfig:
         """A :class:`CanConfig` for a client bus of this server."""
         return CanConfig("remote", self.url, receive_own_messages=receive_own_messages)

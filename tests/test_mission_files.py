@@ -231,3 +231,20 @@ def test_a_loaded_file_uploads_and_downloads_unchanged(tmp_path):
     back = tmp_path / "back.waypoints"
     save_wpl(back, svc.mission, home=HOME)
     _assert_same(load_wpl(back).items, _items(), abs_tol=1e-9)
+
+
+def test_a_mission_file_too_big_for_the_vehicle_is_refused_naming_the_file(tmp_path):
+    """The autopilot stores MAX_MISSION_ITEMS items; a longer file is refused at start, with its
+    name (not later, by the ground-station service, without it)."""
+    from autopilot.gcs.station import MAX_MISSION_ITEMS
+    from autopilot.process import load_mission_file
+
+    lines = ["QGC WPL 110"]
+    for i in range(MAX_MISSION_ITEMS + 1):
+        lines.append(f"{i}\t0\t3\t16\t0\t2\t0\t0\t{63.43 + 1e-5 * i:.8f}\t10.39\t0.000000\t1")
+    path = tmp_path / "long.txt"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"long\.txt.*" + str(MAX_MISSION_ITEMS)):
+        load_mission_file(path)
+    path.write_text("\n".join(lines[:-1]) + "\n")
+    assert len(load_mission_file(path)) == MAX_MISSION_ITEMS

@@ -213,6 +213,8 @@ def test_mode_change_from_manual(name, ctx, result, text, as_int):
     elif result != R.ACCEPTED:
         assert [(e.text, e.severity, e.announced) for e in events] == [(text, Severity.WARNING, True)]
         assert w.vm.mode_changes == 0
+    else:  # MANUAL -> MANUAL: accepted, nothing happens
+        assert events == [] and w.vm.mode_changes == 0
 
 
 def test_hold_needs_navigation_and_records_where_it_was_entered():

@@ -192,7 +192,10 @@ def main(args: argparse.Namespace) -> int:
             can_log.stop()
             logger_bus.shutdown()
         codes = sup.exit_codes()
-    codes["can_server"] = 0
+        # the transport must have lasted the whole run (it is stopped only now)
+        codes["can_server"] = 0 if server.running else server.returncode
+        if failure is None and not server.running:
+            failure = f"the CAN server exited with code {server.returncode} during the run:\n{server.stderr_text()}"
     if failure is None and codes.get("autopilot") not in (0, None):
         failure = f"autopilot exited with code {codes['autopilot']} when stopped:\n{sup.children['autopilot'].stderr_tail()}"
     if failure is None and args.lockstep:

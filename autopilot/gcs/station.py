@@ -21,11 +21,17 @@ from typing import Any
 
 from drivers.geodesy import Home
 
+from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService
 from .params import ParamService, ParamServiceConfig, ParamTable
 from .telemetry import Telemetry, TelemetryRates, VehicleState
 from .vehicle import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_CMD_GET_HOME_POSITION, MAV_CMD_REQUEST_MESSAGE,
                       MAV_CMD_SET_MESSAGE_INTERVAL, MavResult, Severity, VehicleContext, VehicleModes)
+
+
+#: missions the vehicle stores (MISSION_COUNT above this: MAV_MISSION_NO_SPACE; a mission
+#: file above it is refused at start)
+MAX_MISSION_ITEMS = 500
 
 
 @dataclass
@@ -39,7 +45,8 @@ class StationEvents:
 
 class GroundStation:
     def __init__(self, mav: Any, home: Home, params: ParamTable, *, rates: TelemetryRates | None = None,
-                 max_mission_items: int = 500, max_speed_mps: float = 20.0, mission=(), **vehicle_kw: Any) -> None:
+                 max_mission_items: int = MAX_MISSION_ITEMS, max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, mission=(),
+                 **vehicle_kw: Any) -> None:
         self.mav = mav
         self.home = home
         self.params = params
