@@ -21,7 +21,7 @@ import tempfile
 import time
 import warnings
 import weakref
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from typing import IO, Any, Mapping
 
 import can
@@ -52,14 +52,7 @@ class CanConfig:
     receive_own_messages: bool = False
 
     def __post_init__(self) -> None:
-        problems = _config_problems(
-            {
-                "interface": self.interface,
-                "channel": self.channel,
-                "bitrate": self.bitrate,
-                "receive_own_messages": self.receive_own_messages,
-            }
-        )
+        problems = _config_problems(asdict(self))
         if problems:
             raise CanConfigError("invalid CAN config: " + "; ".join(problems))
 
@@ -123,12 +116,7 @@ def open_bus(cfg: CanConfig) -> can.BusABC:
     exactly the one configured. Raises ``can.CanInitializationError`` (or the interface's
     own error) with the config in the message when the bus cannot be opened.
     """
-    kwargs: dict[str, Any] = {
-        "interface": cfg.interface,
-        "channel": cfg.channel,
-        "bitrate": cfg.bitrate,
-        "receive_own_messages": cfg.receive_own_messages,
-    }
+    kwargs: dict[str, Any] = asdict(cfg)
     try:
         with warnings.catch_warnings():
             # Interfaces built on older python-can APIs may pass the deprecated 'bustype'.

@@ -48,6 +48,7 @@ the ellipsoid by about ``s^2 / (2 R)`` (7.8 cm at 1 km, 7.8 m at 10 km).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -131,17 +132,20 @@ def geodetic_from_ecef(x_m: float, y_m: float, z_m: float) -> tuple[float, float
     return math.degrees(phi), math.degrees(lam), h_m
 
 
-def _rotation(home: Home) -> tuple[float, float, float, float]:
+@functools.lru_cache(maxsize=16)
+def _frame(home: Home) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """Home's ECEF position and the sines/cosines of its latitude and longitude (a run has one
+    home: computed once, not per message)."""
     phi0 = math.radians(home.lat0_deg)
     lam0 = math.radians(home.lon0_deg)
-    return math.sin(phi0), math.cos(phi0), math.sin(lam0), math.cos(lam0)
+    return (ecef_from_geodetic(home.lat0_deg, home.lon0_deg, home.h0_m),
+            (math.sin(phi0), math.cos(phi0), math.sin(lam0), math.cos(lam0)))
 
 
 def ned_from_ecef(x_m: float, y_m: float, z_m: float, home: Home) -> tuple[float, float, float]:
     """ECEF [m] -> local NED ``(n_m, e_m, d_m)`` at ``home`` (rotation in the module doc)."""
-    x0, y0, z0 = ecef_from_geodetic(home.lat0_deg, home.lon0_deg, home.h0_m)
+    (x0, y0, z0), (sp, cp, sl, cl) = _frame(home)
     dx, dy, dz = x_m - x0, y_m - y0, z_m - z0
-    sp, cp, sl, cl = _rotation(home)
     t = cl * dx + sl * dy  # component along the home meridian plane's equatorial direction
     n_m = -sp * t + cp * dz
     e_m = -sl * dx + cl * dy
@@ -153,8 +157,7 @@ def ecef_from_ned(n_m: float, e_m: float, d_m: float, home: Home) -> tuple[float
     """Local NED at ``home`` -> ECEF [m]: the transpose of the rotation of :func:`ned_from_ecef`."""
     if not (math.isfinite(n_m) and math.isfinite(e_m) and math.isfinite(d_m)):
         raise ValueError(f"NED coordinates must be finite, got {(n_m, e_m, d_m)}")
-    x0, y0, z0 = ecef_from_geodetic(home.lat0_deg, home.lon0_deg, home.h0_m)
-    sp, cp, sl, cl = _rotation(home)
+    (x0, y0, z0), (sp, cp, sl, cl) = _frame(home)
     t = -sp * n_m - cp * d_m
     return x0 + cl * t - sl * e_m, y0 + sl * t + cl * e_m, z0 + cp * n_m - sp * d_m
 
