@@ -48,8 +48,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from autopilot.control.interface import ForceBox
-from autopilot.thrusters import RAW_MAX, ThrusterSpec, esc_speed_cmd, generalised_forces, thrust_curve
+from core.interface import ForceBox
+from core.thrusters import RAW_MAX, ThrusterSpec, esc_speed_cmd, generalised_forces, thrust_curve
 
 _TOL = 1e-9
 

@@ -9,7 +9,7 @@ controller at a fixed rate on one clock:
 - real time: the clock is the monotonic wall clock (times a speed-up factor).
 
 Both use the same loop (receive until the next deadline, then run every step that is
-due); ``autopilot.scheduler`` keeps the deadlines without drift and counts overruns.
+due); ``core.scheduler`` keeps the deadlines without drift and counts overruns.
 
 Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, or
 no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust and a log
@@ -41,11 +41,11 @@ from drivers.mavlink_link import MavlinkLink, passphrase_key
 from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
-from tools.metrics import TrackingMetrics, steady_start
-from drivers.wires import add_process_arguments, can_config, check_speedup, clock_name
+from core.metrics import TrackingMetrics, steady_start
+from core.process_args import add_process_arguments, can_config, check_speedup, clock_name
 
 from .allocation import TwinThrusterAllocator
-from .control.interface import SIGNALS
+from core.interface import SIGNALS
 from .gcs.param_table import apply_changes, build_param_table, effective_configs
 from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
@@ -53,7 +53,7 @@ from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
-from .scheduler import FixedRateSchedule, steps_per_period
+from core.scheduler import FixedRateSchedule, steps_per_period
 
 
 _signals_of = operator.attrgetter(*SIGNALS)   # ControlOutput -> its SIGNALS, in order

@@ -144,7 +144,7 @@ class EntityPaths:
 
 PATHS = EntityPaths()
 
-#: ``ControlOutput`` field name (``autopilot.control.interface.SIGNALS``) -> entity path.
+#: ``ControlOutput`` field name (``core.interface.SIGNALS``) -> entity path.
 SIGNAL_PATHS: dict[str, str] = {
     "tau_cu_N": PATHS.tau_u_commanded, "tau_cr_Nm": PATHS.tau_r_commanded,
     "tau_u_N": PATHS.tau_u_applied, "tau_r_Nm": PATHS.tau_r_applied,

@@ -2,7 +2,7 @@
 
 import sys
 
-from drivers.wires import run_process
+from core.process_args import run_process
 from sitl.process import add_arguments, main
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@ from typing import Any
 
 from dataclasses import dataclass
 
-from autopilot.config import ConfigError, replace_from_table
-from autopilot.config import number_field as _num
+from core.fields import ConfigError, replace_from_table
+from core.fields import number_field as _num
 
 from .environment import Calm, Environment, Sum
 from .environment.config import COMPONENT_NAMES, components_from_table

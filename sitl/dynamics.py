@@ -21,7 +21,7 @@ from typing import Sequence
 
 from .environment import Calm, Environment
 from .integrator import rk4_hold
-from .vessel import VesselModel
+from core.vessel import VesselModel
 
 
 class Hull:

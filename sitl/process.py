@@ -37,15 +37,15 @@ from typing import Callable
 import numpy as np
 from pymavlink import mavutil
 
-from autopilot.scheduler import steps_per_period
-from autopilot.thrusters import generalised_forces
+from core.scheduler import steps_per_period
+from core.thrusters import generalised_forces
 from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     RawCommand, TransferIdCounter, encode_esc_status, encode_node_status)
 from drivers.mavlink_link import MavlinkLink
 from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
 from drivers.signals import StopFlag
-from drivers.wires import add_process_arguments, can_config, check_speedup, clock_name
+from core.process_args import add_process_arguments, can_config, check_speedup, clock_name
 
 from .dynamics import Hull
 from .thrusters import EscEmulator

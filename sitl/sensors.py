@@ -62,7 +62,7 @@ from typing import Any, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.angles import wrap_pi
+from core.angles import wrap_pi
 from drivers.geodesy import Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].

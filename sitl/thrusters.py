@@ -1,8 +1,8 @@
-"""Simulated propellers and DroneCAN ESCs (SITL side), over ``autopilot.thrusters``.
+"""Simulated propellers and DroneCAN ESCs (SITL side), over ``core.thrusters``.
 
 ``Thruster`` integrates the propeller-speed lag exactly; ``EscEmulator`` decodes raw
 commands, applies the command timeout of a real ESC and reports ``esc.Status`` figures.
-The thrust curve, geometry and generalised forces are in ``autopilot/thrusters.py``.
+The thrust curve, geometry and generalised forces are in ``core/thrusters.py``.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from numbers import Integral, Real
 from typing import Sequence
 
-from autopilot.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec
+from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec
 
 
 class Thruster:

@@ -1,4 +1,4 @@
-"""Thrust allocation (autopilot/allocation.py) and thruster config (sitl/thruster_config.py)."""
+"""Thrust allocation (autopilot/allocation.py) and thruster config (core/thruster_config.py)."""
 
 import math
 import random
@@ -7,8 +7,8 @@ import tomllib
 import pytest
 
 from autopilot.allocation import TwinThrusterAllocator, thrust_to_raw
-from sitl.thruster_config import ThrusterConfigError, load_thrusters, thrusters_from_toml
-from autopilot.thrusters import RAW_MAX, ThrusterSpec, generalised_forces
+from core.thruster_config import ThrusterConfigError, load_thrusters, thrusters_from_toml
+from core.thrusters import RAW_MAX, ThrusterSpec, generalised_forces
 from sitl.thrusters import EscEmulator, Thruster
 
 # (a) the paper's CyberShip II: must realise tau_u in [-250, 250] N, tau_r in [-450, 450] N m
@@ -51,7 +51,7 @@ def test_shipped_layouts_are_the_published_figures():
 
 
 def _tables():
-    from sitl.vessel import VESSEL_DIR
+    from core.vessel import VESSEL_DIR
 
     return tomllib.loads((VESSEL_DIR / "otter.toml").read_text())["thrusters"]
 

@@ -7,9 +7,9 @@ import random
 import numpy as np
 import pytest
 
-from autopilot.config import ConfigError
+from core.fields import ConfigError
 from autopilot.control.asmc import AsmcController, AsmcParams
-from autopilot.control.interface import ForceBox, Measurement, NominalModel, Reference
+from core.interface import ForceBox, Measurement, NominalModel, Reference
 from autopilot.control.registry import CONTROLLERS, make_controller
 from tools.inprocess import run_inprocess
 from tools.scenario import load_scenario

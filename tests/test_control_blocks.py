@@ -7,7 +7,7 @@ import pytest
 
 from autopilot.control.adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from autopilot.control.auxiliary import auxiliary_step
-from autopilot.control.interface import ForceBox, NominalModel
+from core.interface import ForceBox, NominalModel
 from autopilot.control.rbf import GaussianGrid
 from autopilot.control.shunting import shunting_rate, shunting_steady_state
 from autopilot.control.surge_law import surge_command, surge_surface

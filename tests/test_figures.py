@@ -8,7 +8,7 @@ import struct
 import numpy as np
 import pytest
 
-from autopilot.control.interface import ForceBox
+from core.interface import ForceBox
 from tools.figures import DPI, FIGSIZE_IN, FIGURES, decimate, write_figures
 from tools.inprocess import RunLog, run_inprocess
 from tools.scenario import load_scenario

@@ -9,9 +9,9 @@ import random
 
 import pytest
 
-from autopilot.config import ConfigError
-from autopilot.control.interface import ForceBox, Measurement, NominalModel, Reference
-from autopilot.angles import wrap_pi
+from core.fields import ConfigError
+from core.interface import ForceBox, Measurement, NominalModel, Reference
+from core.angles import wrap_pi
 from autopilot.control.los_pid import LosPid, LosPidParams, LosPidState
 from autopilot.control.registry import make_controller
 

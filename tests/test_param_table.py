@@ -8,7 +8,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.config import AutopilotConfig
 from autopilot.control.asmc import AsmcParams
-from autopilot.control.interface import ForceBox
+from core.interface import ForceBox
 from autopilot.control.los_pid import LosPidParams
 from autopilot.control.rbf import GaussianGrid
 from autopilot.control.smc_baseline import SmcParams

@@ -9,7 +9,7 @@ from sitl.dynamics import Hull
 from sitl.environment import Calm, Sum
 from sitl.environment.paper_disturbance import PaperDisturbance
 from sitl.integrator import rk4_hold
-from sitl.vessel import VesselFileError, load_vessel, vessel_from_dict
+from core.vessel import VesselFileError, load_vessel, vessel_from_dict
 
 PAPER = load_vessel("cybership2_paper")
 LINEAR = dataclasses.replace(PAPER, quadratic=(0.0, 0.0, 0.0), cubic=(0.0, 0.0, 0.0))

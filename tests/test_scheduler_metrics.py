@@ -2,7 +2,7 @@
 
 import pytest
 
-from autopilot.scheduler import FixedRateSchedule
+from core.scheduler import FixedRateSchedule
 
 
 def test_deadlines_do_not_drift():
@@ -35,7 +35,7 @@ def test_bad_period():
 def test_online_tracking_metrics_equal_the_array_ones():
     import numpy as np
 
-    from tools.metrics import TrackingMetrics, summary
+    from core.metrics import TrackingMetrics, summary
 
     rng = np.random.default_rng(3)
     t = np.arange(0, 30.0, 0.02)

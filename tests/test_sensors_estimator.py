@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.navigation import NavEstimator
 from drivers.geodesy import Home
-from autopilot.angles import wrap_pi
+from core.angles import wrap_pi
 from sitl.sensors import G0_MPS2, SensorConfig, SensorSuite
 
 HOME = Home(63.4305, 10.3951, 0.0)
@@ -442,7 +442,7 @@ from fractions import Fraction  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from autopilot.control.interface import Measurement  # noqa: E402
+from core.interface import Measurement  # noqa: E402
 from autopilot.navigation import estimator as est_mod  # noqa: E402
 from drivers.geodesy import geodetic_from_ned, ned_from_geodetic  # noqa: E402
 from sitl import sensors as sens_mod  # noqa: E402

@@ -5,7 +5,7 @@ import random
 
 import pytest
 
-from autopilot.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec, generalised_forces, generalised_forces_3dof
+from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec, generalised_forces, generalised_forces_3dof
 from sitl.thrusters import EscEmulator, Thruster
 
 # vessels.md section 3

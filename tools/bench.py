@@ -28,7 +28,7 @@ from pathlib import Path
 import statistics
 import time
 
-from autopilot.control.interface import Measurement
+from core.interface import Measurement
 from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from autopilot.control.interface import ForceBox  # noqa: E402
+from core.interface import ForceBox  # noqa: E402
 from tools.inprocess import RunLog  # noqa: E402
 
 FIGSIZE_IN = (9.0, 6.0)

@@ -15,9 +15,9 @@ from typing import Callable
 
 import numpy as np
 
-from autopilot.control.interface import SIGNALS, Controller, Measurement
+from core.interface import SIGNALS, Controller, Measurement
 from sitl.dynamics import Hull
-from tools import metrics
+from core import metrics
 from tools.scenario import Scenario
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")

@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from tools import metrics
+from core import metrics
 from tools.inprocess import RunLog, run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from drivers.rerun_sink import PATHS
-from tools import metrics
+from core import metrics
 from tools.review_data import Recording, RecordingError, load_recording
 
 

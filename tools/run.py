@@ -128,7 +128,7 @@ def _merge(out: Path) -> Path:
 def main(args: argparse.Namespace) -> int:
     from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
     from drivers.mavlink_link import free_udp_port
-    from drivers.wires import check_speedup, clock_name
+    from core.process_args import check_speedup, clock_name
     from tools.supervise import Supervisor, wait_for_file
 
     sc = load_scenario(args.scenario)

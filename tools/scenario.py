@@ -13,16 +13,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from autopilot.config import ConfigError, number_field
+from core.fields import ConfigError, number_field
 from autopilot.control.registry import CONTROLLERS, asmc_params, make_controller
 from autopilot.control.smc_baseline import switching_gains
-from autopilot.control.interface import Controller
+from core.interface import Controller
 from autopilot.guidance.config import build_trajectory
 from autopilot.guidance.trajectory import Trajectory
 from autopilot.config import AutopilotConfig, autopilot_config
 from sitl.config import SitlConfig, build_environment, initial_state, sensor_config, sitl_config
 from sitl.environment import Environment
-from sitl.vessel import VesselFileError, VesselModel, load_vessel
+from core.vessel import VesselFileError, VesselModel, load_vessel
 
 DEFAULT_SCENARIO = "paper_circle"
 _TOP = {"name", "description", "t_final_s", "control_rate_hz", "substeps", "steady_after_s", "seed",

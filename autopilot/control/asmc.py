@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, fields
 
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
-from .interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
+from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .rbf import GaussianGrid
 from .shunting import shunting_rate, shunting_step
 from .surge_law import surge_command, surge_surface

@@ -60,8 +60,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..angles import wrap_pi
-from .interface import NAN, ControlOutput, ForceBox, Measurement, NominalModel, Reference
+from core.angles import wrap_pi
+from core.interface import NAN, ControlOutput, ForceBox, Measurement, NominalModel, Reference
 
 _TAU = 2.0 * math.pi
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from autopilot.config import ConfigError, replace_from_table
+from core.fields import ConfigError, replace_from_table
 
 from .asmc import AsmcController, AsmcParams
-from .interface import Controller, ForceBox, NominalModel
+from core.interface import Controller, ForceBox, NominalModel
 from .smc_baseline import SmcBaseline, SmcParams
 
 CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 
 from .asmc import AsmcParams
-from .interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
+from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .shunting import shunting_rate, shunting_step
 from .virtual_law import tracking_errors
 from .surge_law import surge_h1, surge_surface

@@ -63,7 +63,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-from autopilot.control.interface import Reference
+from core.interface import Reference
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import Circle
 from drivers.geodesy import Home

@@ -92,9 +92,11 @@ import types
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
-from autopilot.config import AutopilotConfig, replace_from_table
+from core.fields import replace_from_table
+
+from autopilot.config import AutopilotConfig
 from autopilot.control.asmc import DEAD_ZONE_RULES, V_DOT_SOURCES, AsmcParams
-from autopilot.control.interface import ForceBox, NominalModel
+from core.interface import ForceBox, NominalModel
 from autopilot.control.los_pid import LosPidParams
 from autopilot.control.registry import CONTROLLERS, asmc_params
 from autopilot.control.smc_baseline import SmcParams

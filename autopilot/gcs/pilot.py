@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.control.interface import Reference
+from core.interface import Reference
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import StraightLine, Trajectory
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from autopilot.config import ConfigError
-from autopilot.config import number_field as _num
+from core.fields import ConfigError
+from core.fields import number_field as _num
 
 from .path import WaypointPath, lawnmower
 from .trajectory import Circle, StraightLine, Trajectory, paper_circle

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from autopilot.control.interface import Reference
+from core.interface import Reference
 
 
 @dataclass(frozen=True, slots=True)

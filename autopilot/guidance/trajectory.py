@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
-from autopilot.control.interface import Reference
+from core.interface import Reference
 
 
 class Trajectory(Protocol):

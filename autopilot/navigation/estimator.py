@@ -43,8 +43,8 @@ import math
 import numbers
 from typing import Any, NamedTuple
 
-from autopilot.angles import wrap_pi
-from autopilot.control.interface import Measurement
+from core.angles import wrap_pi
+from core.interface import Measurement
 from drivers.geodesy import Home, ned_from_geodetic
 
 _TAU = 2.0 * math.pi

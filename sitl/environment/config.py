@@ -39,7 +39,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from autopilot.config import ConfigError
+from core.fields import ConfigError
 
 from .current import GaussMarkovCurrent
 from .waves import WaveForces

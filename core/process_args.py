@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from .can_bus import CanConfig
+from drivers.can_bus import CanConfig
 
 DEFAULT_CAN_INTERFACE = "remote"
 DEFAULT_CAN_CHANNEL = "ws://127.0.0.1:54701/"

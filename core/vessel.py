@@ -1,4 +1,4 @@
-"""A vessel description is data: a TOML file in ``sitl/vessels/`` (or any path).
+"""A vessel description is data: a TOML file in ``core/vessels/`` (or any path).
 
 ``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
 uncertain ("unmodeled") terms of eq (51) and the generalised force limits of eq (2). A
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from autopilot.config import number_field
-from autopilot.control.interface import YAW_COUPLINGS, ForceBox, NominalModel
+from core.fields import number_field
+from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
 class VesselFileError(ValueError):
@@ -43,7 +43,7 @@ class VesselModel:
     tau_u_N: tuple[float, float] = (-250.0, 250.0)
     tau_r_Nm: tuple[float, float] = (-450.0, 450.0)
     description: str = ""
-    thrusters: tuple = ()  # autopilot.thrusters.ThrusterSpec, ESC index order
+    thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order
 
     def __post_init__(self) -> None:
         if not (self.m11 > 0 and self.m22 > 0 and self.m33 > 0):
@@ -152,7 +152,7 @@ def _thrusters(data: dict[str, Any], src: str) -> tuple:
 
 
 def load_vessel(name_or_path: str | Path) -> VesselModel:
-    """Load ``sitl/vessels/NAME.toml`` or a TOML file at a path."""
+    """Load ``core/vessels/NAME.toml`` or a TOML file at a path."""
     path = Path(name_or_path)
     if path.suffix != ".toml":
         ref = VESSEL_DIR / f"{name_or_path}.toml"

@@ -9,8 +9,8 @@ Optional (default): ``x_m`` (0), ``deadband`` (0, fraction of full command),
 ``thermal_time_constant_s`` (120). The order of the tables is the ESC index order of the
 RawCommand array.
 
-The shipped layouts are in the vessel files themselves (``sitl/vessels/cybership2_paper.toml``,
-``sitl/vessels/otter.toml``), with the arithmetic that justifies them in their comments.
+The shipped layouts are in the vessel files themselves (``core/vessels/cybership2_paper.toml``,
+``core/vessels/otter.toml``), with the arithmetic that justifies them in their comments.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any, Sequence
 
-from autopilot.thrusters import ThrusterSpec
-from .vessel import VESSEL_DIR, VesselFileError
+from core.thrusters import ThrusterSpec
+from core.vessel import VESSEL_DIR, VesselFileError
 
 
 class ThrusterConfigError(VesselFileError):
@@ -76,7 +76,7 @@ def thrusters_from_toml(tables: Sequence[dict[str, Any]] | Any, src: str = "<ves
 
 def load_thrusters(name_or_path: str | Path) -> tuple[ThrusterSpec, ...]:
     """Read the ``[[thrusters]]`` array of a vessel file: a path, or ``NAME`` for
-    ``sitl/vessels/NAME.toml``."""
+    ``core/vessels/NAME.toml``."""
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path, src = VESSEL_DIR / f"{name_or_path}.toml", f"vessel {name_or_path}"
