@@ -1,9 +1,9 @@
-"""``python -m sitl``: the sitl process (see ``sitl.process``)."""
+"""``python -m sitl``: the sitl process (see ``sitl.cli``)."""
 
 import sys
 
 from core.process_args import run_process
-from sitl.process import add_arguments, main
+from sitl.cli import add_arguments, main
 
 if __name__ == "__main__":
     sys.exit(run_process("sitl", "USV software-in-the-loop simulator", add_arguments, main))

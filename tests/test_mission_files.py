@@ -237,7 +237,7 @@ def test_a_mission_file_too_big_for_the_vehicle_is_refused_naming_the_file(tmp_p
     """The autopilot stores MAX_MISSION_ITEMS items; a longer file is refused at start, with its
     name (not later, by the ground-station service, without it)."""
     from autopilot.gcs.station import MAX_MISSION_ITEMS
-    from autopilot.process import load_mission_file
+    from autopilot.runner import load_mission_file
 
     lines = ["QGC WPL 110"]
     for i in range(MAX_MISSION_ITEMS + 1):

@@ -16,8 +16,8 @@ SUBCOMMANDS = {
     "review": ("tools.review", "summarise a recording (run.rrd), write plots, open the viewer"),
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
     "bench": ("tools.bench", "print speed figures as JSON"),
-    "sitl": ("sitl.process", "the SITL process alone (python -m sitl)"),
-    "autopilot": ("autopilot.process", "the autopilot process alone (python -m autopilot)"),
+    "sitl": ("sitl.cli", "the SITL process alone (python -m sitl)"),
+    "autopilot": ("autopilot.cli", "the autopilot process alone (python -m autopilot)"),
 }
 
 

@@ -137,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
     if args.controller is not None:
         sc.make_controller(args.controller)  # unknown name -> clear error now
     if args.mission is not None:
-        from autopilot.process import load_mission_file
+        from autopilot.runner import load_mission_file
 
         load_mission_file(args.mission)      # a bad mission file -> clear error now
     rerun_args = _rerun_arguments(args)

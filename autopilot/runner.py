@@ -1,6 +1,6 @@
-"""The autopilot process: MAVLink navigation in, DroneCAN thruster commands out.
+"""The autopilot runner: MAVLink navigation in, DroneCAN thruster commands out.
 
-``python -m autopilot`` (also ``usv autopilot``) wires the pure cores (navigation
+``AutopilotRunner`` wires the pure cores (navigation
 estimator, guidance, controller, allocation) to a MAVLink link and a CAN bus and runs the
 controller at a fixed rate on one clock:
 
@@ -16,10 +16,9 @@ no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust
 line; a non-finite value never reaches the bus (the allocator maps it to zero).
 """
 
+
 from __future__ import annotations
 
-import argparse
-import contextlib
 import dataclasses
 import gc
 import json
@@ -34,15 +33,13 @@ from typing import Callable
 
 import numpy as np
 
-from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
                                     Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
-from drivers.mavlink_link import MavlinkLink, passphrase_key
-from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
-from drivers.signals import StopFlag
+from drivers.mavlink_link import MavlinkLink
+from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink
 from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
-from core.process_args import add_process_arguments, can_config, check_speedup, clock_name
+from core.process_args import clock_name
 
 from .allocation import TwinThrusterAllocator
 from core.interface import SIGNALS
@@ -71,6 +68,7 @@ def _rss_mb() -> float:
 #: at most this many ground-station messages are taken per control step (a flood waits in
 #: the socket buffer, and what overflows it is lost, not the loop's rate)
 GCS_MESSAGES_PER_STEP = 64
+
 
 _GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
 
@@ -140,43 +138,6 @@ def _rebuild_controller(old, configs, scenario, switched: bool):
             if hasattr(old, attr) and not hasattr(old, "state"):
                 setattr(new, attr, getattr(old, attr))
     return new
-
-
-class LockstepClock:
-    """Simulated time, advanced by the SITL's ticks."""
-
-    lockstep = True
-
-    def __init__(self) -> None:
-        self.t_s = -math.inf
-
-    def now(self) -> float:
-        return self.t_s
-
-    def tick(self, t_s: float) -> None:
-        self.t_s = t_s
-
-    def receive_timeout(self, next_deadline_s: float) -> float:
-        return 0.1  # wall seconds: only bounds how often the loop looks at its flags
-
-
-class WallClock:
-    """Monotonic wall time since start, times ``speedup``."""
-
-    lockstep = False
-
-    def __init__(self, speedup: float = 1.0) -> None:
-        self.speedup = float(speedup)
-        self.t0 = time.monotonic()
-
-    def now(self) -> float:
-        return (time.monotonic() - self.t0) * self.speedup
-
-    def tick(self, t_s: float) -> None:
-        pass
-
-    def receive_timeout(self, next_deadline_s: float) -> float:
-        return max(0.0, min(0.1, (next_deadline_s - self.now()) / self.speedup))
 
 
 class AutopilotRunner:
@@ -565,51 +526,3 @@ class AutopilotRunner:
                             loop_step_s=np.asarray(self.schedule.durations_s))
         (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
 
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_process_arguments(p, "udpin:127.0.0.1:14560",
-                          "MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)",
-                          "run on the SITL's simulated time (default)", "run on the monotonic clock")
-    p.add_argument("--controller", default=None, help="override the scenario's controller")
-    p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
-    p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
-    p.add_argument("--mission", type=Path, default=None,
-                   help="a mission to start with (QGC WPL 110 or QGroundControl .plan); AUTO follows it")
-    p.add_argument("--params", type=Path, default=None,
-                   help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
-    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
-                   help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
-    add_rerun_arguments(p)
-
-
-def main(args: argparse.Namespace) -> int:
-    from tools.scenario import load_scenario
-
-    sc = load_scenario(args.scenario)
-    speedup = check_speedup(args.speedup)
-    stop = StopFlag().install()
-    # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
-    clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)
-    rr_cfg = config_from_args(args, process="autopilot",
-                              default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
-                              wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),
-                              meta_extra={"scenario": sc.name, "controller": args.controller or sc.controller,
-                                          "t_final_s": args.tf or sc.t_final_s, "steady_after_s": sc.steady_after_s,
-                                          "control_rate_hz": sc.control_rate_hz,
-                                          "mode": "lockstep" if args.lockstep else "realtime"})
-    with contextlib.ExitStack() as stack:
-        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
-        bus = stack.enter_context(open_bus(can_config(args)))
-        sink = stack.enter_context(RerunSink(rr_cfg))
-        gcs = tlog = None
-        if args.gcs and args.gcs != "none":
-            gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
-            if sc.autopilot_config().signing_passphrase:
-                gcs.enable_signing(passphrase_key(sc.autopilot_config().signing_passphrase), requires_signature)
-            if args.out is not None:
-                tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
-        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,
-                                 gcs=gcs, tlog=tlog, param_file=args.params, mission_file=args.mission)
-        if args.ready_file is not None:
-            args.ready_file.touch()
-        return runner.run()

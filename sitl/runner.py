@@ -1,6 +1,6 @@
-"""The SITL process: the simulated boat behind the wires a real boat has.
+"""The SITL runner: the simulated boat behind the wires a real boat has.
 
-``python -m sitl`` (also ``usv sitl``) wires the pure cores (hull, environment, sensors,
+``SitlRunner`` wires the pure cores (hull, environment, sensors,
 thrusters, ESC emulation) to a MAVLink link (sensor messages out) and a CAN bus (DroneCAN
 ``RawCommand`` in, ``esc.Status`` and ``NodeStatus`` out), and steps them at the
 scenario's control period ``T``.
@@ -23,9 +23,9 @@ sensor messages due, then ``SYSTEM_TIME(time_boot_ms = t_k)`` as the step's tick
 Then the ESCs and the hull advance over ``[t_k, t_k + T]`` with the commands held.
 """
 
+
 from __future__ import annotations
 
-import argparse
 import gc
 import json
 import math
@@ -39,16 +39,16 @@ from pymavlink import mavutil
 
 from core.scheduler import steps_per_period
 from core.thrusters import generalised_forces
-from drivers.can_bus import open_bus
 from drivers.dronecan_codec import (ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     RawCommand, TransferIdCounter, encode_esc_status, encode_node_status)
 from drivers.mavlink_link import MavlinkLink
-from drivers.rerun_sink import PATHS, RerunConfig, RerunSink, add_rerun_arguments, config_from_args
+from drivers.rerun_sink import PATHS, RerunConfig, RerunSink
 from drivers.signals import StopFlag
-from core.process_args import add_process_arguments, can_config, check_speedup, clock_name
+from core.process_args import check_speedup, clock_name
 
 from .dynamics import Hull
 from .thrusters import EscEmulator
+
 
 _MAV = mavutil.mavlink
 
@@ -317,24 +317,3 @@ def _rr_arrows(origins, dx: float, dy: float):
 
     return rr.Arrows2D(origins=origins, vectors=[(dx, dy)])
 
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_process_arguments(p, "udpout:127.0.0.1:14560", "MAVLink URL the sensor messages go to",
-                          "step when the autopilot's command has arrived (default)", "step on the wall clock")
-    p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
-    add_rerun_arguments(p)
-
-
-def main(args: argparse.Namespace) -> int:
-    from tools.scenario import load_scenario
-
-    sc = load_scenario(args.scenario)
-    stop = StopFlag().install()
-    rr_cfg = config_from_args(args, process="sitl",
-                              default_path=(args.out / "sitl.rrd") if args.out is not None else None,
-                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
-    with MavlinkLink(args.mavlink, source_system=1, source_component=_MAV.MAV_COMP_ID_GPS) as mav, \
-            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
-        runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
-                            stop=stop, t_final_s=args.tf, sink=sink)
-        return runner.run()

@@ -1,0 +1,74 @@
+"""``python -m autopilot`` (also ``usv autopilot``): the autopilot process's command line.
+
+Opens the links (navigation MAVLink, CAN bus, ground-station MAVLink, Rerun), picks the
+clock and hands everything to ``autopilot.runner.AutopilotRunner``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from pathlib import Path
+
+
+from drivers.can_bus import open_bus
+from drivers.mavlink_link import MavlinkLink, passphrase_key
+from drivers.rerun_sink import RerunSink, add_rerun_arguments, config_from_args
+from drivers.signals import StopFlag
+from drivers.tlog import TlogWriter
+from core.process_args import add_process_arguments, can_config, check_speedup
+
+from .gcs.vehicle import requires_signature
+
+from .clock import LockstepClock, WallClock
+from .runner import AutopilotRunner
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_process_arguments(p, "udpin:127.0.0.1:14560",
+                          "MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)",
+                          "run on the SITL's simulated time (default)", "run on the monotonic clock")
+    p.add_argument("--controller", default=None, help="override the scenario's controller")
+    p.add_argument("--ready-file", type=Path, default=None, help="touched once the links are open (for supervisors)")
+    p.add_argument("--tf", type=float, default=None, help="length of the run, if not the scenario's t_final_s")
+    p.add_argument("--mission", type=Path, default=None,
+                   help="a mission to start with (QGC WPL 110 or QGroundControl .plan); AUTO follows it")
+    p.add_argument("--params", type=Path, default=None,
+                   help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
+    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
+                   help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
+    add_rerun_arguments(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    from tools.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    speedup = check_speedup(args.speedup)
+    stop = StopFlag().install()
+    # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
+    clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)
+    rr_cfg = config_from_args(args, process="autopilot",
+                              default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
+                              wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),
+                              meta_extra={"scenario": sc.name, "controller": args.controller or sc.controller,
+                                          "t_final_s": args.tf or sc.t_final_s, "steady_after_s": sc.steady_after_s,
+                                          "control_rate_hz": sc.control_rate_hz,
+                                          "mode": "lockstep" if args.lockstep else "realtime"})
+    with contextlib.ExitStack() as stack:
+        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
+        bus = stack.enter_context(open_bus(can_config(args)))
+        sink = stack.enter_context(RerunSink(rr_cfg))
+        gcs = tlog = None
+        if args.gcs and args.gcs != "none":
+            gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
+            if sc.autopilot_config().signing_passphrase:
+                gcs.enable_signing(passphrase_key(sc.autopilot_config().signing_passphrase), requires_signature)
+            if args.out is not None:
+                tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
+        runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,
+                                 gcs=gcs, tlog=tlog, param_file=args.params, mission_file=args.mission)
+        if args.ready_file is not None:
+            args.ready_file.touch()
+        return runner.run()
+

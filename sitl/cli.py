@@ -1,0 +1,41 @@
+"""``python -m sitl`` (also ``usv sitl``): the SITL process's command line; opens the links and
+hands them to ``sitl.runner.SitlRunner``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+from drivers.can_bus import open_bus
+from drivers.mavlink_link import MavlinkLink
+from drivers.rerun_sink import RerunSink, add_rerun_arguments, config_from_args
+from drivers.signals import StopFlag
+from core.process_args import add_process_arguments, can_config
+
+
+from pymavlink import mavutil
+
+from .runner import SitlRunner
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_process_arguments(p, "udpout:127.0.0.1:14560", "MAVLink URL the sensor messages go to",
+                          "step when the autopilot's command has arrived (default)", "step on the wall clock")
+    p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
+    add_rerun_arguments(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    from tools.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    stop = StopFlag().install()
+    rr_cfg = config_from_args(args, process="sitl",
+                              default_path=(args.out / "sitl.rrd") if args.out is not None else None,
+                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
+    with MavlinkLink(args.mavlink, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
+            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
+        runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
+                            stop=stop, t_final_s=args.tf, sink=sink)
+        return runner.run()
+
