@@ -6,13 +6,17 @@ through python-can-remote: :class:`CanRemoteServer` runs ``python -m can_remote`
 virtual bus on 127.0.0.1, and each process opens ``CanConfig("remote", server.url)``. In one
 process, ``interface="virtual"`` buses with the same channel share frames.
 
-Logging needs nothing of ours: ``can.Logger(path)`` writes .asc/.blf/.log/.csv by suffix and
-can be a listener of a ``can.Notifier`` on any bus opened here.
+Logging: :func:`open_logger` is ``can.Logger(path)`` (.asc/.blf/.log/.csv by suffix, a listener
+of a ``can.Notifier``) except for .asc, where :class:`AscWriter` writes a correct header:
+python-can 4.6.1's ASC writer prints the header's milliseconds unpadded (19.059 s as
+"19.59"), and starts the relative times at the first frame's exact time while the header
+holds it truncated to the millisecond, so readers placed frames up to 0.9 s off.
 """
 
 from __future__ import annotations
 
 import ipaddress
+import math
 import os
 import socket
 import subprocess
@@ -21,6 +25,7 @@ import tempfile
 import time
 import warnings
 import weakref
+from datetime import datetime
 from dataclasses import asdict, dataclass, fields
 from typing import IO, Any, Mapping
 
@@ -124,6 +129,38 @@ def open_bus(cfg: CanConfig) -> can.BusABC:
             return can.Bus(ignore_config=True, **kwargs)
     except (OSError, can.CanError) as exc:
         raise can.CanInitializationError(f"cannot open CAN bus {cfg}: {exc}") from exc
+
+
+# ---------------------------------------------------------------------------------------------
+# Frame logs
+
+
+class AscWriter(can.ASCWriter):
+    """python-can's ASC writer with a header readers place correctly: the milliseconds of
+    ``date`` and ``Begin Triggerblock`` zero-padded to three digits, and the relative frame
+    times counted from that millisecond (``can.LogReader(path, relative_timestamp=False)``
+    gives the frames' absolute times back to the microsecond the format holds)."""
+
+    def _format_header_datetime(self, dt: datetime) -> str:
+        return dt.strftime(self.FORMAT_DATE.format(f"{dt.microsecond // 1000:03d}"))
+
+    def log_event(self, message: str, timestamp: float | None = None) -> None:
+        if message and not self.header_written:
+            # the block starts on the millisecond the header can say, not between two
+            start_ms = math.floor((timestamp or 0.0) * 1000.0)
+            start = datetime.fromtimestamp(start_ms / 1000.0)
+            self.started = self.last_timestamp = start.timestamp()
+            self.file.write(f"Begin Triggerblock {self._format_header_datetime(start)}\n")
+            self.header_written = True
+            super().log_event("Start of measurement", self.started)
+        super().log_event(message, timestamp)
+
+
+def open_logger(path: str | os.PathLike) -> can.Listener:
+    """A frame logger for ``path`` by its suffix (``can.Logger``), .asc by :class:`AscWriter`."""
+    if str(path).lower().endswith(".asc"):
+        return AscWriter(path)
+    return can.Logger(path)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from drivers.can_bus import (
     CanRemoteServerError,
     find_free_port,
     open_bus,
+    open_logger,
 )
 from drivers.dronecan_codec import Decoder, encode_esc_status, encode_node_status, encode_raw_command
 
@@ -167,6 +168,43 @@ def test_logger_file_round_trip(tmp_path, suffix):
     decoder = Decoder()
     kinds = [m.kind for f in read_back if (m := decoder.feed(f)) is not None]
     assert kinds == ["raw_command", "esc_status", "node_status"]
+
+
+def _asc_round_trip(path, writer, stamps):
+    for i, t in enumerate(stamps):
+        writer.on_message_received(can.Message(timestamp=t, arbitration_id=0x100 + i, data=bytes([i]),
+                                               is_extended_id=True))
+    writer.stop()
+    return [m.timestamp for m in can.LogReader(str(path), relative_timestamp=False)]
+
+
+def test_asc_log_gives_the_absolute_frame_times_back(tmp_path):
+    """python-can 4.6.1 writes 19.059 s as "19.59" in the ASC header (unpadded milliseconds):
+    the frames read back 0.531 s late. ``open_logger`` writes "19.059" and counts the frame
+    times from that millisecond: every frame comes back at its time to the microsecond."""
+    base = 1_700_000_019.059321              # a .059 s start: the case the stock header gets wrong
+    stamps = [base, base + 0.000250, base + 0.941, base + 3.5 + 1e-6, base + 61.000999]
+    ours = _asc_round_trip(tmp_path / "ours.asc", open_logger(tmp_path / "ours.asc"), stamps)
+    assert max(abs(a - b) for a, b in zip(ours, stamps)) < 2e-6
+    header = (tmp_path / "ours.asc").read_text().splitlines()
+    trigger = next(line for line in header if line.startswith("Begin Triggerblock"))
+    assert trigger.endswith(f".059 {trigger.split()[-1]}") and header[0].startswith("date ")
+    stock = _asc_round_trip(tmp_path / "stock.asc", can.ASCWriter(str(tmp_path / "stock.asc")), stamps)
+    assert abs(stock[0] - stamps[0]) > 0.5      # the writer this replaces: "19.59"
+
+
+@pytest.mark.parametrize("start_ms", [0, 7, 99, 100, 999])
+def test_asc_header_milliseconds_have_three_digits(tmp_path, start_ms):
+    base = 1_600_000_042.0 + start_ms / 1000.0 + 0.0004
+    got = _asc_round_trip(tmp_path / "a.asc", open_logger(tmp_path / "a.asc"), [base, base + 1.25])
+    assert got == pytest.approx([base, base + 1.25], abs=2e-6)
+    assert f".{start_ms:03d} " in (tmp_path / "a.asc").read_text().splitlines()[3]
+
+
+def test_other_log_formats_are_python_cans(tmp_path):
+    logger = open_logger(tmp_path / "bus.blf")
+    assert isinstance(logger, can.BLFWriter) and not isinstance(open_logger(tmp_path / "x.asc"), can.BLFWriter)
+    logger.stop()
 
 
 # --- python-can-remote server ------------------------------------------------------------------

@@ -126,7 +126,7 @@ def _merge(out: Path) -> Path:
 
 
 def main(args: argparse.Namespace) -> int:
-    from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
+    from drivers.can_bus import CanRemoteServer, find_free_port, open_bus, open_logger
     from drivers.mavlink_link import free_udp_port
     from core.process_args import check_speedup, clock_name
     from tools.supervise import Supervisor, wait_for_file
@@ -161,7 +161,7 @@ def main(args: argparse.Namespace) -> int:
     with CanRemoteServer(port=find_free_port()) as server, Supervisor(out) as sup:
         wires = ["--can-interface", "remote", "--can-channel", server.url]
         logger_bus = open_bus(server.client_config())
-        can_log = can.Logger(str(out / "can.asc"))
+        can_log = open_logger(out / "can.asc")
         notifier = can.Notifier(logger_bus, [can_log], timeout=0.1)
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
