@@ -167,6 +167,7 @@ class AutopilotRunner:
         self.tid = TransferIdCounter()
         self.n_esc = len(vessel.thrusters)
         self.t_start: float | None = None
+        self._t_last_s: float | None = None     # the time of the last control step
         self.failsafe: str | None = "waiting for navigation"
         self.last_input_wall = time.monotonic()
         self.tick_wall = time.monotonic()
@@ -372,6 +373,7 @@ class AutopilotRunner:
     # -- one control step ------------------------------------------------------------------
 
     def step(self, now_s: float) -> None:
+        self._t_last_s = now_s
         start = now_s if self.clock.lockstep else self.clock.now()
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
@@ -500,6 +502,9 @@ class AutopilotRunner:
             "loop": self.schedule.stats(),
             "tracking": self.tracking.summary(),
             "steady_after_s": self.steady_after_s,
+            "t_start_s": self.t_start,
+            "t_last_s": self._t_last_s,
+            "stopped_by": self.stop.reason if self.stop is not None and self.stop.stop else None,
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
             "counters": self.counters,
             "failsafe_at_end": self.failsafe,

@@ -198,10 +198,18 @@ def _port_accepts(host: str, port: int, timeout_s: float) -> bool:
 
 # Runs can_remote's own ``__main__`` (exactly ``python -m can_remote ARGS``) after starting a
 # watchdog thread that ends the server when its parent process is gone, so that a parent
-# killed with SIGKILL leaves no orphan holding the port.
+# killed with SIGKILL leaves no orphan holding the port. SIGTERM/SIGHUP close it cleanly (its
+# log ends with "Closing server", exit 0); SIGINT is ignored: a Ctrl-C at the terminal is for
+# its owner, which stops it last. It runs in its own process group.
 _BOOTSTRAP = """\
-import os, runpy, sys, threading, time
+import os, runpy, signal, sys, threading, time
 parent_pid = int(sys.argv.pop(1))
+def _stop(signum, frame):  # can_remote's main closes the server on KeyboardInterrupt
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # its owner stops it (a terminal's Ctrl-C is not for it)
+signal.signal(signal.SIGTERM, _stop)
+signal.signal(signal.SIGHUP, _stop)
 def _watch_parent():
     while True:
         if os.getppid() != parent_pid:
@@ -338,6 +346,7 @@ class CanRemoteServer:
                 stderr=self._stderr,
                 env=env,
                 close_fds=True,
+                process_group=0,
             )
             self._finalizer = weakref.finalize(self, _stop_process, self._proc, self.stop_timeout_s)
             self._wait_until_up()

@@ -292,6 +292,8 @@ class SitlRunner:
         summary = {
             "steps": m,
             "t_final_s": float(t[m - 1]) if m else 0.0,
+            "completed": m == self.n_steps + 1,
+            "stopped_by": self.stop.reason or None,
             "wall_s": wall,
             "lockstep_wait_s": self.wait_s,
             "realtime_factor": (float(t[m - 1]) / wall) if m and wall > 0 else None,

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
@@ -45,21 +47,78 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the autopilot's ground-station link (MAVLink URL, or 'none'); its traffic goes to DIR/gcs.tlog")
 
 
-def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
-    ap = json.loads((out / "autopilot.json").read_text())
-    doc: dict = {"scenario": scenario.name, "controller": ap["controller"], "mode": ap["mode"], "t_final_s": tf}
-    doc.update(ap["tracking"])
-    doc["steady_after_s"] = ap["steady_after_s"]
-    doc["loop"] = ap["loop"]
-    doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
-    doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
+#: exit codes of ``usv run``: 0 completed, 1 failed (a process failed or the run could not be
+#: judged), 2 bad input (nothing started), 128 + N stopped by signal N: 129 SIGHUP, 130 SIGINT
+#: (Ctrl-C), 143 SIGTERM
+EXIT_FAILED = 1
+EXIT_SIGNAL_BASE = 128
+
+
+@dataclass
+class Ending:
+    """How a run ended: ``completed``, ``failed`` (``process`` names who, ``message`` how) or
+    ``interrupted`` (by ``signal``)."""
+
+    status: str = "completed"
+    process: str | None = None
+    message: str | None = None
+    signal: str | None = None
+    exit_code: int = 0
+    log_tail: str | None = None
+
+    def fail(self, process: str | None, message: str, log_tail: str | None = None) -> None:
+        if self.status == "completed":
+            self.status, self.process, self.message, self.exit_code = "failed", process, message, EXIT_FAILED
+            self.log_tail = log_tail or None
+
+    def interrupt(self, signum: int) -> None:
+        self.status, self.signal = "interrupted", signal.Signals(signum).name
+        self.exit_code = EXIT_SIGNAL_BASE + int(signum)
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def t_reached_s(out: Path) -> float | None:
+    """The simulated time the run reached: the SITL's last step, else the autopilot's."""
+    s, ap = _read_json(out / "sitl.json"), _read_json(out / "autopilot.json")
+    if s is not None and s.get("steps"):
+        return s["t_final_s"]
+    return ap.get("t_last_s") if ap is not None else None
+
+
+def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None = None) -> dict:
+    """``summary.json``: the autopilot's figures (where it wrote them), the SITL's counters,
+    how the run ended and every exit code."""
+    ending = ending or Ending()
+    ap = _read_json(out / "autopilot.json")
+    doc: dict = {"scenario": scenario.name, "controller": ap["controller"] if ap else scenario.controller,
+                 "mode": ap["mode"] if ap else None, "t_final_s": tf}
+    if ap is not None:
+        doc.update(ap["tracking"])
+        doc["steady_after_s"] = ap["steady_after_s"]
+        doc["loop"] = ap["loop"]
+        doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
+        doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
+    doc["status"] = ending.status
+    doc["failed_process"] = ending.process
+    doc["failure"] = ending.message
+    if ending.log_tail:
+        doc["failure_log_tail"] = ending.log_tail
+    doc["signal"] = ending.signal
+    doc["exit_code"] = ending.exit_code
+    doc["t_reached_s"] = t_reached_s(out)
     doc["processes"] = codes
-    sitl_json = out / "sitl.json"
-    if sitl_json.exists():
-        s = json.loads(sitl_json.read_text())
+    s = _read_json(out / "sitl.json")
+    if s is not None:
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
-    doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"]}
+    if ap is not None:
+        doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"]}
     return doc
 
 
@@ -113,23 +172,89 @@ def _spawn_viewer() -> str:
     return DEFAULT_GRPC_URL
 
 
-def _merge(out: Path) -> Path:
-    """autopilot.rrd + sitl.rrd -> run.rrd (one recording, one file to open with ``rerun``)."""
+def _merge(out: Path, extra: tuple[Path, ...] = (), salvage: bool = False) -> Path:
+    """autopilot.rrd + sitl.rrd (+ ``extra``) -> run.rrd (one recording, one file to open with
+    ``rerun``). ``salvage``: keep what precedes the damage of a part cut short (a process
+    killed before it closed its recording)."""
     from drivers.rerun_sink import merge_recordings
 
-    parts = [p for p in (out / "autopilot.rrd", out / "sitl.rrd") if p.exists()]
+    parts = [p for p in (out / "autopilot.rrd", out / "sitl.rrd", *extra) if p.exists()]
     target = out / "run.rrd"
-    merge_recordings(parts, target)
+    merge_recordings(parts, target, continue_on_error=salvage)
     for p in parts:
         p.unlink()
     return target
 
 
+def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
+    """The run's own part of the recording: ``/meta/run`` holds how it ended (status, the
+    process that failed, exit codes, simulated time reached); ``usv review`` shows it."""
+    from drivers.rerun_sink import RerunConfig, RerunSink
+
+    path = out / "usv_run.rrd"
+    keys = ("status", "failed_process", "failure", "signal", "exit_code", "t_reached_s", "t_final_s", "processes")
+    with RerunSink(RerunConfig(path=path, recording_id=recording_id, process="run", blueprint=False,
+                               meta_extra={k: doc.get(k) for k in keys})):
+        pass
+    return path
+
+
+class _Children:
+    """The CAN server, its frame log and the two processes of one run, stopped in order
+    whatever happens: autopilot, SITL, the CAN log (``can.asc`` closed), the CAN server."""
+
+    def __init__(self, out: Path, ending: Ending) -> None:
+        from tools.supervise import Supervisor
+
+        self.out = out
+        self.ending = ending
+        self.sup = Supervisor(out)
+        self.server = None
+        self._log = None          # (bus, notifier, logger)
+        self.codes: dict = {}
+
+    def start_bus(self) -> list[str]:
+        import can
+
+        from drivers.can_bus import CanRemoteServer, find_free_port, open_bus, open_logger
+
+        self.server = CanRemoteServer(port=find_free_port()).start()
+        bus = open_bus(self.server.client_config())
+        logger = open_logger(self.out / "can.asc")
+        self._log = (bus, can.Notifier(bus, [logger], timeout=0.1), logger)
+        return ["--can-interface", "remote", "--can-channel", self.server.url]
+
+    def close(self) -> dict:
+        """Stop everything in order; every exit code (None: never started)."""
+        for name in ("autopilot", "sitl"):
+            if name in self.sup.children:
+                self.sup.stop(name)
+        self.sup.close()
+        if self._log is not None:
+            bus, notifier, logger = self._log
+            for close in (notifier.stop, logger.stop, bus.shutdown):
+                try:
+                    close()
+                except Exception:  # noqa: BLE001 - a bus whose server is gone: the log is closed anyway
+                    pass
+        codes = self.sup.exit_codes()
+        if self.server is not None:
+            # the transport must have lasted the whole run (it is stopped only now)
+            codes["can_server"] = 0 if self.server.running else self.server.returncode
+            if codes["can_server"] != 0:
+                self.ending.fail("can_server", f"the CAN server exited with code {codes['can_server']} during the run",
+                                 self.server.stderr_text()[-2000:])
+            self.server.close()
+        return codes
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
 def main(args: argparse.Namespace) -> int:
-    from drivers.can_bus import CanRemoteServer, find_free_port, open_bus, open_logger
-    from drivers.mavlink_link import free_udp_port
+    from drivers.signals import StopFlag
     from core.process_args import check_speedup, clock_name
-    from tools.supervise import Supervisor, wait_for_file
 
     sc = load_scenario(args.scenario)
     tf = sc.run_length_s(args.tf)
@@ -144,76 +269,129 @@ def main(args: argparse.Namespace) -> int:
     out: Path = args.out or Path("out") / "run" / sc.name
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd",
-                  "gcs.tlog"):
+                  "usv_run.rrd", "gcs.tlog"):
         (out / stale).unlink(missing_ok=True)
+    print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
+          f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
+    wall0 = time.monotonic()
+    ending = Ending()
+    # SIGINT (Ctrl-C), SIGTERM, SIGHUP: the run stops and its record is kept
+    with StopFlag().install() as stop:
+        children = _Children(out, ending)
+        try:
+            _supervise(args, sc, tf, out, rerun_args, children, stop, ending, wall0)
+        finally:
+            codes = children.close()
+        if stop.signum is not None:
+            ending.interrupt(stop.signum)
+        if ending.status == "completed" and codes.get("autopilot") not in (0, None):
+            ending.fail("autopilot", f"autopilot exited with code {codes['autopilot']} when stopped",
+                        children.sup.children["autopilot"].stderr_tail())
+        if ending.status == "completed" and not (out / "autopilot.json").exists():
+            ending.fail("autopilot", "the autopilot wrote no autopilot.json")
+        if ending.status == "completed" and args.lockstep:
+            if (problem := _lockstep_check(out)) is not None:
+                ending.fail(None, problem)
+        return _keep_record(args, sc, tf, out, rerun_args, codes, ending, wall0)
+
+
+def _supervise(args, sc, tf: float, out: Path, rerun_args: list[str], children: _Children, stop, ending: Ending,
+               wall0: float) -> None:
+    """Start the CAN server, the autopilot and the SITL; watch them until the SITL ends, one
+    fails, the wall timeout passes or a signal comes (``ending`` says which)."""
+    from drivers.can_bus import CanRemoteServerError
+    from drivers.mavlink_link import free_udp_port
+    from tools.supervise import ChildError, wait_for_file
+
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
     mav_port = free_udp_port()
     mode = ["--lockstep"] if args.lockstep else ["--realtime"]
     if args.speedup is not None:
         mode += ["--speedup", repr(args.speedup)]
     py = sys.executable
-    print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
-          f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
-    wall0 = time.monotonic()
-    failure = None
-    import can
+    try:
+        wires = children.start_bus()
+    except CanRemoteServerError as exc:
+        ending.fail("can_server", _one_line(str(exc))[:300])
+        return
+    if stop.stop:
+        return
+    sup = children.sup
+    ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
+               *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
+               "--gcs", args.gcs, *rerun_args] + (["--mission", str(args.mission)] if args.mission else [])
+    if args.controller:
+        ap_argv += ["--controller", args.controller]
+    ap = sup.start("autopilot", ap_argv)
+    try:
+        if not wait_for_file(out / "autopilot.ready", ap, timeout_s=60.0, cancelled=lambda: stop.stop):
+            return
+    except ChildError as exc:
+        tail = exc.child.stderr_tail()
+        if exc.child.returncode == 2 and tail:   # an input only the autopilot could check: its one line
+            ending.fail("autopilot", tail.splitlines()[-1], tail)
+            ending.exit_code = 2
+        else:
+            ending.fail("autopilot", f"autopilot {exc.what}", tail)
+        return
+    sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
+                              *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
+    while not stop.stop:
+        if sitl.poll() is not None:
+            if sitl.returncode != 0:
+                ending.fail("sitl", f"sitl exited with code {sitl.returncode}", sitl.stderr_tail())
+            elif (s := _read_json(out / "sitl.json")) is not None and not s.get("completed", True):
+                ending.fail("sitl", f"sitl was stopped by {s.get('stopped_by')} at t = {s['t_final_s']:.2f} s, "
+                                    f"before the end of the run", sitl.stderr_tail())
+            return
+        if ap.poll() is not None:
+            ending.fail("autopilot", f"autopilot exited with code {ap.returncode} during the run", ap.stderr_tail())
+            return
+        if not children.server.running:
+            ending.fail("can_server", f"the CAN server exited with code {children.server.returncode} during the run",
+                        children.server.stderr_text()[-2000:])
+            return
+        if time.monotonic() - wall0 > args.wall_timeout:
+            ending.fail(None, f"the run did not finish within --wall-timeout {args.wall_timeout:g} s")
+            return
+        time.sleep(0.05)
 
-    with CanRemoteServer(port=find_free_port()) as server, Supervisor(out) as sup:
-        wires = ["--can-interface", "remote", "--can-channel", server.url]
-        logger_bus = open_bus(server.client_config())
-        can_log = open_logger(out / "can.asc")
-        notifier = can.Notifier(logger_bus, [can_log], timeout=0.1)
-        try:
-            ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
-                       *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-                       "--gcs", args.gcs, *rerun_args] + (["--mission", str(args.mission)] if args.mission else [])
-            if args.controller:
-                ap_argv += ["--controller", args.controller]
-            ap = sup.start("autopilot", ap_argv)
-            wait_for_file(out / "autopilot.ready", ap, timeout_s=60.0)
-            sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
-                                      *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
-            while True:
-                if sitl.poll() is not None:
-                    if sitl.returncode != 0:
-                        failure = f"sitl exited with code {sitl.returncode}:\n{sitl.stderr_tail()}"
-                    break
-                if ap.poll() is not None:
-                    failure = f"autopilot exited with code {ap.returncode} during the run:\n{ap.stderr_tail()}"
-                    break
-                if time.monotonic() - wall0 > args.wall_timeout:
-                    failure = f"the run did not finish within --wall-timeout {args.wall_timeout:g} s"
-                    break
-                time.sleep(0.05)
-            sup.stop("autopilot")
-            sup.stop("sitl")
-        finally:
-            notifier.stop()
-            can_log.stop()
-            logger_bus.shutdown()
-        codes = sup.exit_codes()
-        # the transport must have lasted the whole run (it is stopped only now)
-        codes["can_server"] = 0 if server.running else server.returncode
-        if failure is None and not server.running:
-            failure = f"the CAN server exited with code {server.returncode} during the run:\n{server.stderr_text()}"
-    if failure is None and codes.get("autopilot") not in (0, None):
-        failure = f"autopilot exited with code {codes['autopilot']} when stopped:\n{sup.children['autopilot'].stderr_tail()}"
-    if failure is None and args.lockstep:
-        failure = _lockstep_check(out)
-    if failure is not None:
-        print(f"usv run: FAILED: {failure}", file=sys.stderr)
-        return 1
-    doc = summarize(out, sc, codes, tf)
+
+def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: dict, ending: Ending,
+                 wall0: float) -> int:
+    """summary.json and run.rrd for every ending; one line (or the figures) to the user."""
+    from core.process_args import clock_name
+
+    doc = summarize(out, sc, codes, tf, ending)
     if not args.no_rerun:
-        doc["recording"] = str(_merge(out))
+        recording_id = rerun_args[rerun_args.index("--rerun-recording-id") + 1]
+        try:
+            extra = (_record_ending(out, recording_id, doc),)
+            doc["recording"] = str(_merge(out, extra, salvage=ending.status != "completed"))
+        except Exception as exc:  # noqa: BLE001 - the summary is written whatever the merge did
+            doc["recording"] = None
+            doc["recording_error"] = _one_line(str(exc))[:500]
+            if ending.status == "completed":
+                ending.fail(None, f"the recording could not be merged: {doc['recording_error']}")
+                doc.update(status=ending.status, failure=ending.message, exit_code=ending.exit_code)
     doc["wall_s"] = time.monotonic() - wall0
     doc["speedup"] = args.speedup
+    (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
+    where = f"record in {out} (summary.json{', run.rrd' if doc.get('recording') else ''})"
+    t_reached = doc["t_reached_s"]
+    at = f" at t = {t_reached:.2f} s" if t_reached is not None else ""
+    if ending.status == "interrupted":
+        print(f"usv run: interrupted by {ending.signal}{at}; {where}", file=sys.stderr)
+        return ending.exit_code
+    if ending.status == "failed":
+        log = f"; its log: {out / (ending.process + '.log')}" if ending.process in ("autopilot", "sitl") else ""
+        print(f"usv run: FAILED{at}: {_one_line(ending.message)}{log}; {where}", file=sys.stderr)
+        return ending.exit_code
     missed = doc["loop"]["missed"]
     if not args.lockstep and missed > 0.01 * (doc["loop"]["steps"] + missed):
         print(f"usv run: warning: the host did not keep up with {clock_name(False, args.speedup)}: {missed} control "
               f"steps missed (the boat ran on held commands meanwhile); --lockstep --speedup N keeps the pace "
               f"without losing steps", file=sys.stderr)
-    (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     print(json.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
                                           "steady_max_error_m", "saturated_fraction")}, indent=2))
     return 0

@@ -1,8 +1,9 @@
 """Child processes of ``usv run``: started, watched, and always stopped.
 
 ``Supervisor`` is a context manager. Each child gets its own stderr log file in the run
-folder and, on Linux, ``PR_SET_PDEATHSIG`` so the kernel ends it if ``usv run`` itself is
-killed. ``close()`` (idempotent; also on exceptions) asks every child still running to stop
+folder, its own process group (a Ctrl-C at the terminal reaches ``usv run`` alone, which
+then stops the children in order) and, on Linux, ``PR_SET_PDEATHSIG`` (SIGTERM) so the
+kernel ends it if ``usv run`` itself is killed. ``close()`` (idempotent; also on exceptions) asks every child still running to stop
 with SIGINT, then SIGTERM, then SIGKILL, each after a grace period: no orphans.
 """
 
@@ -64,7 +65,7 @@ class Supervisor:
         full_env["PYTHONUNBUFFERED"] = "1"
         full_env.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
         proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
-                                env=full_env, close_fds=True,
+                                env=full_env, close_fds=True, process_group=0,
                                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         child = Child(name, proc, log_path, _log_file=log_file)
         self.children[name] = child
@@ -109,13 +110,25 @@ class Supervisor:
         self.close()
 
 
-def wait_for_file(path: Path, child: Child, timeout_s: float) -> None:
-    """Wait until ``path`` exists; raise naming ``child`` if it exits or times out first."""
+class ChildError(RuntimeError):
+    """A child that exited or hung before it was ready; ``child`` names it."""
+
+    def __init__(self, child: Child, what: str) -> None:
+        super().__init__(f"{child.name} {what}:\n{child.stderr_tail()}")
+        self.child = child
+        self.what = what
+
+
+def wait_for_file(path: Path, child: Child, timeout_s: float, cancelled=lambda: False) -> bool:
+    """Wait until ``path`` exists (True) or ``cancelled()`` (False); raise :class:`ChildError`
+    naming ``child`` if it exits or times out first."""
     deadline = time.monotonic() + timeout_s
     while not path.exists():
+        if cancelled():
+            return False
         if child.poll() is not None:
-            raise RuntimeError(f"{child.name} exited with code {child.returncode} before it was ready:\n"
-                               f"{child.stderr_tail()}")
+            raise ChildError(child, f"exited with code {child.returncode} before it was ready")
         if time.monotonic() > deadline:
-            raise RuntimeError(f"{child.name} was not ready within {timeout_s:g} s:\n{child.stderr_tail()}")
+            raise ChildError(child, f"was not ready within {timeout_s:g} s")
         time.sleep(0.02)
+    return True
