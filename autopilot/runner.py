@@ -190,7 +190,7 @@ class AutopilotRunner:
             [SIGNAL_PATHS[name] for name in SIGNALS]
             + [PATHS.thruster(i, "command") for i in range(self.n_esc)]
             + [PATHS.thruster(i, "rpm") for i in range(self.n_esc)]
-            + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
+            + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns, PATHS.reference_x, PATHS.reference_y])
         self._last_step_wall: float | None = None
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
         # the ground-station link: its services, telemetry out, everything on it in the .tlog
@@ -437,7 +437,8 @@ class AutopilotRunner:
             sink = self.sink
             if sink.enabled:
                 sink.set_time(now_s)
-                self._rr_table.append((*sig, *raw, *self.esc_rpm, age, period, self.schedule.overruns))
+                self._rr_table.append((*sig, *raw, *self.esc_rpm, age, period, self.schedule.overruns,
+                                       ref_row[0], ref_row[1]))
                 if sink.map_due():
                     sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref_row[0], ref_row[1]))
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())

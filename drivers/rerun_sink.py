@@ -120,6 +120,11 @@ class EntityPaths:
     true_d_u: str = "/disturbance/true/d_u"
     true_d_v: str = "/disturbance/true/d_v"
     true_d_r: str = "/disturbance/true/d_r"
+    true_x: str = "/position/true/x"          # the boat's real position (NED north, east [m])
+    true_y: str = "/position/true/y"
+    # the autopilot's reference position at each control step (NED north, east [m])
+    reference_x: str = "/position/reference/x"
+    reference_y: str = "/position/reference/y"
     # loop and events
     loop_period: str = "/loop/period"
     loop_overruns: str = "/loop/overruns"

@@ -87,7 +87,8 @@ class SitlRunner:
         self.autopilot_present = lockstep
         self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
         self._rr_table = self.sink.series([PATHS.true_d_u, PATHS.true_d_v, PATHS.true_d_r]
-                                          + [PATHS.thruster(i, "thrust") for i in range(len(vessel.thrusters))])
+                                          + [PATHS.thruster(i, "thrust") for i in range(len(vessel.thrusters))]
+                                          + [PATHS.true_x, PATHS.true_y])
         self._rr_map_every = steps_per_period(0.2, self.dt)
         self._esc_every = steps_per_period(1.0 / self.cfg.esc_status_rate_hz, self.dt)
         self._node_every = steps_per_period(1.0 / self.cfg.node_status_rate_hz, self.dt)
@@ -234,6 +235,8 @@ class SitlRunner:
                 log_dist[k] = dist
                 log_timeout[k] = self.esc.timed_out
                 log_last_cmd[k] = log_last_cmd[k - 1] if k else np.nan
+                if self.sink.enabled:
+                    self._record(k, t, x, dist, log_thrust[k])
                 break
             if self.lockstep and self.autopilot_present:
                 w0 = time.monotonic()
@@ -269,10 +272,10 @@ class SitlRunner:
         return 0
 
     def _record(self, k: int, t: float, x, dist, thrusts) -> None:
-        """The truth the autopilot cannot see: disturbance forces, thrusts, current, wind."""
+        """The truth the autopilot cannot see: disturbance forces, thrusts, position, current, wind."""
         sink = self.sink
         sink.set_time(t)
-        self._rr_table.append((*dist, *thrusts))
+        self._rr_table.append((*dist, *thrusts, x[0], x[1]))
         if k % self._rr_map_every:
             return
         origin = [(x[1], -x[0])]  # map frame (east, -north)

@@ -35,7 +35,8 @@ def test_one_merged_recording_with_every_entity(run_dir):
     assert (run_dir / "run.rrd").exists()
     assert not (run_dir / "autopilot.rrd").exists() and not (run_dir / "sitl.rrd").exists()
     rec = load_recording(run_dir / "run.rrd")
-    assert rec.processes == ["autopilot", "sitl"] and rec.complete
+    assert rec.processes == ["autopilot", "run", "sitl"] and rec.complete
+    assert rec.meta["run"]["status"] == "completed" and rec.meta["run"]["exit_code"] == 0
     missing = [p for p in EXPECTED if p not in rec.entity_paths]
     assert not missing
     assert rec.meta["autopilot"]["scenario"] == "paper_circle"

@@ -10,7 +10,10 @@ error (exit 2).
 MIAC is eq (53) over the logged position errors ``/errors/x_e, /errors/y_e``. They are
 logged at every control step with float64 values and 1 ns time stamps, so the figure
 equals the ``summary.json`` of the same run to rounding (|difference| < 1e-9 m): the
-logging rate is the control rate, there is nothing to interpolate.
+logging rate is the control rate, there is nothing to interpolate. A SITL run's recording
+also gives the same figures from the simulator's truth (``truth``: the boat's real position
+minus the autopilot's reference, ``tools.truth``), and ``/meta/run`` how the run ended
+(``status``: completed, failed or interrupted; the process that failed; exit codes).
 """
 
 from __future__ import annotations
@@ -20,12 +23,14 @@ import json
 import math
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from drivers.rerun_sink import PATHS
 from core import metrics
+from tools import truth
 from tools.review_data import Recording, RecordingError, load_recording
 
 
@@ -65,10 +70,15 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
     late = t >= steady
     events = [{"t_s": e.t_s, "level": e.level, "text": e.text} for e in rec.events]
     overruns = rec.series.get(PATHS.loop_overruns)
+    run = rec.meta.get("run", {})
     return {
         "recording": str(rec.path),
         "recording_id": rec.recording_id,
         "complete": rec.complete,
+        "status": run.get("status"),           # how usv run ended (None: a recording without /meta/run)
+        "failed_process": run.get("failed_process"),
+        "failure": run.get("failure"),
+        "exit_codes": run.get("processes"),
         "scenario": meta.get("scenario"),
         "controller": meta.get("controller"),
         "mode": meta.get("mode"),
@@ -82,6 +92,7 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
         "steady_mean_error_m": float(np.mean(err[late])),
         "saturated_fraction": m["saturated_fraction"],
         "saturated_time_s": m["saturated_fraction"] * t.size * dt,
+        "truth": truth.from_recording(rec, steady),   # the same figures from the SITL's truth
         "loop_overruns": int(overruns.values[-1]) if overruns is not None and len(overruns) else None,
         "failsafes": [e for e in events if "FAILSAFE" in e["text"]],
         "events": events,
@@ -94,6 +105,12 @@ def print_summary(s: dict) -> None:
     print(f"  MIAC x_e {s['miac_x_m']:.3f} m, y_e {s['miac_y_m']:.3f} m (eq 53)")
     print(f"  max error {s['max_error_m']:.3f} m; after {s['steady_after_s']:g} s: max {s['steady_max_error_m']:.3f} m, "
           f"mean {s['steady_mean_error_m']:.3f} m")
+    if s["status"] not in (None, "completed"):
+        why = f": {s['failed_process'] or 'run'}: {s['failure']}" if s["failure"] else ""
+        print(f"  run {s['status'].upper()}{why}; exit codes {s['exit_codes']}")
+    if (tr := s["truth"]) is not None:
+        print(f"  truth (SITL): MIAC x_e {tr['miac_x_m']:.3f} m, y_e {tr['miac_y_m']:.3f} m; after "
+              f"{s['steady_after_s']:g} s: max {tr['steady_max_error_m']:.3f} m")
     print(f"  saturated {100 * s['saturated_fraction']:.2f} % of steps ({s['saturated_time_s']:.2f} s)")
     print(f"  loop overruns {s['loop_overruns']}; failsafes {len(s['failsafes'])}")
     for e in s["events"]:
@@ -145,6 +162,9 @@ def write_plots(rec: Recording, out: Path) -> list[Path]:
         ax.plot(ne[0, 1], ne[0, 0], "k^", label="start")
     except KeyError:
         pass
+    if PATHS.true_x in rec.series and PATHS.true_y in rec.series:
+        ax.plot(rec.series[PATHS.true_y].values, rec.series[PATHS.true_x].values, color="tab:green", lw=0.8,
+                label="boat (truth, SITL)")
     ax.set_xlabel("east y [m]")
     ax.set_ylabel("north x [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -178,7 +198,11 @@ def write_plots(rec: Recording, out: Path) -> list[Path]:
 
 
 def main(args: argparse.Namespace) -> int:
-    rec = load_recording(args.recording)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        rec = load_recording(args.recording)
+    for w in caught:   # e.g. an incomplete recording: one line, not a warning's source excerpt
+        print(f"usv review: warning: {w.message}", file=sys.stderr)
     s = review(rec, args.steady_after)
     print_summary(s)
     if args.json is not None:

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from drivers.rerun_sink import PATHS
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
 
@@ -100,6 +102,8 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
                  "mode": ap["mode"] if ap else None, "t_final_s": tf}
     if ap is not None:
         doc.update(ap["tracking"])
+    doc["truth"] = None   # the same figures from the SITL's truth: filled in by _truth
+    if ap is not None:
         doc["steady_after_s"] = ap["steady_after_s"]
         doc["loop"] = ap["loop"]
         doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
@@ -197,6 +201,40 @@ def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
                                meta_extra={k: doc.get(k) for k in keys})):
         pass
     return path
+
+
+def _truth(out: Path, recording: str | None) -> dict | None:
+    """The tracking figures from the SITL's truth (reporting only): from the per-step logs of
+    a lockstep run, else from the recording (a real-time run, or a process that was killed)."""
+    import warnings
+
+    from core.metrics import steady_start
+    from tools import truth
+
+    ap = _read_json(out / "autopilot.json")
+    try:
+        if ap is not None and ap["mode"] == "lockstep" and ap.get("t_start_s") is not None \
+                and (out / "autopilot.npz").exists() and (out / "sitl.npz").exists():
+            return truth.from_logs(out / "autopilot.npz", out / "sitl.npz", ap["t_start_s"], ap["steady_after_s"])
+        if recording is None:
+            return None
+        from tools.review_data import load_recording
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # an incomplete recording: summary.json says why
+            rec = load_recording(recording)
+        ref = rec.series.get(PATHS.reference_x)
+        if ap is not None and ap.get("t_start_s") is not None:
+            origin, steady = ap["t_start_s"], ap["steady_after_s"]
+        elif ref is not None and len(ref):
+            meta = rec.meta.get("autopilot", {})
+            origin = float(ref.t[0])
+            steady = steady_start(float(meta.get("steady_after_s", math.inf)), float(meta.get("t_final_s", math.inf)))
+        else:
+            return None
+        return truth.from_recording(rec, steady, origin)
+    except (OSError, ValueError, KeyError) as exc:
+        return {"error": _one_line(str(exc))[:300]}
 
 
 class _Children:
@@ -374,6 +412,7 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
             if ending.status == "completed":
                 ending.fail(None, f"the recording could not be merged: {doc['recording_error']}")
                 doc.update(status=ending.status, failure=ending.message, exit_code=ending.exit_code)
+    doc["truth"] = _truth(out, doc.get("recording"))
     doc["wall_s"] = time.monotonic() - wall0
     doc["speedup"] = args.speedup
     (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")

@@ -1,0 +1,84 @@
+"""Tracking figures from the simulator's truth, for reporting only.
+
+The autopilot's figures (``miac_x_m`` ...) are computed from its own estimate of where the
+boat is; a SITL run also knows where the boat really is (``sitl.npz`` and the SITL's
+``/position/true/*`` entities). Here the same figures (eq 53 MIAC per axis, the steady-state
+maximum error) are computed from the true position minus the autopilot's reference at each
+control step: ``{"miac_x_m", "miac_y_m", "steady_max_error_m", "samples"}``. Nothing here is
+ever seen by the autopilot.
+
+Steps are paired on simulated time in lockstep runs (both processes step on the SITL's
+ticks: exact) and on wall time in real-time runs (the truth interpolated at the instant the
+autopilot stepped).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from core import metrics
+from drivers.rerun_sink import PATHS
+
+_PAIR_TOL_S = 1e-6
+
+
+def truth_figures(t_s, x_m, y_m, xd_m, yd_m, steady_after_s: float) -> dict | None:
+    """Eq (53) MIAC of the true position errors and their steady-state maximum (NaN with no
+    sample after ``steady_after_s``); None with fewer than two samples."""
+    t = np.asarray(t_s, dtype=float)
+    if t.size < 2 or not t[-1] > t[0]:
+        return None
+    x_e = np.asarray(x_m, dtype=float) - np.asarray(xd_m, dtype=float)
+    y_e = np.asarray(y_m, dtype=float) - np.asarray(yd_m, dtype=float)
+    steady = (metrics.steady_max_error(t, x_e, y_e, steady_after_s) if np.any(t >= steady_after_s) else math.nan)
+    return {"miac_x_m": metrics.miac(t, x_e), "miac_y_m": metrics.miac(t, y_e), "steady_max_error_m": steady,
+            "samples": int(t.size)}
+
+
+def pair_times(t_a, t_b, tol_s: float = _PAIR_TOL_S) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``(ia, ib)`` of the samples of ``t_a`` and ``t_b`` (ascending) at the same time."""
+    a, b = np.asarray(t_a, dtype=float), np.asarray(t_b, dtype=float)
+    if not a.size or not b.size:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    j = np.clip(np.searchsorted(b, a), 1, b.size - 1) if b.size > 1 else np.zeros(a.size, dtype=int)
+    if b.size > 1:
+        j = np.where(np.abs(b[j - 1] - a) <= np.abs(b[j] - a), j - 1, j)
+    ok = np.abs(b[j] - a) <= tol_s
+    return np.flatnonzero(ok), j[ok]
+
+
+def from_logs(autopilot_npz, sitl_npz, t_start_s: float, steady_after_s: float) -> dict | None:
+    """Lockstep: the autopilot's per-step reference (``autopilot.npz``) against the SITL's
+    state at the same simulated time (``sitl.npz``); times from ``t_start_s`` as the
+    autopilot's own figures."""
+    ap, sitl = np.load(autopilot_npz), np.load(sitl_npz)
+    cols = [str(c) for c in ap["columns"]]
+    data = ap["data"]
+    t_ap = data[:, cols.index("t_s")]
+    ia, ib = pair_times(t_ap, sitl["t_s"])
+    state = sitl["state"]
+    return truth_figures(t_ap[ia] - t_start_s, state[ib, 0], state[ib, 1], data[ia, cols.index("xd_m")],
+                         data[ia, cols.index("yd_m")], steady_after_s)
+
+
+def from_recording(rec, steady_after_s: float, t_origin_s: float = 0.0) -> dict | None:
+    """The same from a run's recording: the autopilot's ``/position/reference/*`` and the
+    SITL's ``/position/true/*``; None when the recording holds no truth."""
+    need = (PATHS.reference_x, PATHS.reference_y, PATHS.true_x, PATHS.true_y)
+    if any(p not in rec.series or not len(rec.series[p]) for p in need):
+        return None
+    rx, ry, tx, ty = (rec.series[p] for p in need)
+    if len(rx) != len(ry) or len(tx) != len(ty):
+        return None
+    if rec.meta.get("autopilot", {}).get("mode") == "realtime":
+        if rx.wall is None or tx.wall is None:
+            return None
+        sel = (rx.wall >= tx.wall[0]) & (rx.wall <= tx.wall[-1])
+        x = np.interp(rx.wall[sel], tx.wall, tx.values)
+        y = np.interp(rx.wall[sel], ty.wall, ty.values)
+        return truth_figures(rx.t[sel] - t_origin_s, x, y, rx.values[sel], ry.values[sel], steady_after_s)
+    ia, ib = pair_times(rx.t, tx.t)
+    return truth_figures(rx.t[ia] - t_origin_s, tx.values[ib], ty.values[ib], rx.values[ia], ry.values[ia],
+                         steady_after_s)
