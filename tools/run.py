@@ -1,15 +1,20 @@
 """``usv run [SCENARIO] [--lockstep | --realtime] [--speedup N] [--out DIR]``: the main job.
 
 Starts the CAN transport (a python-can-remote server on 127.0.0.1), the autopilot and the
-SITL as separate processes, runs headless to the end of the scenario, stops everything
-(also on failure: no orphans; a message naming the process that failed and why; non-zero
-exit), and writes into ``DIR``:
+SITL as separate processes, runs headless to the end of the scenario and writes into ``DIR``:
 
 - ``summary.json``: ``scenario, controller, t_final_s, miac_x_m, miac_y_m,
-  steady_max_error_m, saturated_fraction, loop {rate_hz, overruns, period_p99_s, ...},
-  processes {name: exit code}`` plus latency and counters;
-- ``can.asc``: every frame of the thruster bus (python-can ASCII log);
+  steady_max_error_m, saturated_fraction, truth {the same from the SITL's truth}, loop
+  {rate_hz, overruns, period_p99_s, ...}, status, failed_process, failure, signal,
+  exit_code, t_reached_s, processes {name: exit code}`` plus latency and counters;
+- ``run.rrd``: the processes' recordings merged, ``/meta/run`` saying how the run ended;
+- ``can.asc``: every frame of the thruster bus (``drivers.can_bus.AscWriter``);
 - ``autopilot.npz/.json``, ``sitl.npz/.json`` and each process's log.
+
+Every ending keeps that record: a child's failure, SIGINT/SIGTERM/SIGHUP to ``usv run`` or a
+Ctrl-C to its group stop the autopilot, the SITL, the CAN log and server in that order (no
+orphans), then the record is written and one line printed. Exit codes: 0 completed, 1
+failed, 2 bad input, 128 + N stopped by signal N (129 SIGHUP, 130 SIGINT, 143 SIGTERM).
 """
 
 from __future__ import annotations
