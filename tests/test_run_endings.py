@@ -172,3 +172,18 @@ def test_each_process_flushes_its_log_and_recording_on_sigterm(run, process):
     assert s["failed_process"] == process
     assert "stopped by SIGTERM" in (r.out / f"{process}.log").read_text()
     assert json.loads((r.out / f"{process}.json").read_text())["stopped_by"] == "SIGTERM"
+
+
+def test_review_of_a_run_that_ended_before_its_first_step(tmp_path, capsys):
+    """Killed before any control step reached the file: the review says how the run ended."""
+    from drivers.rerun_sink import RerunSink
+    from tools.run import _merge, _record_ending
+
+    with RerunSink(path=tmp_path / "autopilot.rrd", recording_id="rid-0", process="autopilot"):
+        pass
+    doc = {"status": "failed", "failed_process": "autopilot", "failure": "autopilot exited with code -9 during the run",
+           "exit_code": 1, "processes": {"autopilot": -9, "sitl": 0, "can_server": 0}, "t_reached_s": None}
+    path = _merge(tmp_path, (_record_ending(tmp_path, "rid-0", doc),), salvage=True)
+    assert usv(["review", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "run FAILED: autopilot exited with code -9 during the run; no control step recorded" in out

@@ -203,7 +203,16 @@ def main(args: argparse.Namespace) -> int:
         rec = load_recording(args.recording)
     for w in caught:   # e.g. an incomplete recording: one line, not a warning's source excerpt
         print(f"usv review: warning: {w.message}", file=sys.stderr)
-    s = review(rec, args.steady_after)
+    try:
+        s = review(rec, args.steady_after)
+    except RecordingError:
+        run = rec.meta.get("run", {})
+        if run.get("status") in (None, "completed"):
+            raise
+        # a run that ended before its first control step reached the file: say how it ended
+        print(f"{rec.path}: run {run['status'].upper()}: {run.get('failure') or run.get('signal')}; no control step "
+              f"recorded (exit codes {run.get('processes')})")
+        return 0
     print_summary(s)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
