@@ -78,6 +78,7 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
         "status": run.get("status"),           # how usv run ended (None: a recording without /meta/run)
         "failed_process": run.get("failed_process"),
         "failure": run.get("failure"),
+        "signal": run.get("signal"),
         "exit_codes": run.get("processes"),
         "scenario": meta.get("scenario"),
         "controller": meta.get("controller"),
@@ -106,7 +107,7 @@ def print_summary(s: dict) -> None:
     print(f"  max error {s['max_error_m']:.3f} m; after {s['steady_after_s']:g} s: max {s['steady_max_error_m']:.3f} m, "
           f"mean {s['steady_mean_error_m']:.3f} m")
     if s["status"] not in (None, "completed"):
-        why = f": {s['failed_process'] or 'run'}: {s['failure']}" if s["failure"] else ""
+        why = f": {s['failed_process'] or 'run'}: {s['failure']}" if s["failure"] else f" by {s['signal']}"
         print(f"  run {s['status'].upper()}{why}; exit codes {s['exit_codes']}")
     if (tr := s["truth"]) is not None:
         print(f"  truth (SITL): MIAC x_e {tr['miac_x_m']:.3f} m, y_e {tr['miac_y_m']:.3f} m; after "
