@@ -366,3 +366,20 @@ def test_remote_server_exits_when_its_parent_is_killed():
     finally:
         if not gone(server_pid):
             os.kill(server_pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_remote_server_ignores_ctrl_c_and_closes_cleanly_on_sigterm(remote_server, sig):
+    """A terminal's Ctrl-C is for its owner (who stops it last); SIGTERM/SIGHUP close it with
+    its log flushed ("Closing server") and exit 0, no traceback."""
+    assert os.getpgid(remote_server.pid) != os.getpgid(0)       # its own process group
+    os.kill(remote_server.pid, signal.SIGINT)
+    time.sleep(0.5)
+    assert remote_server.running
+    with open_bus(remote_server.client_config()) as bus:      # still serving
+        bus.send(can.Message(arbitration_id=1, data=b"\x01", is_extended_id=True))
+    proc = remote_server._proc
+    os.kill(remote_server.pid, sig)
+    assert proc.wait(timeout=10.0) == 0
+    log = remote_server.stderr_text()
+    assert "Closing server" in log and "Traceback" not in log

@@ -187,3 +187,15 @@ def test_review_of_a_run_that_ended_before_its_first_step(tmp_path, capsys):
     assert usv(["review", str(path)]) == 0
     out = capsys.readouterr().out
     assert "run FAILED: autopilot exited with code -9 during the run; no control step recorded" in out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_stop_flag_takes_every_stop_signal_and_puts_the_handlers_back(sig):
+    from drivers.signals import StopFlag
+
+    before = signal.getsignal(sig)
+    with StopFlag().install() as flag:
+        os.kill(os.getpid(), sig)
+        os.kill(os.getpid(), signal.SIGINT)          # a second signal does not overwrite the first
+        assert flag.stop and flag.signum == sig and flag.reason == sig.name
+    assert signal.getsignal(sig) is before
