@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import threading
 
 #: the signals a process stops cleanly on (log and recording written, links closed)
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
@@ -30,6 +31,8 @@ class StopFlag:
                 self.signum = signum
                 self.request(signal.Signals(signum).name)
 
+        if threading.current_thread() is not threading.main_thread():
+            return self   # Python takes signals in the main thread only: set by request() alone
         for s in STOP_SIGNALS:
             self._previous.setdefault(s, signal.signal(s, handler))
         return self
