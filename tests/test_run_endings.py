@@ -199,3 +199,26 @@ def test_stop_flag_takes_every_stop_signal_and_puts_the_handlers_back(sig):
         os.kill(os.getpid(), signal.SIGINT)          # a second signal does not overwrite the first
         assert flag.stop and flag.signum == sig and flag.reason == sig.name
     assert signal.getsignal(sig) is before
+
+
+def test_usv_run_killed_leaves_no_process_and_each_child_flushes(run):
+    """``kill -9`` of usv run itself (nothing can run in it): the kernel's SIGTERM to each child
+    (PR_SET_PDEATHSIG) makes it write its log, JSON and recording part; the CAN server's
+    watchdog ends it; nothing is left running."""
+    r = run()
+    r.wait_running()
+    server_tag = f" {r.proc.pid} --interface=virtual"   # the CAN server's command line names its parent
+    assert any(server_tag in _cmdline(int(p.name)) for p in Path("/proc").iterdir() if p.name.isdigit())
+    os.kill(r.proc.pid, signal.SIGKILL)
+    r.proc.wait()
+    deadline = time.monotonic() + 20.0
+    while _pids_of(r.out) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    _wait_gone(r.out)
+    time.sleep(0.5)   # the server's watchdog looks every 0.2 s
+    assert not any(server_tag in _cmdline(int(p.name)) for p in Path("/proc").iterdir() if p.name.isdigit())
+    for name in ("autopilot", "sitl"):
+        assert json.loads((r.out / f"{name}.json").read_text())["stopped_by"] == "SIGTERM"
+        assert "stopped by SIGTERM" in (r.out / f"{name}.log").read_text()
+    rec = load_recording(r.out / "autopilot.rrd")   # each part closed: readable and complete
+    assert rec.complete and review(rec)["samples"] > 50
