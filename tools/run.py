@@ -312,7 +312,7 @@ def main(args: argparse.Namespace) -> int:
     out: Path = args.out or Path("out") / "run" / sc.name
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd",
-                  "usv_run.rrd", "gcs.tlog"):
+                  "usv_run.rrd", "gcs.tlog", "autopilot.npz", "sitl.npz"):
         (out / stale).unlink(missing_ok=True)
     print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
           f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
