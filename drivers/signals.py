@@ -47,3 +47,13 @@ class StopFlag:
 
     def __exit__(self, *exc: object) -> None:
         self.uninstall()
+
+
+def exit_on_stop_signals() -> None:
+    """Until a :class:`StopFlag` is installed (a process still importing or starting, with
+    nothing to save yet): a stop signal ends the process at once, quietly, with 128 + N."""
+    def handler(signum, frame):  # noqa: ARG001
+        raise SystemExit(128 + signum)
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, handler)
