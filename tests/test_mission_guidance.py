@@ -7,7 +7,7 @@ import pytest
 from reference_checks import check_derivatives
 
 from autopilot.gcs import mission_items as mi
-from autopilot.gcs.mission_guidance import MissionReference
+from autopilot.guidance.mission import MissionReference
 from autopilot.gcs.mission_items import MissionItem, execution_order, validate_mission
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import paper_circle

@@ -101,7 +101,7 @@ from autopilot.control.los_pid import LosPidParams
 from autopilot.control.registry import CONTROLLERS, asmc_params
 from autopilot.control.smc_baseline import SmcParams
 
-from .mission_guidance import MissionReference
+from autopilot.guidance.mission import MissionReference
 from .params import ParamChange, ParamSpec, ParamTable, ParamType, format_value, to_float32
 
 #: CTRL_TYPE values, in wire order (fixed here: reordering ``registry.CONTROLLERS`` must

@@ -86,7 +86,7 @@ class Pilot:
                 self._t0 = now_s
                 self.mission_complete = False
                 if self.mission:
-                    from autopilot.gcs.mission_guidance import MissionReference
+                    from autopilot.guidance.mission import MissionReference
 
                     self._mission_ref = MissionReference(
                         self.mission, self.home, speed_mps=self.speed_mps, min_turn_radius_m=self.turn_radius_m,

@@ -1,1 +1,1 @@
-"""Guidance: smooth time-parameterised references for the trajectory-tracking laws."""
+"""Guidance: smooth time-parameterised references for the trajectory-tracking laws (docs/guidance.md)."""

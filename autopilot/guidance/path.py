@@ -20,6 +20,8 @@ from typing import Sequence
 
 from core.interface import Reference
 
+from .geometry import distance, heading, turn_angle
+
 
 @dataclass(frozen=True, slots=True)
 class _Segment:
@@ -51,7 +53,7 @@ class WaypointPath:
         # drop repeated points
         clean = [pts[0]]
         for p in pts[1:]:
-            if math.hypot(p[0] - clean[-1][0], p[1] - clean[-1][1]) > 1e-9:
+            if distance(p, clean[-1]) > 1e-9:
                 clean.append(p)
         if len(clean) < 2:
             raise ValueError("path: waypoints must not all coincide")
@@ -59,6 +61,9 @@ class WaypointPath:
         self.turn_radius_m = float(turn_radius_m)
         self.start_time_s = float(start_time_s)
         self.waypoints = tuple(clean)
+        #: per waypoint, (arc length where its fillet begins, the fillet's length); (s, 0) where
+        #: the path goes straight through (the first: (0, 0); the last: (its length, 0))
+        self.fillets_m: tuple[tuple[float, float], ...] = ()
         self._segments = self._build(clean, turn_radius_m)
         self._starts = [s.t0_s for s in self._segments]
         last = self._segments[-1]
@@ -66,20 +71,21 @@ class WaypointPath:
 
     def _build(self, pts: list[tuple[float, float]], radius: float) -> list[_Segment]:
         n = len(pts)
-        headings = [math.atan2(pts[i + 1][1] - pts[i][1], pts[i + 1][0] - pts[i][0]) for i in range(n - 1)]
-        lengths = [math.hypot(pts[i + 1][0] - pts[i][0], pts[i + 1][1] - pts[i][1]) for i in range(n - 1)]
+        headings = [heading(pts[i], pts[i + 1]) for i in range(n - 1)]
+        lengths = [distance(pts[i + 1], pts[i]) for i in range(n - 1)]
         # tangent distance of the fillet at each interior waypoint, limited by half the legs
         cut = [0.0] * n
-        turn_angle = [0.0] * n
+        turn = [0.0] * n
         for i in range(1, n - 1):
-            d = math.remainder(headings[i] - headings[i - 1], math.tau)
+            d = turn_angle(headings[i - 1], headings[i])
             if abs(d) < 1e-9:
                 continue
             r_max = min(lengths[i - 1], lengths[i]) / 2.0 / math.tan(abs(d) / 2.0) if abs(d) < math.pi - 1e-9 else 0.0
             rr = min(radius, r_max)
             cut[i] = rr * math.tan(abs(d) / 2.0)
-            turn_angle[i] = d
+            turn[i] = d
         segs: list[_Segment] = []
+        fillets = [(0.0, 0.0)]
         s = 0.0
         v = self.speed_mps
         for i in range(n - 1):
@@ -92,19 +98,24 @@ class WaypointPath:
             if line_len > 1e-9:
                 segs.append(_Segment(s / v, line_len, "line", lx, ly, h))
                 s += line_len
-            if i + 1 < n - 1 and turn_angle[i + 1] != 0.0:
-                d = turn_angle[i + 1]
+            if i + 1 < n - 1:
+                fillets.append((s, 0.0))
+            if i + 1 < n - 1 and turn[i + 1] != 0.0:
+                d = turn[i + 1]
                 rr = cut[i + 1] / math.tan(abs(d) / 2.0)
-                turn = 1.0 if d > 0 else -1.0
+                side = 1.0 if d > 0 else -1.0
                 ax = pts[i + 1][0] - end_cut * math.cos(h)
                 ay = pts[i + 1][1] - end_cut * math.sin(h)
-                # centre is to starboard (turn > 0) or port of the course
-                cx = ax + rr * math.cos(h + turn * math.pi / 2.0)
-                cy = ay + rr * math.sin(h + turn * math.pi / 2.0)
+                # centre is to starboard (side > 0) or port of the course
+                cx = ax + rr * math.cos(h + side * math.pi / 2.0)
+                cy = ay + rr * math.sin(h + side * math.pi / 2.0)
                 arc_len = rr * abs(d)
                 if arc_len > 1e-9:
-                    segs.append(_Segment(s / v, arc_len, "arc", ax, ay, h, cx, cy, turn))
+                    segs.append(_Segment(s / v, arc_len, "arc", ax, ay, h, cx, cy, side))
+                    fillets[-1] = (s, arc_len)
                     s += arc_len
+        fillets.append((s, 0.0))
+        self.fillets_m = tuple(fillets)
         return segs
 
     def sample(self, t_s: float) -> Reference:

@@ -1,7 +1,7 @@
 """Reference trajectories: smooth, time-parameterised, with the derivatives the laws need.
 
 A trajectory is anything with ``sample(t_s) -> Reference`` (position, velocity,
-acceleration and jerk, NED frame). Later, missions are turned into such references.
+acceleration and jerk, NED frame); missions become such references in ``mission.py``.
 """
 
 from __future__ import annotations
