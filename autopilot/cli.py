@@ -13,7 +13,8 @@ from pathlib import Path
 
 from drivers.can_bus import open_bus
 from drivers.mavlink_link import MavlinkLink, passphrase_key
-from drivers.rerun_sink import RerunSink, add_rerun_arguments, config_from_args
+from core.recording_sink import RecordingSink, config_from_args
+from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
 from core.process_args import add_process_arguments, can_config, check_speedup
@@ -58,7 +59,7 @@ def main(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
         bus = stack.enter_context(open_bus(can_config(args)))
-        sink = stack.enter_context(RerunSink(rr_cfg))
+        sink = stack.enter_context(RecordingSink(rr_cfg))
         gcs = tlog = None
         if args.gcs and args.gcs != "none":
             gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))

@@ -36,7 +36,8 @@ import numpy as np
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
                                     Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
-from drivers.rerun_sink import PATHS, SIGNAL_PATHS, RerunConfig, RerunSink
+from core.recording import PATHS, SIGNAL_PATHS
+from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
 from core.process_args import clock_name
@@ -143,7 +144,7 @@ def _rebuild_controller(old, configs, scenario, switched: bool):
 class AutopilotRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
-                 sink: RerunSink | None = None, t_final_s: float | None = None,
+                 sink: RecordingSink | None = None, t_final_s: float | None = None,
                  gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None,
                  param_file: Path | None = None, mission_file: Path | None = None) -> None:
         self.scenario = scenario
@@ -184,7 +185,7 @@ class AutopilotRunner:
         # the full per-step log (autopilot.npz) only for runs with an end (lockstep); the
         # recording and the running metrics keep memory flat in long real-time runs
         self.keep_rows = clock.lockstep
-        self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
+        self.sink = sink if sink is not None else RecordingSink(RecordingConfig(mode="off"))
         self._rr_table = self.sink.series(
             [SIGNAL_PATHS[name] for name in SIGNALS]
             + [PATHS.thruster(i, "command") for i in range(self.n_esc)]

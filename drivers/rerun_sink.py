@@ -1,42 +1,17 @@
-"""Rerun recordings of a run: the writing side (``tools/review_data.py`` reads them back).
+"""A generic Rerun sink: one process's part of a shared recording, written cheaply.
 
-One recording per run is shared by the SITL and the autopilot: both open a
-:class:`RerunSink` with the same ``recording_id`` (application id ``"usv"``); each writes
-its own ``.rrd`` and :func:`merge_recordings` joins them into the file a user opens with
-``rerun FILE``. Time is simulated time on the ``sim_time`` timeline (a duration), plus
-``wall_time`` (a timestamp) when :attr:`RerunConfig.wall_time` is set (real-time runs).
-
-The hot loop pays a list append per step::
-
-    cfg = RerunConfig(path=out / "autopilot.rrd", recording_id=rid, process="autopilot")
-    with RerunSink(cfg) as rr_sink:
-        errors = rr_sink.series([PATHS.x_e, PATHS.y_e])        # once: styling logged static
-        for k in range(n):
-            rr_sink.set_time(t)                                  # flushes every flush_every_s
-            errors.append((x_e, y_e))                            # a list append, no Rerun call
-            rr_sink.map(x, y, psi, target=(xd, yd))              # returns at once unless due
-            if something:
-                rr_sink.event("failsafe: navigation stale", level="WARN")
-
-Per-step values are buffered in Python lists (at most ``max_rows`` rows per table) and
-flushed as one Arrow record batch per table (``RecordingStream.send_record_batch``: one
-chunk per entity with the same columns and metadata as ``rr.send_columns`` +
-``rr.Scalars.columns``, ~3.7x cheaper for 40 entities: 0.75 vs 2.8 ms). NaN values become
-"no sample" (null rows); a column that is NaN over a whole flush is not sent. Map entities
-are logged row-wise (geometry only; styling static) at most every ``map_every_s`` of
-simulated time; text events at once (they reach the file at the SDK batcher's next tick).
-
-Memory: per-step buffers are bounded; the file sink streams to disk. ``write_footer`` is
-off by default: the SDK keeps ~0.2-0.5 kB of RAM per chunk for the RRD footer otherwise
-(measured: +52 MB per simulated hour, 40 entities flushed every 2 s). The merged file (``rerun rrd optimize``/``merge``)
-gets a footer. Not thread-safe: one sink per process, used from the loop's thread.
-
-Map frame: Rerun's 2D view is y-down and ignores view coordinates (rerun issue #1387), so
-map entities are logged at ``(east, -north)`` in metres: north is up on screen, east to
-the right, as in ``tools/figures.py``. :func:`ned_to_map` / :func:`map_to_ned` convert.
-
-Nothing here imports ``rerun`` until a sink is enabled: ``RerunConfig(mode="off")``
-(``--no-rerun``) costs one attribute test per call.
+:class:`RerunSink` wraps its own ``rr.RecordingStream`` (``RerunConfig.application_id``,
+``recording_id``; never the global recording) with the sinks of ``RerunConfig.mode``
+(file, file + spawned viewer, file + gRPC connection, off), a duration timeline
+(``time_name``) and optionally a wall-clock one (``wall_time_name``). Per-step scalars go
+into batched tables (:meth:`RerunSink.series`: a list append per step, one Arrow record
+batch per table per flush, bounded by ``max_rows``); 2D primitives (points, line strips,
+arrows), text events and a static meta document per process (``meta_prefix``, with an
+``/end`` marker at close) are logged row-wise. ``add_rerun_arguments`` /
+``config_from_args`` are the command-line options. What is recorded where (entity paths,
+styles, blueprint, meta) is the caller's: ``core/recording*.py`` for this project.
+Costs, memory and the Rerun specifics are in ``docs/recordings.md``. Nothing here imports
+``rerun`` until a sink is enabled.
 """
 
 from __future__ import annotations
@@ -48,132 +23,27 @@ import math
 import os
 import shutil
 import socket
-import subprocess
 import sys
 import time
 import uuid
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterable, Literal, Sequence
+from types import MappingProxyType
+from typing import Any, Literal, Mapping, Sequence
 from urllib.parse import urlsplit
 
 import numpy as np
 
-APPLICATION_ID = "usv"
-SCHEMA = "usv-rerun"
-SCHEMA_VERSION = 1
-SIM_TIME = "sim_time"
-WALL_TIME = "wall_time"
-META_PREFIX = "/meta"
 DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 Mode = Literal["file", "spawn", "connect", "off"]
 
-
-# -- entity paths ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class EntityPaths:
-    """Every entity path of a recording, in one place (``PATHS``)."""
-
-    # map (2D, metres, frame (east, -north))
-    map: str = "/map"
-    boat: str = "/map/boat"                  # Points2D, the vessel position
-    hull: str = "/map/hull"                  # LineStrips2D, closed hull outline at the heading
-    trail: str = "/map/trail"                # LineStrips2D, one segment per map tick (blueprint shows all history)
-    reference: str = "/map/reference"        # LineStrips2D, the desired path (static)
-    target: str = "/map/target"              # Points2D, the current reference point
-    waypoints: str = "/map/waypoints"        # Points2D (static)
-    current: str = "/map/current"            # Arrows2D at the boat, ocean current
-    wind: str = "/map/wind"                  # Arrows2D at the boat, wind
-    # controller signals
-    x_e: str = "/errors/x_e"
-    y_e: str = "/errors/y_e"
-    u_e: str = "/velocity_errors/u_e"
-    v_e: str = "/velocity_errors/v_e"
-    s1: str = "/surfaces/s1"
-    s2: str = "/surfaces/s2"
-    tau_u_commanded: str = "/forces/tau_u/commanded"
-    tau_u_applied: str = "/forces/tau_u/applied"
-    tau_u_limit_max: str = "/forces/tau_u/limit_max"
-    tau_u_limit_min: str = "/forces/tau_u/limit_min"
-    tau_r_commanded: str = "/forces/tau_r/commanded"
-    tau_r_applied: str = "/forces/tau_r/applied"
-    tau_r_limit_max: str = "/forces/tau_r/limit_max"
-    tau_r_limit_min: str = "/forces/tau_r/limit_min"
-    zeta_u: str = "/auxiliary/zeta_u"
-    zeta_r: str = "/auxiliary/zeta_r"
-    beta_u: str = "/auxiliary/beta_u"
-    beta_r: str = "/auxiliary/beta_r"
-    du_hat: str = "/adaptive/du_hat"
-    dr_hat: str = "/adaptive/dr_hat"
-    theta1: str = "/adaptive/theta1"
-    theta2: str = "/adaptive/theta2"
-    nn_u: str = "/adaptive/nn_u"
-    nn_r: str = "/adaptive/nn_r"
-    alpha_u: str = "/alpha_u"
-    alpha_v: str = "/alpha_v"
-    # SITL truth
-    true_d_u: str = "/disturbance/true/d_u"
-    true_d_v: str = "/disturbance/true/d_v"
-    true_d_r: str = "/disturbance/true/d_r"
-    # loop and events
-    loop_period: str = "/loop/period"
-    loop_overruns: str = "/loop/overruns"
-    nav_age: str = "/loop/nav_age"
-    events: str = "/events"
-
-    @staticmethod
-    def thruster(i: int, what: str) -> str:
-        """``/thrusters/<i>/<what>``: ``command`` (raw ESC command), ``rpm`` (ESC feedback),
-        ``thrust`` (SITL, N)."""
-        return f"/thrusters/{int(i)}/{what}"
-
-    @staticmethod
-    def force(axis: str, kind: str) -> str:
-        """``/forces/<tau_u|tau_r>/<commanded|applied|limit_max|limit_min|...>``."""
-        return f"/forces/{axis}/{kind}"
-
-    @staticmethod
-    def meta(process: str) -> str:
-        return f"{META_PREFIX}/{process}"
-
-
-PATHS = EntityPaths()
-
-#: ``ControlOutput`` field name (``core.interface.SIGNALS``) -> entity path.
-SIGNAL_PATHS: dict[str, str] = {
-    "tau_cu_N": PATHS.tau_u_commanded, "tau_cr_Nm": PATHS.tau_r_commanded,
-    "tau_u_N": PATHS.tau_u_applied, "tau_r_Nm": PATHS.tau_r_applied,
-    "x_e_m": PATHS.x_e, "y_e_m": PATHS.y_e, "u_e_mps": PATHS.u_e, "v_e_mps": PATHS.v_e,
-    "s1": PATHS.s1, "s2": PATHS.s2, "alpha_u_mps": PATHS.alpha_u, "alpha_v_mps": PATHS.alpha_v,
-    "du_hat_N": PATHS.du_hat, "dr_hat_Nm": PATHS.dr_hat, "theta1_hat": PATHS.theta1, "theta2_hat": PATHS.theta2,
-    "nn_u_N": PATHS.nn_u, "nn_r": PATHS.nn_r, "zeta_u": PATHS.zeta_u, "zeta_r": PATHS.zeta_r,
-    "beta_u": PATHS.beta_u, "beta_r": PATHS.beta_r,
-}
-
-_BLUE, _ORANGE, _GREEN, _RED, _PURPLE = (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189)
-_GREY, _BLACK = (127, 127, 127), (30, 30, 30)
-_PALETTE = (_BLUE, _ORANGE, _GREEN, _RED, _PURPLE, (140, 86, 75), (227, 119, 194), (188, 189, 34), (23, 190, 207))
-
-#: Display name and colour of the known series (others: a name from the path, a palette colour).
-SERIES_STYLE: dict[str, tuple[str, tuple[int, int, int]]] = {
-    PATHS.x_e: ("x_e [m]", _BLUE), PATHS.y_e: ("y_e [m]", _ORANGE),
-    PATHS.u_e: ("u_e [m/s]", _BLUE), PATHS.v_e: ("v_e [m/s]", _ORANGE),
-    PATHS.s1: ("s1", _BLUE), PATHS.s2: ("s2", _ORANGE),
-    PATHS.tau_u_commanded: ("tau_u commanded [N]", _BLUE), PATHS.tau_u_applied: ("tau_u applied [N]", _ORANGE),
-    PATHS.tau_u_limit_max: ("tau_u max", _GREY), PATHS.tau_u_limit_min: ("tau_u min", _GREY),
-    PATHS.tau_r_commanded: ("tau_r commanded [N m]", _GREEN), PATHS.tau_r_applied: ("tau_r applied [N m]", _RED),
-    PATHS.tau_r_limit_max: ("tau_r max", _GREY), PATHS.tau_r_limit_min: ("tau_r min", _GREY),
-    PATHS.du_hat: ("d_u hat [N]", _BLUE), PATHS.dr_hat: ("d_r hat [N m]", _GREEN),
-    PATHS.true_d_u: ("d_u true [N]", _BLACK), PATHS.true_d_v: ("d_v true [N]", _GREY),
-    PATHS.true_d_r: ("d_r true [N m]", _PURPLE),
-    PATHS.theta1: ("theta1 hat", _ORANGE), PATHS.theta2: ("theta2 hat", _RED),
-    PATHS.loop_period: ("loop period [s]", _BLUE), PATHS.loop_overruns: ("overruns", _RED),
-}
+GREY = (127, 127, 127)
+PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+           (227, 119, 194), (188, 189, 34), (23, 190, 207))
+NO_STYLES: Mapping[str, tuple[str, tuple[int, int, int]]] = MappingProxyType({})
 
 
 def default_series_name(path: str) -> str:
@@ -181,28 +51,6 @@ def default_series_name(path: str) -> str:
     if parts[0] == "thrusters" and len(parts) >= 3:
         return f"thruster {parts[1]} {' '.join(parts[2:])}"
     return " ".join(parts[1:]) if len(parts) > 1 else parts[0]
-
-
-# -- map frame ------------------------------------------------------------------------------
-
-
-def ned_to_map(ned) -> np.ndarray:
-    """NED positions (..., 2) as (north, east) -> Rerun 2D map (east, -north): north up on
-    the y-down canvas."""
-    a = np.asarray(ned, dtype=float)
-    return np.stack([a[..., 1], -a[..., 0]], axis=-1)
-
-
-def map_to_ned(map_xy) -> np.ndarray:
-    """Map positions (..., 2) -> NED (..., 2) as (north, east)."""
-    a = np.asarray(map_xy, dtype=float)
-    return np.stack([-a[..., 1], a[..., 0]], axis=-1)
-
-
-def hull_outline(length_m: float, beam_m: float) -> np.ndarray:
-    """Closed body-frame outline (x forward, y starboard) of a pointed hull, (6, 2)."""
-    L, B = 0.5 * length_m, 0.5 * beam_m
-    return np.array([[L, 0.0], [0.4 * L, B], [-L, B], [-L, -B], [0.4 * L, -B], [L, 0.0]])
 
 
 # -- configuration --------------------------------------------------------------------------
@@ -220,30 +68,30 @@ class RerunConfig:
     mode: ``"file"`` (default) writes ``path``; ``"spawn"`` also starts a live viewer
     (``rerun`` next to the interpreter) and tees to it; ``"connect"`` tees to the gRPC
     ``url`` (a viewer or server, ``rerun+http://HOST:PORT/proxy``), the file still written;
-    ``"off"`` makes every call a no-op and writes nothing.
+    ``"off"`` makes every call a no-op and writes nothing. A project names its recording
+    (``application_id``, timelines, ``events_path``, ``meta_prefix``, ``series_styles``) in a
+    subclass of defaults.
     """
 
     mode: Mode = "file"
     path: Path | None = None
     recording_id: str | None = None
-    process: str = "usv"
+    process: str = "main"               # this process's name in the recording (its part)
     url: str | None = None
     recording_name: str | None = None
-    flush_every_s: float = 2.0          # simulated seconds between flushes of the per-step tables
+    flush_every_s: float = 2.0          # seconds (time_name) between flushes of the per-step tables
     max_rows: int = 1024                # rows per table before a forced flush (bounds memory)
-    map_every_s: float = 0.2            # simulated seconds between map updates (5 Hz)
-    wall_time: bool = False             # also stamp a wall_time timeline (real-time runs)
-    blueprint: bool = True              # write default_blueprint() with the file/viewer
+    wall_time: bool = False             # also stamp the wall_time_name timeline (real-time runs)
     write_footer: bool = False          # True: RRD manifest (random access) but 0.2-0.5 kB of RAM per chunk
     spawn_port: int = 9876
     connect_timeout_s: float = 1.0      # TCP probe of a connect/spawn URL before teeing to it
     close_timeout_s: float = 5.0
-    hull_length_m: float = 2.0
-    hull_beam_m: float = 1.08
-    n_thrusters: int = 2                # for the blueprint
-    current_arrow_m_per_mps: float = 10.0
-    wind_arrow_m_per_mps: float = 1.0
-    meta_extra: dict | None = None      # merged into /meta/<process> (e.g. scenario, controller)
+    application_id: str = "recording"
+    time_name: str = "time"             # the duration timeline set_time stamps
+    wall_time_name: str = "wall_time"   # the timestamp timeline (with wall_time)
+    events_path: str = "/events"        # where event() logs
+    meta_prefix: str | None = None      # a meta document at <meta_prefix>/<process> (None: none)
+    series_styles: Mapping[str, tuple[str, tuple[int, int, int]]] = field(default_factory=lambda: NO_STYLES, repr=False)  # path -> (name, colour)
 
     def __post_init__(self) -> None:
         if self.mode not in ("file", "spawn", "connect", "off"):
@@ -252,7 +100,7 @@ class RerunConfig:
             raise ValueError(f"rerun: mode {self.mode!r} needs a path for the .rrd file")
         if self.mode == "connect" and not self.url:
             raise ValueError("rerun: mode 'connect' needs a url (rerun+http://HOST:PORT/proxy)")
-        for name in ("flush_every_s", "map_every_s", "close_timeout_s"):
+        for name in ("flush_every_s", "close_timeout_s"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"rerun: {name} must be a finite number > 0, got {v!r}")
@@ -284,30 +132,30 @@ def add_rerun_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace, *, process: str, default_path: Path | None,
-                     **overrides: Any) -> RerunConfig:
-    """A :class:`RerunConfig` from :func:`add_rerun_arguments` options."""
+                     config_class: type[RerunConfig] = RerunConfig, **overrides: Any) -> RerunConfig:
+    """A ``config_class`` (a :class:`RerunConfig`) from :func:`add_rerun_arguments` options."""
     path = getattr(args, "rerun_path", None) or default_path
     if getattr(args, "no_rerun", False) or path is None:
-        return RerunConfig(mode="off", process=process, **overrides)
+        return config_class(mode="off", process=process, **overrides)
     mode: Mode = "file"
     url = getattr(args, "rerun_connect", None)
     if url:
         mode = "connect"
     elif getattr(args, "rerun_spawn", False):
         mode = "spawn"
-    return RerunConfig(mode=mode, path=Path(path), url=url, process=process,
-                       recording_id=getattr(args, "rerun_recording_id", None), **overrides)
+    return config_class(mode=mode, path=Path(path), url=url, process=process,
+                        recording_id=getattr(args, "rerun_recording_id", None), **overrides)
 
 
 # -- the sink -------------------------------------------------------------------------------
 
-_EPS_S = 1e-6   # k * dt sums drift by ulps: a tick due at 0.2 s fires at t = 0.19999999
+TICK_EPS_S = 1e-6   # k * dt sums drift by ulps: a tick due at 0.2 s fires at t = 0.19999999
 
 
-def _next_tick(prev: float, now: float, every: float) -> float:
+def next_tick(prev: float, now: float, every: float) -> float:
     """Next due time on the grid prev + n * every (a fixed rate, no drift), past ``now``."""
     nxt = prev + every
-    return nxt if nxt > now + _EPS_S else now + every
+    return nxt if nxt > now + TICK_EPS_S else now + every
 
 
 def _scalar_field(pa, path: str):
@@ -376,16 +224,20 @@ class _NullTable:
 
 
 class RerunSink:
-    """One process's writer of the shared run recording (a context manager).
+    """One process's writer of a shared recording (a context manager).
 
-    Wraps its own ``rr.RecordingStream(application_id="usv", recording_id=...)``, never
-    the global recording. Sinks by ``config.mode`` (see :class:`RerunConfig`). ``close()``
+    Wraps its own ``rr.RecordingStream(application_id=..., recording_id=...)``, never the
+    global recording. Sinks by ``config.mode`` (see :class:`RerunConfig`). ``close()``
     (idempotent; also on ``with`` exit) flushes the tables, writes the end marker
-    ``/meta/<process>/end`` and closes the file.
+    ``<meta_prefix>/<process>/end`` and closes the file. A subclass says what the meta
+    document holds (:meth:`meta_document`) and which blueprint goes with the file
+    (:meth:`blueprint`); ``config_class`` is the config its keyword arguments build.
     """
 
+    config_class: type[RerunConfig] = RerunConfig
+
     def __init__(self, config: RerunConfig | None = None, **kwargs: Any) -> None:
-        cfg = config if config is not None else RerunConfig(**kwargs)
+        cfg = config if config is not None else self.config_class(**kwargs)
         if config is not None and kwargs:
             cfg = replace(cfg, **kwargs)
         self.config = cfg
@@ -396,11 +248,8 @@ class RerunSink:
         self._single: dict[str, SeriesTable] = {}
         self._hlines: dict[str, float] = {}
         self._next_flush = -math.inf
-        self._next_map = -math.inf
-        self._trail_prev: tuple[float, float] | None = None
         self._styled: set[str] = set()
-        self._map_styled = False
-        self.stats = {"rows": 0, "flushes": 0, "batches": 0, "events": 0, "map_updates": 0}
+        self.stats = {"rows": 0, "flushes": 0, "batches": 0, "events": 0}
         self.live: str | None = None   # the gRPC URL teed to, if any
         self.closed = False
         self._rec = None
@@ -410,16 +259,17 @@ class RerunSink:
         import pyarrow as pa  # noqa: PLC0415
 
         self._rr, self._pa = rr, pa
-        self._hull = hull_outline(cfg.hull_length_m, cfg.hull_beam_m)
-        self._time_fields = [pa.field(SIM_TIME, pa.duration("ns"),
-                                      metadata={b"rerun:kind": b"index", b"rerun:index_name": SIM_TIME.encode()})]
+        self.sdk_version: str = getattr(rr, "__version__", "?")
+        t_name, w_name = cfg.time_name, cfg.wall_time_name
+        self._time_fields = [pa.field(t_name, pa.duration("ns"),
+                                      metadata={b"rerun:kind": b"index", b"rerun:index_name": t_name.encode()})]
         if cfg.wall_time:
-            self._time_fields.append(pa.field(WALL_TIME, pa.timestamp("ns"),
-                                              metadata={b"rerun:kind": b"index", b"rerun:index_name": WALL_TIME.encode()}))
-        rec = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=self.recording_id)
-        rec.set_log_time_enabled(False)   # sim_time (and wall_time) only: lockstep files stay deterministic
+            self._time_fields.append(pa.field(w_name, pa.timestamp("ns"),
+                                              metadata={b"rerun:kind": b"index", b"rerun:index_name": w_name.encode()}))
+        rec = rr.RecordingStream(application_id=cfg.application_id, recording_id=self.recording_id)
+        rec.set_log_time_enabled(False)   # our timelines only: lockstep files stay deterministic
         cfg.path.parent.mkdir(parents=True, exist_ok=True)
-        bp = default_blueprint(cfg.n_thrusters) if cfg.blueprint else None
+        bp = self.blueprint()
         file_sink = rr.FileSink(str(cfg.path), write_footer=cfg.write_footer)
         url = None
         if cfg.mode == "spawn":
@@ -439,23 +289,40 @@ class RerunSink:
         self._rec = rec
         if cfg.recording_name:
             rec.send_recording_name(cfg.recording_name)
-        meta = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "process": cfg.process,
-                "application_id": APPLICATION_ID, "recording_id": self.recording_id,
-                "producer": f"usv-asmc {_package_version()}", "rerun_sdk": getattr(rr, "__version__", "?"),
-                "timelines": {SIM_TIME: "duration"} | ({WALL_TIME: "timestamp"} if cfg.wall_time else {}),
-                "map_frame": "x = east [m], y = -north [m] (north up in the y-down 2D view)",
-                "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")} | (cfg.meta_extra or {})
-        rec.log(PATHS.meta(cfg.process), rr.TextDocument(json.dumps(meta, indent=1), media_type="text/plain"),
-                static=True)
-        # rec.log rows wait in the SDK's batcher while send_record_batch chunks go straight out:
-        # push the meta document to the head of the file, so that a file cut short (process
-        # killed) still says what it is.
-        try:
-            rec.flush(timeout_sec=cfg.close_timeout_s)
-        except Exception:  # noqa: BLE001 - a slow live sink; the file gets it at the next tick
-            pass
+        meta = self.meta_document() if cfg.meta_prefix is not None else None
+        if meta is not None:
+            rec.log(self.meta_path, rr.TextDocument(json.dumps(meta, indent=1), media_type="text/plain"),
+                    static=True)
+            # rec.log rows wait in the SDK's batcher while send_record_batch chunks go straight out:
+            # push the meta document to the head of the file, so that a file cut short (process
+            # killed) still says what it is.
+            try:
+                rec.flush(timeout_sec=cfg.close_timeout_s)
+            except Exception:  # noqa: BLE001 - a slow live sink; the file gets it at the next tick
+                pass
         if live_note := (f"live view at {url}" if url else None):
             self.event(live_note, level="DEBUG")
+
+    # -- what a subclass says ---------------------------------------------------------------
+
+    def meta_document(self) -> dict | None:
+        """The static document at :attr:`meta_path` (written first, when enabled)."""
+        cfg = self.config
+        return {"process": cfg.process, "application_id": cfg.application_id, "recording_id": self.recording_id,
+                "rerun_sdk": self.sdk_version, "timelines": self.timelines(), "started_utc": utc_now()}
+
+    def blueprint(self) -> Any:
+        """The default blueprint sent with the file and viewer (None: none)."""
+        return None
+
+    @property
+    def meta_path(self) -> str | None:
+        prefix = self.config.meta_prefix
+        return None if prefix is None else f"{prefix}/{self.config.process}"
+
+    def timelines(self) -> dict[str, str]:
+        cfg = self.config
+        return {cfg.time_name: "duration"} | ({cfg.wall_time_name: "timestamp"} if cfg.wall_time else {})
 
     # -- setup helpers ----------------------------------------------------------------------
 
@@ -505,16 +372,17 @@ class RerunSink:
         self._t = t_s
         if self.config.wall_time:
             self._wall = time.time() if wall_s is None else wall_s
-        if t_s + _EPS_S >= self._next_flush:
+        if t_s + TICK_EPS_S >= self._next_flush:
             if self._next_flush != -math.inf:
                 self.flush()
-            self._next_flush = _next_tick(self._next_flush, t_s, self.config.flush_every_s)
+            self._next_flush = next_tick(self._next_flush, t_s, self.config.flush_every_s)
 
     def _stamp(self) -> None:
         rec = self._rec
-        rec.set_time(SIM_TIME, duration=self._t)
-        if self.config.wall_time and math.isfinite(self._wall):
-            rec.set_time(WALL_TIME, timestamp=self._wall)
+        cfg = self.config
+        rec.set_time(cfg.time_name, duration=self._t)
+        if cfg.wall_time and math.isfinite(self._wall):
+            rec.set_time(cfg.wall_time_name, timestamp=self._wall)
 
     # -- per-step scalars -------------------------------------------------------------------
 
@@ -523,7 +391,7 @@ class RerunSink:
         """A table of scalar entities sampled together (``table.append(values)`` per step).
 
         Styling (``SeriesLines`` names/colours) is logged once, static; defaults from
-        :data:`SERIES_STYLE`, else a name from the path and a palette colour.
+        ``config.series_styles``, else a name from the path and a palette colour.
         """
         paths = list(paths)
         if len(set(paths)) != len(paths):
@@ -554,7 +422,7 @@ class RerunSink:
             return _NullTable(names)
         if path not in self._styled:
             cols = [list(c) for c in colors] if colors is not None else \
-                [list(_PALETTE[i % len(_PALETTE)]) for i in range(len(names))]
+                [list(PALETTE[i % len(PALETTE)]) for i in range(len(names))]
             self._rec.log(path, self._rr.SeriesLines(names=names, colors=cols), static=True)
             self._styled.add(path)
         pa = self._pa
@@ -580,14 +448,14 @@ class RerunSink:
         time-series view draws a horizontal line over the run."""
         if self._rec is None:
             return
-        self._style(path, name, color if color is not None else _GREY, 0)
+        self._style(path, name, color if color is not None else GREY, 0)
         self._hlines[path] = float(value)
         self._log_hlines()
 
     def _style(self, path: str, name: str | None, color, i: int) -> None:
         if path in self._styled:
             return
-        d_name, d_color = SERIES_STYLE.get(path, (default_series_name(path), _PALETTE[i % len(_PALETTE)]))
+        d_name, d_color = self.config.series_styles.get(path, (default_series_name(path), PALETTE[i % len(PALETTE)]))
         self._rec.log(path, self._rr.SeriesLines(names=name or d_name, colors=[color or d_color]), static=True)
         self._styled.add(path)
 
@@ -657,8 +525,8 @@ class RerunSink:
             return
         self._stamp()
         if t_s is not None:
-            self._rec.set_time(SIM_TIME, duration=t_s)
-        self._rec.log(PATHS.events, self._rr.TextLog(str(text), level=level))
+            self._rec.set_time(self.config.time_name, duration=t_s)
+        self._rec.log(self.config.events_path, self._rr.TextLog(str(text), level=level))
         self.stats["events"] += 1
 
     def log(self, path: str, entity: Any, *, static: bool = False) -> None:
@@ -669,78 +537,36 @@ class RerunSink:
             self._stamp()
         self._rec.log(path, entity, static=static)
 
-    # -- map --------------------------------------------------------------------------------
+    # -- 2D primitives ----------------------------------------------------------------------
 
-    def map_due(self) -> bool:
-        """Whether :meth:`map` would log now (lets a caller skip building its arguments)."""
-        return self._rec is not None and self._t + _EPS_S >= self._next_map
+    def points(self, path: str, positions: Any = None, *, static: bool = False, **style: Any) -> None:
+        """``Points2D`` at ``positions`` ((N, 2)); ``positions=None``: the style only (radii,
+        colors, labels), e.g. static once so that per-update rows carry geometry only."""
+        self._primitive(path, "Points2D", positions, static, style)
 
-    def map(self, x_m: float, y_m: float, psi_rad: float, *,
-            target: tuple[float, float] | None = None,
-            current: tuple[float, float] | None = None,
-            wind: tuple[float, float] | None = None) -> bool:
-        """Boat at NED (x north, y east) with heading psi, at most every ``map_every_s``.
+    def line_strips(self, path: str, strips: Any = None, *, static: bool = False, **style: Any) -> None:
+        """``LineStrips2D`` of ``strips`` (a list of (N, 2)); ``strips=None``: the style only."""
+        self._primitive(path, "LineStrips2D", strips, static, style)
 
-        Logs ``/map/boat``, ``/map/hull``, a ``/map/trail`` segment from the previous
-        update, and, when given, ``/map/target`` (NED point) and ``/map/current``,
-        ``/map/wind`` (NED velocity vectors [m/s], drawn as arrows at the boat).
-        Returns True when it logged.
-        """
-        if self._rec is None or self._t + _EPS_S < self._next_map:
-            return False
-        self._next_map = _next_tick(self._next_map, self._t, self.config.map_every_s)
-        rr, rec, cfg = self._rr, self._rec, self.config
-        if not self._map_styled:
-            self._style_map()
-        self._stamp()
-        # Geometry only, per update: radii/colours/labels are static (a styled Points2D row
-        # costs ~100 us, a bare one ~28 us).
-        p = (float(y_m), -float(x_m))
-        rec.log(PATHS.boat, rr.Points2D([p]))
-        c, s = math.cos(psi_rad), math.sin(psi_rad)
-        hb = self._hull
-        north = x_m + hb[:, 0] * c - hb[:, 1] * s
-        east = y_m + hb[:, 0] * s + hb[:, 1] * c
-        rec.log(PATHS.hull, rr.LineStrips2D([np.column_stack([east, -north])]))
-        if self._trail_prev is not None:
-            rec.log(PATHS.trail, rr.LineStrips2D([[self._trail_prev, p]]))
-        self._trail_prev = p
-        if target is not None:
-            rec.log(PATHS.target, rr.Points2D([(float(target[1]), -float(target[0]))]))
-        for path, vec, scale in ((PATHS.current, current, cfg.current_arrow_m_per_mps),
-                                 (PATHS.wind, wind, cfg.wind_arrow_m_per_mps)):
-            if vec is not None:
-                rec.log(path, rr.Arrows2D(origins=[p], vectors=[(float(vec[1]) * scale, -float(vec[0]) * scale)]))
-        self.stats["map_updates"] += 1
-        return True
-
-    def _style_map(self) -> None:
-        rr, rec, cfg = self._rr, self._rec, self.config
-        rec.log(PATHS.boat, rr.Points2D.from_fields(radii=-5.0, colors=[_BLUE]), static=True)
-        rec.log(PATHS.hull, rr.LineStrips2D.from_fields(radii=-1.5, colors=[_BLUE]), static=True)
-        rec.log(PATHS.trail, rr.LineStrips2D.from_fields(radii=-1.0, colors=[_ORANGE]), static=True)
-        rec.log(PATHS.target, rr.Points2D.from_fields(radii=-4.0, colors=[_BLACK], labels=["reference"]), static=True)
-        rec.log(PATHS.current, rr.Arrows2D.from_fields(
-            colors=[_GREEN], labels=[f"current (x{cfg.current_arrow_m_per_mps:g} m per m/s)"]), static=True)
-        rec.log(PATHS.wind, rr.Arrows2D.from_fields(
-            colors=[_PURPLE], labels=[f"wind (x{cfg.wind_arrow_m_per_mps:g} m per m/s)"]), static=True)
-        self._map_styled = True
-
-    def map_static(self, *, reference: Iterable[Sequence[float]] | None = None,
-                   waypoints: Iterable[Sequence[float]] | None = None) -> None:
-        """The desired path (NED (north, east) points, (N, 2)) and waypoints, once, static."""
+    def arrows(self, path: str, origins: Any = None, vectors: Any = None, *, static: bool = False,
+               **style: Any) -> None:
+        """``Arrows2D`` from ``origins`` along ``vectors``; both None: the style only."""
         if self._rec is None:
             return
-        rr = self._rr
-        if reference is not None:
-            ref = ned_to_map(np.asarray(reference, dtype=float).reshape(-1, 2))
-            self._rec.log(PATHS.reference, rr.LineStrips2D([ref],
-                                                           colors=[_GREY], radii=-1.0), static=True)
-        if waypoints is not None:
-            wp = ned_to_map(np.asarray(waypoints, dtype=float).reshape(-1, 2))
-            self._rec.log(PATHS.waypoints, rr.Points2D(wp, radii=-4.0,
-                                                       colors=[_RED],
-                                                       labels=[str(i) for i in range(len(wp))]), static=True)
+        if origins is None and vectors is None:
+            self._primitive(path, "Arrows2D", None, static, style)
+            return
+        if not static:
+            self._stamp()
+        self._rec.log(path, self._rr.Arrows2D(origins=origins, vectors=vectors, **style), static=static)
+
+    def _primitive(self, path: str, archetype: str, data: Any, static: bool, style: dict) -> None:
+        if self._rec is None:
+            return
+        cls = getattr(self._rr, archetype)
+        if not static:
+            self._stamp()
+        self._rec.log(path, cls.from_fields(**style) if data is None else cls(data, **style), static=static)
 
     # -- close ------------------------------------------------------------------------------
 
@@ -755,9 +581,10 @@ class RerunSink:
         try:
             self.flush()
             end = {"closed": True, "t_last_s": self._t, **self.stats,
-                   "closed_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
-            rec.log(PATHS.meta(self.config.process) + "/end",
-                    self._rr.TextDocument(json.dumps(end), media_type="text/plain"), static=True)
+                   "closed_utc": utc_now()}
+            if self.meta_path is not None:
+                rec.log(self.meta_path + "/end",
+                        self._rr.TextDocument(json.dumps(end), media_type="text/plain"), static=True)
             try:
                 rec.flush(timeout_sec=self.config.close_timeout_s)
             except Exception as e:  # noqa: BLE001 - a gone viewer must not lose the file
@@ -795,54 +622,8 @@ def _reachable(url: str | None, timeout_s: float) -> bool:
         return False
 
 
-def _package_version() -> str:
-    try:
-        from importlib.metadata import version  # noqa: PLC0415
-
-        return version("usv-asmc")
-    except Exception:  # noqa: BLE001
-        return "unknown"
-
-
-# -- blueprint ------------------------------------------------------------------------------
-
-
-def default_blueprint(n_thrusters: int = 2):
-    """Map and events on the left; errors, forces, estimates vs truth, thrusters and the
-    loop on the right; the ``sim_time`` timeline selected."""
-    import rerun.blueprint as rrb  # noqa: PLC0415
-
-    history = rrb.VisibleTimeRanges(timeline=SIM_TIME, start=rrb.TimeRangeBoundary.infinite(),
-                                    end=rrb.TimeRangeBoundary.cursor_relative())
-    left = rrb.Vertical(
-        rrb.Spatial2DView(name="map (north up, metres)", origin=PATHS.map, overrides={PATHS.trail: history}),
-        rrb.TextLogView(name="events", origin=PATHS.events),
-        row_shares=[4, 1],
-    )
-    thrusters = [rrb.TimeSeriesView(name="thruster commands", contents=[f"/thrusters/{i}/command" for i in range(n_thrusters)]),
-                 rrb.TimeSeriesView(name="thruster rpm / thrust",
-                                    contents=[f"/thrusters/{i}/{w}" for i in range(n_thrusters) for w in ("rpm", "thrust")])]
-    right = rrb.Vertical(
-        rrb.TimeSeriesView(name="position errors", origin="/errors"),
-        rrb.Tabs(rrb.TimeSeriesView(name="velocity errors", origin="/velocity_errors"),
-                 rrb.TimeSeriesView(name="sliding surfaces", origin="/surfaces"),
-                 rrb.TimeSeriesView(name="auxiliary / alpha", contents=["/auxiliary/**", "/alpha_u", "/alpha_v"])),
-        rrb.Tabs(rrb.TimeSeriesView(name="tau_u", origin="/forces/tau_u"),
-                 rrb.TimeSeriesView(name="tau_r", origin="/forces/tau_r")),
-        rrb.Tabs(rrb.TimeSeriesView(name="d_u: estimate vs true", contents=[PATHS.du_hat, PATHS.true_d_u]),
-                 rrb.TimeSeriesView(name="d_r: estimate vs true", contents=[PATHS.dr_hat, PATHS.true_d_r]),
-                 rrb.TimeSeriesView(name="adaptive gains", contents=[PATHS.theta1, PATHS.theta2, PATHS.nn_u, PATHS.nn_r])),
-        rrb.Tabs(*thrusters),
-        rrb.TimeSeriesView(name="loop", origin="/loop"),
-    )
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[2, 3]), rrb.TimePanel(timeline=SIM_TIME))
-
-
-# -- merging --------------------------------------------------------------------------------
-
-
-class MergeError(RuntimeError):
-    pass
+def utc_now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
 def rerun_cli() -> Path | None:
@@ -854,82 +635,8 @@ def rerun_cli() -> Path | None:
     return Path(found) if found else None
 
 
-def merge_recordings(parts: Sequence[Path], out: Path, *, compact: bool = True, use_cli: bool | None = None,
-                     continue_on_error: bool = False, timeout_s: float = 300.0) -> Path:
-    """Join the processes' ``.rrd`` files of one recording into ``out``.
-
-    With the ``rerun`` CLI (next to ``sys.executable``): ``rerun rrd optimize`` (merges and
-    compacts chunks: about half the size) or ``rerun rrd merge`` (``compact=False``).
-    Without it: the SDK reads the parts (``rerun.chunk.RrdReader``) and writes one store
-    (``LazyChunkStream.merge(...).write_rrd``); blueprints are then not carried over.
-    ``continue_on_error`` (CLI only) keeps what precedes the damage of a part cut short
-    (a process killed before ``close()``). Raises :class:`MergeError` naming the problem
-    (missing or unreadable part, parts of different recordings, no CLI when required).
-    """
-    parts = [Path(p) for p in parts]
-    out = Path(out)
-    if not parts:
-        raise MergeError("merge_recordings: no input files")
-    for p in parts:
-        if not p.is_file():
-            raise MergeError(f"merge_recordings: {p} is not a file")
-    if continue_on_error and (use_cli is False or rerun_cli() is None):
-        raise MergeError("merge_recordings: continue_on_error needs the rerun CLI")
-    ids = _recording_ids(parts, skip_unreadable=continue_on_error)
-    distinct = {i for v in ids.values() for i in v}
-    if len(distinct) > 1 or (not distinct and not continue_on_error):
-        listing = ", ".join(f"{p.name}: {sorted(v) or 'no recording'}" for p, v in ids.items())
-        raise MergeError(f"merge_recordings: parts are not one recording ({listing})")
-    app_id, rec_id = next(iter(distinct)) if distinct else (APPLICATION_ID, "")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".part")
-    exe = rerun_cli() if use_cli is not False else None
-    if use_cli and exe is None:
-        raise MergeError("merge_recordings: the rerun CLI is not installed next to the interpreter or on PATH")
-    if exe is not None:
-        cmd = [str(exe), "rrd", "optimize" if compact else "merge", *(["--continue-on-error"] if continue_on_error else []),
-               *map(str, parts), "-o", str(tmp)]
-        env = dict(os.environ, RERUN_APP_ONLY="true")
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env, check=False)
-        if r.returncode != 0 or not tmp.is_file():
-            tmp.unlink(missing_ok=True)
-            tail = (r.stderr or r.stdout).strip().splitlines()[-5:]
-            raise MergeError(f"merge_recordings: `{' '.join(cmd[:3])} ...` failed ({r.returncode}): " + " | ".join(tail))
-    else:
-        from rerun.chunk import LazyChunkStream, RrdReader  # noqa: PLC0415
-
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=".*no footer.*")
-            streams = [RrdReader(p).stream() for p in parts]
-        try:
-            LazyChunkStream.merge(*streams).write_rrd(tmp, application_id=app_id, recording_id=rec_id)
-        except Exception as e:
-            tmp.unlink(missing_ok=True)
-            raise MergeError(f"merge_recordings: SDK merge failed: {e}") from e
-    tmp.replace(out)
-    return out
-
-
-def _recording_ids(parts: list[Path], skip_unreadable: bool = False) -> dict[Path, set[tuple[str, str]]]:
-    from rerun.chunk import RrdReader  # noqa: PLC0415
-
-    ids = {}
-    for p in parts:
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message=".*no footer.*")
-                ids[p] = {(s.application_id, s.recording_id) for s in RrdReader(p).recordings()}
-        except Exception as e:  # noqa: BLE001
-            if skip_unreadable:
-                continue
-            raise MergeError(f"merge_recordings: cannot read {p}: {e} "
-                             f"(continue_on_error=True keeps what precedes the damage)") from e
-    return ids
-
-
 __all__ = [
-    "APPLICATION_ID", "SCHEMA", "SCHEMA_VERSION", "SIM_TIME", "WALL_TIME", "PATHS", "EntityPaths", "SIGNAL_PATHS",
-    "SERIES_STYLE", "RerunConfig", "RerunSink", "SeriesTable", "default_blueprint", "merge_recordings",
-    "MergeError", "new_recording_id", "add_rerun_arguments", "config_from_args", "ned_to_map", "map_to_ned",
-    "hull_outline", "rerun_cli",
+    "DEFAULT_GRPC_URL", "GREY", "PALETTE", "RerunConfig", "RerunSink", "SeriesTable", "TICK_EPS_S",
+    "add_rerun_arguments", "config_from_args", "default_series_name", "new_recording_id", "next_tick", "rerun_cli",
+    "utc_now",
 ]

@@ -8,7 +8,8 @@ import argparse
 
 from drivers.can_bus import open_bus
 from drivers.mavlink_link import MavlinkLink
-from drivers.rerun_sink import RerunSink, add_rerun_arguments, config_from_args
+from core.recording_sink import RecordingSink, config_from_args
+from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
 from core.process_args import add_process_arguments, can_config
 
@@ -34,7 +35,7 @@ def main(args: argparse.Namespace) -> int:
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
     with MavlinkLink(args.mavlink, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
-            open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
+            open_bus(can_config(args)) as bus, RecordingSink(rr_cfg) as sink:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf, sink=sink)
         return runner.run()

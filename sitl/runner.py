@@ -42,7 +42,8 @@ from core.thrusters import generalised_forces
 from drivers.dronecan_codec import (ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     RawCommand, TransferIdCounter, encode_esc_status, encode_node_status)
 from drivers.mavlink_link import MavlinkLink
-from drivers.rerun_sink import PATHS, RerunConfig, RerunSink
+from core.recording import PATHS
+from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.signals import StopFlag
 from core.process_args import check_speedup, clock_name
 
@@ -59,7 +60,7 @@ class SitlRunner:
     def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
-                 sink: RerunSink | None = None) -> None:
+                 sink: RecordingSink | None = None) -> None:
         check_speedup(speedup)
         vessel = scenario.vessel
         if not vessel.thrusters:
@@ -85,7 +86,7 @@ class SitlRunner:
         self.dt = scenario.dt_s
         self.n_steps = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / self.dt))
         self.autopilot_present = lockstep
-        self.sink = sink if sink is not None else RerunSink(RerunConfig(mode="off"))
+        self.sink = sink if sink is not None else RecordingSink(RecordingConfig(mode="off"))
         self._rr_table = self.sink.series([PATHS.true_d_u, PATHS.true_d_v, PATHS.true_d_r]
                                           + [PATHS.thruster(i, "thrust") for i in range(len(vessel.thrusters))])
         self._rr_map_every = steps_per_period(0.2, self.dt)
@@ -275,16 +276,13 @@ class SitlRunner:
         self._rr_table.append((*dist, *thrusts))
         if k % self._rr_map_every:
             return
-        origin = [(x[1], -x[0])]  # map frame (east, -north)
         cur = getattr(self.env, "current_ned", None)
         if cur is not None:
-            vn, ve = cur(t)
-            sink.log(PATHS.current, _rr_arrows(origin, ve * 10.0, -vn * 10.0))
+            sink.map_arrows(x[0], x[1], current=cur(t))
         for part in getattr(self.env, "parts", (self.env,)):
             vel = getattr(part, "velocity_ned", None)
             if vel is not None and hasattr(part, "gust_mps"):
-                wn, we = vel()
-                sink.log(PATHS.wind, _rr_arrows(origin, we, -wn))
+                sink.map_arrows(x[0], x[1], wind=vel())
 
     def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, k_last: int, wall0: float) -> None:
         wall = time.monotonic() - wall0
@@ -310,10 +308,4 @@ class SitlRunner:
         np.savez_compressed(self.out_dir / "sitl.npz", t_s=t[:m], state=x[:m], tau=tau[:m], thrust_N=thrust[:m],
                             disturbance=dist[:m], esc_timed_out=timeout[:m], last_command_s=last_cmd[:m])
         (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
-
-
-def _rr_arrows(origins, dx: float, dy: float):
-    import rerun as rr
-
-    return rr.Arrows2D(origins=origins, vectors=[(dx, dy)])
 

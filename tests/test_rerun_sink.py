@@ -1,4 +1,4 @@
-"""Rerun recordings: drivers/rerun_sink.py writes, tools/review_data.py reads back."""
+"""Rerun recordings: core/recording_sink.py (on drivers/rerun_sink.py) writes, tools/review_data.py reads back."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 from drivers.can_bus import find_free_port
-from drivers.rerun_sink import (PATHS, MergeError, RerunConfig, RerunSink, config_from_args, add_rerun_arguments,
-                                default_blueprint, map_to_ned, merge_recordings, ned_to_map, new_recording_id,
-                                rerun_cli)
+from core.recording import PATHS, map_to_ned, ned_to_map
+from core.recording_blueprint import default_blueprint
+from core.recording_sink import RecordingConfig, RecordingSink, config_from_args
+from drivers.rerun_sink import add_rerun_arguments, new_recording_id, rerun_cli
+from tools.recordings import MergeError, merge_recordings
 from tools.review_data import RecordingError, load_recording
 
 DT = 0.02  # 50 Hz
@@ -28,7 +30,7 @@ def _write_run(path: Path, tf_s: float, *, process: str = "autopilot", recording
     """Synthetic 50 Hz autopilot-like data; returns the per-step costs and buffer sizes."""
     n = int(round(tf_s / DT))
     costs, buffered = [], []
-    with RerunSink(RerunConfig(path=path, process=process, recording_id=recording_id, **cfg)) as sink:
+    with RecordingSink(RecordingConfig(path=path, process=process, recording_id=recording_id, **cfg)) as sink:
         errors = sink.series([PATHS.x_e, PATHS.y_e, PATHS.tau_u_commanded, PATHS.tau_u_applied])
         gapped = sink.series(["/adaptive/du_hat", PATHS.s1])      # NaN every 10th step / always NaN
         thr = sink.series([PATHS.thruster(0, "command"), PATHS.thruster(1, "command")])
@@ -106,7 +108,7 @@ def test_roundtrip_600s(tmp_path, capsys):
 
 
 def test_forced_flush_bounds_buffer_without_time(tmp_path):
-    with RerunSink(path=tmp_path / "a.rrd", max_rows=64) as sink:
+    with RecordingSink(path=tmp_path / "a.rrd", max_rows=64) as sink:
         tb = sink.series(["/loop/period"])
         sink.set_time(0.0)
         for _ in range(1000):                       # time never advances: only max_rows flushes
@@ -119,7 +121,7 @@ def test_forced_flush_bounds_buffer_without_time(tmp_path):
 def test_two_processes_one_recording_merged(tmp_path):
     rid = new_recording_id()
     _write_run(tmp_path / "autopilot.rrd", 60.0, process="autopilot", recording_id=rid)
-    with RerunSink(path=tmp_path / "sitl.rrd", process="sitl", recording_id=rid, blueprint=False) as sink:
+    with RecordingSink(path=tmp_path / "sitl.rrd", process="sitl", recording_id=rid, blueprint=False) as sink:
         truth = sink.series([PATHS.true_d_u, PATHS.true_d_r])
         for k in range(3000):
             sink.set_time(k * DT)
@@ -151,8 +153,8 @@ def test_two_processes_one_recording_merged(tmp_path):
 
 
 def test_disabled_sink_is_free_and_writes_nothing(tmp_path, capsys):
-    cfg = RerunConfig(mode="off")
-    with RerunSink(cfg) as sink:
+    cfg = RecordingConfig(mode="off")
+    with RecordingSink(cfg) as sink:
         assert not sink.enabled
         tb = sink.series([PATHS.x_e, PATHS.y_e])
         costs = []
@@ -179,7 +181,7 @@ def test_connect_tees_to_grpc_and_still_writes_file(tmp_path):
     server = rr.RecordingStream(application_id="usv-test-server", recording_id=new_recording_id())
     url = server.serve_grpc(grpc_port=_free_port())
     try:
-        with RerunSink(path=tmp_path / "live.rrd", mode="connect", url=url) as sink:
+        with RecordingSink(path=tmp_path / "live.rrd", mode="connect", url=url) as sink:
             assert sink.live == url
             tb = sink.series([PATHS.x_e])
             for k in range(200):
@@ -191,7 +193,7 @@ def test_connect_tees_to_grpc_and_still_writes_file(tmp_path):
     # nobody listening: the file only, without the SDK's ~5 s connect stalls
     a = time.perf_counter()
     with pytest.warns(RuntimeWarning, match="no viewer"):
-        sink = RerunSink(path=tmp_path / "nolive.rrd", mode="connect", url=f"rerun+http://127.0.0.1:{_free_port()}/proxy")
+        sink = RecordingSink(path=tmp_path / "nolive.rrd", mode="connect", url=f"rerun+http://127.0.0.1:{_free_port()}/proxy")
     with sink:
         assert sink.live is None
         sink.scalar("/loop/period", 0.02)
@@ -200,7 +202,7 @@ def test_connect_tees_to_grpc_and_still_writes_file(tmp_path):
 
 
 def test_wall_time_timeline(tmp_path):
-    with RerunSink(path=tmp_path / "rt.rrd", wall_time=True) as sink:
+    with RecordingSink(path=tmp_path / "rt.rrd", wall_time=True) as sink:
         tb = sink.series([PATHS.loop_period])
         for k in range(100):
             sink.set_time(k * DT, wall_s=1.8e9 + k * DT)
@@ -295,11 +297,11 @@ def test_foreign_and_newer_recordings_refused(tmp_path):
 
 def test_config_and_helpers(tmp_path):
     with pytest.raises(ValueError, match="needs a path"):
-        RerunConfig(mode="file")
+        RecordingConfig(mode="file")
     with pytest.raises(ValueError, match="needs a url"):
-        RerunConfig(mode="connect", path=tmp_path / "x.rrd")
+        RecordingConfig(mode="connect", path=tmp_path / "x.rrd")
     with pytest.raises(ValueError, match="mode must be"):
-        RerunConfig(mode="tv", path=tmp_path / "x.rrd")
+        RecordingConfig(mode="tv", path=tmp_path / "x.rrd")
     import argparse
     p = argparse.ArgumentParser()
     add_rerun_arguments(p)
@@ -311,7 +313,7 @@ def test_config_and_helpers(tmp_path):
     np.testing.assert_array_equal(map_to_ned(ned_to_map(ned)), ned)
     import rerun.blueprint as rrb
     assert isinstance(default_blueprint(), rrb.Blueprint)
-    with RerunSink(path=tmp_path / "x.rrd") as sink:
+    with RecordingSink(path=tmp_path / "x.rrd") as sink:
         with pytest.raises(ValueError, match="must have 2 values"):
             tb = sink.series(["/a", "/b"])
             tb.append((1.0, 2.0, 3.0))
@@ -322,7 +324,7 @@ def test_config_and_helpers(tmp_path):
 
 def test_series_group_one_entity_many_lines(tmp_path):
     names = ["x", "y", "psi"]
-    with RerunSink(path=tmp_path / "g.rrd", process="sitl") as sink:
+    with RecordingSink(path=tmp_path / "g.rrd", process="sitl") as sink:
         st = sink.series_group("/sitl/state", names)
         for k in range(500):
             sink.set_time(k * DT)

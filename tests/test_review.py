@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from drivers.rerun_sink import PATHS
+from core.recording import PATHS
 from tools.cli import main as usv
 from tools.review import review
 from tools.review_data import load_recording

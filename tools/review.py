@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drivers.rerun_sink import PATHS
+from core.recording import PATHS
 from core import metrics
 from tools.review_data import Recording, RecordingError, load_recording
 

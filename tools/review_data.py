@@ -1,6 +1,6 @@
 """Read a run's Rerun recording back in Python, without a viewer.
 
-``load_recording(path)`` reads an ``.rrd`` written by :class:`drivers.rerun_sink.RerunSink`
+``load_recording(path)`` reads an ``.rrd`` written by :class:`core.recording_sink.RecordingSink`
 (one process's part or the merged run file) with the SDK's chunk reader
 (``rerun.chunk.RrdReader(path).stream()``, no extra dependencies) and returns a
 :class:`Recording`: per-entity numpy series on ``sim_time`` (seconds), the text events with
@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from drivers.rerun_sink import APPLICATION_ID, META_PREFIX, SCHEMA, SCHEMA_VERSION, SIM_TIME, WALL_TIME, map_to_ned
+from core.recording import APPLICATION_ID, META_PREFIX, SCHEMA, SCHEMA_VERSION, SIM_TIME, WALL_TIME, map_to_ned
 
 _SCALARS = "Scalars:scalars"
 _ROW_ID = "rerun.controls.RowId"
@@ -173,7 +173,7 @@ def _open(p: Path, size_note: str):
 
 def load_recording(path: str | Path, *, recording_id: str | None = None,
                    require_complete: bool = False, application_id: str = APPLICATION_ID) -> Recording:
-    """Read an ``.rrd`` written by ``RerunSink`` (see the module docstring)."""
+    """Read an ``.rrd`` written by ``core.recording_sink.RecordingSink`` (see the module docstring)."""
     p = Path(path)
     rrd_version = _check_file(p)
     size_note = f"{p.stat().st_size} bytes, written by rerun {rrd_version}"
@@ -203,7 +203,7 @@ def load_recording(path: str | Path, *, recording_id: str | None = None,
     rec = acc.build(p, store.application_id, store.recording_id, rrd_version)
 
     if not rec.meta:
-        raise RecordingError(f"{p}: no {META_PREFIX}/<process> document: not written by drivers.rerun_sink "
+        raise RecordingError(f"{p}: no {META_PREFIX}/<process> document: not written by core.recording_sink "
                              f"(entities: {rec.entity_paths[:8]}...)")
     for proc, m in rec.meta.items():
         if m.get("schema") != SCHEMA:

@@ -115,7 +115,7 @@ def _spawn_viewer() -> str:
 
 def _merge(out: Path) -> Path:
     """autopilot.rrd + sitl.rrd -> run.rrd (one recording, one file to open with ``rerun``)."""
-    from drivers.rerun_sink import merge_recordings
+    from tools.recordings import merge_recordings
 
     parts = [p for p in (out / "autopilot.rrd", out / "sitl.rrd") if p.exists()]
     target = out / "run.rrd"
