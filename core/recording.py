@@ -20,6 +20,7 @@ from types import MappingProxyType
 import numpy as np
 
 from core.interface import SIGNALS
+from drivers.rerun_sink import default_series_name
 
 APPLICATION_ID = "usv"
 SCHEMA = "usv-rerun"
@@ -131,6 +132,15 @@ SERIES_STYLE = MappingProxyType({
     PATHS.theta1: ("theta1 hat", ORANGE), PATHS.theta2: ("theta2 hat", RED),
     PATHS.loop_period: ("loop period [s]", BLUE), PATHS.loop_overruns: ("overruns", RED),
 })
+
+
+def series_name(path: str) -> str:
+    """The legend name of a series without a style of its own (``/thrusters/0/rpm`` ->
+    ``thruster 0 rpm``, ``/a/b/c`` -> ``b c``)."""
+    parts = path.strip("/").split("/")
+    if parts[0] == "thrusters" and len(parts) >= 3:
+        return f"thruster {parts[1]} {' '.join(parts[2:])}"
+    return default_series_name(path)
 
 
 # -- map frame ------------------------------------------------------------------------------

@@ -33,7 +33,8 @@ from drivers.rerun_sink import TICK_EPS_S, RerunConfig, RerunSink, next_tick, ut
 from drivers.rerun_sink import config_from_args as _config_from_args
 
 from .recording import (APPLICATION_ID, BLACK, BLUE, GREEN, GREY, MAP_FRAME, META_PREFIX, ORANGE, PATHS, PURPLE,
-                        RED, SCHEMA, SCHEMA_VERSION, SERIES_STYLE, SIM_TIME, WALL_TIME, hull_outline, ned_to_map)
+                        RED, SCHEMA, SCHEMA_VERSION, SERIES_STYLE, SIM_TIME, WALL_TIME, hull_outline, ned_to_map,
+                        series_name)
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,9 @@ class RecordingSink(RerunSink):
                 "application_id": cfg.application_id, "recording_id": self.recording_id,
                 "producer": f"usv-asmc {_package_version()}", "rerun_sdk": self.sdk_version,
                 "timelines": self.timelines(), "map_frame": MAP_FRAME, "started_utc": utc_now()} | (cfg.meta_extra or {})
+
+    def series_name(self, path: str) -> str:
+        return series_name(path)
 
     def blueprint(self) -> Any:
         from .recording_blueprint import default_blueprint  # noqa: PLC0415 - imports rerun.blueprint

@@ -47,9 +47,8 @@ NO_STYLES: Mapping[str, tuple[str, tuple[int, int, int]]] = MappingProxyType({})
 
 
 def default_series_name(path: str) -> str:
+    """A legend name from an entity path: its parts after the first (``/a/b/c`` -> ``b c``)."""
     parts = path.strip("/").split("/")
-    if parts[0] == "thrusters" and len(parts) >= 3:
-        return f"thruster {parts[1]} {' '.join(parts[2:])}"
     return " ".join(parts[1:]) if len(parts) > 1 else parts[0]
 
 
@@ -315,6 +314,10 @@ class RerunSink:
         """The default blueprint sent with the file and viewer (None: none)."""
         return None
 
+    def series_name(self, path: str) -> str:
+        """The legend name of a series without a style of its own."""
+        return default_series_name(path)
+
     @property
     def meta_path(self) -> str | None:
         prefix = self.config.meta_prefix
@@ -455,7 +458,7 @@ class RerunSink:
     def _style(self, path: str, name: str | None, color, i: int) -> None:
         if path in self._styled:
             return
-        d_name, d_color = self.config.series_styles.get(path, (default_series_name(path), PALETTE[i % len(PALETTE)]))
+        d_name, d_color = self.config.series_styles.get(path, (self.series_name(path), PALETTE[i % len(PALETTE)]))
         self._rec.log(path, self._rr.SeriesLines(names=name or d_name, colors=[color or d_color]), static=True)
         self._styled.add(path)
 
