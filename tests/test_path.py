@@ -56,3 +56,18 @@ def test_lawnmower_pattern():
         lawnmower(0, 0, 100, 20, 0)
     with pytest.raises(ValueError, match="two waypoints"):
         WaypointPath([(0, 0)], 1.0, 5.0)
+
+
+def test_fillets_are_where_the_path_turns():
+    """``fillets_m``: per waypoint, where its fillet arc begins and how long it is (a right
+    angle with r = 10 m: it begins r tan(45 deg) = 10 m before the corner, r pi/2 long); the
+    path is on the arc (|a| = v^2/r) exactly between those arc lengths."""
+    path = WaypointPath([(0.0, 0.0), (100.0, 0.0), (100.0, 50.0), (100.0, 80.0)], speed_mps=1.0, turn_radius_m=10.0)
+    (s0, a0), (s1, a1), (s2, a2), (s3, a3) = path.fillets_m
+    assert (s0, a0, a2, a3) == (0.0, 0.0, 0.0, 0.0)
+    assert s1 == pytest.approx(90.0) and a1 == pytest.approx(10.0 * math.pi / 2.0)
+    assert s2 == pytest.approx(90.0 + a1 + 40.0) and s3 == pytest.approx(path.duration_s)
+    on_arc = lambda s: math.hypot(path.sample(s).ax_mps2, path.sample(s).ay_mps2) == pytest.approx(0.1)  # noqa: E731
+    assert not on_arc(s1 - 0.01) and on_arc(s1 + 0.01) and on_arc(s1 + a1 - 0.01) and not on_arc(s1 + a1 + 0.01)
+    mid = path.sample(s1 + a1 / 2.0)
+    assert math.hypot(mid.x_m - 100.0, mid.y_m) == pytest.approx(10.0 * (math.sqrt(2.0) - 1.0))

@@ -333,3 +333,32 @@ def test_series_group_one_entity_many_lines(tmp_path):
     assert s.values.shape == (500, 3) and s.names == tuple(names)
     np.testing.assert_array_equal(s.values[:, 0], np.arange(500.0))
     assert math.isnan(s.values[7, 2]) and s.values[8, 2] == 0.5
+
+
+def test_generic_driver_sink_writes_only_what_it_is_told(tmp_path):
+    """drivers.rerun_sink knows no schema: its own application id and timeline, no
+    blueprint, the meta document where told; usv review refuses such a file."""
+    import json
+
+    from rerun.chunk import RrdReader
+
+    from drivers.rerun_sink import RerunConfig, RerunSink
+
+    path = tmp_path / "g.rrd"
+    with RerunSink(RerunConfig(path=path, application_id="other", process="p", meta_prefix="/info")) as sink:
+        tb = sink.series(["/a/b"])
+        sink.set_time(1.5)
+        tb.append((2.0,))
+        sink.points("/pts", [(1.0, 2.0)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = RrdReader(path)
+        assert {s.application_id for s in reader.recordings()} == {"other"} and not reader.blueprints()
+        all_chunks = list(RrdReader(path).stream().to_chunks())
+    chunks = {c.entity_path: c for c in all_chunks}
+    assert {"/a/b", "/pts", "/info/p", "/info/p/end"} <= set(chunks) and "/meta/p" not in chunks
+    assert {n for c in all_chunks if c.entity_path == "/a/b" for n in c.timeline_names} == {"time"}
+    meta = json.loads(chunks["/info/p"].to_record_batch().column("TextDocument:text")[0].as_py()[0])
+    assert (meta["process"], meta["application_id"], "schema" in meta) == ("p", "other", False)
+    with pytest.raises(RecordingError, match="application 'other'"):
+        load_recording(path)
