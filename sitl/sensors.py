@@ -14,7 +14,7 @@ Frames and conventions:
 
 * the simulated world is the flat NED tangent plane at ``config.home``, the boat at
   ``d = 0``. ``GLOBAL_POSITION_INT`` carries the exact WGS-84 coordinates of the plane
-  point (``drivers.geodesy``): ``lat, lon`` in 1e-7 deg, ``alt`` the geodetic height in
+  point (``core.geodesy``): ``lat, lon`` in 1e-7 deg, ``alt`` the geodetic height in
   mm (``h0_m`` plus the tangent plane's rise ``s^2/2R``, 7.8 cm at 1 km), ``relative_alt``
   ``alt - h0`` in mm; ``vx, vy`` the NED velocity in cm/s,
   ``vx = u cos psi - v sin psi``, ``vy = u sin psi + v cos psi``; ``vz = 0``; ``hdg`` the
@@ -63,7 +63,7 @@ from typing import Any, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
 G0_MPS2 = 9.80665

@@ -9,7 +9,7 @@ import socket
 import threading
 import time
 
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
 

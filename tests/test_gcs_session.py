@@ -8,7 +8,7 @@ import time
 
 from pymavlink.dialects.v20 import ardupilotmega as m2
 
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
 

@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-from drivers.geodesy import (
+from core.geodesy import (
     A_M,
     E2,
     F,

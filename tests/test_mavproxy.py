@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import free_udp_port
 
 pexpect = pytest.importorskip("pexpect")

@@ -11,7 +11,7 @@ from autopilot.gcs.mission_guidance import MissionReference
 from autopilot.gcs.mission_items import MissionItem, execution_order, validate_mission
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import paper_circle
-from drivers.geodesy import Home, geodetic_from_ned, ned_from_geodetic
+from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
 
 HOME = Home(63.4305, 10.3951, 0.0)
 

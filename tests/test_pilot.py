@@ -7,7 +7,7 @@ import pytest
 from autopilot.gcs.mission_items import MissionItem
 from autopilot.gcs.pilot import Pilot
 from autopilot.guidance.trajectory import paper_circle
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 
 HOME = Home(63.4305, 10.3951, 0.0)
 

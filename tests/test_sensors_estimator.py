@@ -12,7 +12,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.navigation import NavEstimator
-from drivers.geodesy import Home
+from core.geodesy import Home
 from core.angles import wrap_pi
 from sitl.sensors import G0_MPS2, SensorConfig, SensorSuite
 
@@ -444,7 +444,7 @@ import numpy as np  # noqa: E402
 
 from core.interface import Measurement  # noqa: E402
 from autopilot.navigation import estimator as est_mod  # noqa: E402
-from drivers.geodesy import geodetic_from_ned, ned_from_geodetic  # noqa: E402
+from core.geodesy import geodetic_from_ned, ned_from_geodetic  # noqa: E402
 from sitl import sensors as sens_mod  # noqa: E402
 
 

@@ -9,7 +9,7 @@ from autopilot.gcs.params import ParamSpec, ParamTable
 from autopilot.gcs.station import GroundStation
 from autopilot.gcs.telemetry import VehicleState
 from autopilot.gcs.vehicle import VehicleContext
-from drivers.geodesy import Home
+from core.geodesy import Home
 
 HOME = Home(63.4305, 10.3951, 0.0)
 
@@ -77,7 +77,7 @@ def test_arming_needs_fresh_navigation_and_mission_upload_clears(station):
 
 def _three_waypoints():
     from autopilot.gcs.mission_items import MissionItem
-    from drivers.geodesy import geodetic_from_ned
+    from core.geodesy import geodetic_from_ned
 
     items = []
     for seq, (n, e) in enumerate(((10.0, 0.0), (10.0, 10.0), (0.0, 10.0))):

@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.gcs import vehicle as vh
 from autopilot.gcs.vehicle import MavResult as R
 from autopilot.gcs.vehicle import Severity, VehicleContext, VehicleModes
-from drivers.geodesy import Home, geodetic_from_ned, ned_from_geodetic
+from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
 
 GCS = (255, 190)
 OTHER_GCS = (254, 190)

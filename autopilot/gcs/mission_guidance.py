@@ -66,8 +66,8 @@ from typing import Callable, Sequence
 from core.interface import Reference
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import Circle
-from drivers.geodesy import Home
-from drivers.geodesy import ned_from_geodetic as _geodesy_ned
+from core.geodesy import Home
+from core.geodesy import ned_from_geodetic as _geodesy_ned
 
 from .mission_items import (
     DEFAULT_MAX_STEPS,

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from drivers.geodesy import Home
+from core.geodesy import Home
 
 from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService

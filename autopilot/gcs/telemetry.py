@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import Home, geodetic_from_ned
 
 MAV_TYPE_SURFACE_BOAT = 11
 MAV_AUTOPILOT_GENERIC = 0

@@ -150,8 +150,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, Callable, Iterable
 
-from drivers import geodesy
-from drivers.geodesy import Home
+from core import geodesy
+from core.geodesy import Home
 
 from .mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES
 from .telemetry import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ROVER_MODES

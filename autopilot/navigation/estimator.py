@@ -5,7 +5,7 @@ no sockets, no clock (the caller passes its monotonic time ``now_s``), no pymavl
 Sources, the latest accepted message of each:
 
 * ``GLOBAL_POSITION_INT``: ``lat, lon`` [1e-7 deg] and ``alt`` [mm] to the local NED
-  position at ``home`` with the exact WGS-84 conversion (``drivers.geodesy``), so
+  position at ``home`` with the exact WGS-84 conversion (``core.geodesy``), so
   ``x_m = n``, ``y_m = e``; ``vx, vy`` [cm/s] the NED velocity. (``alt`` must be in the
   vertical datum of ``home.h0_m``; a datum offset ``dh`` shifts x, y by only
   ``dh * s / R``.)
@@ -45,7 +45,7 @@ from typing import Any, NamedTuple
 
 from core.angles import wrap_pi
 from core.interface import Measurement
-from drivers.geodesy import Home, ned_from_geodetic
+from core.geodesy import Home, ned_from_geodetic
 
 _TAU = 2.0 * math.pi
 
