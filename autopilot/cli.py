@@ -37,23 +37,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
                    help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
+    p.add_argument("--design-disturbance", type=float, nargs=2, default=None, metavar=("D_U_N", "D_R_NM"),
+                   help="the disturbance bound the robust design (smc_baseline) assumes, if the scenario's "
+                        "[autopilot.design] gives none (usv run passes the simulated environment's; default 0 0)")
     add_rerun_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools.scenario import load_scenario
+    from core.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    from .setup import autopilot_setup
+
+    bound = tuple(args.design_disturbance) if args.design_disturbance is not None else None
+    sc = autopilot_setup(load_scenario(args.scenario).autopilot_view(bound))
+    view = sc.view
     speedup = check_speedup(args.speedup)
     stop = StopFlag().install()
     # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
     clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)
     rr_cfg = config_from_args(args, process="autopilot",
                               default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
-                              wall_time=not args.lockstep, n_thrusters=len(sc.vessel.thrusters),
-                              meta_extra={"scenario": sc.name, "controller": args.controller or sc.controller,
-                                          "t_final_s": args.tf or sc.t_final_s, "steady_after_s": sc.steady_after_s,
-                                          "control_rate_hz": sc.control_rate_hz,
+                              wall_time=not args.lockstep, n_thrusters=len(view.thrusters),
+                              meta_extra={"scenario": view.name, "controller": args.controller or view.controller,
+                                          "t_final_s": args.tf or view.t_final_s, "steady_after_s": view.steady_after_s,
+                                          "control_rate_hz": view.control_rate_hz,
                                           "mode": "lockstep" if args.lockstep else "realtime"})
     with contextlib.ExitStack() as stack:
         mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
@@ -62,8 +69,8 @@ def main(args: argparse.Namespace) -> int:
         gcs = tlog = None
         if args.gcs and args.gcs != "none":
             gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
-            if sc.autopilot_config().signing_passphrase:
-                gcs.enable_signing(passphrase_key(sc.autopilot_config().signing_passphrase), requires_signature)
+            if sc.config.signing_passphrase:
+                gcs.enable_signing(passphrase_key(sc.config.signing_passphrase), requires_signature)
             if args.out is not None:
                 tlog = stack.enter_context(TlogWriter(args.out / "gcs.tlog"))
         runner = AutopilotRunner(sc, mav, bus, clock, args.controller, args.out, stop, sink=sink, t_final_s=args.tf,

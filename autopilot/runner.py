@@ -50,6 +50,7 @@ from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
+from .setup import AutopilotSetup
 from core.scheduler import FixedRateSchedule, steps_per_period
 
 
@@ -115,7 +116,7 @@ def load_mission_file(path: Path) -> tuple:
     return tuple(items)
 
 
-def _rebuild_controller(old, configs, scenario, switched: bool):
+def _rebuild_controller(old, configs, view, switched: bool):
     """The controller with new parameters. Internal states carry over (no jump in the
     command beyond the new gains' own effect) unless the controller type changed, in which
     case the new one starts from its initial state."""
@@ -123,7 +124,7 @@ def _rebuild_controller(old, configs, scenario, switched: bool):
     from .control.los_pid import LosPid
     from .control.smc_baseline import SmcBaseline
 
-    model = scenario.vessel.nominal_model()
+    model = view.model
     name = configs.controller
     if name in ("asmc", "asmc_corrected"):
         new = AsmcController(configs.asmc, model, configs.box, old.dt_s)
@@ -141,31 +142,31 @@ def _rebuild_controller(old, configs, scenario, switched: bool):
 
 
 class AutopilotRunner:
-    def __init__(self, scenario, mav: MavlinkLink, bus, clock, controller: str | None = None,
+    def __init__(self, setup: AutopilotSetup, mav: MavlinkLink, bus, clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
                  sink: RerunSink | None = None, t_final_s: float | None = None,
                  gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None,
                  param_file: Path | None = None, mission_file: Path | None = None) -> None:
-        self.scenario = scenario
-        self.cfg = scenario.autopilot_config()
-        vessel = scenario.vessel
-        if not vessel.thrusters:
-            raise ValueError(f"vessel {vessel.name} has no [[thrusters]] to allocate to")
+        self.setup = setup
+        self.scenario = scenario = setup.view     # the autopilot's view of the scenario, nothing more
+        self.cfg = setup.config
+        if not scenario.thrusters:
+            raise ValueError(f"vessel {scenario.vessel_name} has no [[thrusters]] to allocate to")
         self.mav = mav
         self.bus = bus
         self.clock = clock
         self.out_dir = out_dir
         self.stop = stop
         self.log = log or (lambda line: print(f"autopilot: {line}", file=sys.stderr, flush=True))
-        self.controller = scenario.make_controller(controller)
-        self.trajectory = scenario.make_trajectory()
-        self.allocator = TwinThrusterAllocator(vessel.thrusters)
-        self.estimator = NavEstimator(scenario.sensor_config().home, max_age_s=self.cfg.nav_timeout_s,
+        self.controller = setup.make_controller(controller)
+        self.trajectory = setup.make_trajectory()
+        self.allocator = TwinThrusterAllocator(scenario.thrusters)
+        self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
                                       extrapolate=self.cfg.nav_extrapolate)
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
-        self.n_esc = len(vessel.thrusters)
+        self.n_esc = len(scenario.thrusters)
         self.t_start: float | None = None
         self.failsafe: str | None = "waiting for navigation"
         self.last_input_wall = time.monotonic()
@@ -196,10 +197,10 @@ class AutopilotRunner:
         self.gcs = gcs
         self.tlog = tlog
         self.vehicle = VehicleState(raw=(0,) * self.n_esc)
-        home = scenario.sensor_config().home
+        home = scenario.home
         self.param_configs = effective_configs(
-            controller or scenario.controller, model=vessel.nominal_model(), box=vessel.force_box(),
-            controller_table=scenario.controller_table, smc_gains=scenario.smc_gains(), autopilot=self.cfg,
+            controller or scenario.controller, model=scenario.model, box=scenario.force_box,
+            controller_table=scenario.controller_table, smc_gains=setup.smc_gains(), autopilot=self.cfg,
             trajectory=self.trajectory, control_rate_hz=scenario.control_rate_hz)
         self.param_table = build_param_table(self.param_configs)
         self.param_file = param_file
@@ -230,7 +231,7 @@ class AutopilotRunner:
         """Force limits as lines, the reference path over the run, once."""
         if not self.sink.enabled:
             return
-        box = self.scenario.vessel.force_box()
+        box = self.scenario.force_box
         self.sink.set_time(0.0)
         for path, value in ((PATHS.tau_u_limit_max, box.tau_u_max_N), (PATHS.tau_u_limit_min, box.tau_u_min_N),
                             (PATHS.tau_r_limit_max, box.tau_r_max_Nm), (PATHS.tau_r_limit_min, box.tau_r_min_Nm)):

@@ -90,6 +90,10 @@ class Home:
             raise ValueError(f"home: lon0_deg must be in [-180, 180], got {self.lon0_deg}")
 
 
+#: The home when a scenario gives none: Trondheim harbour.
+DEFAULT_HOME = Home(63.4305, 10.3951, 0.0)
+
+
 def ecef_from_geodetic(lat_deg: float, lon_deg: float, h_m: float) -> tuple[float, float, float]:
     """WGS-84 geodetic -> ECEF [m]: ``X = (N+h) cos phi cos lam``, ``Y = (N+h) cos phi sin lam``,
     ``Z = (N (1-e2) + h) sin phi``, ``N = a / sqrt(1 - e2 sin^2 phi)``."""

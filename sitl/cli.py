@@ -26,13 +26,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools.scenario import load_scenario
+    from core.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    from .setup import sitl_setup
+
+    sc = sitl_setup(load_scenario(args.scenario).sitl_view())
     stop = StopFlag().install()
     rr_cfg = config_from_args(args, process="sitl",
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,
-                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.vessel.thrusters))
+                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.view.vessel.thrusters))
     with MavlinkLink(args.mavlink, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
             open_bus(can_config(args)) as bus, RerunSink(rr_cfg) as sink:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,

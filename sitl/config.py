@@ -42,10 +42,11 @@ def sitl_config(table: dict[str, Any], where: str = "sitl") -> SitlConfig:
     return replace_from_table(SitlConfig(), table, where)
 
 
-def sensor_config(table: dict[str, Any], where: str = "sensors"):
+def sensor_config(table: dict[str, Any], where: str = "sensors", home=None):
+    """``[sensors]`` (without ``home``: the scenario's, ``core.scenario``) into a ``SensorConfig``."""
     from .sensors import SensorConfig
 
-    return replace_from_table(SensorConfig(), table, where)
+    return replace_from_table(SensorConfig() if home is None else SensorConfig(home=home), table, where)
 
 
 def build_environment(table: dict[str, Any], where: str = "environment", seed: int = 0) -> Environment:

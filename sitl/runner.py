@@ -47,6 +47,7 @@ from drivers.signals import StopFlag
 from core.process_args import check_speedup, clock_name
 
 from .dynamics import Hull
+from .setup import SitlSetup
 from .thrusters import EscEmulator
 
 
@@ -56,11 +57,13 @@ _MAV = mavutil.mavlink
 class SitlRunner:
     """One simulated run; ``run()`` returns the process exit code."""
 
-    def __init__(self, scenario, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
+    def __init__(self, setup: SitlSetup, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
                  sink: RerunSink | None = None) -> None:
         check_speedup(speedup)
+        self.setup = setup
+        scenario = setup.view        # the SITL's view of the scenario, nothing more
         vessel = scenario.vessel
         if not vessel.thrusters:
             raise ValueError(f"vessel {vessel.name} has no [[thrusters]]: the SITL drives the hull through its ESCs")
@@ -73,12 +76,12 @@ class SitlRunner:
         self.out_dir = out_dir
         self.stop = stop or StopFlag()
         self.log = log or (lambda line: print(f"sitl: {line}", file=sys.stderr, flush=True))
-        self.cfg = scenario.sitl_config()
-        self.env = scenario.make_environment()
+        self.cfg = setup.config
+        self.env = setup.make_environment()
         self.hull = Hull(vessel, self.env)
         from .sensors import SensorSuite
 
-        self.sensors = SensorSuite(scenario.sensor_config())
+        self.sensors = SensorSuite(setup.sensors)
         self.esc = EscEmulator(vessel.thrusters, command_timeout_s=self.cfg.esc_timeout_s)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
@@ -195,7 +198,7 @@ class SitlRunner:
         sc = self.scenario
         dt = self.dt
         n = self.n_steps
-        x = list(sc.initial_state)
+        x = list(self.setup.initial_state)
         thrusters = sc.vessel.thrusters
         log_t = np.zeros(n + 1)
         log_x = np.zeros((n + 1, 6))

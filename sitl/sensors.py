@@ -63,7 +63,7 @@ from typing import Any, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
-from core.geodesy import Home, geodetic_from_ned
+from core.geodesy import DEFAULT_HOME, Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
 G0_MPS2 = 9.80665
@@ -81,7 +81,7 @@ class SensorConfig:
     """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
     10 Hz navigation / 50 Hz IMU, home in Trondheim harbour."""
 
-    home: Home = field(default_factory=lambda: Home(63.4305, 10.3951, 0.0))
+    home: Home = DEFAULT_HOME
     nav_rate_hz: float = 10.0
     imu_rate_hz: float = 50.0
     position_noise_std_m: float = 0.0

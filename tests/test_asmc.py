@@ -12,7 +12,7 @@ from autopilot.control.asmc import AsmcController, AsmcParams
 from core.interface import ForceBox, Measurement, NominalModel, Reference
 from autopilot.control.registry import CONTROLLERS, make_controller
 from tools.inprocess import run_inprocess
-from tools.scenario import load_scenario
+from core.scenario import load_scenario
 
 
 def _ctrl(**kw):

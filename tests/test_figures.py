@@ -11,7 +11,7 @@ import pytest
 from core.interface import ForceBox
 from tools.figures import DPI, FIGSIZE_IN, FIGURES, decimate, write_figures
 from tools.inprocess import RunLog, run_inprocess
-from tools.scenario import load_scenario
+from core.scenario import load_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 EXPECTED = [

@@ -20,7 +20,8 @@ from autopilot.allocation import TwinThrusterAllocator
 from autopilot.control.asmc import AsmcParams
 from tools.cli import main as usv
 from tools.inprocess import run_inprocess
-from tools.scenario import load_scenario
+from core.scenario import load_scenario
+from tools.compose import compose, load_composed
 
 SCENARIOS = ("otter_circle", "otter_survey")
 CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
@@ -41,7 +42,7 @@ def _error(log) -> tuple[np.ndarray, np.ndarray]:
 def _windows(scenario: str):
     """(steady window end, pattern end): the survey's reference stops dead at its end."""
     sc = load_scenario(scenario)
-    return sc.steady_after_s, getattr(sc.make_trajectory(), "duration_s", sc.t_final_s)
+    return sc.steady_after_s, getattr(compose(sc).autopilot.make_trajectory(), "duration_s", sc.t_final_s)
 
 
 def _steady_max(scenario: str, controller: str, **kw) -> float:
@@ -65,26 +66,27 @@ def _steady_sat(scenario: str, controller: str, **kw) -> tuple[float, float]:
 # -- the scenarios ---------------------------------------------------------------------------
 
 def test_otter_scenarios_load_and_share_the_controller_tables():
-    a, b = (load_scenario(n) for n in SCENARIOS)
-    for sc, name in zip((a, b), SCENARIOS):
+    a, b = (load_composed(n) for n in SCENARIOS)
+    for both, name in zip((a, b), SCENARIOS):
+        sc = both.scenario
         assert sc.name == name and sc.vessel.name == "otter"
         assert sc.control_rate_hz == 50.0 and 0.0 < sc.steady_after_s < sc.t_final_s
-        sens = sc.sensor_config()
+        sens = both.sitl.sensors
         assert (sens.nav_rate_hz, sens.imu_rate_hz) == (10.0, 50.0)
         for ctrl in CONTROLLERS:
-            sc.make_controller(ctrl)
+            both.autopilot.make_controller(ctrl)
     # gains are properties of the boat, designed once at its cruise speed
-    assert a.controller_table == b.controller_table
-    assert a.make_controller("asmc").params == b.make_controller("asmc").params
+    assert a.scenario.controller_table == b.scenario.controller_table
+    assert a.autopilot.make_controller("asmc").params == b.autopilot.make_controller("asmc").params
 
 
 def test_asmc_parameters_follow_the_documented_scaling_rule():
     """docs/otter.md "Scaling rule": Table 2 carried from CyberShip II at 9 m/s to the Otter at
     its 2.0 m/s cruise speed, per-axis inertia ratios, rates unchanged, sqrt(M) = hull length."""
     p0 = AsmcParams()
-    sc = load_scenario("otter_circle")
-    p = sc.make_controller("asmc").params
-    vs = sc.vessel
+    ap = load_composed("otter_circle").autopilot
+    p = ap.make_controller("asmc").params
+    vs = load_scenario("otter_circle").vessel
     kV, kT = 2.0 / 9.0, 1.0
     kmu, kmr = vs.m11 / 25.8, vs.m33 / 2.76
     kFu, kG, kA = kmu * kV / kT, kmr * kV / kT**2, kV / kT
@@ -103,7 +105,7 @@ def test_asmc_parameters_follow_the_documented_scaling_rule():
         assert getattr(p, name) == pytest.approx(val, rel=1e-3), name
     # Remark 1: the virtual law never asks for more than the Otter's top speed
     top_speed = vs.tau_u_N[1] / vs.d11
-    assert sc.reference_speed_bound_mps() + p.lam < top_speed
+    assert ap.reference_speed_bound_mps() + p.lam < top_speed
     # errata row 7: the paper's node counts, width = spacing, over the operating range
     g = p.rbf
     for centres, width, lo, hi, n in ((g.centres_u, g.width_u, -1.0, 3.5, 8), (g.centres_v, g.width_v, -1.0, 1.0, 5),
@@ -111,19 +113,21 @@ def test_asmc_parameters_follow_the_documented_scaling_rule():
         assert len(centres) == n and centres[0] == lo and centres[-1] == hi
         assert np.allclose(np.diff(centres), width, rtol=1e-3)
     # the baseline inherits the shared gains and takes its switching gains from its rule
-    smc = sc.make_controller("smc_baseline").params
+    smc = ap.make_controller("smc_baseline").params
     assert (smc.lam, smc.big_m, smc.eps2) == (p.lam, p.big_m, p.eps2)
-    assert (smc.k_u_N, smc.k_r_Nm) == pytest.approx(sc.smc_gains())
+    assert (smc.k_u_N, smc.k_r_Nm) == pytest.approx(ap.smc_gains())
 
 
 def test_survey_pattern_and_turning_arithmetic():
-    sc = load_scenario("otter_survey")
-    traj = sc.make_trajectory()
+    both = load_composed("otter_survey")
+    sc = both.scenario
+    traj = both.autopilot.make_trajectory()
     assert len(traj.waypoints) == 10 and traj.speed_mps == 1.5 and traj.turn_radius_m == 10.0
     # 5 x 80 m legs, two 90 deg fillets of 10 m per 20 m cross leg: 445.7 m in 297.1 s
     assert traj.duration_s == pytest.approx(445.6637 / 1.5, rel=1e-6)
     assert 0.0 < sc.t_final_s - traj.duration_s <= 5.0          # ends just past the pattern
-    assert math.hypot(*sc.initial_state[:2]) < 5.0 and sc.initial_state[3:] == (0.0, 0.0, 0.0)
+    x0 = both.sitl.initial_state
+    assert math.hypot(*x0[:2]) < 5.0 and x0[3:] == (0.0, 0.0, 0.0)
     # the turn is within the Otter's turning ability (docs/otter.md, "Survey")
     vs = sc.vessel
     U, R = traj.speed_mps, traj.turn_radius_m
@@ -203,7 +207,7 @@ def test_survey_smc_baseline_loses_the_port_turns():
     rule), so it runs wide and needs ~30 s to recover."""
     sc, log = _run("otter_survey", "smc_baseline")
     t, e = _error(log)
-    traj = sc.make_trajectory()
+    traj = compose(sc).autopilot.make_trajectory()
     v = traj.speed_mps
     segs = traj._segments
     turns = [(segs[i].t0_s, segs[i + 1].t0_s + segs[i + 1].length_m / v, segs[i].turn)

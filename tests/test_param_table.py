@@ -133,29 +133,30 @@ def test_defaults_are_the_dataclass_defaults(table):
 
 
 def test_defaults_follow_a_scenario():
-    from tools.scenario import load_scenario
+    from tools.compose import load_composed
 
     for name in ("paper_circle", "otter_survey", "otter_circle"):
-        sc = load_scenario(name)
-        configs = effective_configs(sc.controller, model=sc.vessel.nominal_model(), box=sc.vessel.force_box(),
-                                    controller_table=sc.controller_table, smc_gains=sc.smc_gains(),
-                                    autopilot=sc.autopilot_config(), trajectory=sc.make_trajectory(),
+        ap = load_composed(name).autopilot
+        sc = ap.view
+        configs = effective_configs(sc.controller, model=sc.model, box=sc.force_box,
+                                    controller_table=sc.controller_table, smc_gains=ap.smc_gains(),
+                                    autopilot=ap.config, trajectory=ap.make_trajectory(),
                                     control_rate_hz=sc.control_rate_hz)
         # the same objects the registry builds
-        assert sc.make_controller("asmc").params == dataclasses.replace(configs.asmc, variant="paper")
-        assert sc.make_controller("asmc_corrected").params == dataclasses.replace(configs.asmc, variant="corrected")
-        assert sc.make_controller("smc_baseline").params == configs.smc
-        assert sc.make_controller("los_pid").params == configs.los
+        assert ap.make_controller("asmc").params == dataclasses.replace(configs.asmc, variant="paper")
+        assert ap.make_controller("asmc_corrected").params == dataclasses.replace(configs.asmc, variant="corrected")
+        assert ap.make_controller("smc_baseline").params == configs.smc
+        assert ap.make_controller("los_pid").params == configs.los
         t = build_param_table(configs)
         assert t.get("CTRL_TYPE") == CTRL_TYPES.index(sc.controller)
-        assert t.get("FRC_U_MIN") == sc.vessel.force_box().tau_u_min_N
+        assert t.get("FRC_U_MIN") == sc.force_box.tau_u_min_N
         if name == "otter_survey":
             assert t.get("ASMC_LAMBDA") == 1.0 and t.get("ASMC_RBF_W_U") == to_float32(0.6429)
             assert t.get("FRC_U_MIN") == -134.0 and t.get("FRC_R_MAX") == 74.0
             assert t.get("MAN_THR_MAX") == 240.0
             assert t.get("NAV_SPEED") == 1.5 and t.get("NAV_TURN_R") == 10.0
             assert t.get("LOS_LA_MIN") == 8.0 and t.get("LOS_RATE_FF_CPL") == 0
-            assert t.get("SMC_K_U") == to_float32(sc.smc_gains()[0])
+            assert t.get("SMC_K_U") == to_float32(ap.smc_gains()[0])
         if name == "paper_circle":
             assert t.get("NAV_SPEED") == 9.0 and t.get("CTRL_TYPE") == 0
 

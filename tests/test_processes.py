@@ -16,7 +16,8 @@ from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
 from drivers.mavlink_link import free_udp_port
 from tools.cli import main as usv
 from tools.inprocess import run_inprocess
-from tools.scenario import load_scenario
+from core.scenario import load_scenario
+from sitl.config import sitl_config
 from tools.supervise import Supervisor, wait_for_file
 
 PY = sys.executable
@@ -153,7 +154,7 @@ def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
     t, thrust, last = z["t_s"], z["thrust_N"], z["last_command_s"]
     t_last = np.nanmax(last)
     assert 1.0 < t_last < 199.0           # it was killed mid-run
-    esc_timeout = load_scenario().sitl_config().esc_timeout_s
+    esc_timeout = sitl_config(load_scenario().sitl_table).esc_timeout_s
     after = t > t_last + esc_timeout + 0.02 + 1e-9
     assert np.any(after) and np.all(thrust[after] == 0.0)
     assert np.all(z["esc_timed_out"][after])

@@ -31,7 +31,8 @@ import time
 from core.interface import Measurement
 from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
-from tools.scenario import DEFAULT_SCENARIO, load_scenario
+from core.scenario import DEFAULT_SCENARIO
+from tools.compose import Composed, load_composed
 
 TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0, "lockstep_realtime_factor": 30.0,
            "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2}
@@ -48,13 +49,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
 
 
-def controller_step_us(scenario, name: str, steps: int) -> float:
+def controller_step_us(scenario: Composed, name: str, steps: int) -> float:
     """Median wall time of ``step`` in microseconds along a real closed-loop trajectory."""
-    ctrl = scenario.make_controller(name)
-    hull = Hull(scenario.vessel, scenario.make_environment())
-    traj = scenario.make_trajectory()
-    dt = scenario.dt_s
-    x = list(scenario.initial_state)
+    ctrl = scenario.autopilot.make_controller(name)
+    hull = Hull(scenario.sitl.view.vessel, scenario.sitl.make_environment())
+    traj = scenario.autopilot.make_trajectory()
+    dt = scenario.sitl.view.dt_s
+    x = list(scenario.sitl.initial_state)
     tau = (0.0, 0.0)
     clock = time.perf_counter_ns
     samples = []
@@ -150,12 +151,13 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
 def main(args: argparse.Namespace) -> int:
     if args.steps < 100 or not args.tf > 0:
         raise ValueError("--steps must be >= 100 and --tf > 0")
-    sc = load_scenario(args.scenario)
+    both = load_composed(args.scenario)
+    sc = both.scenario
     from autopilot.control.registry import CONTROLLERS
 
-    step = {name: round(controller_step_us(sc, name, args.steps), 2) for name in CONTROLLERS}
+    step = {name: round(controller_step_us(both, name, args.steps), 2) for name in CONTROLLERS}
     t0 = time.perf_counter()
-    run_inprocess(sc, "asmc", t_final_s=args.tf)
+    run_inprocess(both, "asmc", t_final_s=args.tf)
     wall = time.perf_counter() - t0
     doc = {
         "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},

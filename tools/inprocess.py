@@ -18,7 +18,8 @@ import numpy as np
 from core.interface import SIGNALS, Controller, Measurement
 from sitl.dynamics import Hull
 from core import metrics
-from tools.scenario import Scenario
+from core.scenario import Scenario
+from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
 STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
@@ -56,17 +57,20 @@ class RunLog:
                        z["ref"], z["disturbance"], sig)
 
 
-def run_inprocess(scenario: Scenario, controller: str | Controller | None = None,
+def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | None = None,
                   t_final_s: float | None = None,
                   progress: Callable[[float], None] | None = None) -> RunLog:
-    """Run ``scenario`` (optionally another controller or length) and return its log."""
-    ctrl = controller if (controller is not None and not isinstance(controller, str)) else scenario.make_controller(controller)
-    env = scenario.make_environment()
-    hull = Hull(scenario.vessel, env)
-    traj = scenario.make_trajectory()
-    dt = scenario.dt_s
-    n = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / dt)) + 1
-    x = list(scenario.initial_state)
+    """Run ``scenario`` (optionally another controller or length) and return its log: the
+    autopilot's controller and trajectory on the SITL's hull and environment."""
+    both = scenario if isinstance(scenario, Composed) else compose(scenario)
+    ap, sim = both.autopilot, both.sitl
+    ctrl = controller if (controller is not None and not isinstance(controller, str)) else ap.make_controller(controller)
+    env = sim.make_environment()
+    hull = Hull(sim.view.vessel, env)
+    traj = ap.make_trajectory()
+    dt = sim.view.dt_s
+    n = int(round((t_final_s if t_final_s is not None else sim.view.t_final_s) / dt)) + 1
+    x = list(sim.initial_state)
     tau_u = tau_r = 0.0
     t_arr = np.arange(n) * dt
     st = np.full((n, 6), np.nan)
@@ -76,7 +80,7 @@ def run_inprocess(scenario: Scenario, controller: str | Controller | None = None
     cols = [sig[name] for name in SIGNALS]
     diverged = None
     every = max(1, n // 100)
-    substeps = scenario.substeps
+    substeps = sim.view.substeps
     for k in range(n):
         t = k * dt
         ref = traj.sample(t)
@@ -99,4 +103,4 @@ def run_inprocess(scenario: Scenario, controller: str | Controller | None = None
             progress(t)
     if progress is not None:
         progress(t_arr[-1])
-    return RunLog(scenario.name, ctrl.name, dt, t_arr, st, rf, dist, sig, diverged)
+    return RunLog(sim.view.name, ctrl.name, dt, t_arr, st, rf, dist, sig, diverged)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from core import metrics
 from tools.inprocess import RunLog, run_inprocess
-from tools.scenario import DEFAULT_SCENARIO, load_scenario
+from core.scenario import DEFAULT_SCENARIO
+from tools.compose import load_composed
 
 NAMES = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
 #: Table 3 of the paper; the baseline there is "(Zhu et al., 2012)", ref. [28].
@@ -88,7 +89,8 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
 
 
 def main(args: argparse.Namespace) -> int:
-    sc = load_scenario(args.scenario)
+    both = load_composed(args.scenario)
+    sc = both.scenario
     tf = sc.run_length_s(args.tf)
     steady = metrics.steady_start(sc.steady_after_s, tf)
     out: Path = args.out
@@ -98,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
     results: dict[str, dict[str, float]] = {}
     diverged: dict[str, float | None] = {}
     for name in NAMES:
-        log = run_inprocess(sc, name, t_final_s=tf, progress=_progress(name, tf))
+        log = run_inprocess(both, name, t_final_s=tf, progress=_progress(name, tf))
         logs[name] = log
         results[name] = log.summary(steady)
         diverged[name] = log.diverged_at_s
@@ -118,6 +120,6 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_figures:
         from tools.figures import write_figures
 
-        paths = write_figures(logs, out, sc.vessel.force_box())
+        paths = write_figures(logs, out, both.autopilot.view.force_box)
         print(f"figures: {', '.join(p.name for p in paths)}", file=sys.stderr)
     return 0

@@ -20,7 +20,8 @@ import sys
 import time
 from pathlib import Path
 
-from tools.scenario import DEFAULT_SCENARIO, load_scenario
+from core.scenario import DEFAULT_SCENARIO
+from tools.compose import load_composed
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -131,11 +132,12 @@ def main(args: argparse.Namespace) -> int:
     from core.process_args import check_speedup, clock_name
     from tools.supervise import Supervisor, wait_for_file
 
-    sc = load_scenario(args.scenario)
+    both = load_composed(args.scenario)      # every table of both parts checked now
+    sc = both.scenario
     tf = sc.run_length_s(args.tf)
     check_speedup(args.speedup)
     if args.controller is not None:
-        sc.make_controller(args.controller)  # unknown name -> clear error now
+        both.autopilot.make_controller(args.controller)  # unknown name -> clear error now
     if args.mission is not None:
         from autopilot.runner import load_mission_file
 
@@ -166,7 +168,8 @@ def main(args: argparse.Namespace) -> int:
         try:
             ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
                        *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-                       "--gcs", args.gcs, *rerun_args] + (["--mission", str(args.mission)] if args.mission else [])
+                       "--gcs", args.gcs, *rerun_args, "--design-disturbance", *map(repr, both.design_disturbance)]
+            ap_argv += ["--mission", str(args.mission)] if args.mission else []
             if args.controller:
                 ap_argv += ["--controller", args.controller]
             ap = sup.start("autopilot", ap_argv)

@@ -1,0 +1,80 @@
+"""The autopilot's part of a scenario, built from its view: settings, trajectory, controllers.
+
+``autopilot_setup(view)`` checks every autopilot table of the scenario (``[autopilot]``,
+``[trajectory]``, ``[controller]`` and its sub-tables) by building them once, and raises
+``ScenarioError`` naming the file and field. It reads only ``core.scenario.AutopilotView``:
+home, nominal model, force box and limits are the autopilot's own, never the simulator's.
+
+The SMC baseline's switching gains follow ``smc_baseline.switching_gains`` from the view's
+``RobustDesign``: the disturbance bound the design assumes (``[autopilot.design]``, or the
+one ``tools.compose`` gives, the simulated environment's ``bound()``; zero when the
+autopilot runs alone on a file that declares none) and the vessel file's unmodeled terms,
+with ``U`` the reference speed bound plus ``lambda``. docs/architecture.md, "Scenario views".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from core.interface import Controller
+from core.scenario import AutopilotView, ScenarioError, scenario_errors
+
+from .config import AutopilotConfig, autopilot_config
+from .control.registry import CONTROLLERS, asmc_params, make_controller
+from .control.smc_baseline import switching_gains
+from .guidance.config import build_trajectory
+from .guidance.trajectory import Trajectory
+
+#: the sub-tables a ``[controller]`` table may hold besides ``type``
+_CONTROLLER_TABLES = ("asmc", "smc_baseline", "los_pid")
+
+
+@dataclass(frozen=True)
+class AutopilotSetup:
+    view: AutopilotView
+    config: AutopilotConfig
+
+    @property
+    def controller(self) -> str:
+        return self.view.controller
+
+    def make_trajectory(self) -> Trajectory:
+        return build_trajectory(self.view.trajectory_table)
+
+    def reference_speed_bound_mps(self) -> float:
+        """The largest reference speed over the run (sampled each second)."""
+        traj = self.make_trajectory()
+        n = int(self.view.t_final_s) + 1
+        return max(math.hypot(r.vx_mps, r.vy_mps) for r in (traj.sample(float(t)) for t in range(n)))
+
+    def smc_gains(self) -> tuple[float, float]:
+        """The sliding-mode baseline's switching gains ``(k_u_N, k_r_Nm)`` (module docstring)."""
+        d = self.view.design
+        lam = asmc_params(self.view.controller_table, "paper").lam
+        return switching_gains(d.disturbance_u_N, d.disturbance_r_Nm, d.unmodeled_u, d.unmodeled_r,
+                               self.reference_speed_bound_mps() + lam)
+
+    def make_controller(self, name: str | None = None) -> Controller:
+        name = name or self.view.controller
+        gains = self.smc_gains() if name == "smc_baseline" else None
+        v = self.view
+        return make_controller(name, v.model, v.force_box, v.dt_s, v.controller_table, gains)
+
+
+def autopilot_setup(view: AutopilotView) -> AutopilotSetup:
+    """Build and check the autopilot's part of a scenario (module docstring)."""
+    src = view.source
+    if view.controller not in CONTROLLERS:
+        raise ScenarioError(f"{src}: field [controller].type must be one of {', '.join(CONTROLLERS)}, "
+                            f"got {view.controller!r}")
+    for key in view.controller_table:
+        if key not in _CONTROLLER_TABLES:
+            raise ScenarioError(f"{src}: unknown field [controller].{key}")
+    with scenario_errors(src):
+        setup = AutopilotSetup(view, autopilot_config(view.settings_table))
+        setup.make_trajectory()
+        for name in CONTROLLERS:
+            setup.make_controller(name)
+    return setup
+
