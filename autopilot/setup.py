@@ -9,7 +9,7 @@ The SMC baseline's switching gains follow ``smc_baseline.switching_gains`` from 
 ``RobustDesign``: the disturbance bound the design assumes (``[autopilot.design]``, or the
 one ``tools.compose`` gives, the simulated environment's ``bound()``; zero when the
 autopilot runs alone on a file that declares none) and the vessel file's unmodeled terms,
-with ``U`` the reference speed bound plus ``lambda``. docs/architecture.md, "Scenario views".
+with ``U`` the reference speed bound plus ``lambda``. docs/scenarios.md.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``compose(scenario)`` builds the SITL's part, then the autopilot's, giving the autopilot's
 robust design the simulated environment's disturbance bound when the file declares none
 (``[autopilot.design]``): the SMC baseline's gains are then the ones a designer who knows
-the environment would choose (docs/architecture.md, "Scenario views"). Every table of the
+the environment would choose (docs/scenarios.md). Every table of the
 file is checked here, so a bad field is a ``ScenarioError`` before anything runs.
 """
 

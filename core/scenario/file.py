@@ -7,7 +7,7 @@ top level and the shared parts (vessel file, home, timing) into a ``Scenario``;
 (``Scenario.autopilot_view()``, ``Scenario.sitl_view()``: ``core.scenario.views``) and
 checks it there (``autopilot.setup``, ``sitl.setup``); ``tools.compose`` builds both, so
 ``usv run``/``reproduce`` reject a bad field of either part before anything starts.
-Errors are ``ScenarioError`` naming the file and the field. Rules: docs/architecture.md.
+Errors are ``ScenarioError`` naming the file and the field. Rules: docs/scenarios.md.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@
 
 Both share the run's timing and the home (``[home]``; ``[sensors].home`` in older files).
 Plain records of numbers and tables; the builders are ``autopilot.setup`` and
-``sitl.setup``. Rules and reasons: docs/architecture.md, "Scenario views".
+``sitl.setup``. Rules and reasons: docs/scenarios.md.
 """
 
 from __future__ import annotations
