@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 from pathlib import Path
 
 
@@ -49,6 +50,8 @@ def main(args: argparse.Namespace) -> int:
     from .setup import autopilot_setup
 
     bound = tuple(args.design_disturbance) if args.design_disturbance is not None else None
+    if bound is not None and not all(math.isfinite(b) and b >= 0.0 for b in bound):
+        raise ValueError(f"--design-disturbance must be two finite numbers >= 0, got {' '.join(map(str, bound))}")
     sc = autopilot_setup(load_scenario(args.scenario).autopilot_view(bound))
     view = sc.view
     speedup = check_speedup(args.speedup)

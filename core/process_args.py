@@ -12,13 +12,15 @@ from typing import Callable
 
 from drivers.can_bus import CanConfig
 
+from .scenario import DEFAULT_SCENARIO
+
 DEFAULT_CAN_INTERFACE = "remote"
 DEFAULT_CAN_CHANNEL = "ws://127.0.0.1:54701/"
 
 
 def add_process_arguments(p: argparse.ArgumentParser, mavlink_default: str, mavlink_help: str,
                           lockstep_help: str, realtime_help: str) -> None:
-    p.add_argument("scenario", nargs="?", default="paper_circle", help="scenario name or .toml path")
+    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help=lockstep_help)
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help=realtime_help)

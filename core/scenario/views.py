@@ -12,6 +12,7 @@ Plain records of numbers and tables; the builders are ``autopilot.setup`` and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,6 +31,12 @@ class RobustDesign:
     disturbance_r_Nm: float = 0.0
     unmodeled_u: tuple[float, float, float] = (0.0, 0.0, 0.0)
     unmodeled_r: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("disturbance_u_N", "disturbance_r_Nm"):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0.0):
+                raise ValueError(f"design: {name} must be a finite number >= 0, got {val!r}")
 
 
 @dataclass(frozen=True)
