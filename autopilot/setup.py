@@ -35,10 +35,6 @@ class AutopilotSetup:
     view: AutopilotView
     config: AutopilotConfig
 
-    @property
-    def controller(self) -> str:
-        return self.view.controller
-
     def make_trajectory(self) -> Trajectory:
         return build_trajectory(self.view.trajectory_table)
 
