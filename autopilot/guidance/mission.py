@@ -36,8 +36,8 @@ from autopilot.gcs.mission_items import (
     execution_order,
 )
 from core.interface import Reference
-from drivers.geodesy import Home
-from drivers.geodesy import ned_from_geodetic as _geodesy_ned
+from core.geodesy import Home
+from core.geodesy import ned_from_geodetic as _geodesy_ned
 
 from .geometry import TAU, Loop, Vec, distance, fillet_cut_m, heading, starboard_normal, tangent, turn_angle
 from .path import WaypointPath
