@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drivers.rerun_sink import PATHS, RerunSink, merge_recordings
+from core.recording import PATHS
+from core.recording_sink import RecordingSink
+from tools.recordings import merge_recordings
 from tools import truth
 from tools.cli import main as usv
 from tools.review import review
@@ -66,7 +68,7 @@ def test_a_spoofed_estimate_does_not_move_the_true_figures(tmp_path):
 
 
 def _write_part(path: Path, rid: str, process: str, mode: str, paths, rows, t0_s: float, wall0: float) -> None:
-    with RerunSink(path=path, recording_id=rid, process=process, wall_time=True, blueprint=False,
+    with RecordingSink(path=path, recording_id=rid, process=process, wall_time=True, blueprint=False,
                    meta_extra={"mode": mode}) as sink:
         tb = sink.series(list(paths))
         for k, row in enumerate(rows):

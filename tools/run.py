@@ -28,8 +28,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from drivers.rerun_sink import PATHS
-from tools.scenario import DEFAULT_SCENARIO, load_scenario
+from core.recording import PATHS
+from core.scenario import DEFAULT_SCENARIO
+from tools.compose import load_composed
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -185,7 +186,7 @@ def _merge(out: Path, extra: tuple[Path, ...] = (), salvage: bool = False) -> Pa
     """autopilot.rrd + sitl.rrd (+ ``extra``) -> run.rrd (one recording, one file to open with
     ``rerun``). ``salvage``: keep what precedes the damage of a part cut short (a process
     killed before it closed its recording)."""
-    from drivers.rerun_sink import merge_recordings
+    from tools.recordings import merge_recordings
 
     parts = [p for p in (out / "autopilot.rrd", out / "sitl.rrd", *extra) if p.exists()]
     target = out / "run.rrd"
@@ -198,12 +199,12 @@ def _merge(out: Path, extra: tuple[Path, ...] = (), salvage: bool = False) -> Pa
 def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
     """The run's own part of the recording: ``/meta/run`` holds how it ended (status, the
     process that failed, exit codes, simulated time reached); ``usv review`` shows it."""
-    from drivers.rerun_sink import RerunConfig, RerunSink
+    from core.recording_sink import RecordingConfig, RecordingSink
 
     path = out / "usv_run.rrd"
     keys = ("status", "failed_process", "failure", "signal", "exit_code", "t_reached_s", "t_final_s", "processes")
-    with RerunSink(RerunConfig(path=path, recording_id=recording_id, process="run", blueprint=False,
-                               meta_extra={k: doc.get(k) for k in keys})):
+    with RecordingSink(RecordingConfig(path=path, recording_id=recording_id, process="run", blueprint=False,
+                                       meta_extra={k: doc.get(k) for k in keys})):
         pass
     return path
 
@@ -299,11 +300,12 @@ def main(args: argparse.Namespace) -> int:
     from drivers.signals import StopFlag
     from core.process_args import check_speedup, clock_name
 
-    sc = load_scenario(args.scenario)
+    both = load_composed(args.scenario)      # every table of both parts checked now
+    sc = both.scenario
     tf = sc.run_length_s(args.tf)
     check_speedup(args.speedup)
     if args.controller is not None:
-        sc.make_controller(args.controller)  # unknown name -> clear error now
+        both.autopilot.make_controller(args.controller)  # unknown name -> clear error now
     if args.mission is not None:
         from autopilot.runner import load_mission_file
 
@@ -322,7 +324,7 @@ def main(args: argparse.Namespace) -> int:
     with StopFlag().install() as stop:
         children = _Children(out, ending)
         try:
-            _supervise(args, sc, tf, out, rerun_args, children, stop, ending, wall0)
+            _supervise(args, both, tf, out, rerun_args, children, stop, ending, wall0)
         finally:
             codes = children.close()
         if stop.signum is not None:
@@ -338,7 +340,7 @@ def main(args: argparse.Namespace) -> int:
         return _keep_record(args, sc, tf, out, rerun_args, codes, ending, wall0)
 
 
-def _supervise(args, sc, tf: float, out: Path, rerun_args: list[str], children: _Children, stop, ending: Ending,
+def _supervise(args, both, tf: float, out: Path, rerun_args: list[str], children: _Children, stop, ending: Ending,
                wall0: float) -> None:
     """Start the CAN server, the autopilot and the SITL; watch them until the SITL ends, one
     fails, the wall timeout passes or a signal comes (``ending`` says which)."""
@@ -346,6 +348,7 @@ def _supervise(args, sc, tf: float, out: Path, rerun_args: list[str], children: 
     from drivers.mavlink_link import free_udp_port
     from tools.supervise import ChildError, wait_for_file
 
+    sc = both.scenario
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
     mav_port = free_udp_port()
     mode = ["--lockstep"] if args.lockstep else ["--realtime"]
@@ -362,7 +365,8 @@ def _supervise(args, sc, tf: float, out: Path, rerun_args: list[str], children: 
     sup = children.sup
     ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
                *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-               "--gcs", args.gcs, *rerun_args] + (["--mission", str(args.mission)] if args.mission else [])
+               "--gcs", args.gcs, *rerun_args, "--design-disturbance", *map(repr, both.design_disturbance)]
+    ap_argv += ["--mission", str(args.mission)] if args.mission else []
     if args.controller:
         ap_argv += ["--controller", args.controller]
     ap = sup.start("autopilot", ap_argv)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from core import metrics
-from drivers.rerun_sink import PATHS
+from core.recording import PATHS
 
 _PAIR_TOL_S = 1e-6
 
