@@ -16,7 +16,7 @@ is solved exactly.
 
 from __future__ import annotations
 
-import math
+from math import cos, sin
 from typing import Sequence
 
 from .environment import Calm, Environment
@@ -25,7 +25,14 @@ from core.vessel import VesselModel
 
 
 class Hull:
-    """The plant core: derivative and zero-order-hold RK4 step of one vessel."""
+    """The plant core: derivative and zero-order-hold RK4 step of one vessel.
+
+    The right-hand side is split in two: ``loads(t, x)`` (everything but the input, the
+    environment's forces read once) and ``rates(x, loads, tau_u, tau_r)``; a caller that
+    needs ``x_dot`` at ``(t, x)`` under the held input and then steps from ``(t, x)`` under a
+    new one shares the loads (``step(..., loads=)``). The sums keep the order of eq (4) so
+    the split changes no bit.
+    """
 
     def __init__(self, vessel: VesselModel, environment: Environment | None = None) -> None:
         self.vessel = vessel
@@ -34,24 +41,22 @@ class Hull:
         self._det = vs.m22 * vs.m33 - vs.m23 * vs.m32
         self._coupling = vs.yaw_coupling
         self._current = getattr(self.environment, "current_ned", None)
+        q, k = vs.quadratic, vs.cubic
+        # eq (51) coefficients -q_i d_ii and k_i d_ii, products formed as the expressions do
+        self._unm = (-q[0] * vs.d11, k[0] * vs.d11, -q[1] * vs.d22, k[1] * vs.d22, -q[2] * vs.d33, k[2] * vs.d33)
+        self._c = (vs.m11, vs.m22, vs.m23, vs.m32, vs.m33, vs.m11 - vs.m22, -vs.m11, vs.d11, vs.d22, vs.d33,
+                   vs.d23, vs.d32, vs.d11_quad, vs.d22_quad, vs.d33_quad, self._det)
 
     def unmodeled(self, u: float, v: float, r: float) -> tuple[float, float, float]:
         """Eq (51) with the vessel's coefficients."""
-        vs = self.vessel
-        q, k = vs.quadratic, vs.cubic
-        return (
-            -q[0] * vs.d11 * u * u - k[0] * vs.d11 * u * u * u,
-            -q[1] * vs.d22 * v * v - k[1] * vs.d22 * v * v * v,
-            -q[2] * vs.d33 * r * r - k[2] * vs.d33 * r * r * r,
-        )
+        qu, ku, qv, kv, qr, kr = self._unm
+        return (qu * u * u - ku * u * u * u, qv * v * v - kv * v * v * v, qr * r * r - kr * r * r * r)
 
-    def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
-                   forces=None) -> list[float]:
-        """``x_dot``; ``forces`` = ``environment.forces_body(t_s, x)`` when the caller has it."""
-        vs = self.vessel
+    def loads(self, t_s: float, x: Sequence[float], forces=None) -> tuple:
+        """The input-free part of the right-hand side at ``(t_s, x)`` (for :meth:`rates`)."""
         _, _, psi, u, v, r = x
-        c = math.cos(psi)
-        s = math.sin(psi)
+        c = cos(psi)
+        s = sin(psi)
         du, dv, dr = self.environment.forces_body(t_s, x) if forces is None else forces
         if self._current is not None:
             vc_n, vc_e = self._current(t_s)
@@ -61,23 +66,43 @@ class Hull:
             uc = vc = 0.0
         ur = u - uc
         vr = v - vc
-        fu, fv, fr = self.unmodeled(ur, vr, r)
+        qu, ku, qv, kv, qr, kr = self._unm
+        m11, m22, m23, m32, m33, m11_m22, neg_m11, d11, d22, d33, d23, d32, d11q, d22q, d33q, det = self._c
         cpl = self._coupling
         yaw_c = ur * r if cpl == "ur" else (ur * vr if cpl == "uv" else 0.0)
-        rhs_u = ((vs.m22 * vr + vs.m23 * r) * r - vs.d11 * ur - vs.d11_quad * abs(ur) * ur
-                 + fu + tau_u_N + du)
-        rhs_v = (-vs.m11 * ur * r - vs.d22 * vr - vs.d23 * r - vs.d22_quad * abs(vr) * vr
-                 + fv + dv)
-        rhs_r = ((vs.m11 - vs.m22) * yaw_c - vs.m23 * ur * r - vs.d33 * r - vs.d32 * vr
-                 - vs.d33_quad * abs(r) * r + fr + tau_r_Nm + dr)
-        u_dot = rhs_u / vs.m11 + r * vc
-        v_dot = (vs.m33 * rhs_v - vs.m23 * rhs_r) / self._det - r * uc
-        r_dot = (vs.m22 * rhs_r - vs.m32 * rhs_v) / self._det
-        return [u * c - v * s, u * s + v * c, r, u_dot, v_dot, r_dot]
+        a_u = ((m22 * vr + m23 * r) * r - d11 * ur - d11q * abs(ur) * ur + (qu * ur * ur - ku * ur * ur * ur))
+        rhs_v = (neg_m11 * ur * r - d22 * vr - d23 * r - d22q * abs(vr) * vr + (qv * vr * vr - kv * vr * vr * vr)
+                 + dv)
+        a_r = (m11_m22 * yaw_c - m23 * ur * r - d33 * r - d32 * vr - d33q * abs(r) * r
+               + (qr * r * r - kr * r * r * r))
+        return c, s, uc, vc, a_u, du, rhs_v, a_r, dr
+
+    def rates(self, x: Sequence[float], loads: tuple, tau_u_N: float, tau_r_Nm: float) -> list[float]:
+        """``x_dot`` from :meth:`loads` at the same ``x`` and the input ``(tau_u, tau_r)``."""
+        c, s, uc, vc, a_u, du, rhs_v, a_r, dr = loads
+        _, _, _, u, v, r = x
+        m11, m22, m23, m32, m33 = self._c[:5]
+        det = self._det
+        rhs_u = a_u + tau_u_N + du
+        rhs_r = a_r + tau_r_Nm + dr
+        return [u * c - v * s, u * s + v * c, r, rhs_u / m11 + r * vc, (m33 * rhs_v - m23 * rhs_r) / det - r * uc,
+                (m22 * rhs_r - m32 * rhs_v) / det]
+
+    def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
+                   forces=None) -> list[float]:
+        """``x_dot``; ``forces`` = ``environment.forces_body(t_s, x)`` when the caller has it."""
+        return self.rates(x, self.loads(t_s, x, forces), tau_u_N, tau_r_Nm)
 
     def step(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
-             period_s: float, substeps: int = 1) -> list[float]:
-        """Advance one control period with ``(tau_u, tau_r)`` held (RK4, ``substeps``)."""
-        nxt = rk4_hold(lambda t, y: self.derivative(t, y, tau_u_N, tau_r_Nm), t_s, x, period_s, substeps)
+             period_s: float, substeps: int = 1, loads: tuple | None = None) -> list[float]:
+        """Advance one control period with ``(tau_u, tau_r)`` held (RK4, ``substeps``);
+        ``loads`` = ``self.loads(t_s, x)`` when the caller has it (saves one evaluation)."""
+        rates, loads_at = self.rates, self.loads
+
+        def f(t: float, y: Sequence[float]) -> list[float]:
+            return rates(y, loads_at(t, y), tau_u_N, tau_r_Nm)
+
+        k1 = None if loads is None else rates(x, loads, tau_u_N, tau_r_Nm)
+        nxt = rk4_hold(f, t_s, x, period_s, substeps, k1)
         self.environment.advance(t_s, period_s)
         return nxt

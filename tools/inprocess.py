@@ -8,8 +8,8 @@ over the period with the saturated input held (RK4, ``substeps``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 from pathlib import Path
 from typing import Callable
 
@@ -68,35 +68,37 @@ def run_inprocess(scenario: Scenario, controller: str | Controller | None = None
     n = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / dt)) + 1
     x = list(scenario.initial_state)
     tau_u = tau_r = 0.0
-    t_arr = np.arange(n) * dt
-    st = np.full((n, 6), np.nan)
-    rf = np.full((n, 6), np.nan)
-    dist = np.full((n, 3), np.nan)
-    sig = {name: np.full(n, np.nan) for name in SIGNALS}
-    cols = [sig[name] for name in SIGNALS]
+    # rows are kept as tuples and made arrays once at the end (cheaper than per-sample writes)
+    states, refs, dists, outs = [], [], [], []
+    ref_row, sig_row = attrgetter(*REF_FIELDS), attrgetter(*SIGNALS)
+    forces_body, loads_at, rates, sample, step = env.forces_body, hull.loads, hull.rates, traj.sample, ctrl.step
     diverged = None
     every = max(1, n // 100)
     substeps = scenario.substeps
     for k in range(n):
         t = k * dt
-        ref = traj.sample(t)
-        xdot = hull.derivative(t, x, tau_u, tau_r)
-        out = ctrl.step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], xdot[4]), ref)
-        st[k] = x
-        rf[k] = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps, ref.ax_mps2, ref.ay_mps2)
-        dist[k] = env.forces_body(t, x)
-        for col, name in zip(cols, SIGNALS):
-            col[k] = getattr(out, name)
+        ref = sample(t)
+        forces = forces_body(t, x)
+        loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
+        out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
+        states.append(x)
+        refs.append(ref_row(ref))
+        dists.append(forces)
+        outs.append(sig_row(out))
         tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
-        x = hull.step(t, x, tau_u, tau_r, dt, substeps)
-        if not all(math.isfinite(v) and abs(v) < 1e9 for v in x):
+        x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
+        x0, x1, x2, x3, x4, x5 = x
+        if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
+                and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
             diverged = t + dt
-            st, rf, dist = st[: k + 1], rf[: k + 1], dist[: k + 1]
-            t_arr = t_arr[: k + 1]
-            sig = {kk: vv[: k + 1] for kk, vv in sig.items()}
             break
         if progress is not None and k % every == 0:
             progress(t)
+    m = len(states)
+    t_arr = np.arange(n)[:m] * dt
+    sig_cols = np.array(outs, dtype=float).reshape(m, len(SIGNALS)).T.copy()
+    sig = dict(zip(SIGNALS, sig_cols))
     if progress is not None:
         progress(t_arr[-1])
-    return RunLog(scenario.name, ctrl.name, dt, t_arr, st, rf, dist, sig, diverged)
+    return RunLog(scenario.name, ctrl.name, dt, t_arr, np.array(states, dtype=float).reshape(m, 6),
+                  np.array(refs, dtype=float).reshape(m, 6), np.array(dists, dtype=float).reshape(m, 3), sig, diverged)
