@@ -138,12 +138,22 @@ def _num(src: str, data: dict[str, Any], key: str, default: float, positive: boo
     return val
 
 
-def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+def read_scenario_data(name_or_path: str | Path = DEFAULT_SCENARIO) -> tuple[dict[str, Any], str, Path | None]:
+    """The scenario's raw TOML data, its source label and the folder relative paths start
+    from (for :func:`scenario_from_data`)."""
     text, src, base = _read(name_or_path)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), src, base
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
+
+
+def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+    return scenario_from_data(*read_scenario_data(name_or_path))
+
+
+def scenario_from_data(data: dict[str, Any], src: str, base: Path | None) -> Scenario:
+    """Validate raw scenario data (as :func:`read_scenario_data` gives it) into a Scenario."""
     for key in data:
         if key not in _TOP:
             raise ScenarioError(f"{src}: unknown field {key!r} (known: {', '.join(sorted(_TOP))})")
