@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     "run": ("tools.run", "run a scenario through the SITL and autopilot processes (the main job)"),
     "review": ("tools.review", "summarise a recording (run.rrd), write plots, open the viewer"),
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
+    "sweep": ("tools.campaign.cli", "a grid or Monte Carlo campaign of a scenario, on all cores or a Dask cluster"),
     "bench": ("tools.bench", "print speed figures as JSON"),
     "sitl": ("sitl.cli", "the SITL process alone (python -m sitl)"),
     "autopilot": ("autopilot.cli", "the autopilot process alone (python -m autopilot)"),

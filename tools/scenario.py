@@ -166,6 +166,9 @@ def scenario_from_data(data: dict[str, Any], src: str, base: Path | None) -> Sce
     vessel_tab = data.get("vessel", {})
     if not isinstance(vessel_tab, dict) or "model" not in vessel_tab or not isinstance(vessel_tab["model"], str):
         raise ScenarioError(f"{src}: field [vessel].model must name a vessel (or a .toml path)")
+    for key in vessel_tab:
+        if key != "model":
+            raise ScenarioError(f"{src}: unknown field [vessel].{key} (known: model)")
     model_ref = vessel_tab["model"]
     if model_ref.endswith(".toml") and base is not None and not Path(model_ref).is_absolute():
         model_ref = str(base / model_ref)
