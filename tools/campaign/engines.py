@@ -18,6 +18,8 @@ from .cases import Case, failed_row, run_case
 from .grid import SweepError
 
 Row = dict[str, Any]
+#: imported once by the local workers' fork server (the runner, and what scenario loading imports lazily)
+PRELOAD = ["tools.campaign.cases", "sitl.sensors"]
 
 
 def default_workers() -> int:
@@ -63,7 +65,7 @@ class LocalEngine:
         self.task = task
         self._todo: deque[Case] = deque()
         self._ctx = mp.get_context("forkserver")
-        self._ctx.set_forkserver_preload(["tools.campaign.cases"])
+        self._ctx.set_forkserver_preload(PRELOAD)
         self._busy: dict[Any, tuple[Any, Any, Case]] = {}  # conn -> (process, conn, case)
         self._idle: list[tuple[Any, Any]] = []
 
