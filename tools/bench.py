@@ -14,7 +14,12 @@
 - ``lockstep_realtime_factor_no_rerun`` and ``rerun_logging_slowdown``: the lockstep run
   again with ``--no-rerun``, and the relative slowdown Rerun logging costs (target < 0.2);
 - ``realtime_memory_mb``: the autopilot's resident memory every 10 simulated seconds of a
-  x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length).
+  x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length);
+- ``sweep``: ``usv sweep``'s local engine on ``--sweep-cases`` cases of ``--sweep-tf`` s
+  (asmc, the initial position varied), workers started and warmed first:
+  ``case_overhead_fraction`` (wall time beyond the cases' own run time, scheduling,
+  pickling and writing the row, per case run time; target <= 0.05) with one worker, and
+  ``speedup_2_workers`` (one worker's wall time over two workers'; target >= 1.8 on 2 cores).
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ from tools.inprocess import run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
 TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0, "lockstep_realtime_factor": 30.0,
-           "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2}
+           "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2,
+           "sweep.case_overhead_fraction": 0.05, "sweep.speedup_2_workers": 1.8}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,6 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--memory-tf", type=float, default=600.0,
                    help="simulated seconds of a x10 real-time run sampling the autopilot's memory (0 skips it)")
     p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
+    p.add_argument("--sweep-cases", type=int, default=8, help="cases of the sweep figures (0 skips them)")
+    p.add_argument("--sweep-tf", type=float, default=60.0, help="simulated seconds of each sweep case")
 
 
 def controller_step_us(scenario, name: str, steps: int) -> float:
@@ -68,6 +76,38 @@ def controller_step_us(scenario, name: str, steps: int) -> float:
         tau = (out.tau_u_N, out.tau_r_Nm)
         x = hull.step(t, x, tau[0], tau[1], dt)
     return statistics.median(samples) / 1000.0
+
+
+def sweep_figures(scenario: str, n_cases: int, tf_s: float) -> dict:
+    """The local engine's per-case overhead (one worker) and two workers' speed-up."""
+    from tools.campaign.cases import build_cases, read_scenario_data
+    from tools.campaign.engines import LocalEngine, run_cases
+    from tools.campaign.grid import Axis
+    from tools.campaign.store import ResultStore
+
+    base = read_scenario_data(scenario)
+    xs = ",".join(str(float(i)) for i in range(n_cases + 2))
+    cases = build_cases(base, [Axis.parse(f"initial_state.x_m={xs}")], ["asmc"], tf_s=tf_s)
+    warm, timed = cases[:2], cases[2:]
+    out: dict = {"cases": n_cases, "tf_s": tf_s}
+    with tempfile.TemporaryDirectory(prefix="usv-bench-sweep-") as tmp:
+        for workers in (1, 2):
+            store = ResultStore(Path(tmp) / str(workers), ["initial_state.x_m"])
+            store.open([])
+            with LocalEngine(workers) as engine:
+                run_cases(engine, warm[:workers], lambda c, r: None)  # workers started, imports done
+                t0 = time.perf_counter()
+                run_cases(engine, timed, store.add)
+                wall = time.perf_counter() - t0
+            store.close()
+            run_s = sum(r["wall_s"] for r in store.rows)
+            out[f"wall_s_{workers}_worker{'s' if workers > 1 else ''}"] = round(wall, 3)
+            if workers == 1:
+                out["case_run_s_mean"] = round(run_s / n_cases, 4)
+                out["case_overhead_s"] = round((wall - run_s) / n_cases, 5)
+                out["case_overhead_fraction"] = round((wall - run_s) / run_s, 4)
+    out["speedup_2_workers"] = round(out["wall_s_1_worker"] / out["wall_s_2_workers"], 3)
+    return out
 
 
 def machine_timer_floor(seconds: float = 10.0, rate_hz: float = 50.0) -> dict:
@@ -148,8 +188,8 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.steps < 100 or not args.tf > 0:
-        raise ValueError("--steps must be >= 100 and --tf > 0")
+    if args.steps < 100 or not args.tf > 0 or not args.sweep_tf > 0:
+        raise ValueError("--steps must be >= 100, --tf and --sweep-tf > 0")
     sc = load_scenario(args.scenario)
     from autopilot.control.registry import CONTROLLERS
 
@@ -165,6 +205,8 @@ def main(args: argparse.Namespace) -> int:
         "inprocess_realtime_factor": round(args.tf / wall, 1),
         "targets": TARGETS,
     }
+    if args.sweep_cases > 0:
+        doc["sweep"] = sweep_figures(args.scenario, args.sweep_cases, args.sweep_tf)
     if not args.inprocess_only:
         doc["machine_timer_floor"] = machine_timer_floor()
         doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
