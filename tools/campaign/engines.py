@@ -54,11 +54,21 @@ def _serve(conn, task) -> None:
         pass
 
 
+class _Worker:
+    """One local worker process, its pipe and the cases sent to it (oldest first)."""
+
+    def __init__(self, proc, conn) -> None:
+        self.proc, self.conn = proc, conn
+        self.cases: deque[Case] = deque()
+
+
 class LocalEngine:
     """``workers`` processes (forked from a server that has imported the runner once),
-    one case at a time each over a pipe: a worker that dies is known with its case."""
+    each sent ``PREFETCH`` cases ahead over its pipe (no idle gap between cases) and
+    running them in order: a worker that dies is known, and so is the case it was running."""
 
     name = "local"
+    PREFETCH = 2
 
     def __init__(self, workers: int, task: Callable[[Case], Row] = run_case) -> None:
         self.workers = workers
@@ -66,63 +76,69 @@ class LocalEngine:
         self._todo: deque[Case] = deque()
         self._ctx = mp.get_context("forkserver")
         self._ctx.set_forkserver_preload(PRELOAD)
-        self._busy: dict[Any, tuple[Any, Any, Case]] = {}  # conn -> (process, conn, case)
-        self._idle: list[tuple[Any, Any]] = []
+        self._pool: list[_Worker] = []
 
     def __enter__(self) -> "LocalEngine":
         return self
 
     def __exit__(self, *exc) -> None:
-        for proc, conn in self._idle + [(p, c) for p, c, _ in self._busy.values()]:
+        for w in self._pool:
             try:
-                conn.send(None)
+                w.conn.send(None)
             except OSError:
                 pass
-            conn.close()
-            proc.join(timeout=1.0)
-            if proc.is_alive():
-                proc.terminate()
-        self._idle, self._busy = [], {}
+            w.conn.close()
+        for w in self._pool:
+            w.proc.join(timeout=1.0)
+            if w.proc.is_alive():
+                w.proc.terminate()
+        self._pool = []
 
-    def _start(self) -> tuple[Any, Any]:
+    def _start(self) -> _Worker:
         parent, child = self._ctx.Pipe()
         proc = self._ctx.Process(target=_serve, args=(child, self.task), daemon=True)
         proc.start()
         child.close()
-        return proc, parent
+        return _Worker(proc, parent)
 
     def _dispatch(self) -> None:
-        while self._todo and (self._idle or len(self._busy) < self.workers):
-            proc, conn = self._idle.pop() if self._idle else self._start()
-            try:
-                conn.send(self._todo[0])
-            except OSError:  # that worker is gone: start another
-                conn.close()
-                continue
-            self._busy[conn] = (proc, conn, self._todo.popleft())
+        while self._todo and len(self._pool) < self.workers:
+            self._pool.append(self._start())
+        for w in self._pool:
+            while self._todo and len(w.cases) < self.PREFETCH:
+                try:
+                    w.conn.send(self._todo[0])
+                except OSError:  # that worker is gone: its sentinel tells
+                    break
+                w.cases.append(self._todo.popleft())
 
     def submit(self, case: Case) -> None:
         self._todo.append(case)
 
     def completed(self) -> Iterator[tuple[Case, Row | None]]:
         self._dispatch()
-        while self._busy:
-            sentinels = {p.sentinel: c for p, c, _ in self._busy.values()}
-            for ready in wait([*self._busy, *sentinels]):
-                conn = sentinels.get(ready, ready)
-                if conn not in self._busy:
-                    continue  # its result and its exit in the same wait
-                proc, _, case = self._busy.pop(conn)
-                try:
-                    row = conn.recv() if conn.poll() else None
-                except (EOFError, OSError):
-                    row = None
-                if row is None:  # the process died with the case
-                    conn.close()
-                    proc.join(timeout=1.0)
-                else:
-                    self._idle.append((proc, conn))
-                yield case, row
+        while busy := [w for w in self._pool if w.cases]:
+            by = {w.conn: w for w in busy} | {w.proc.sentinel: w for w in busy}
+            for ready in wait(list(by)):
+                w = by[ready]
+                while w.cases:
+                    dead = not w.proc.is_alive()
+                    try:
+                        row = w.conn.recv() if w.conn.poll() else None
+                    except (EOFError, OSError):
+                        row, dead = None, True
+                    if row is not None:
+                        yield w.cases.popleft(), row
+                    elif not dead:
+                        break  # still running its case
+                    else:  # died running its oldest case; the others go back to the queue
+                        lost = w.cases.popleft()
+                        self._todo.extendleft(reversed(w.cases))
+                        w.cases.clear()
+                        w.conn.close()
+                        w.proc.join(timeout=1.0)
+                        self._pool.remove(w)
+                        yield lost, None
                 self._dispatch()
 
 
