@@ -19,7 +19,7 @@ from typing import Any, Iterable
 
 from core import metrics
 from tools.inprocess import run_inprocess
-from tools.scenario import ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
+from tools.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
 
 from .grid import METRICS, Axis, Distribution, SweepError, environment_seeds
 

@@ -7,6 +7,7 @@ before any case runs (one line, exit 2)."""
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import math
 import shlex
@@ -14,14 +15,13 @@ import sys
 import time
 from pathlib import Path
 
-from .cases import build_cases, check_cases, read_scenario_data, scenario_from_data
+from .cases import DEFAULT_SCENARIO, build_cases, check_cases, read_scenario_data, scenario_from_data
 from .engines import default_workers, make_engine, run_cases
 from .grid import Axis, Distribution, SweepError, Threshold
 from .progress import Progress
 from .report import counts, figures, per_controller
 from .store import ResultStore
 
-DEFAULT_SCENARIO = "paper_circle"
 DEFAULT_THRESHOLD = "steady_max_error_m<1"
 
 
@@ -83,7 +83,7 @@ def _plan(args: argparse.Namespace):
         raise SweepError("--workers must be >= 1")
     threshold = Threshold.parse(args.threshold)
     base = read_scenario_data(args.scenario)
-    base_sc = scenario_from_data(*base)
+    base_sc = scenario_from_data(copy.deepcopy(base[0]), base[1], base[2])
     controllers = [c.strip() for c in args.controller.split(",")] if args.controller is not None else [base_sc.controller]
     if not all(controllers) or len(set(controllers)) != len(controllers):
         raise SweepError(f"--controller: an empty or repeated name in {args.controller!r}")
