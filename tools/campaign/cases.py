@@ -2,7 +2,8 @@
 into ``case_id``; :func:`run_case` runs one in process and returns its row.
 
 The scenario module's two halves are imported here only (``read_scenario_data``,
-``scenario_from_data``): the rest of the package takes them from this module.
+``scenario_from_data``): the rest of the package takes them from this module. A case's
+scenario is composed for both processes (``tools.compose``), which checks every table.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from typing import Any, Iterable
 
 from core import metrics
 from tools.inprocess import run_inprocess
-from tools.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
+from core.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
+from tools.compose import Composed, compose
 
 from .grid import METRICS, Axis, Distribution, SweepError, environment_seeds
 
@@ -104,7 +106,7 @@ def check_cases(cases: list[Case], axis_keys: Iterable[str], vary: Iterable[Dist
         seen.add(point)
         todo -= new
         try:
-            scenario_from_data(copy.deepcopy(case.data), case.src, _base(case))
+            scenario_of(case)
         except (ScenarioError, ValueError) as exc:
             raise SweepError(f"case {describe(case)}: {exc}") from None
 
@@ -115,8 +117,10 @@ def describe(case: Case) -> str:
     return " ".join(items + [f"controller={case.controller}"])
 
 
-def _base(case: Case) -> Path | None:
-    return None if case.base_dir is None else Path(case.base_dir)
+def scenario_of(case: Case) -> Composed:
+    """The case's scenario, composed for both processes (every table checked)."""
+    base = None if case.base_dir is None else Path(case.base_dir)
+    return compose(scenario_from_data(copy.deepcopy(case.data), case.src, base))
 
 
 def run_case(case: Case) -> dict[str, Any]:
@@ -125,8 +129,9 @@ def run_case(case: Case) -> dict[str, Any]:
     t0 = time.perf_counter()
     row: dict[str, Any] = {"case_id": case.case_id, **{m: math.nan for m in METRICS}, "status": "ok", "message": ""}
     try:
-        sc = scenario_from_data(copy.deepcopy(case.data), case.src, _base(case))
-        log = run_inprocess(sc)
+        both = scenario_of(case)
+        sc = both.scenario
+        log = run_inprocess(both)
         if log.diverged_at_s is not None:
             row.update(status="diverged", message=f"diverged at t={log.diverged_at_s:g} s")
         else:
