@@ -164,6 +164,8 @@ def load_vessel(name_or_path: str | Path) -> VesselModel:
             text, src = path.read_text(), str(path)
         except OSError as exc:
             raise VesselFileError(f"cannot read vessel file {path}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise VesselFileError(f"{path}: not a text file (byte at offset {exc.start} is not UTF-8)") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

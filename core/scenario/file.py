@@ -131,6 +131,8 @@ def read_scenario_data(name_or_path: str | Path) -> tuple[dict[str, Any], str, P
             text, src, base = path.read_text(), str(path), path.parent
         except OSError as exc:
             raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not a text file (byte at offset {exc.start} is not UTF-8)") from None
     else:
         ref = SCENARIO_DIR / f"{name_or_path}.toml"
         if not ref.is_file():
