@@ -1,0 +1,337 @@
+"""Property tests (hypothesis) for the protocol handlers: the DroneCAN decoder, the MAVLink
+mission protocol and the parameter service.
+
+The contract checked: whatever arrives (random frames, random field values that fit the
+wire, mutated valid sessions), the handler never raises, answers with messages of its
+protocol, and keeps its state valid (a mission that validates, a current item inside it,
+every parameter in its range). The decoder's own guard against internal exceptions is not
+allowed to fire: ``internal_error`` stays 0.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import can
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is imported)
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
+
+from autopilot.gcs import mission_items as mi  # noqa: E402
+from autopilot.gcs.mission_items import MissionItem, validate_mission  # noqa: E402
+from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
+from autopilot.gcs.param_table import build_param_table  # noqa: E402
+from autopilot.gcs.params import ParamResponse, ParamService  # noqa: E402
+from drivers.dronecan_codec import (FRAME_DISPOSITIONS, Decoder, DecodedMessage, encode_esc_status,  # noqa: E402
+                                    encode_node_status, encode_raw_command)
+
+FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+VEHICLE = (1, 1)
+GCS = (255, 190)
+
+u8 = st.integers(0, 255)
+u16 = st.integers(0, 65535)
+i32 = st.integers(-2**31, 2**31 - 1)
+f32 = st.one_of(st.floats(width=32, allow_nan=True, allow_infinity=True),
+                st.sampled_from([0.0, -1.0, -2.0, 1.0, 3.4e38, -3.4e38, 1e-45, math.nan, math.inf]))
+
+
+# -- DroneCAN decoder ---------------------------------------------------------------------
+
+def _frame(can_id, data, ts, *, ext=True, remote=False, error=False, fd=False, dlc=None):
+    return can.Message(arbitration_id=can_id, data=data, timestamp=ts, is_extended_id=ext,
+                       is_remote_frame=remote, is_error_frame=error, is_fd=fd,
+                       dlc=len(data) if dlc is None else dlc, check=False)
+
+
+RANDOM_FRAME = st.builds(
+    _frame, st.integers(0, 0x1FFFFFFF), st.binary(max_size=8), st.floats(0, 1e6),
+    ext=st.booleans(), remote=st.booleans(), error=st.booleans(), fd=st.booleans(),
+    dlc=st.one_of(st.none(), st.integers(0, 15)))
+
+
+@st.composite
+def _valid_frames(draw):
+    kind = draw(st.sampled_from(["raw", "esc", "node"]))
+    node = draw(st.integers(1, 127))
+    tid = draw(st.integers(0, 31))
+    if kind == "raw":
+        cmds = draw(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=20))
+        return encode_raw_command(cmds, node, tid)
+    if kind == "esc":
+        return encode_esc_status(draw(st.integers(0, 31)), draw(st.floats(-1e7, 1e7)), draw(st.floats(0, 100)),
+                                 draw(st.floats(-100, 100)), draw(st.floats(0, 500)), draw(st.floats(0, 100)),
+                                 draw(st.integers(0, 2**32 - 1)), node, tid)
+    return encode_node_status(draw(st.integers(0, 2**32 - 1)), draw(st.integers(0, 3)), draw(st.integers(0, 7)),
+                              draw(u16), node, tid)
+
+
+@st.composite
+def _mutated_stream(draw):
+    frames = []
+    for _ in range(draw(st.integers(1, 4))):
+        frames.extend(draw(_valid_frames()))
+    for _ in range(draw(st.integers(0, 4))):
+        action = draw(st.sampled_from(["flip", "drop", "dup", "swap", "junk", "truncate"]))
+        i = draw(st.integers(0, len(frames) - 1)) if frames else 0
+        if action == "flip" and frames:
+            data = bytearray(frames[i].data)
+            if data:
+                j = draw(st.integers(0, len(data) - 1))
+                data[j] ^= 1 << draw(st.integers(0, 7))
+            frames[i] = _frame(frames[i].arbitration_id ^ draw(st.sampled_from([0, 1, 0x80, 0x100, 1 << 24])),
+                               bytes(data), frames[i].timestamp)
+        elif action == "drop" and frames:
+            del frames[i]
+        elif action == "dup" and frames:
+            frames.insert(i, frames[i])
+        elif action == "swap" and len(frames) > 1:
+            frames[i], frames[-1] = frames[-1], frames[i]
+        elif action == "truncate" and frames and len(frames[i].data) > 1:
+            frames[i] = _frame(frames[i].arbitration_id, bytes(frames[i].data[:-2]) + frames[i].data[-1:],
+                               frames[i].timestamp)
+        else:
+            frames.insert(i, draw(RANDOM_FRAME))
+    return frames
+
+
+def _feed_all(frames, **kw):
+    dec = Decoder(**kw)
+    for f in frames:
+        out = dec.feed(f)
+        assert out is None or isinstance(out, DecodedMessage)
+        if out is not None:
+            for v in vars(out).values() if hasattr(out, "__dict__") else ():
+                if isinstance(v, float):
+                    assert math.isfinite(v) or math.isnan(v)
+    stats = dec.stats
+    assert stats["internal_error"] == 0, dec.last_error
+    assert stats["frames"] == len(frames) == sum(stats[d] for d in FRAME_DISPOSITIONS)
+    return dec
+
+
+@FAST
+@given(st.lists(st.one_of(RANDOM_FRAME, st.integers(), st.none(), st.binary(max_size=8)), max_size=30))
+def test_decoder_random_frames_and_objects(frames):
+    _feed_all(frames)
+
+
+@FAST
+@given(_mutated_stream())
+def test_decoder_mutated_valid_streams(frames):
+    _feed_all(frames)
+
+
+@FAST
+@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=20), st.integers(1, 127), st.integers(0, 31))
+def test_decoder_round_trip_raw_command(cmds, node, tid):
+    dec = Decoder()
+    outs = [dec.feed(f) for f in encode_raw_command(cmds, node, tid)]
+    got = outs[-1]
+    assert got is not None and all(o is None for o in outs[:-1])
+    assert list(got.cmd) == [max(-8191, min(8191, round(c))) for c in cmds]
+    assert got.source_node_id == node and got.transfer_id == tid
+
+
+# -- MAVLink mission protocol -------------------------------------------------------------
+
+VALID = [
+    MissionItem(0, 6, mi.NAV_WAYPOINT, param2=3.0, x=59.9141234, y=10.7531987),
+    MissionItem(1, 2, mi.DO_CHANGE_SPEED, param1=1.0, param2=2.5, param3=-1.0),
+    MissionItem(2, 3, mi.NAV_LOITER_TURNS, param1=2.0, param3=-40.0, x=59.9152001, y=10.7549999),
+    MissionItem(3, 2, mi.DO_JUMP, param1=0.0, param2=3.0),
+    MissionItem(4, 2, mi.NAV_RETURN_TO_LAUNCH),
+]
+COMMANDS = st.one_of(st.sampled_from([mi.NAV_WAYPOINT, mi.DO_CHANGE_SPEED, mi.NAV_LOITER_TURNS, mi.NAV_LOITER_TIME,
+                                      mi.DO_JUMP, mi.NAV_RETURN_TO_LAUNCH, mi.NAV_LOITER_UNLIM, 0, 65535]), u16)
+
+
+def _wire(msg, packer):
+    parser = mavlink2.MAVLink(None)
+    parsed = parser.parse_buffer(msg.pack(packer))
+    assert parsed and len(parsed) == 1
+    return parsed[0]
+
+
+def _item_msg(mav, seq, frame, command, current, auto, p, x, y, z, mtype=0, as_int=True):
+    if as_int:
+        return mav.mission_item_int_encode(*VEHICLE, seq, frame, command, current, auto, *p, x, y, z, mtype)
+    return mav.mission_item_encode(*VEHICLE, seq, frame, command, current, auto, *p, x, y, z, mtype)
+
+
+@st.composite
+def _gcs_message(draw, mav):
+    kind = draw(st.sampled_from(["count", "item", "item", "item", "request_list", "request", "ack", "clear",
+                                 "set_current", "partial", "other_target"]))
+    if kind == "count":
+        return mav.mission_count_encode(*VEHICLE, draw(st.one_of(st.integers(0, 8), u16)),
+                                        draw(st.sampled_from([0, 0, 0, 1, 2, 255])))
+    if kind == "item":
+        as_int = draw(st.booleans())
+        xy = i32 if as_int else f32
+        return _item_msg(mav, draw(st.one_of(st.integers(0, 8), u16)), draw(st.sampled_from([0, 2, 3, 6, 10, 255])),
+                         draw(COMMANDS), draw(u8), draw(u8), [draw(f32) for _ in range(4)], draw(xy), draw(xy),
+                         draw(f32), draw(st.sampled_from([0, 0, 1])), as_int)
+    if kind == "request_list":
+        return mav.mission_request_list_encode(*VEHICLE, 0)
+    if kind == "request":
+        seq = draw(st.one_of(st.integers(0, 8), u16))
+        if draw(st.booleans()):
+            return mav.mission_request_int_encode(*VEHICLE, seq, 0)
+        return mav.mission_request_encode(*VEHICLE, seq, 0)
+    if kind == "ack":
+        return mav.mission_ack_encode(*VEHICLE, draw(u8), draw(st.sampled_from([0, 1])))
+    if kind == "clear":
+        return mav.mission_clear_all_encode(*VEHICLE, 0)
+    if kind == "set_current":
+        return mav.mission_set_current_encode(*VEHICLE, draw(st.one_of(st.integers(0, 8), u16)))
+    if kind == "partial":
+        return mav.mission_write_partial_list_encode(*VEHICLE, draw(st.integers(-5, 5)), draw(st.integers(-5, 5)), 0)
+    return mav.mission_count_encode(draw(u8), draw(u8), draw(u16), 0)
+
+
+def _session_checks(svc):
+    ok, _, text = validate_mission(svc.mission)
+    assert ok, text
+    assert svc.current_seq == 0 or 0 <= svc.current_seq < len(svc.mission)
+
+
+@st.composite
+def _session(draw):
+    """A GCS session: random messages from two GCSs, with polls at increasing times."""
+    gcs = [mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1]),
+           mavlink2.MAVLink(None, srcSystem=254, srcComponent=190)]
+    steps = []
+    for _ in range(draw(st.integers(1, 25))):
+        if draw(st.integers(0, 4)) == 0:
+            steps.append(("poll", draw(st.floats(0, 2.0))))
+        else:
+            mav = gcs[draw(st.integers(0, 1))]
+            steps.append(("msg", _wire(draw(_gcs_message(mav)), mav)))
+    return steps
+
+
+def _run_session(steps, mission=VALID):
+    vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
+    svc = MissionService(vehicle_mav, mission=mission)
+    now = 0.0
+    for kind, what in steps:
+        if kind == "poll":
+            now += what
+            out = svc.poll(now)
+        else:
+            out = svc.handle(what, now)
+        assert isinstance(out, list)
+        for m in out:
+            _wire(m, vehicle_mav)  # every answer packs for the wire
+        _session_checks(svc)
+    return svc
+
+
+@FAST
+@given(_session())
+def test_mission_service_random_sessions(steps):
+    _run_session(steps)
+
+
+@st.composite
+def _mutated_upload(draw):
+    """A valid upload of VALID with a few of its items' fields replaced by wrong values."""
+    mav = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+    steps = [("msg", _wire(mav.mission_count_encode(*VEHICLE, len(VALID), 0), mav))]
+    bad = set(draw(st.lists(st.integers(0, len(VALID) - 1), max_size=3)))
+    for it in VALID:
+        fields = dict(seq=it.seq, frame=it.frame, command=it.command, current=0, auto=1,
+                      p=[it.param1, it.param2, it.param3, it.param4], x=mi.int_xy(it)[0], y=mi.int_xy(it)[1],
+                      z=it.z)
+        if it.seq in bad:
+            key = draw(st.sampled_from(["seq", "frame", "command", "p", "x", "y", "z", "current"]))
+            if key == "p":
+                fields["p"][draw(st.integers(0, 3))] = draw(f32)
+            elif key in ("x", "y"):
+                fields[key] = draw(i32)
+            elif key == "z":
+                fields[key] = draw(f32)
+            elif key in ("frame", "current"):
+                fields[key] = draw(u8)
+            else:
+                fields[key] = draw(u16)
+        steps.append(("msg", _wire(_item_msg(mav, fields["seq"], fields["frame"], fields["command"], fields["current"],
+                                             fields["auto"], fields["p"], fields["x"], fields["y"], fields["z"]), mav)))
+    steps.append(("msg", _wire(mav.mission_set_current_encode(*VEHICLE, draw(st.integers(0, 7))), mav)))
+    return bad, steps
+
+
+@FAST
+@given(_mutated_upload())
+def test_mission_service_mutated_uploads(case):
+    bad, steps = case
+    svc = _run_session(steps, mission=())
+    if not bad:
+        assert len(svc.mission) == len(VALID)
+
+
+# -- parameter service --------------------------------------------------------------------
+
+PARAM_NAMES = list(build_param_table())
+PARAM_ID = st.one_of(st.sampled_from(PARAM_NAMES).map(str.encode), st.binary(max_size=16),
+                     st.sampled_from([b"", b"\xff" * 16, b"CTRL_TYPE\x00junk", b"ctrl_type", b"A" * 16]))
+
+
+@st.composite
+def _param_message(draw, mav):
+    kind = draw(st.sampled_from(["set", "set", "set", "read", "list", "other"]))
+    target = draw(st.sampled_from([VEHICLE, VEHICLE, (0, 0), (1, 0), (2, 1), (1, 7)]))
+    if kind == "set":
+        return mav.param_set_encode(*target, draw(PARAM_ID), draw(f32), draw(st.integers(0, 10)))
+    if kind == "read":
+        return mav.param_request_read_encode(*target, draw(PARAM_ID), draw(st.integers(-32768, 32767)))
+    if kind == "list":
+        return mav.param_request_list_encode(*target)
+    return mav.heartbeat_encode(draw(u8), draw(u8), 0, 0, 0)
+
+
+@FAST
+@given(st.data())
+def test_param_service_random_messages(data):
+    table = build_param_table()
+    vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
+    svc = ParamService(table, vehicle_mav)
+    gcs = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+    now = 0.0
+    for _ in range(data.draw(st.integers(1, 20))):
+        if data.draw(st.integers(0, 4)) == 0:
+            now += data.draw(st.one_of(st.floats(-1, 5), st.sampled_from([math.nan, math.inf])))
+            out = svc.poll(now)
+        else:
+            resp = svc.handle(_wire(data.draw(_param_message(gcs)), gcs))
+            assert isinstance(resp, ParamResponse)
+            out = list(resp.messages) if hasattr(resp, "messages") else []
+        for m in out:
+            _wire(m, vehicle_mav)
+    for name in table:
+        v = table.get(name)
+        assert math.isfinite(v) and table.check(name, v)[0] is not None, (name, v)
+
+
+@FAST
+@given(st.sampled_from(PARAM_NAMES), f32)
+def test_param_set_reply_is_the_value_in_force(name, value):
+    table = build_param_table()
+    vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
+    svc = ParamService(table, vehicle_mav)
+    gcs = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+    resp = svc.handle(_wire(gcs.param_set_encode(*VEHICLE, name.encode(), value, 9), gcs))
+    (reply,) = resp.messages
+    echoed = _wire(reply, vehicle_mav)
+    held = table.get(name)
+    spec = table.spec(name)
+    if spec.is_integer:
+        assert struct.unpack("<i", struct.pack("<f", echoed.param_value))[0] == held or echoed.param_value == held
+    else:
+        assert echoed.param_value == held
+    if not resp.set_result.ok:
+        assert resp.set_result.reason.strip() and resp.set_result.reason.startswith(name)
