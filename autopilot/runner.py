@@ -11,9 +11,13 @@ controller at a fixed rate on one clock:
 Both use the same loop (receive until the next deadline, then run every step that is
 due); ``core.scheduler`` keeps the deadlines without drift and counts overruns.
 
-Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, or
-no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust and a log
-line; a non-finite value never reaches the bus (the allocator maps it to zero).
+Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, a
+navigation source that keeps being rejected (``navigation.trust``), or no MAVLink input from
+the source for ``source_timeout_s`` of wall time, gives zero thrust and a log line; a
+non-finite value never reaches the bus (the allocator maps it to zero). Only the configured
+source's messages count (its ``SYSTEM_TIME`` is the lockstep clock). On CAN, ESC feedback
+comes only from the configured ESC node, and a node-id conflict or a second RawCommand
+publisher (``can_monitor``) is an event and the configured action (disarm or HOLD).
 """
 
 
@@ -42,6 +46,7 @@ from core.metrics import TrackingMetrics, steady_start
 from core.process_args import clock_name
 
 from .allocation import TwinThrusterAllocator
+from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .gcs.param_table import apply_changes, build_param_table, effective_configs
 from .gcs.params import load_params, save_params
@@ -50,6 +55,7 @@ from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.vehicle import VehicleContext, requires_signature
 from .navigation.estimator import NavEstimator
+from .navigation.trust import NavTrust
 from .setup import AutopilotSetup
 from core.scheduler import FixedRateSchedule, steps_per_period
 
@@ -161,8 +167,12 @@ class AutopilotRunner:
         self.controller = setup.make_controller(controller)
         self.trajectory = setup.make_trajectory()
         self.allocator = TwinThrusterAllocator(scenario.thrusters)
+        self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
-                                      extrapolate=self.cfg.nav_extrapolate)
+                                      extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
+        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,))
+        self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
+        self._foreign_reported = 0
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
@@ -357,18 +367,37 @@ class AutopilotRunner:
             save_params(self.param_file, self.param_table)
 
     def _drain_can(self) -> None:
+        now_s = self.clock.now() if self.clock.now() > -math.inf else 0.0
         while True:
             try:
                 msg = self.bus.recv(timeout=0.0)
             except Exception:  # noqa: BLE001
-                return
+                break
             if msg is None:
-                return
+                break
             dec = self.decoder.feed(msg)
+            if dec is None or not self.can_monitor.feed(dec, now_s):
+                continue
             if isinstance(dec, EscStatus) and dec.esc_index < self.n_esc:
                 self.esc_rpm[dec.esc_index] = dec.rpm
                 self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
+        for t_s, reason in self.can_monitor.take_new():
+            self._can_conflict(t_s, reason)
+
+    def _can_conflict(self, now_s: float, reason: str) -> None:
+        """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
+        vm = self.station.vehicle
+        action = self.cfg.can_conflict_action
+        if action == "hold":
+            result, _ = vm.set_mode("HOLD", now_s, self._context(self.estimator.measurement(now_s)),
+                                    reason=reason, force=True)
+            done = "HOLD" if result == 0 else f"HOLD refused ({result})"
+        else:
+            done = "disarmed" if vm.armed else "already disarmed"
+            vm.disarm(now_s, reason)
+        self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
+        self._event(now_s, f"FAILSAFE: {reason}: {done}")
 
     # -- one control step ------------------------------------------------------------------
 
@@ -380,6 +409,8 @@ class AutopilotRunner:
         if meas is None or not (age <= self.cfg.nav_timeout_s):
             reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
             self._set_failsafe(now_s, reason)
+        elif (untrusted := self.trust.condition(now_s)) is not None:
+            self._set_failsafe(now_s, untrusted)
         elif time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
             self._set_failsafe(now_s, f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
         else:
@@ -454,12 +485,22 @@ class AutopilotRunner:
     # -- the loop --------------------------------------------------------------------------
 
     def _feed(self, msg) -> None:
+        est = self.estimator
+        now_s = self.clock.now() if self.clock.now() > -math.inf else 0.0
+        if est.is_foreign(msg):
+            est.feed(msg, now_s)   # counted as foreign, never used: not input, not the clock
+            if len(self.trust.foreign_senders) > self._foreign_reported and self._foreign_reported < 8:
+                self._foreign_reported += 1
+                self._event(now_s, f"navigation from system {msg.get_srcSystem()} component "
+                                   f"{msg.get_srcComponent()} ignored (the source is {est.source[0]}/{est.source[1]})")
+            return
+        used = est.feed(msg, now_s)
+        if not used and est.trust.signature_problem(msg) is not None:
+            return   # unsigned where signatures are required: not input, not the clock
         self.last_input_wall = time.monotonic()
-        if msg.get_type() == "SYSTEM_TIME":
+        if used and msg.get_type() == "SYSTEM_TIME":
             self.tick_wall = self.last_input_wall
             self.clock.tick(msg.time_boot_ms / 1000.0)
-            return
-        self.estimator.feed(msg, self.clock.now() if self.clock.now() > -math.inf else 0.0)
 
     def run(self) -> int:
         mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
@@ -512,6 +553,8 @@ class AutopilotRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
+            "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
+                      "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }
 
     def write(self) -> None:

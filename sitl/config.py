@@ -25,7 +25,7 @@ class SitlConfig:
     esc_status_rate_hz: float = 10.0       # uavcan.equipment.esc.Status per ESC
     node_status_rate_hz: float = 1.0       # uavcan.protocol.NodeStatus
     esc_node_id: int = 20                  # the ESC node on the thruster bus
-    autopilot_node_id: int = 10            # RawCommands from other nodes are counted, not obeyed
+    autopilot_node_id: int = 10            # whose RawCommand is the lockstep reply (the ESCs obey any; others counted)
     lockstep_timeout_s: float = 2.0        # wall time to wait for a command before running free
     heartbeat_rate_hz: float = 1.0
 

@@ -101,17 +101,22 @@ class SitlRunner:
     # -- CAN -------------------------------------------------------------------------------
 
     def _take_frame(self, msg, t_s: float) -> bool:
-        """Feed one received frame; True if it completed a RawCommand."""
+        """Feed one received frame; True if it completed the autopilot's RawCommand.
+
+        The ESCs obey every RawCommand, whoever sent it, as real DroneCAN ESCs do (they
+        do not filter by source node); one from another node than the autopilot's is also
+        counted in ``foreign_commands`` and does not count as the autopilot's lockstep reply.
+        """
         if msg is None:
             return False
         self.counters["can_frames_in"] += 1
         dec = self.decoder.feed(msg)
         if isinstance(dec, RawCommand):
+            self.esc.command(list(dec.cmd), t_s)
             if dec.source_node_id != self.cfg.autopilot_node_id:
                 self.counters["foreign_commands"] += 1
                 return False
             self.counters["commands"] += 1
-            self.esc.command(list(dec.cmd), t_s)
             return True
         return False
 

@@ -467,6 +467,8 @@ _TOP = [
 ]
 
 #: Fields that are deliberately not parameters: ``(class name, field) -> reason``.
+_TRUST_FIXED = "navigation trust limit, fixed at start ([autopilot] table)"
+
 EXCLUDED_FIELDS: Mapping[tuple[str, str], str] = types.MappingProxyType({
     ("AsmcParams", "variant"): "selected by CTRL_TYPE (asmc: paper, asmc_corrected: corrected)",
     ("GaussianGrid", "centres_u"): "configuration file only ([controller.asmc] rbf); a list, and "
@@ -480,6 +482,17 @@ EXCLUDED_FIELDS: Mapping[tuple[str, str], str] = types.MappingProxyType({
     ("AutopilotConfig", "node_id"): "DroneCAN bus identity, fixed at start ([autopilot] table)",
     ("AutopilotConfig", "esc_node_id"): "DroneCAN bus identity, fixed at start ([autopilot] table)",
     ("AutopilotConfig", "node_status_rate_hz"): "DroneCAN NodeStatus rate, fixed at start ([autopilot] table)",
+    ("AutopilotConfig", "nav_source_system"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_source_component"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_require_signed"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_max_speed_mps"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_accuracy_m"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_max_ahead_s"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_max_behind_s"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_frozen_s"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_reject_count"): _TRUST_FIXED,
+    ("AutopilotConfig", "nav_reject_window_s"): _TRUST_FIXED,
+    ("AutopilotConfig", "can_conflict_action"): "CAN conflict response, fixed at start ([autopilot] table)",
 })
 
 

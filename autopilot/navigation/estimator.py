@@ -35,6 +35,11 @@ than ``reorder_window_s``; older by more is taken as a sender reboot, counted in
 message types, BAD_DATA, non-messages), ``bad_time`` (non-finite ``now_s``),
 ``malformed`` (missing fields or anything else unexpected). Accepted messages are counted
 in ``position``, ``attitude``, ``imu``.
+
+With a ``trust`` (``navigation.trust.NavTrust``), the source is its ``limits.source``
+and a message of the source is also rejected as ``unsigned``, ``future``,
+``stale_stamp``, ``jump`` or ``frozen`` (that module); its ``SYSTEM_TIME`` (the source's
+clock) and ``GPS_RAW_INT`` (its reported accuracy) are taken as side information.
 """
 
 from __future__ import annotations
@@ -46,6 +51,9 @@ from typing import Any, NamedTuple
 from core.angles import wrap_pi
 from core.interface import Measurement
 from core.geodesy import Home, ned_from_geodetic
+
+from .trust import REASONS as TRUST_REASONS
+from .trust import NavTrust
 
 _TAU = 2.0 * math.pi
 
@@ -105,7 +113,7 @@ class NavEstimator:
                  max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
                  max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
                  reorder_window_s: float = 5.0, source: tuple[int, int] | None = None,
-                 extrapolate: bool = False) -> None:
+                 extrapolate: bool = False, trust: NavTrust | None = None) -> None:
         #: carry position and heading from their fix to ``now_s`` and take the yaw rate
         #: from the fresher of ATTITUDE and the IMU gyro (``measurement``)
         self.extrapolate = bool(extrapolate)
@@ -124,9 +132,16 @@ class NavEstimator:
         self.max_yaw_rate_radps = float(max_yaw_rate_radps)
         self.max_accel_mps2 = float(max_accel_mps2)
         self.reorder_window_s = float(reorder_window_s)
+        if trust is not None and source is not None:
+            raise ValueError("navigation: give the source in the trust's limits, not both")
+        self.trust = trust
+        if trust is not None:
+            source = trust.limits.source
         self.source = tuple(source) if source is not None else None
         self._handlers = {"GLOBAL_POSITION_INT": self._on_position, "ATTITUDE": self._on_attitude,
                           "HIGHRES_IMU": self._on_imu}
+        if trust is not None:
+            self._handlers.update(SYSTEM_TIME=self._on_clock, GPS_RAW_INT=self._on_accuracy)
         self.reset()
 
     def reset(self) -> None:
@@ -137,7 +152,7 @@ class NavEstimator:
         self._stamp_s: dict[str, float] = {}
         self.stats: dict[str, int] = {k: 0 for k in ("position", "attitude", "imu", "ignored", "nonfinite",
                                      "out_of_range", "out_of_order", "time_reset", "foreign",
-                                     "bad_time", "malformed")}
+                                     "bad_time", "malformed", *TRUST_REASONS)}
 
     # -- input ---------------------------------------------------------------------------
 
@@ -158,13 +173,10 @@ class NavEstimator:
             handler = self._handlers.get(kind) if isinstance(kind, str) else None
             if handler is None:
                 raise _Reject("ignored")
-            if self.source is not None:
-                try:
-                    src = (msg.get_srcSystem(), msg.get_srcComponent())
-                except Exception:  # noqa: BLE001
-                    raise _Reject("malformed") from None
-                if src != self.source:
-                    raise _Reject("foreign")
+            if self.source is not None and self.is_foreign(msg):
+                raise _Reject("foreign")
+            if self.trust is not None and (why := self.trust.signature_problem(msg)) is not None:
+                raise _Reject(self.trust.reject(why, float(now_s)))
             handler(msg, float(now_s))
             return True
         except _Reject as rej:
@@ -172,6 +184,20 @@ class NavEstimator:
         except Exception:  # noqa: BLE001 - e.g. a field of an absurd type deep in a conversion
             self.stats["malformed"] += 1
         return False
+
+    def is_foreign(self, msg: Any) -> bool:
+        """True if ``msg`` is not from ``source`` (a trust notes the sender); False without a source."""
+        if self.source is None:
+            return False
+        try:
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+        except Exception:  # noqa: BLE001
+            raise _Reject("malformed") from None
+        if src == self.source:
+            return False
+        if self.trust is not None:
+            self.trust.foreign_senders.add(src)
+        return True
 
     def _check_order(self, kind: str, stamp_s: float) -> None:
         last = self._stamp_s.get(kind)
@@ -192,6 +218,12 @@ class NavEstimator:
         if math.hypot(n_m, e_m) > self.max_range_m:
             raise _Reject("out_of_range")
         self._check_order("position", stamp_s)
+        trust = self.trust
+        if trust is not None:
+            why = trust.position_problem(stamp_s, now_s, n_m, e_m, int(lat_e7), int(lon_e7), vn_mps, ve_mps)
+            if why is not None:
+                raise _Reject(trust.reject(why, now_s))
+            trust.accept_fix(stamp_s, now_s, n_m, e_m)
         self._stamp_s["position"] = stamp_s
         self._pos = _Position(n_m, e_m, d_m, vn_mps, ve_mps, now_s)
         self.stats["position"] += 1
@@ -202,6 +234,7 @@ class NavEstimator:
         if abs(yaw) > _TAU or abs(yawspeed) > self.max_yaw_rate_radps:
             raise _Reject("out_of_range")
         self._check_order("attitude", stamp_s)
+        self._trusted_stamp(stamp_s, now_s)
         self._stamp_s["attitude"] = stamp_s
         self._att = _Attitude(wrap_pi(yaw), yawspeed, now_s)
         self.stats["attitude"] += 1
@@ -212,9 +245,22 @@ class NavEstimator:
         if abs(yacc) > self.max_accel_mps2 or abs(zgyro) > self.max_yaw_rate_radps:
             raise _Reject("out_of_range")
         self._check_order("imu", stamp_s)
+        self._trusted_stamp(stamp_s, now_s, usec=True)
+        if self.trust is not None:
+            self.trust.note_imu(zgyro, now_s)
         self._stamp_s["imu"] = stamp_s
         self._imu = _Imu(yacc, zgyro, now_s)
         self.stats["imu"] += 1
+
+    def _trusted_stamp(self, stamp_s: float, now_s: float, usec: bool = False) -> None:
+        if self.trust is not None and (why := self.trust.stamp_problem(stamp_s, now_s, usec)) is not None:
+            raise _Reject(self.trust.reject(why, now_s))
+
+    def _on_clock(self, msg: Any, now_s: float) -> None:
+        self.trust.note_clock(_num(msg, "time_boot_ms") * 1e-3, now_s)
+
+    def _on_accuracy(self, msg: Any, now_s: float) -> None:
+        self.trust.note_accuracy(_num(msg, "h_acc") * 1e-3)
 
     # -- output --------------------------------------------------------------------------
 
