@@ -60,7 +60,8 @@ def summarize(out: Path, scenario, codes: dict, tf: float) -> dict:
         s = json.loads(sitl_json.read_text())
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
-    doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"]}
+    doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
+                        "navigation": ap["navigation"], "trust": ap["trust"]}
     return doc
 
 
