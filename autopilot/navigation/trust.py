@@ -12,9 +12,10 @@ other senders are counted as ``foreign`` and listed in ``foreign_senders``);
   ``max_behind_s`` behind, the source's clock (its latest ``SYSTEM_TIME`` carried to
   ``now_s``; without one, the offset of its last accepted fix);
 * ``jump``: the position moved farther since the last accepted fix than the boat can:
-  ``max_speed_mps * dt + 2 * accuracy + quantum`` (``dt`` the larger of the stamps' and
-  the receive times' difference; the accuracy the source's ``GPS_RAW_INT.h_acc`` when it
-  sends one, capped, else ``accuracy_m``);
+  ``max_speed_mps * dt + 8.5 * accuracy + quantum`` (``dt`` the larger of the stamps' and
+  the receive times' difference; ``accuracy`` the 1-sigma position error, the source's
+  ``GPS_RAW_INT.h_acc`` when it sends one, capped at ``accuracy_max_m``, else
+  ``accuracy_m``; 8.5 sigma = 6 sigma of the difference of two independent fixes);
 * ``frozen``: the same lat/lon for ``frozen_s`` or longer while the boat moves (the
   displacement its reported velocity integrates to over the span, or the heading change
   its IMU gyro integrates to, is far above what one position quantum hides; signed sums,
@@ -34,6 +35,8 @@ from typing import Any
 
 #: one 1e-7 deg step of latitude is 1.1 cm; the jump allowance adds a few of them
 _QUANTUM_M = 0.05
+#: the jump allowance in position sigmas: 6 sigma of the difference of two fixes (6 sqrt 2)
+_JUMP_SIGMAS = 8.5
 #: "moving" for the frozen check: the reported velocity covers this much over the span ...
 _FROZEN_DISTANCE_M = 1.0
 #: ... or the IMU gyro turns the boat this much over it
@@ -144,7 +147,7 @@ class NavTrust:
         if fix is not None:
             dt = max(stamp_s - fix[0], now_s - fix[1], 0.0)
             acc = min(self._h_acc_m, lim.accuracy_max_m) if self._h_acc_m is not None else lim.accuracy_m
-            if math.hypot(n_m - fix[2], e_m - fix[3]) > lim.max_speed_mps * dt + 2.0 * acc + _QUANTUM_M:
+            if math.hypot(n_m - fix[2], e_m - fix[3]) > lim.max_speed_mps * dt + _JUMP_SIGMAS * acc + _QUANTUM_M:
                 return "jump"
         if self._frozen_check(now_s, lat_e7, lon_e7, vn_mps, ve_mps):
             return "frozen"
