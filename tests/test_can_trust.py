@@ -21,7 +21,7 @@ from drivers.dronecan_codec import (Decoder, EscStatus, RawCommand, encode_esc_s
                                     encode_raw_command)
 from sitl.sensors import SensorConfig, SensorSuite
 
-from test_nav_trust import ENC, paper_circle, wire
+from test_nav_trust import ENC, _fix, paper_circle, wire
 
 OWN, ESC, ROGUE = 10, 20, 42
 
@@ -220,15 +220,22 @@ def test_runner_takes_esc_feedback_only_from_the_esc_node(harness):
     assert can["foreign_esc_status"] == 1 and can["esc_status"] == 2
 
 
+def _spoof(h, steps, src, clock_ahead_s=None):
+    """``steps`` steps, each with a fix 10 km north of the boat (and a SYSTEM_TIME ahead) from ``src``."""
+    for _ in range(steps):
+        t = h.k * 0.02
+        state, _ = paper_circle(t)
+        extra = [_fix(t, state[0] + 10_000.0, state[1])]
+        if clock_ahead_s is not None:
+            extra.append(ENC.system_time_encode(0, int((t + clock_ahead_s) * 1000)))
+        h.step(extra, src=src)
+
+
 def test_runner_ignores_a_second_navigation_sender(harness):
     h = harness()
     for _ in range(50):
         h.step()
-    for k in range(50):
-        t = h.k * 0.02
-        state, _ = paper_circle(t)
-        from test_nav_trust import _fix
-        h.step([_fix(t, state[0] + 10_000.0, state[1]), ENC.system_time_encode(0, int((t + 50) * 1000))], src=(77, 1))
+    _spoof(h, 50, (77, 1), clock_ahead_s=50.0)
     r = h.runner
     meas = r.estimator.measurement(r.clock.now())
     state, _ = paper_circle(r.clock.now())
@@ -243,11 +250,7 @@ def test_runner_trips_the_navigation_failsafe_on_a_jumping_source(harness):
     h = harness()
     for _ in range(50):
         h.step()
-    from test_nav_trust import _fix
-    for _ in range(10):
-        t = h.k * 0.02
-        state, _ = paper_circle(t)
-        h.step([_fix(t, state[0] + 10_000.0, state[1])], src=(1, 220))
+    _spoof(h, 10, (1, 220))
     r = h.runner
     assert r.failsafe is not None and r.failsafe.startswith("navigation source rejected: position jump")
     assert r.summary()["navigation"]["jump"] == 10
