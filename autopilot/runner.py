@@ -406,11 +406,11 @@ class AutopilotRunner:
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
         sig = ref_row = None
-        if meas is None or not (age <= self.cfg.nav_timeout_s):
+        if (untrusted := self.trust.condition(now_s)) is not None:
+            self._set_failsafe(now_s, untrusted)   # before staleness: it says why fixes stopped
+        elif meas is None or not (age <= self.cfg.nav_timeout_s):
             reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
             self._set_failsafe(now_s, reason)
-        elif (untrusted := self.trust.condition(now_s)) is not None:
-            self._set_failsafe(now_s, untrusted)
         elif time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
             self._set_failsafe(now_s, f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
         else:

@@ -183,7 +183,9 @@ class NavTrust:
             recent.popleft()
         if len(recent) < lim.reject_count:
             return None
-        reason = recent[-1][1]
-        n = sum(1 for _, r in recent if r == reason)
-        return (f"navigation source rejected: {_TEXT[reason]} ({n} of {len(recent)} rejections "
-                f"in {lim.reject_window_s:g} s)")
+        # the most frequent reason in the window (ties: the earliest): a stable text while
+        # the attack lasts, so the failsafe is one event, not one per changing count
+        counts: dict[str, int] = {}
+        for _, r in recent:
+            counts[r] = counts.get(r, 0) + 1
+        return f"navigation source rejected: {_TEXT[max(counts, key=counts.__getitem__)]}"
