@@ -228,3 +228,13 @@ def test_trust_settings_from_the_autopilot_table():
                 {"nav_require_signed": True}, {"can_conflict_action": "rtl"}, {"esc_node_id": 10}):
         with pytest.raises(ConfigError):
             autopilot_config(bad)
+
+
+def test_velocity_and_gyro_noise_at_rest_never_make_a_frozen_fix():
+    import random
+    rng = random.Random(5)
+    trust = NavTrust(TrustLimits(source=SOURCE))
+    for k in range(20_000):   # 2000 s at 10 Hz; the integrated noise random-walks past 1 m
+        t = 0.1 * k
+        trust.note_imu(rng.gauss(0.0, 0.005), t)
+        assert trust.position_problem(t, t, 0.0, 0.0, 7, 7, rng.gauss(0.0, 0.1), rng.gauss(0.0, 0.1)) is None

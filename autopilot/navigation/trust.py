@@ -18,8 +18,8 @@ other senders are counted as ``foreign`` and listed in ``foreign_senders``);
   ``accuracy_m``; 8.5 sigma = 6 sigma of the difference of two independent fixes);
 * ``frozen``: the same lat/lon for ``frozen_s`` or longer while the boat moves (the
   displacement its reported velocity integrates to over the span, or the heading change
-  its IMU gyro integrates to, is far above what one position quantum hides; signed sums,
-  so noise at rest averages out).
+  its IMU gyro integrates to, is far above what one position quantum hides, and a mean
+  rate over the span; signed sums, so noise at rest averages out).
 
 A rejection returns its reason (the caller counts it). ``condition(now_s)`` is the
 navigation failsafe's reason while the source keeps being rejected (``reject_count`` or
@@ -39,8 +39,11 @@ _QUANTUM_M = 0.05
 _JUMP_SIGMAS = 8.5
 #: "moving" for the frozen check: the reported velocity covers this much over the span ...
 _FROZEN_DISTANCE_M = 1.0
-#: ... or the IMU gyro turns the boat this much over it
+#: ... or the IMU gyro turns the boat this much over it; over long spans also at least these
+#: mean rates (the random walk of integrated noise grows as sqrt(span), a real motion as span)
 _FROZEN_TURN_RAD = 0.1
+_FROZEN_SPEED_MPS = 0.1
+_FROZEN_RATE_RADPS = 0.01
 #: a HIGHRES_IMU time_usec above this is UNIX time, not time since boot (not compared)
 _EPOCH_USEC = 1.0e15
 
@@ -165,9 +168,10 @@ class NavTrust:
         if last_rx is not None and 0.0 < now_s - last_rx <= 1.0:
             self._frozen_dn_m += vn_mps * (now_s - last_rx)
             self._frozen_de_m += ve_mps * (now_s - last_rx)
-        return (now_s - since[0] >= self.limits.frozen_s
-                and (math.hypot(self._frozen_dn_m, self._frozen_de_m) >= _FROZEN_DISTANCE_M
-                     or abs(self._frozen_turn_rad) >= _FROZEN_TURN_RAD))
+        span = now_s - since[0]
+        return (span >= self.limits.frozen_s
+                and (math.hypot(self._frozen_dn_m, self._frozen_de_m) >= max(_FROZEN_DISTANCE_M, _FROZEN_SPEED_MPS * span)
+                     or abs(self._frozen_turn_rad) >= max(_FROZEN_TURN_RAD, _FROZEN_RATE_RADPS * span)))
 
     def accept_fix(self, stamp_s: float, now_s: float, n_m: float, e_m: float) -> None:
         """The fix was used: it is the next one's reference."""
