@@ -11,14 +11,21 @@
 * A ``RawCommand`` from any other node is a second publisher: the ESCs obey every
   ``RawCommand`` on the bus, so someone else is driving the thrusters.
 
-Either is a condition: ``condition(now_s)`` is its reason while such transfers keep
-arriving (the latest within ``hold_s``), else None; ``take_new()`` gives each new one once
-(the runner's event, STATUSTEXT and action). docs/trust.md.
+Either is a condition once confirmed: a node sends two such transfers with consecutive
+transfer ids (as every DroneCAN publisher numbers its transfers), or three of any ids,
+within ``hold_s``; a lone well-formed frame in random garbage does not disarm the boat
+(docs/trust.md). ``condition(now_s)`` is its reason while such transfers keep arriving
+(the latest within ``hold_s``), else None; ``take_new()`` gives each new one once (the
+runner's event, STATUSTEXT and action).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any, Iterable
+
+#: a node's transfers of a suspicious kind within ``hold_s`` that confirm it, whatever their ids
+_CONFIRM_ANY = 3
 
 
 class CanMonitor:
@@ -36,8 +43,8 @@ class CanMonitor:
                                       "foreign_raw_commands": 0}
         #: node ids seen publishing RawCommand (the autopilot's own id when it was a conflict)
         self.publishers: set[int] = set()
-        self._active: dict[str, float] = {}   # reason -> time of its latest transfer
-        self._first: dict[str, float] = {}    # reason -> when it began
+        self._seen: dict[tuple[str, int], deque[tuple[float, int]]] = {}  # (kind, node) -> (t, tid)
+        self._active: dict[str, tuple[str, float]] = {}   # kind -> (reason, time of its latest transfer)
         self._new: list[tuple[float, str]] = []
 
     def feed(self, msg: Any, now_s: float) -> bool:
@@ -48,13 +55,13 @@ class CanMonitor:
             self.stats["node_id_conflicts"] += 1
             if kind == "raw_command":
                 self.publishers.add(src)
-            self._note(f"CAN node-id conflict: node {src} (this autopilot's id) sent a {_NAMES.get(kind, kind)} "
-                       f"it did not send", now_s)
+            self._note("conflict", msg, now_s, f"CAN node-id conflict: node {src} (this autopilot's id) sent a "
+                                               f"{_NAMES.get(kind, kind)} it did not send")
             return False
         if kind == "raw_command":
             self.stats["foreign_raw_commands"] += 1
             self.publishers.add(src)
-            self._note(f"second RawCommand publisher on CAN: node {src}", now_s)
+            self._note("publisher", msg, now_s, f"second RawCommand publisher on CAN: node {src}")
             return False
         if kind == "esc_status":
             if src in self.esc_node_ids:
@@ -63,18 +70,26 @@ class CanMonitor:
             self.stats["foreign_esc_status"] += 1
         return False
 
-    def _note(self, reason: str, now_s: float) -> None:
-        if reason not in self._active:
-            self._first[reason] = now_s
+    def _note(self, kind: str, msg: Any, now_s: float, reason: str) -> None:
+        if kind in self._active:   # confirmed already: it goes on (one trip, the first reason)
+            self._active[kind] = (self._active[kind][0], now_s)
+            return
+        tid = getattr(msg, "transfer_id", -1)
+        seen = self._seen.setdefault((kind, msg.source_node_id), deque())
+        while seen and now_s - seen[0][0] > self.hold_s:
+            seen.popleft()
+        confirmed = len(seen) + 1 >= _CONFIRM_ANY or any(prev == (tid - 1) & 0x1F for _, prev in seen)
+        seen.append((now_s, tid))
+        if confirmed:
+            self._active[kind] = (reason, now_s)
             self._new.append((now_s, reason))
-        self._active[reason] = now_s
 
     def condition(self, now_s: float) -> str | None:
         """The reason of the earliest condition still active at ``now_s``, else None."""
-        for reason, last in list(self._active.items()):
+        for kind, (_, last) in list(self._active.items()):
             if now_s - last > self.hold_s:
-                del self._active[reason]
-        return next(iter(self._active), None)
+                del self._active[kind]
+        return next((reason for reason, _ in self._active.values()), None)
 
     def take_new(self) -> list[tuple[float, str]]:
         """The conditions that began since the last call, as (time, reason), once each."""

@@ -68,6 +68,10 @@ def main(args: argparse.Namespace) -> int:
                                           "mode": "lockstep" if args.lockstep else "realtime"})
     with contextlib.ExitStack() as stack:
         mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
+        if sc.config.nav_require_signed:
+            # pymavlink checks the signatures (a wrong one is dropped); unsigned messages are let
+            # through to the estimator, which refuses and counts them (docs/trust.md)
+            mav.enable_signing(passphrase_key(sc.config.signing_passphrase), lambda _name: False)
         bus = stack.enter_context(open_bus(can_config(args)))
         sink = stack.enter_context(RecordingSink(rr_cfg))
         gcs = tlog = None

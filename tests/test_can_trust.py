@@ -48,24 +48,33 @@ def test_monitor_takes_esc_status_only_from_the_esc_node():
     assert mon.condition(0.0) is None and mon.take_new() == []
 
 
-def test_monitor_detects_a_node_id_conflict_and_a_second_publisher_once_each():
+def test_monitor_detects_a_node_id_conflict_at_the_publishers_second_transfer():
     mon = CanMonitor(OWN, (ESC,), hold_s=1.0)
-    for t in (1.0, 1.02, 1.04):
-        for m in _decoded(_cmd(OWN)):
+    for k, t in enumerate((1.0, 1.02, 1.04)):      # a publisher numbers its transfers 0, 1, 2
+        for m in _decoded(_cmd(OWN, tid=k)):
             mon.feed(m, t)
+        assert (mon.condition(t) is None) == (k == 0)
     assert mon.condition(1.04).startswith("CAN node-id conflict: node 10 (this autopilot's id) sent a RawCommand")
-    assert [t for t, _ in mon.take_new()] == [1.0] and mon.take_new() == []
-    for m in _decoded(encode_node_status(5, 0, 0, 0, OWN, 0) + _cmd(ROGUE)):
-        mon.feed(m, 1.5)
-    new = mon.take_new()
-    assert [r for _, r in new] == ["CAN node-id conflict: node 10 (this autopilot's id) sent a NodeStatus it did not send",
-                                   "second RawCommand publisher on CAN: node 42"]
-    assert mon.stats["node_id_conflicts"] == 4 and mon.stats["foreign_raw_commands"] == 1
-    assert mon.publishers == {OWN, ROGUE}
-    assert mon.condition(2.04) is not None     # the NodeStatus and the rogue's command at 1.5 s
-    assert mon.condition(2.51) is None         # nothing for 1 s: cleared
+    assert [t for t, _ in mon.take_new()] == [1.02] and mon.take_new() == []
+    for m in _decoded(encode_node_status(5, 0, 0, 0, OWN, 7) + encode_node_status(6, 0, 0, 0, OWN, 8)):
+        mon.feed(m, 1.5)                          # the same trip: no new event
+    assert mon.take_new() == [] and mon.stats["node_id_conflicts"] == 5
+    assert mon.condition(2.5) is not None and mon.condition(2.51) is None   # nothing for 1 s: cleared
     with pytest.raises(ValueError):
         CanMonitor(OWN, (OWN,))
+
+
+def test_monitor_confirms_a_second_publisher_but_not_lone_frames_of_garbage():
+    mon = CanMonitor(OWN, (ESC,), hold_s=1.0)
+    for node, tid, t in ((ROGUE, 3, 0.0), (43, 9, 0.1), (ROGUE, 7, 0.5), (ROGUE, 12, 1.6), (43, 10, 1.5)):
+        for m in _decoded(_cmd(node, tid=tid)):
+            mon.feed(m, t)
+    assert mon.take_new() == []                   # ids not consecutive, or over 1 s apart
+    assert mon.stats["foreign_raw_commands"] == 5 and mon.publishers == {ROGUE, 43}
+    for tid, t in ((20, 2.0), (25, 2.1)):        # three of any ids within 1 s
+        for m in _decoded(_cmd(ROGUE, tid=tid)):
+            mon.feed(m, t)
+    assert mon.take_new() == [(2.1, "second RawCommand publisher on CAN: node 42")]
 
 
 # -- real buses -------------------------------------------------------------------------------
@@ -112,10 +121,10 @@ def test_can_remote_does_not_echo_a_clients_own_frames_but_delivers_a_rogues():
             seen_by_esc = _drain(esc, CanMonitor(ESC, (99,)), want=1)
             assert [type(m) for m, _ in seen_by_esc] == [RawCommand]   # it went out on the bus ...
             assert autopilot.recv(timeout=0.3) is None                   # ... and not back to its sender
-            for f in _cmd(OWN):
+            for f in _cmd(OWN, tid=0) + _cmd(OWN, tid=1):
                 rogue.send(f)
-            got = _drain(autopilot, mon, want=1, timeout_s=3.0)
-    assert [m.source_node_id for m, _ in got] == [OWN]
+            got = _drain(autopilot, mon, want=2, timeout_s=3.0)
+    assert [m.source_node_id for m, _ in got] == [OWN, OWN]
     assert mon.condition(0.0).startswith("CAN node-id conflict")
 
 
@@ -186,7 +195,7 @@ def test_runner_acts_on_a_node_id_conflict_within_one_control_period(harness, ac
         assert vm.armed and vm.mode == "AUTO" and h.runner.failsafe is None
         _commands(esc_side)
         t_attack = h.runner.clock.now()
-        for f in _cmd(OWN):
+        for f in _cmd(OWN, tid=4) + _cmd(OWN, tid=5):   # a publisher's two transfers
             rogue.send(f)
         time.sleep(0.05)                 # on the wire before the next step
         h.step()                         # the next control step: detected after it

@@ -216,6 +216,9 @@ def test_garbage_udp_and_malformed_can_frames_are_counted_and_survived(rig):
     assert ignored > 0.5 * sent_can
     assert st["counters"]["commands"] >= 1500   # the run went on in lockstep
     assert ap["counters"]["failsafe_steps"] <= 1
+    # the few frames that decode as RawCommands from random nodes are counted, never confirmed
+    # as a second publisher (the boat stays armed and tracking)
+    assert ap["trust"]["can_conflicts"] == [] and ap["counters"].get("idle_steps", 0) <= 1
 
 
 def test_bad_scenario_field_is_named(tmp_path, capsys):
