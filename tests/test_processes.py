@@ -146,7 +146,11 @@ def _wait(cond, timeout_s: float, what: str) -> None:
 def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
     r = rig(tf=200.0)
     r.start()
-    time.sleep(2.5)                       # the SITL starts, then lockstep at ~20x: tens of seconds
+    # kill mid-run: once the first fix has arrived (the SITL runs), plus a second of lockstep
+    # (~20x: tens of simulated seconds); a sleep from the start fails on a loaded host
+    log = r.out / "autopilot.log"
+    _wait(lambda: log.is_file() and "first navigation fix" in log.read_text(), 60.0, "the first fix")
+    time.sleep(1.0)
     r.ap.proc.kill()
     _wait(lambda: r.sitl.poll() is not None, 60.0, "the SITL to finish")
     assert r.sitl.returncode == 0
