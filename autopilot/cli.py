@@ -18,7 +18,7 @@ from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
 from core.process_args import add_process_arguments, can_config, check_speedup
 
-from .gcs.vehicle import requires_signature
+from .gcs.router import requires_signature
 
 from .clock import LockstepClock, WallClock
 from .runner import AutopilotRunner

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from autopilot.modes import describe_names, mode
 from core.fields import ConfigError, replace_from_table  # noqa: F401  (ConfigError re-exported for callers)
 
 
@@ -28,8 +29,8 @@ class AutopilotConfig:
             v = getattr(self, name)
             if not (v > 0.0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be a finite number > 0")
-        if self.start_mode not in ("MANUAL", "HOLD", "AUTO", "GUIDED", "RTL"):
-            raise ValueError(f"start_mode must be MANUAL, HOLD, AUTO, GUIDED or RTL, got {self.start_mode!r}")
+        if mode(self.start_mode) is None:
+            raise ValueError(f"start_mode must be {describe_names()}, got {self.start_mode!r}")
         for name in ("node_id", "esc_node_id"):
             if not 1 <= getattr(self, name) <= 127:
                 raise ValueError(f"{name} must be in 1..127")

@@ -11,9 +11,11 @@ controller at a fixed rate on one clock:
 Both use the same loop (receive until the next deadline, then run every step that is
 due); ``core.scheduler`` keeps the deadlines without drift and counts overruns.
 
-Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, or
-no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust and a log
-line; a non-finite value never reaches the bus (the allocator maps it to zero).
+Every step sends one ``RawCommand``. Failsafes (``autopilot/failsafe.py``, in their priority
+order): navigation older than ``nav_timeout_s``, or no MAVLink input at all for
+``source_timeout_s`` of wall time, gives zero thrust and a log line; a ground-station loss
+is the vehicle's (``gcs/vehicle.py``). A non-finite value never reaches the bus (the
+allocator maps it to zero).
 """
 
 
@@ -41,6 +43,7 @@ from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
 from core.process_args import clock_name
 
+from . import failsafe
 from .allocation import TwinThrusterAllocator
 from core.interface import SIGNALS
 from .gcs.param_table import apply_changes, build_param_table, effective_configs
@@ -48,7 +51,8 @@ from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
-from .gcs.vehicle import VehicleContext, requires_signature
+from .gcs.router import requires_signature
+from .gcs.vehicle import VehicleContext
 from .navigation.estimator import NavEstimator
 from core.scheduler import FixedRateSchedule, steps_per_period
 
@@ -257,6 +261,10 @@ class AutopilotRunner:
             self._event(t_s, f"FAILSAFE: {reason}: zero thrust")
         self.failsafe = reason
 
+    def _failsafe_limits(self) -> failsafe.FailsafeLimits:
+        """The runner's (STOP) failsafes' limits from the settings in force."""
+        return failsafe.FailsafeLimits(nav_timeout_s=self.cfg.nav_timeout_s, source_timeout_s=self.cfg.source_timeout_s)
+
     def _send_command(self, raw) -> None:
         try:
             for f in encode_raw_command(raw, self.cfg.node_id, self.tid.next(RAW_COMMAND_DTID)):
@@ -376,16 +384,13 @@ class AutopilotRunner:
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
         sig = ref_row = None
-        if meas is None or not (age <= self.cfg.nav_timeout_s):
-            reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
-            self._set_failsafe(now_s, reason)
-        elif time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
-            self._set_failsafe(now_s, f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
-        else:
-            if self.t_start is None:
-                self.t_start = now_s
-                self._event(now_s, "first navigation fix: reference starts")
-            self._set_failsafe(now_s, None)
+        reason = failsafe.stop_reason(failsafe.FailsafeInputs(
+            now_s, nav_age_s=age, nav_started=self.t_start is not None,
+            source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
+        if reason is None and self.t_start is None:
+            self.t_start = now_s
+            self._event(now_s, "first navigation fix: reference starts")
+        self._set_failsafe(now_s, reason)
         self._apply_params(now_s)
         ctx = self._context(meas)
         vm = self.station.vehicle
@@ -477,9 +482,11 @@ class AutopilotRunner:
                 stepped = True
             if stepped or msg is None:
                 self._drain_can()  # ESC feedback, off the sensor-to-command path
-            if self.clock.lockstep and time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
+            silent = self.clock.lockstep and failsafe.source_silent(failsafe.FailsafeInputs(
+                source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
+            if silent:
                 if not silent_logged:
-                    self._set_failsafe(self.clock.now(), f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
+                    self._set_failsafe(self.clock.now(), silent)
                     self._send_command((0,) * self.n_esc)
                     silent_logged = True
         self.log(f"stopped by {self.stop.reason if self.stop else 'request'}")

@@ -9,7 +9,8 @@ import math
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.gcs import vehicle as vh
+from autopilot.gcs import statustext, vehicle as vh
+from autopilot.gcs.mavlink_enums import INT16_MAX, ROVER_MODES, mavlink
 from autopilot.gcs.vehicle import MavResult as R
 from autopilot.gcs.vehicle import Severity, VehicleContext, VehicleModes
 from drivers.geodesy import Home, geodetic_from_ned, ned_from_geodetic
@@ -26,9 +27,9 @@ NO_ESC = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=False
 NO_MISSION = VehicleContext(nav_fresh=True, mission_valid=False, escs_reporting=True, x_m=10.0, y_m=-5.0)
 NOTHING = VehicleContext()
 
-MODE = vh.MODES
-ARM = vh.MAV_CMD_COMPONENT_ARM_DISARM
-SET_MODE = vh.MAV_CMD_DO_SET_MODE
+MODE = {name: ROVER_MODES[name] for name in ("MANUAL", "HOLD", "AUTO", "RTL", "GUIDED")}
+ARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+SET_MODE = mavlink.MAV_CMD_DO_SET_MODE
 
 
 class Wire:
@@ -309,8 +310,8 @@ def test_target_filtering_and_ack_to_the_sender():
     check_ack(ack, ARM, R.ACCEPTED, dest=GCS)
 
 
-@pytest.mark.parametrize("cmd", [vh.MAV_CMD_SET_MESSAGE_INTERVAL, vh.MAV_CMD_REQUEST_MESSAGE,
-                                 vh.MAV_CMD_GET_HOME_POSITION, vh.MAV_CMD_DO_SET_MISSION_CURRENT])
+@pytest.mark.parametrize("cmd", [mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                                 mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT])
 def test_stream_and_mission_commands_are_deferred_to_the_caller(cmd):
     w = Wire()
     assert w.send(w.long(cmd, 33.0, 200000.0)) == []
@@ -325,16 +326,16 @@ def test_stream_and_mission_commands_are_deferred_to_the_caller(cmd):
 
 def test_return_to_launch():
     w = Wire(initial_mode="MANUAL")
-    ack, texts = w.command(vh.MAV_CMD_NAV_RETURN_TO_LAUNCH, ctx=NO_NAV)
-    check_ack(ack, vh.MAV_CMD_NAV_RETURN_TO_LAUNCH, R.TEMPORARILY_REJECTED)
+    ack, texts = w.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, ctx=NO_NAV)
+    check_ack(ack, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, R.TEMPORARILY_REJECTED)
     assert texts == ["Mode RTL: navigation not fresh"]
-    check_ack(w.command(vh.MAV_CMD_NAV_RETURN_TO_LAUNCH)[0], vh.MAV_CMD_NAV_RETURN_TO_LAUNCH, R.ACCEPTED)
+    check_ack(w.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)[0], mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, R.ACCEPTED)
     assert w.vm.mode == "RTL" and w.vm.rtl_xy == (0.0, 0.0)
 
 
 def test_mission_start():
     w = Wire()
-    start = vh.MAV_CMD_MISSION_START
+    start = mavlink.MAV_CMD_MISSION_START
     ack, texts = w.command(start, 0.0, 0.0, ctx=NO_MISSION)
     check_ack(ack, start, R.FAILED)
     assert texts == ["Mission start: no valid mission"] and w.vm.take_mission_start() is None
@@ -350,7 +351,7 @@ def test_mission_start():
 
 def test_change_speed():
     w = Wire()
-    cs = vh.MAV_CMD_DO_CHANGE_SPEED
+    cs = mavlink.MAV_CMD_DO_CHANGE_SPEED
     ack, texts = w.command(cs, 1.0, 2.0)
     check_ack(ack, cs, R.FAILED)                                  # HOLD has no speed
     assert texts == ["Speed: not used in HOLD"]
@@ -387,7 +388,7 @@ def test_manual_control_mapping_and_timeout():
     assert w.vm.manual_demand(0.0) == (0.5, -0.25)
     manual(w, x=2000, r=-1000)
     assert w.vm.manual_demand(0.0) == (1.0, -1.0)                 # clipped
-    manual(w, x=vh.INT16_MAX, r=300)                              # invalid surge axis: kept
+    manual(w, x=INT16_MAX, r=300)                              # invalid surge axis: kept
     assert w.vm.manual_demand(0.0) == (1.0, 0.3)
     assert w.vm.manual_demand(1.0) == (1.0, 0.3)                  # fresh up to the timeout
     assert w.vm.manual_demand(1.01) == (0.0, 0.0)
@@ -656,7 +657,7 @@ def test_long_statustext_is_chunked_with_an_id():
     assert out2[0].id != out[0].id
     (short,) = w.vm.statustext("short")
     assert (short.id, short.chunk_seq) == (0, 0)
-    assert len(vh.statustext_chunks("y" * 100000)) == vh.STATUSTEXT_MAX_CHUNKS
+    assert len(statustext.statustext_chunks("y" * 100000)) == statustext.STATUSTEXT_MAX_CHUNKS
 
 
 @pytest.mark.parametrize("kw", [dict(initial_mode="LOITER"), dict(gcs_action="LAND"), dict(gcs_timeout_s=0),

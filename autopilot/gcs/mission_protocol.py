@@ -81,6 +81,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
+from .mavlink_enums import Severity, mavlink
 from .mission_items import (
     DEFAULT_MAX_ITEMS,
     DEFAULT_MAX_JUMP_REPEAT,
@@ -97,11 +98,9 @@ from .mission_items import (
 
 R = MavMissionResult
 
-#: MAV_SEVERITY_WARNING
-_SEVERITY_WARNING = 4
 #: MISSION_STATE (MISSION_CURRENT.mission_state)
-MISSION_STATE_UNKNOWN = 0
-MISSION_STATE_NO_MISSION = 1
+MISSION_STATE_UNKNOWN = mavlink.MISSION_STATE_UNKNOWN
+MISSION_STATE_NO_MISSION = mavlink.MISSION_STATE_NO_MISSION
 
 
 @dataclass
@@ -223,7 +222,7 @@ class MissionService:
         a MISSION_CURRENT broadcast on success, a STATUSTEXT broadcast otherwise."""
         if not (isinstance(seq, int) and 0 <= seq < len(self._mission)):
             text = f"Mission set current: seq {seq} not in mission of {len(self._mission)} items"
-            return [self._mav.statustext_encode(_SEVERITY_WARNING, text.encode()[:50])]
+            return [self._mav.statustext_encode(int(Severity.WARNING), text.encode()[:50])]
         self._current_seq = seq
         self.changed += 1
         return [self.current_message()]

@@ -2,37 +2,21 @@
 trajectory-tracking controller.
 
 ``Pilot.decide(now_s, position, mode, armed)`` returns one ``Demand`` per control step:
-
-- disarmed: ``idle`` (zero thrust on the bus);
-- MANUAL: ``manual`` forces, the stick demands (in [-1, 1]) times ``MAN_THR_MAX`` /
-  ``MAN_YAW_MAX``;
-- AUTO: ``track`` a reference: the uploaded mission (``MissionReference``, built from where
-  the boat is when AUTO starts), or, with no mission, the scenario's trajectory on a clock
-  that starts at the first AUTO entry; "Mission Complete", then HOLD, when the mission ends;
-- HOLD: ``track`` the fixed point where HOLD was entered (station keeping);
-- GUIDED: ``track`` a straight path at ``NAV_SPEED`` from where the target was set to the
-  target, then hold there;
-- RTL: the same to home (the NED origin).
-
-The references are rebuilt only when what defines them changes (mode, mission, target).
+``idle`` (zero thrust) when disarmed or in a mode this vehicle has not, else the mode's
+own ``update`` (``autopilot/modes/``: what each mode tracks). The pilot holds what the
+modes share: the limits, the mission, and the reference being tracked, which is rebuilt
+only when what defines it changes (mode, mission, target: ``replan``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from core.interface import Reference
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import StraightLine, Trajectory
+from autopilot.modes import IDLE, Demand, ModeInputs, mode as find_mode
 
-
-@dataclass(frozen=True, slots=True)
-class Demand:
-    kind: str                        # "idle" | "manual" | "track"
-    reference: Reference | None = None
-    tau_u_N: float = 0.0
-    tau_r_Nm: float = 0.0
+__all__ = ["Demand", "Pilot"]
 
 
 class Pilot:
@@ -51,10 +35,11 @@ class Pilot:
         self.mission: tuple = ()
         self.start_seq = 0
         self.scenario_t0: float | None = None
+        #: the reference being tracked, what defines it (``replan``) and when it started
+        self.reference: Trajectory | None = None
         self._key: tuple | None = None
-        self._traj: Trajectory | None = None
-        self._t0 = 0.0
-        self._mission_ref = None
+        self.t0 = 0.0
+        self.mission_ref = None
         self.mission_complete = False
         self.events: list[tuple[float, str]] = []
 
@@ -65,64 +50,48 @@ class Pilot:
         self.start_seq = int(start_seq)
         self._key = None  # rebuild at the next AUTO step
 
-    def _path(self, start, end) -> Trajectory:
+    # -- for the modes ----------------------------------------------------------------------
+
+    def replan(self, key: tuple, now_s: float) -> bool:
+        """True (and the reference's clock restarts at ``now_s``) when ``key``, what defines
+        the reference, changed: the mode then sets ``reference``."""
+        if key == self._key:
+            return False
+        self._key, self.t0 = key, now_s
+        return True
+
+    def forget_reference(self) -> None:
+        """The next tracking mode plans afresh."""
+        self._key = None
+
+    def track(self, now_s: float, t0: float | None = None) -> Demand:
+        """Track ``reference`` at ``now_s`` on its clock (started at ``t0``, default ``self.t0``)."""
+        return Demand("track", self.reference.sample(now_s - (self.t0 if t0 is None else t0)))
+
+    def path(self, start, end) -> Trajectory:
+        """A straight path at ``speed_mps`` from ``start`` to ``end`` (a point when they meet)."""
         if math.hypot(end[0] - start[0], end[1] - start[1]) < 1e-3:
             return StraightLine(end[0], end[1], 0.0, 0.0)
         return WaypointPath([start, end], self.speed_mps, self.turn_radius_m)
+
+    # -- every step -------------------------------------------------------------------------
 
     def decide(self, now_s: float, position, mode: str, armed: bool, *, hold_xy=None, guided_xy=None,
                rtl_xy=(0.0, 0.0), manual=(0.0, 0.0)) -> Demand:
         if not armed:
             self._key = None
-            return Demand("idle")
-        if mode == "MANUAL":
-            self._key = None
-            return Demand("manual", tau_u_N=manual[0] * self.manual_thrust_N, tau_r_Nm=manual[1] * self.manual_yaw_Nm)
-        pos = tuple(position)
-        if mode == "AUTO":
-            key = ("AUTO", id(self.mission))
-            if key != self._key:
-                self._key = key
-                self._t0 = now_s
-                self.mission_complete = False
-                if self.mission:
-                    from autopilot.gcs.mission_guidance import MissionReference
-
-                    self._mission_ref = MissionReference(
-                        self.mission, self.home, speed_mps=self.speed_mps, min_turn_radius_m=self.turn_radius_m,
-                        accel_mps2=self.accel_mps2, default_acceptance_radius_m=self.acceptance_radius_m,
-                        default_loiter_radius_m=self.loiter_radius_m, start_xy_m=pos, start_seq=self.start_seq)
-                    self._traj = self._mission_ref
-                else:
-                    self._mission_ref = None
-                    if self.scenario_t0 is None:
-                        self.scenario_t0 = now_s
-                    self._traj = self.scenario_trajectory
-            t = now_s - (self._t0 if self._mission_ref is not None else self.scenario_t0)
-            if self._mission_ref is not None and not self.mission_complete and self._mission_ref.done(t):
-                self.mission_complete = True
-                self.events.append((now_s, "Mission Complete"))
-            return Demand("track", self._traj.sample(t))
-        if mode == "HOLD":
-            target = tuple(hold_xy) if hold_xy is not None else pos
-            key = ("HOLD", target)
-            if key != self._key:
-                self._key, self._traj, self._t0 = key, StraightLine(target[0], target[1], 0.0, 0.0), now_s
-        elif mode in ("GUIDED", "RTL"):
-            goal = rtl_xy if mode == "RTL" else guided_xy
-            target = tuple(goal) if goal is not None else pos   # GUIDED without a target: stay
-            key = (mode, target)
-            if key != self._key:
-                self._key, self._traj, self._t0 = key, self._path(pos, target), now_s
-        else:
-            return Demand("idle")
-        return Demand("track", self._traj.sample(now_s - self._t0))
+            return IDLE
+        m = find_mode(mode)
+        if m is None:
+            return IDLE
+        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual)
+        return m.update(self, now_s, inputs)
 
     def current_item(self, now_s: float) -> int | None:
         """The mission item being executed (AUTO with a mission), else None."""
-        if self._mission_ref is None or self._key is None or self._key[0] != "AUTO":
+        if self.mission_ref is None or self._key is None or self._key[0] != "AUTO":
             return None
-        return self._mission_ref.item_at(now_s - self._t0)
+        return self.mission_ref.item_at(now_s - self.t0)
 
     def drain_events(self) -> list[tuple[float, str]]:
         ev, self.events = self.events, []

@@ -1,7 +1,8 @@
 """The ground-station link's services in one place: a pure router over the cores.
 
 ``GroundStation`` is fed every message received on the ground-station link and the time,
-and returns the messages to send. It routes to
+and returns the messages to send. It routes each message by its registration in
+``router.INBOUND`` (which also decides what must be signed) to
 
 - ``params.ParamService``  (PARAM_*),
 - ``mission_protocol.MissionService`` (MISSION_*),
@@ -23,10 +24,11 @@ from drivers.geodesy import Home
 
 from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService
+from .mavlink_enums import MavResult, Severity, mavlink
 from .params import ParamService, ParamServiceConfig, ParamTable
+from .router import INBOUND
 from .telemetry import Telemetry, TelemetryRates, VehicleState
-from .vehicle import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_CMD_GET_HOME_POSITION, MAV_CMD_REQUEST_MESSAGE,
-                      MAV_CMD_SET_MESSAGE_INTERVAL, MavResult, Severity, VehicleContext, VehicleModes)
+from .vehicle import VehicleContext, VehicleModes
 
 
 #: missions the vehicle stores (MISSION_COUNT above this: MAV_MISSION_NO_SPACE; a mission
@@ -59,6 +61,8 @@ class GroundStation:
         self._mission_installs = self.missions.installs
         self.stats = {"handled": 0, "ignored": 0}
         self._next_mission_current = 0.0
+        self.router = INBOUND.bind({"params": self._on_params, "missions": self._on_missions,
+                                    "vehicle": self._on_vehicle})
 
     # -- incoming ---------------------------------------------------------------------------
 
@@ -81,24 +85,31 @@ class GroundStation:
             self.events.texts.append((now_s, f"mission continues at item {self.missions.current_seq}"))
 
     def _handle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
-        kind = msg.get_type()
-        out: list = []
-        if kind.startswith("PARAM_"):
-            resp = self.param_service.handle(msg)
-            out += resp.messages
-            if resp.notice:
-                out += self.vehicle.statustext(resp.notice, Severity.WARNING)
-                self.events.texts.append((now_s, resp.notice))
-            if resp.set_result is not None and resp.set_result.ok:
-                self.events.params_changed = True
-            self._count(resp.handled)
-            return out
-        if kind.startswith("MISSION_"):
-            out += self.missions.handle(msg, now_s)
-            self._count(True)
-            return out
+        handler = self.router.handler_for(msg)
+        if handler is None:
+            self._count(False)
+            return []
+        return handler(msg, now_s, ctx, state)
+
+    def _on_params(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
+        resp = self.param_service.handle(msg)
+        out = list(resp.messages)
+        if resp.notice:
+            out += self.vehicle.statustext(resp.notice, Severity.WARNING)
+            self.events.texts.append((now_s, resp.notice))
+        if resp.set_result is not None and resp.set_result.ok:
+            self.events.params_changed = True
+        self._count(resp.handled)
+        return out
+
+    def _on_missions(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
+        out = self.missions.handle(msg, now_s)
+        self._count(True)
+        return out
+
+    def _on_vehicle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         reply = self.vehicle.handle(msg, now_s, ctx)
-        out += list(reply)
+        out = list(reply)
         if reply.deferred is not None:
             out += self._deferred(reply.deferred, now_s, state)
         if (first := self.vehicle.take_mission_start()) is not None:
@@ -113,7 +124,7 @@ class GroundStation:
 
     def _deferred(self, d, now_s: float, state: VehicleState) -> list:
         cmd = d.command
-        if cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
+        if cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = self._message_name(d.params[0])
             interval_us = d.params[1]
             if name is None:
@@ -126,7 +137,7 @@ class GroundStation:
                 rate = getattr(TelemetryRates(), name, 0.0)   # 0: the default rate
             ok = self.telemetry.set_rate(name, rate)
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED if ok else MavResult.DENIED)]
-        if cmd == MAV_CMD_REQUEST_MESSAGE:
+        if cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
             name = self._message_name(d.params[0])
             if name == "HOME_POSITION":
                 return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
@@ -134,9 +145,9 @@ class GroundStation:
             if msg is None:
                 return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED if name is None else MavResult.TEMPORARILY_REJECTED)]
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED), msg]
-        if cmd == MAV_CMD_GET_HOME_POSITION:
+        if cmd == mavlink.MAV_CMD_GET_HOME_POSITION:
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
-        if cmd == MAV_CMD_DO_SET_MISSION_CURRENT:
+        if cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             seq = d.params[0]
             if not (math.isfinite(seq) and seq == int(seq) and 0 <= seq < len(self.missions.mission)):
                 return [self.vehicle.command_ack(d, MavResult.FAILED)]
@@ -144,10 +155,8 @@ class GroundStation:
         return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED)]
 
     def _message_name(self, msg_id: float) -> str | None:
-        from pymavlink.dialects.v20 import ardupilotmega as dialect
-
         try:
-            return dialect.mavlink_map[int(msg_id)].msgname
+            return mavlink.mavlink_map[int(msg_id)].msgname
         except (KeyError, ValueError, OverflowError):
             return None
 

@@ -13,14 +13,10 @@ from dataclasses import dataclass, field
 
 from drivers.geodesy import Home, geodetic_from_ned
 
-MAV_TYPE_SURFACE_BOAT = 11
-MAV_AUTOPILOT_GENERIC = 0
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
-#: ArduPilot Rover's custom mode numbers
-ROVER_MODES = {"MANUAL": 0, "ACRO": 1, "STEERING": 3, "HOLD": 4, "LOITER": 5, "CIRCLE": 9, "AUTO": 10,
-               "RTL": 11, "SMART_RTL": 12, "GUIDED": 15}
+from .mavlink_enums import ROVER_MODES, mavlink
+
+_HOLD = ROVER_MODES["HOLD"]          # a mode without a Rover number is reported as HOLD
+_ONBOARD = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,14 +89,14 @@ class Telemetry:
         t_ms = int(max(0.0, now_s - (self.boot_s or 0.0)) * 1000.0) & 0xFFFFFFFF
         have_nav = math.isfinite(st.x_m) and math.isfinite(st.psi_rad)
         if name == "HEARTBEAT":
-            base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if st.armed else 0)
-            status = MAV_STATE_CRITICAL if st.failsafe and st.armed else (MAV_STATE_ACTIVE if st.armed else MAV_STATE_STANDBY)
-            return mav.heartbeat_encode(MAV_TYPE_SURFACE_BOAT, MAV_AUTOPILOT_GENERIC, base,
-                                        ROVER_MODES.get(st.mode, 4), status)
+            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if st.armed else 0)
+            status = mavlink.MAV_STATE_CRITICAL if st.failsafe and st.armed else \
+                (mavlink.MAV_STATE_ACTIVE if st.armed else mavlink.MAV_STATE_STANDBY)
+            return mav.heartbeat_encode(mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_GENERIC, base,
+                                        ROVER_MODES.get(st.mode, _HOLD), status)
         if name == "SYS_STATUS":
-            sensors = 0x20 | 0x1  # GPS | 3D gyro
-            health = sensors if not st.failsafe else 0
-            return mav.sys_status_encode(sensors, sensors, health, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+            health = _ONBOARD if not st.failsafe else 0
+            return mav.sys_status_encode(_ONBOARD, _ONBOARD, health, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
         if not have_nav and name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD"):
             return None
         c, s = math.cos(st.psi_rad), math.sin(st.psi_rad)

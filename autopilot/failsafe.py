@@ -1,0 +1,130 @@
+"""The autopilot's failsafes in one place: each one a pure check, registered with its
+priority and response (the order and the reasoning: ``docs/failsafes.md``).
+
+A check is fed the time and the state (``FailsafeInputs``) and the limits in force
+(``FailsafeLimits``) and returns a reason (the log line's text) or None. Priority order,
+lowest number first; the first active check of a response wins:
+
+====  ===============  ========  ==================================================
+  10  nav_stale        STOP      navigation older than ``nav_timeout_s`` (or none yet)
+  20  source_silent    STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
+  30  gcs_lost         MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard
+====  ===============  ========  ==================================================
+
+STOP: the runner sends zero thrust while it holds (``stop_reason``). MODE: the vehicle
+acts once per loss (``VehicleModes.poll``: the ``FS_GCS`` action, RTL or HOLD). The ESCs'
+own command timeout is emulated hardware behaviour and lives in ``sitl/thrusters.py``.
+
+Adding one (battery, geofence, CAN node conflict): a field in ``FailsafeInputs`` (whose
+default is healthy) and, if it has one, its limit in ``FailsafeLimits``, and a function
+decorated with ``@failsafe(name, priority, response)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Callable
+
+
+class Response(Enum):
+    STOP = "stop"        # zero thrust while active (the runner)
+    MODE = "mode"        # a mode change once per trip (the vehicle)
+
+
+@dataclass(frozen=True, slots=True)
+class FailsafeInputs:
+    """The state a check reads; every default is healthy, so a caller fills what it knows."""
+
+    now_s: float = 0.0
+    nav_age_s: float = 0.0               # age of the navigation data [s]; inf: incomplete
+    nav_started: bool = True             # a first fix has been seen
+    source_silence_s: float = 0.0        # wall time without any MAVLink input [s]
+    gcs_silence_s: float | None = None   # time since the last GCS HEARTBEAT [s]; None: none heard
+
+
+@dataclass(frozen=True, slots=True)
+class FailsafeLimits:
+    nav_timeout_s: float = 0.5
+    source_timeout_s: float = 2.0
+    gcs_timeout_s: float = 5.0
+
+
+Check = Callable[[FailsafeInputs, FailsafeLimits], "str | None"]
+
+
+@dataclass(frozen=True, slots=True)
+class Failsafe:
+    name: str
+    priority: int
+    response: Response
+    check: Check
+
+    def __call__(self, inputs: FailsafeInputs, limits: FailsafeLimits) -> str | None:
+        return self.check(inputs, limits)
+
+
+_FAILSAFES: dict[str, Failsafe] = {}
+
+
+def failsafe(name: str, priority: int, response: Response) -> Callable[[Check], Failsafe]:
+    """Register the decorated check; it becomes the ``Failsafe``."""
+    def register(check: Check) -> Failsafe:
+        if name in _FAILSAFES or any(f.priority == priority for f in _FAILSAFES.values()):
+            raise ValueError(f"failsafe {name} (priority {priority}) clashes with a registered one")
+        fs = _FAILSAFES[name] = Failsafe(name, priority, response, check)
+        return fs
+    return register
+
+
+def failsafes(response: Response | None = None) -> tuple[Failsafe, ...]:
+    """The registered failsafes in priority order (of one response, if given)."""
+    return tuple(f for f in sorted(_FAILSAFES.values(), key=lambda f: f.priority)
+                 if response is None or f.response is response)
+
+
+def active(inputs: FailsafeInputs, limits: FailsafeLimits,
+           response: Response | None = None) -> list[tuple[Failsafe, str]]:
+    """The failsafes that trip now, in priority order, each with its reason."""
+    out = []
+    for fs in failsafes(response):
+        reason = fs.check(inputs, limits)
+        if reason is not None:
+            out.append((fs, reason))
+    return out
+
+
+def stop_reason(inputs: FailsafeInputs, limits: FailsafeLimits) -> str | None:
+    """The reason of the highest-priority STOP failsafe that trips, or None."""
+    for fs in failsafes(Response.STOP):
+        reason = fs.check(inputs, limits)
+        if reason is not None:
+            return reason
+    return None
+
+
+@failsafe("nav_stale", 10, Response.STOP)
+def nav_stale(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    if inp.nav_age_s <= lim.nav_timeout_s:
+        return None
+    if not inp.nav_started:
+        return "waiting for navigation"
+    return f"navigation stale (age {inp.nav_age_s:.2f} s > {lim.nav_timeout_s:g} s)"
+
+
+@failsafe("source_silent", 20, Response.STOP)
+def source_silent(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    if inp.source_silence_s > lim.source_timeout_s:
+        return f"no MAVLink input for {lim.source_timeout_s:g} s"
+    return None
+
+
+@failsafe("gcs_lost", 30, Response.MODE)
+def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    if inp.gcs_silence_s is not None and inp.gcs_silence_s > lim.gcs_timeout_s:
+        return "GCS link lost"
+    return None
+
+
+__all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes",
+           "stop_reason", "nav_stale", "source_silent", "gcs_lost"]
