@@ -176,6 +176,11 @@ class MissionService:
     # --- public state -------------------------------------------------------------------
 
     @property
+    def messages(self) -> frozenset[str]:
+        """The message types ``handle`` acts on."""
+        return frozenset(self._handlers)
+
+    @property
     def mission(self) -> tuple[MissionItem, ...]:
         """The active mission (items numbered 0..n-1)."""
         return self._mission

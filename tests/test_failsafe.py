@@ -1,0 +1,53 @@
+"""The failsafes' registry and checks (autopilot/failsafe.py): pure, fed time and state."""
+
+import math
+
+import pytest
+
+from autopilot import failsafe as fs
+from autopilot.failsafe import FailsafeInputs as In, FailsafeLimits, Response
+
+LIM = FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
+
+
+def test_priority_order_and_responses():
+    assert [(f.name, f.response) for f in fs.failsafes()] == [
+        ("nav_stale", Response.STOP), ("source_silent", Response.STOP), ("gcs_lost", Response.MODE)]
+    assert [f.name for f in fs.failsafes(Response.MODE)] == ["gcs_lost"]
+
+
+def test_defaults_are_healthy():
+    assert fs.active(In(), LIM) == [] and fs.stop_reason(In(123.0), LIM) is None
+
+
+def test_navigation_texts_as_the_runner_logs_them():
+    assert fs.stop_reason(In(nav_age_s=math.inf, nav_started=False), LIM) == "waiting for navigation"
+    assert fs.stop_reason(In(nav_age_s=0.731), LIM) == "navigation stale (age 0.73 s > 0.5 s)"
+    assert fs.stop_reason(In(nav_age_s=math.nan), LIM) is not None              # NaN fails closed
+    assert fs.stop_reason(In(nav_age_s=0.5), LIM) is None
+
+
+def test_the_higher_priority_reason_wins():
+    both = In(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=9.0)
+    assert [f.name for f, _ in fs.active(both, LIM)] == ["nav_stale", "source_silent", "gcs_lost"]
+    assert fs.stop_reason(both, LIM).startswith("navigation stale")
+    assert fs.stop_reason(In(source_silence_s=2.5), LIM) == "no MAVLink input for 2 s"
+
+
+def test_gcs_loss_only_after_a_gcs_was_heard():
+    assert fs.gcs_lost(In(gcs_silence_s=None), LIM) is None
+    assert fs.gcs_lost(In(gcs_silence_s=5.0), LIM) is None
+    assert fs.gcs_lost(In(gcs_silence_s=5.01), LIM) == "GCS link lost"
+
+
+def test_a_new_failsafe_is_one_registration(monkeypatch):
+    monkeypatch.setattr(fs, "_FAILSAFES", dict(fs._FAILSAFES))
+
+    @fs.failsafe("battery_low", 15, Response.STOP)
+    def battery_low(inp, lim):
+        return "battery low" if inp.now_s > 100.0 else None
+
+    assert [f.name for f in fs.failsafes()] == ["nav_stale", "battery_low", "source_silent", "gcs_lost"]
+    assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "battery low"
+    with pytest.raises(ValueError):
+        fs.failsafe("other", 15, Response.STOP)(battery_low.check)

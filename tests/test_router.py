@@ -1,0 +1,43 @@
+"""The inbound MAVLink router (autopilot/gcs/router.py): one registration per message, and
+the signing policy derived from it."""
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as m2
+
+from autopilot.gcs import params, router, vehicle
+from autopilot.gcs.mission_protocol import MissionService
+from autopilot.gcs.router import INBOUND, Router
+from autopilot.gcs.vehicle import VehicleModes
+
+MAV = m2.MAVLink(None, srcSystem=1, srcComponent=1)
+
+
+def test_every_message_a_service_handles_is_registered_to_it():
+    """A service's new message that is not registered never reaches it, so the registration
+    (and with it the signing decision) cannot be skipped."""
+    assert VehicleModes(MAV).messages == INBOUND.messages("vehicle")
+    assert MissionService(MAV).messages == INBOUND.messages("missions")
+    assert frozenset(params._PARAM_TYPES) == INBOUND.messages("params")
+    assert INBOUND.messages("link") == {"SETUP_SIGNING"}
+
+
+def test_signing_is_derived_from_the_registrations():
+    at_least = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE",
+                "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "PARAM_SET", "MISSION_COUNT",
+                "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "SETUP_SIGNING"}
+    assert at_least <= vehicle.SIGNED_MESSAGES == router.SIGNED_MESSAGES
+    assert vehicle.SIGNED_MESSAGES - at_least == {"MISSION_WRITE_PARTIAL_LIST"}
+    assert vehicle.requires_signature is router.requires_signature
+    assert not INBOUND.requires_signature("SYSTEM_TIME")          # not routed: no service, no signature
+
+
+def test_a_registration_is_one_line_and_needs_a_decision():
+    r = Router()
+    r.register("vehicle", "DO_SOMETHING", changes_state=True)
+    assert r.requires_signature("DO_SOMETHING")
+    with pytest.raises(TypeError):
+        r.register("vehicle", "OTHER")                                    # changes_state is required
+    with pytest.raises(ValueError, match="already routed"):
+        r.register("params", "DO_SOMETHING", changes_state=False)
+    with pytest.raises(ValueError, match="nothing is routed"):
+        r.bind({"telemetry": print})
