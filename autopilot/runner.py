@@ -51,6 +51,7 @@ from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
+from .gcs.mavlink_enums import Severity
 from .gcs.router import requires_signature
 from .gcs.vehicle import VehicleContext
 from .navigation.estimator import NavEstimator
@@ -248,7 +249,7 @@ class AutopilotRunner:
         self.events.append((t_s, text))
         self.log(f"t={t_s:.2f} s: {text}")
         if announce and getattr(self, "station", None) is not None:
-            self._gcs_send(self.station.text(text[:200], 4 if text.startswith("FAILSAFE") else 6))
+            self._gcs_send(self.station.text(text[:200], Severity.WARNING if text.startswith("FAILSAFE") else Severity.INFO))
         self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO",
                         t_s=t_s if math.isfinite(t_s) else 0.0)
 

@@ -189,6 +189,6 @@ class GroundStation:
         ev, self.events = self.events, StationEvents()
         return ev
 
-    def text(self, text: str, severity: int = 6) -> list:
+    def text(self, text: str, severity: int = Severity.INFO) -> list:
         """STATUSTEXT messages for an autopilot event (e.g. 'Mission Complete')."""
         return self.vehicle.statustext(text, severity)
