@@ -51,6 +51,7 @@ from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
+from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
 from .gcs.mavlink_enums import Severity
 from .gcs.router import requires_signature
 from .gcs.vehicle import VehicleContext
@@ -75,9 +76,6 @@ def _rss_mb() -> float:
 GCS_MESSAGES_PER_STEP = 64
 
 
-_GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
-
-
 def _pilot_settings(configs) -> dict:
     """The pilot's guidance and manual limits from the parameters (its attribute names)."""
     g, man = configs.guidance, configs.manual
@@ -89,7 +87,7 @@ def _pilot_settings(configs) -> dict:
 def _failsafe_settings(configs) -> dict:
     """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=_GCS_ACTION[gf.action])
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action])
 
 
 class _NullEncoder:
@@ -173,6 +171,7 @@ class AutopilotRunner:
         self.n_esc = len(vessel.thrusters)
         self.t_start: float | None = None
         self.failsafe: str | None = "waiting for navigation"
+        self._fs_limits: tuple = (None, None)
         self.last_input_wall = time.monotonic()
         self.tick_wall = time.monotonic()
         self.esc_rpm = [0] * self.n_esc
@@ -263,8 +262,12 @@ class AutopilotRunner:
         self.failsafe = reason
 
     def _failsafe_limits(self) -> failsafe.FailsafeLimits:
-        """The runner's (STOP) failsafes' limits from the settings in force."""
-        return failsafe.FailsafeLimits(nav_timeout_s=self.cfg.nav_timeout_s, source_timeout_s=self.cfg.source_timeout_s)
+        """The runner's (STOP) failsafes' limits from the settings in force (rebuilt when they change)."""
+        cfg = self.cfg
+        if self._fs_limits[0] is not cfg:
+            self._fs_limits = (cfg, failsafe.FailsafeLimits(nav_timeout_s=cfg.nav_timeout_s,
+                                                            source_timeout_s=cfg.source_timeout_s))
+        return self._fs_limits[1]
 
     def _send_command(self, raw) -> None:
         try:
