@@ -409,8 +409,8 @@ class AutopilotRunner:
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s)))
         for t_ev, text in self.pilot.drain_events():
             self._event(t_ev, text)
-            if text == "Mission Complete":
-                vm.set_mode("HOLD", now_s, ctx, reason="mission complete")
+        if (request := self.pilot.take_mode_request()) is not None:
+            vm.set_mode(request[0], now_s, ctx, reason=request[1])
         if demand.kind == "track" and meas is not None:
             ref = demand.reference
             out = self.controller.step(meas, ref)

@@ -54,6 +54,7 @@ def test_mission_complete_once():
         p.decide(0.1 * k, (0.0, 0.0), "AUTO", True)
     events = p.drain_events()
     assert [text for _, text in events] == ["Mission Complete"] and p.mission_complete
+    assert p.take_mode_request() == ("HOLD", "mission complete") and p.take_mode_request() is None
     assert 0.0 < events[0][0] < 39.9                                          # ~10 m at 2 m/s
 
 

@@ -42,6 +42,8 @@ class Pilot:
         self.mission_ref = None
         self.mission_complete = False
         self.events: list[tuple[float, str]] = []
+        #: (mode, reason) a mode asks the vehicle to change to (AUTO's mission complete -> HOLD)
+        self.mode_request: tuple[str, str] | None = None
 
     def set_mission(self, items, start_seq: int = 0) -> None:
         """A new mission, or the same one restarted at item ``start_seq`` (set current, mission
@@ -92,6 +94,11 @@ class Pilot:
         if self.mission_ref is None or self._key is None or self._key[0] != "AUTO":
             return None
         return self.mission_ref.item_at(now_s - self.t0)
+
+    def take_mode_request(self) -> tuple[str, str] | None:
+        """The mode change a mode asked for (once), else None."""
+        req, self.mode_request = self.mode_request, None
+        return req
 
     def drain_events(self) -> list[tuple[float, str]]:
         ev, self.events = self.events, []

@@ -4,7 +4,7 @@ Needs navigation and a valid mission (the arming check "mission" too). The missi
 reference (``MissionReference``) is built from where the boat is when AUTO starts, from the
 pilot's ``start_seq`` (mission start, set current); the scenario's trajectory runs on a
 clock that starts at the first AUTO entry. "Mission Complete" is reported once when the
-mission ends (the runner then switches to HOLD).
+mission ends, with a request for ``when_done`` (HOLD), which the runner makes.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ class AutoMode(Mode):
     name = "AUTO"
     requires_mission = True
     uses_speed = True
+    #: the mode asked for when the mission is complete
+    when_done = "HOLD"
 
     def update(self, pilot, now_s: float, inputs: ModeInputs) -> Demand:
         if pilot.replan(("AUTO", id(pilot.mission)), now_s):
@@ -39,4 +41,5 @@ class AutoMode(Mode):
         if ref is not None and not pilot.mission_complete and ref.done(now_s - t0):
             pilot.mission_complete = True
             pilot.events.append((now_s, "Mission Complete"))
+            pilot.mode_request = (self.when_done, "mission complete")
         return pilot.track(now_s, t0)
