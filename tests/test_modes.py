@@ -36,6 +36,8 @@ def test_what_each_mode_needs_to_be_entered():
     assert modes.mode("AUTO").entry_refusal(no_mission) == (MavResult.FAILED, "no valid mission")
     assert [n for n in modes.mode_names() if modes.mode(n).uses_speed] == ["AUTO", "GUIDED", "RTL"]
     assert [n for n in modes.mode_names() if modes.mode(n).accepts_targets] == ["GUIDED"]
+    assert [n for n in modes.mode_names() if modes.mode(n).uses_sticks] == ["MANUAL"]
+    assert [n for n in modes.mode_names() if modes.mode(n).stays_on_gcs_loss] == ["HOLD", "RTL"]
 
 
 def test_registration_is_checked():

@@ -278,7 +278,7 @@ class VehicleModes:
                 self._link.lost = True
                 self.stats["gcs_losses"] += 1
                 out += self._apply_gcs_failsafe(now_s, ctx)
-        if self._manual.expire(now_s) and self._mode == "MANUAL" and self._armed:
+        if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
         return out
 

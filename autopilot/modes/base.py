@@ -9,7 +9,8 @@ A mode is a stateless object, one per registered class, with
 - what it tracks: ``update(pilot, now_s, inputs)``, the ``Demand`` of one control step
   (``Pilot`` holds the reference being tracked);
 - what it accepts: ``uses_speed`` (DO_CHANGE_SPEED), ``accepts_targets``
-  (SET_POSITION_TARGET_*), ``stays_on_gcs_loss`` (a GCS-loss failsafe leaves it in force).
+  (SET_POSITION_TARGET_*), ``uses_sticks`` (manual input; its loss is reported),
+  ``stays_on_gcs_loss`` (a GCS-loss failsafe leaves it in force).
 
 The state lives with the vehicle and the pilot, so one mode object serves them all.
 """
@@ -53,6 +54,7 @@ class Mode:
     requires_mission: ClassVar[bool] = False
     uses_speed: ClassVar[bool] = False
     accepts_targets: ClassVar[bool] = False
+    uses_sticks: ClassVar[bool] = False
     stays_on_gcs_loss: ClassVar[bool] = False
 
     @property

@@ -12,6 +12,7 @@ from .base import Demand, Mode, ModeInputs
 class ManualMode(Mode):
     name = "MANUAL"
     requires_navigation = False
+    uses_sticks = True
 
     def update(self, pilot, now_s: float, inputs: ModeInputs) -> Demand:
         pilot.forget_reference()
