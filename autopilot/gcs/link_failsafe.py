@@ -24,8 +24,6 @@ MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 class GcsLink:
     def __init__(self) -> None:
         self.seen: dict[int, float] = {}
-        #: a loss is in force (set by the vehicle's failsafe, ended by a heartbeat)
-        self.lost = False
 
     def heard(self, sysid: int, now_s: float) -> None:
         self.seen[sysid] = max(now_s, self.seen.get(sysid, -math.inf))

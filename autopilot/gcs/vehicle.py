@@ -163,6 +163,10 @@ class VehicleModes:
         self.speed_changes = 0
         self._mission_start: int | None = None
         self._link = GcsLink()
+        #: the vehicle's response to each of its (MODE) failsafes, and those in force
+        self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
+            "gcs_lost": self._apply_gcs_failsafe}
+        self._tripped: set[str] = set()
         self._target_refusals: set[str] = set()
         self._events: list[Event] = []
         self.statustext = StatusText(mav)
@@ -274,10 +278,10 @@ class VehicleModes:
         now_s = float(now_s)
         out: list = []
         for trip, _reason in fs.active(self._failsafe_inputs(now_s), self._failsafe_limits(), fs.Response.MODE):
-            if trip.name == "gcs_lost" and not self._link.lost:
-                self._link.lost = True
-                self.stats["gcs_losses"] += 1
-                out += self._apply_gcs_failsafe(now_s, ctx)
+            respond = self._failsafe_responses.get(trip.name)
+            if respond is not None and trip.name not in self._tripped:
+                self._tripped.add(trip.name)       # once per trip; what ends it clears it
+                out += respond(now_s, ctx)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
         return out
@@ -318,8 +322,8 @@ class VehicleModes:
         sysid = int(msg.get_srcSystem())
         self._link.heard(sysid, now_s)
         out = []
-        if self._link.lost and not self.gcs_lost(now_s):
-            self._link.lost = False
+        if "gcs_lost" in self._tripped and not self.gcs_lost(now_s):
+            self._tripped.discard("gcs_lost")
             out = self._announce(now_s, f"GCS link regained (system {sysid})", Severity.INFO)
         return Reply(out, handled=True)
 
@@ -496,6 +500,7 @@ class VehicleModes:
         self._event(now_s, f"Disarmed by {who}", Severity.INFO)
 
     def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
+        self.stats["gcs_losses"] += 1
         text, severity, new_mode = gcs_loss_response(self.gcs_action, self._armed, find_mode(self._mode))
         out = self._announce(now_s, text, severity)
         if new_mode is not None:
