@@ -14,7 +14,8 @@ encoder it is given; it owns no socket and reads no clock::
     surge, yaw = vm.manual_demand(now_s)         # MANUAL inputs, each in [-1, 1]
 
 The modes are the registered ``autopilot.modes`` (ArduPilot Rover's numbers); what each
-needs and keeps is its class's. The pieces: ``arming`` (pre-arm checks), ``inputs``
+needs and keeps is its class's. The pieces: ``commands`` (one registration per MAV_CMD),
+``arming`` (pre-arm checks), ``inputs``
 (sticks, guided targets), ``link_failsafe`` (GCS loss), ``statustext``; the check of a
 failsafe is in ``autopilot/failsafe.py``. Commands, results and their reasons:
 ``docs/vehicle.md``. ``SIGNED_MESSAGES`` / ``requires_signature``: ``router.INBOUND``.
@@ -32,8 +33,9 @@ from autopilot.modes import mode_by_number, mode_names
 from drivers import geodesy
 from drivers.geodesy import Home
 
-from .arming import ARMING_CHECKS, FORCE_MAGIC, arming_result, prearm_failures
+from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks
+from .commands import COMMANDS, VehicleCommands
 from .inputs import ManualInputs, target_from
 from .link_failsafe import GCS_ACTIONS, MAV_TYPE_GCS, GcsLink, gcs_loss_response
 from .mavlink_enums import ROVER_MODES, MavResult, Severity, mavlink
@@ -107,7 +109,7 @@ class Reply(list):
         self.deferred = deferred
 
 
-class VehicleModes:
+class VehicleModes(VehicleCommands):
     """The vehicle's mode / arming / command state (module doc). Not thread-safe.
 
     ``mav`` is a pymavlink ``MAVLink`` object; only its ``*_encode`` methods are used. Our
@@ -183,14 +185,7 @@ class VehicleModes:
             "SET_POSITION_TARGET_LOCAL_NED": self._on_position_target,
             "SET_POSITION_TARGET_GLOBAL_INT": self._on_position_target,
         }
-        self._commands: dict[int, Callable[[tuple, float, VehicleContext, tuple[int, int]],
-                                           tuple[MavResult, list[str]]]] = {
-            mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
-            mavlink.MAV_CMD_DO_SET_MODE: self._cmd_set_mode,
-            mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: self._cmd_rtl,
-            mavlink.MAV_CMD_MISSION_START: self._cmd_mission_start,
-            mavlink.MAV_CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
-        }
+        self._commands = {cmd: getattr(self, name) for cmd, name in COMMANDS.items()}
 
     # --- public state -------------------------------------------------------------------
 
@@ -390,70 +385,6 @@ class VehicleModes:
         self.set_guided_target(target)
         self.stats["targets_accepted"] += 1
         return Reply(handled=True)
-
-    # --- commands -----------------------------------------------------------------------
-
-    def _cmd_arm_disarm(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        force = p[1] == FORCE_MAGIC
-        who = f"GCS {src[0]}" if src[0] else "autopilot"
-        if p[0] == 0.0:
-            self._disarm(now_s, who + (" (forced)" if force else ""))
-            return MavResult.ACCEPTED, []
-        if p[0] != 1.0:
-            return MavResult.DENIED, [f"Arm: param1 {p[0]:g} must be 0 or 1"]
-        if self._armed:
-            return MavResult.ACCEPTED, []
-        if not force:
-            fails = self.prearm_failures(ctx)
-            if fails:
-                return arming_result(fails), [f"PreArm: {why}" for _, why in fails]
-        self._armed = True
-        find_mode(self._mode).on_arm(self, ctx)
-        if force:
-            self._event(now_s, f"Armed by {who} (forced: pre-arm checks skipped)", Severity.WARNING)
-        else:
-            self._event(now_s, f"Armed by {who}", Severity.INFO)
-        return MavResult.ACCEPTED, []
-
-    def _cmd_set_mode(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        return self._request_mode(p[0], p[1], now_s, ctx, src)
-
-    def _cmd_rtl(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        return self._change_mode("RTL", now_s, ctx, reason=f"GCS {src[0]} (return to launch)")
-
-    def _cmd_mission_start(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        first = p[0]
-        if not (math.isfinite(first) and first == int(first) and first >= 0):
-            return MavResult.DENIED, [f"Mission start: first item {first:g} invalid"]
-        first = int(first)
-        if ctx.mission_count is not None and first >= ctx.mission_count:
-            return MavResult.DENIED, [f"Mission start: item {first} not in mission of {ctx.mission_count}"]
-        refusal = find_mode("AUTO").entry_refusal(ctx)
-        if refusal is not None:
-            return refusal[0], [f"Mission start: {refusal[1]}"]
-        self._change_mode("AUTO", now_s, ctx, reason=f"GCS {src[0]} (mission start)")
-        self._mission_start = first
-        self._event(now_s, f"Mission start from item {first}", Severity.INFO)
-        return MavResult.ACCEPTED, []
-
-    def _cmd_change_speed(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        kind, speed, relative = p[0], p[1], p[3]
-        if kind not in (0.0, 1.0):
-            return MavResult.DENIED, [f"Speed: type {kind:g} not supported (0 or 1)"]
-        if not (relative == 0.0 or math.isnan(relative)):
-            return MavResult.DENIED, ["Speed: only absolute speeds are supported"]
-        if not (speed in (-1.0, -2.0) or (math.isfinite(speed) and 0.0 < speed <= self.max_speed_mps)):
-            return MavResult.DENIED, [f"Speed: {speed:g} m/s not in (0, {self.max_speed_mps:g}]"]
-        if not find_mode(self._mode).uses_speed:
-            return MavResult.FAILED, [f"Speed: not used in {self._mode}"]
-        if speed == -1.0:
-            return MavResult.ACCEPTED, []
-        new = None if speed == -2.0 else float(speed)
-        if new != self.speed_mps:
-            self.speed_mps = new
-            self.speed_changes += 1
-        self._event(now_s, "Speed: default" if new is None else f"Speed: {new:g} m/s", Severity.INFO)
-        return MavResult.ACCEPTED, []
 
     # --- mode and arming ----------------------------------------------------------------
 

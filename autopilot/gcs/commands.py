@@ -1,0 +1,105 @@
+"""The MAV_CMDs the vehicle executes, one registration each (``@command(MAV_CMD_...)``).
+
+``VehicleCommands`` is a part of ``VehicleModes`` (a mixin on its state): each handler takes
+the command's seven parameters, the time, the context and the sender and returns the
+MAV_RESULT and the refusal texts (each sent as a STATUSTEXT). ``COMMANDS`` maps a command
+to its handler's name; a command that is neither here nor deferred gets UNSUPPORTED. What
+each command means and answers: ``docs/vehicle.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Callable
+
+from autopilot.modes import mode as find_mode
+
+from .arming import FORCE_MAGIC, arming_result
+from .mavlink_enums import MavResult, Severity, mavlink
+
+if TYPE_CHECKING:
+    from .vehicle import VehicleContext
+
+#: MAV_CMD -> the name of its ``VehicleCommands`` method
+COMMANDS: dict[int, str] = {}
+
+
+def command(cmd: int) -> Callable:
+    """Register the decorated method as the handler of ``cmd``."""
+    def register(fn: Callable) -> Callable:
+        if cmd in COMMANDS:
+            raise ValueError(f"MAV_CMD {cmd} registered twice")
+        COMMANDS[cmd] = fn.__name__
+        return fn
+    return register
+
+
+class VehicleCommands:
+    """The command handlers of ``VehicleModes`` (they work on its state)."""
+
+    @command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+    def _cmd_arm_disarm(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        force = p[1] == FORCE_MAGIC
+        who = f"GCS {src[0]}" if src[0] else "autopilot"
+        if p[0] == 0.0:
+            self._disarm(now_s, who + (" (forced)" if force else ""))
+            return MavResult.ACCEPTED, []
+        if p[0] != 1.0:
+            return MavResult.DENIED, [f"Arm: param1 {p[0]:g} must be 0 or 1"]
+        if self._armed:
+            return MavResult.ACCEPTED, []
+        if not force:
+            fails = self.prearm_failures(ctx)
+            if fails:
+                return arming_result(fails), [f"PreArm: {why}" for _, why in fails]
+        self._armed = True
+        find_mode(self._mode).on_arm(self, ctx)
+        if force:
+            self._event(now_s, f"Armed by {who} (forced: pre-arm checks skipped)", Severity.WARNING)
+        else:
+            self._event(now_s, f"Armed by {who}", Severity.INFO)
+        return MavResult.ACCEPTED, []
+
+    @command(mavlink.MAV_CMD_DO_SET_MODE)
+    def _cmd_set_mode(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        return self._request_mode(p[0], p[1], now_s, ctx, src)
+
+    @command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    def _cmd_rtl(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        return self._change_mode("RTL", now_s, ctx, reason=f"GCS {src[0]} (return to launch)")
+
+    @command(mavlink.MAV_CMD_MISSION_START)
+    def _cmd_mission_start(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        first = p[0]
+        if not (math.isfinite(first) and first == int(first) and first >= 0):
+            return MavResult.DENIED, [f"Mission start: first item {first:g} invalid"]
+        first = int(first)
+        if ctx.mission_count is not None and first >= ctx.mission_count:
+            return MavResult.DENIED, [f"Mission start: item {first} not in mission of {ctx.mission_count}"]
+        refusal = find_mode("AUTO").entry_refusal(ctx)
+        if refusal is not None:
+            return refusal[0], [f"Mission start: {refusal[1]}"]
+        self._change_mode("AUTO", now_s, ctx, reason=f"GCS {src[0]} (mission start)")
+        self._mission_start = first
+        self._event(now_s, f"Mission start from item {first}", Severity.INFO)
+        return MavResult.ACCEPTED, []
+
+    @command(mavlink.MAV_CMD_DO_CHANGE_SPEED)
+    def _cmd_change_speed(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        kind, speed, relative = p[0], p[1], p[3]
+        if kind not in (0.0, 1.0):
+            return MavResult.DENIED, [f"Speed: type {kind:g} not supported (0 or 1)"]
+        if not (relative == 0.0 or math.isnan(relative)):
+            return MavResult.DENIED, ["Speed: only absolute speeds are supported"]
+        if not (speed in (-1.0, -2.0) or (math.isfinite(speed) and 0.0 < speed <= self.max_speed_mps)):
+            return MavResult.DENIED, [f"Speed: {speed:g} m/s not in (0, {self.max_speed_mps:g}]"]
+        if not find_mode(self._mode).uses_speed:
+            return MavResult.FAILED, [f"Speed: not used in {self._mode}"]
+        if speed == -1.0:
+            return MavResult.ACCEPTED, []
+        new = None if speed == -2.0 else float(speed)
+        if new != self.speed_mps:
+            self.speed_mps = new
+            self.speed_changes += 1
+        self._event(now_s, "Speed: default" if new is None else f"Speed: {new:g} m/s", Severity.INFO)
+        return MavResult.ACCEPTED, []
