@@ -41,3 +41,15 @@ def test_a_registration_is_one_line_and_needs_a_decision():
         r.register("params", "DO_SOMETHING", changes_state=False)
     with pytest.raises(ValueError, match="nothing is routed"):
         r.bind({"telemetry": print})
+
+
+def test_the_vehicle_commands_are_registrations():
+    from autopilot.gcs import commands
+    from autopilot.gcs.mavlink_enums import mavlink
+
+    assert set(commands.COMMANDS) == {mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE,
+                                      mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_MISSION_START,
+                                      mavlink.MAV_CMD_DO_CHANGE_SPEED}
+    assert not set(commands.COMMANDS) & vehicle.DEFERRED_COMMANDS
+    with pytest.raises(ValueError, match="twice"):
+        commands.command(mavlink.MAV_CMD_DO_SET_MODE)(lambda *a: None)
