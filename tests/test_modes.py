@@ -13,9 +13,8 @@ from autopilot.gcs.vehicle import VehicleContext, VehicleModes
 from autopilot.guidance.trajectory import paper_circle
 from autopilot.modes import registry
 from autopilot.modes.hold import HoldMode
-from drivers.geodesy import Home
 
-HOME = Home(63.4305, 10.3951, 0.0)
+HOME = None          # no mission, no position messages: nothing here needs a home
 OK = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=True, x_m=3.0, y_m=4.0, psi_rad=0.0)
 
 
