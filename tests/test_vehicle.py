@@ -13,7 +13,7 @@ from autopilot.gcs import statustext, vehicle as vh
 from autopilot.gcs.mavlink_enums import INT16_MAX, ROVER_MODES, mavlink
 from autopilot.gcs.vehicle import MavResult as R
 from autopilot.gcs.vehicle import Severity, VehicleContext, VehicleModes
-from drivers.geodesy import Home, geodetic_from_ned, ned_from_geodetic
+from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
 
 GCS = (255, 190)
 OTHER_GCS = (254, 190)

@@ -30,8 +30,8 @@ from typing import Any, Callable, Iterable
 from autopilot import failsafe as fs
 from autopilot.modes import mode as find_mode
 from autopilot.modes import mode_by_number, mode_names
-from drivers import geodesy
-from drivers.geodesy import Home
+from core import geodesy
+from core.geodesy import Home
 
 from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks

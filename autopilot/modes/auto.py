@@ -23,7 +23,7 @@ class AutoMode(Mode):
         if pilot.replan(("AUTO", id(pilot.mission)), now_s):
             pilot.mission_complete = False
             if pilot.mission:
-                from autopilot.gcs.mission_guidance import MissionReference
+                from autopilot.guidance.mission import MissionReference
 
                 pilot.mission_ref = MissionReference(
                     pilot.mission, pilot.home, speed_mps=pilot.speed_mps, min_turn_radius_m=pilot.turn_radius_m,
