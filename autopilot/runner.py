@@ -172,6 +172,7 @@ class AutopilotRunner:
         self.tid = TransferIdCounter()
         self.n_esc = len(scenario.thrusters)
         self.t_start: float | None = None
+        self._t_last_s: float | None = None     # the time of the last control step
         self.failsafe: str | None = "waiting for navigation"
         self._fs_limits: tuple = (None, None)
         self.last_input_wall = time.monotonic()
@@ -195,7 +196,7 @@ class AutopilotRunner:
             [SIGNAL_PATHS[name] for name in SIGNALS]
             + [PATHS.thruster(i, "command") for i in range(self.n_esc)]
             + [PATHS.thruster(i, "rpm") for i in range(self.n_esc)]
-            + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns])
+            + [PATHS.nav_age, PATHS.loop_period, PATHS.loop_overruns, PATHS.reference_x, PATHS.reference_y])
         self._last_step_wall: float | None = None
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
         # the ground-station link: its services, telemetry out, everything on it in the .tlog
@@ -386,6 +387,7 @@ class AutopilotRunner:
     # -- one control step ------------------------------------------------------------------
 
     def step(self, now_s: float) -> None:
+        self._t_last_s = now_s
         start = now_s if self.clock.lockstep else self.clock.now()
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
@@ -446,7 +448,8 @@ class AutopilotRunner:
             sink = self.sink
             if sink.enabled:
                 sink.set_time(now_s)
-                self._rr_table.append((*sig, *raw, *self.esc_rpm, age, period, self.schedule.overruns))
+                self._rr_table.append((*sig, *raw, *self.esc_rpm, age, period, self.schedule.overruns,
+                                       ref_row[0], ref_row[1]))
                 if sink.map_due():
                     sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref_row[0], ref_row[1]))
         self.schedule.complete(start, now_s if self.clock.lockstep else self.clock.now())
@@ -513,6 +516,9 @@ class AutopilotRunner:
             "loop": self.schedule.stats(),
             "tracking": self.tracking.summary(),
             "steady_after_s": self.steady_after_s,
+            "t_start_s": self.t_start,
+            "t_last_s": self._t_last_s,
+            "stopped_by": self.stop.reason if self.stop is not None and self.stop.stop else None,
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
             "counters": self.counters,
             "failsafe_at_end": self.failsafe,
