@@ -11,9 +11,15 @@ controller at a fixed rate on one clock:
 Both use the same loop (receive until the next deadline, then run every step that is
 due); ``core.scheduler`` keeps the deadlines without drift and counts overruns.
 
-Every step sends one ``RawCommand``. Failsafe: navigation older than ``nav_timeout_s``, or
-no MAVLink input at all for ``source_timeout_s`` of wall time, gives zero thrust and a log
-line; a non-finite value never reaches the bus (the allocator maps it to zero).
+Every step sends one ``RawCommand``. Failsafes (``autopilot/failsafe.py``, in their priority
+order): a navigation source that keeps being rejected (``navigation.trust``), navigation
+older than ``nav_timeout_s``, or no MAVLink input from the source for ``source_timeout_s``
+of wall time, gives zero thrust and a log line; a ground-station loss is the vehicle's
+(``gcs/vehicle.py``). A non-finite value never reaches the bus (the allocator maps it to
+zero). Only the configured source's messages count (its ``SYSTEM_TIME`` is the lockstep
+clock). On CAN, ESC feedback comes only from the configured ESC node, and a node-id conflict
+or a second RawCommand publisher (``can_monitor``) is an event and the configured action
+(disarm or HOLD).
 """
 
 
@@ -42,15 +48,21 @@ from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
 from core.process_args import clock_name
 
+from . import failsafe
 from .allocation import TwinThrusterAllocator
+from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .gcs.param_table import apply_changes, build_param_table, effective_configs
 from .gcs.params import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
-from .gcs.vehicle import VehicleContext, requires_signature
+from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
+from .gcs.mavlink_enums import Severity
+from .gcs.router import requires_signature
+from .gcs.vehicle import VehicleContext
 from .navigation.estimator import NavEstimator
+from .navigation.trust import NavTrust
 from .setup import AutopilotSetup
 from core.scheduler import FixedRateSchedule, steps_per_period
 
@@ -72,9 +84,6 @@ def _rss_mb() -> float:
 GCS_MESSAGES_PER_STEP = 64
 
 
-_GCS_ACTION = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
-
-
 def _pilot_settings(configs) -> dict:
     """The pilot's guidance and manual limits from the parameters (its attribute names)."""
     g, man = configs.guidance, configs.manual
@@ -86,7 +95,7 @@ def _pilot_settings(configs) -> dict:
 def _failsafe_settings(configs) -> dict:
     """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=_GCS_ACTION[gf.action])
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action])
 
 
 class _NullEncoder:
@@ -162,8 +171,12 @@ class AutopilotRunner:
         self.controller = setup.make_controller(controller)
         self.trajectory = setup.make_trajectory()
         self.allocator = TwinThrusterAllocator(scenario.thrusters)
+        self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
-                                      extrapolate=self.cfg.nav_extrapolate)
+                                      extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
+        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,))
+        self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
+        self._foreign_reported = 0
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
@@ -171,6 +184,7 @@ class AutopilotRunner:
         self.t_start: float | None = None
         self._t_last_s: float | None = None     # the time of the last control step
         self.failsafe: str | None = "waiting for navigation"
+        self._fs_limits: tuple = (None, None)
         self.last_input_wall = time.monotonic()
         self.tick_wall = time.monotonic()
         self.esc_rpm = [0] * self.n_esc
@@ -247,7 +261,7 @@ class AutopilotRunner:
         self.events.append((t_s, text))
         self.log(f"t={t_s:.2f} s: {text}")
         if announce and getattr(self, "station", None) is not None:
-            self._gcs_send(self.station.text(text[:200], 4 if text.startswith("FAILSAFE") else 6))
+            self._gcs_send(self.station.text(text[:200], Severity.WARNING if text.startswith("FAILSAFE") else Severity.INFO))
         self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO",
                         t_s=t_s if math.isfinite(t_s) else 0.0)
 
@@ -259,6 +273,14 @@ class AutopilotRunner:
         else:
             self._event(t_s, f"FAILSAFE: {reason}: zero thrust")
         self.failsafe = reason
+
+    def _failsafe_limits(self) -> failsafe.FailsafeLimits:
+        """The runner's (STOP) failsafes' limits from the settings in force (rebuilt when they change)."""
+        cfg = self.cfg
+        if self._fs_limits[0] is not cfg:
+            self._fs_limits = (cfg, failsafe.FailsafeLimits(nav_timeout_s=cfg.nav_timeout_s,
+                                                            source_timeout_s=cfg.source_timeout_s))
+        return self._fs_limits[1]
 
     def _send_command(self, raw) -> None:
         try:
@@ -359,18 +381,37 @@ class AutopilotRunner:
             save_params(self.param_file, self.param_table)
 
     def _drain_can(self) -> None:
+        now_s = self.clock.now() if self.clock.now() > -math.inf else 0.0
         while True:
             try:
                 msg = self.bus.recv(timeout=0.0)
             except Exception:  # noqa: BLE001
-                return
+                break
             if msg is None:
-                return
+                break
             dec = self.decoder.feed(msg)
+            if dec is None or not self.can_monitor.feed(dec, now_s):
+                continue
             if isinstance(dec, EscStatus) and dec.esc_index < self.n_esc:
                 self.esc_rpm[dec.esc_index] = dec.rpm
                 self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
+        for t_s, reason in self.can_monitor.take_new():
+            self._can_conflict(t_s, reason)
+
+    def _can_conflict(self, now_s: float, reason: str) -> None:
+        """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
+        vm = self.station.vehicle
+        action = self.cfg.can_conflict_action
+        if action == "hold":
+            result, _ = vm.set_mode("HOLD", now_s, self._context(self.estimator.measurement(now_s)),
+                                    reason=reason, force=True)
+            done = "HOLD" if result == 0 else f"HOLD refused ({result})"
+        else:
+            done = "disarmed" if vm.armed else "already disarmed"
+            vm.disarm(now_s, reason)
+        self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
+        self._event(now_s, f"FAILSAFE: {reason}: {done}")
 
     # -- one control step ------------------------------------------------------------------
 
@@ -380,16 +421,13 @@ class AutopilotRunner:
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
         sig = ref_row = None
-        if meas is None or not (age <= self.cfg.nav_timeout_s):
-            reason = "waiting for navigation" if self.t_start is None else f"navigation stale (age {age:.2f} s > {self.cfg.nav_timeout_s:g} s)"
-            self._set_failsafe(now_s, reason)
-        elif time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
-            self._set_failsafe(now_s, f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
-        else:
-            if self.t_start is None:
-                self.t_start = now_s
-                self._event(now_s, "first navigation fix: reference starts")
-            self._set_failsafe(now_s, None)
+        reason = failsafe.stop_reason(failsafe.FailsafeInputs(
+            now_s, nav_untrusted=self.trust.condition(now_s), nav_age_s=age, nav_started=self.t_start is not None,
+            source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
+        if reason is None and self.t_start is None:
+            self.t_start = now_s
+            self._event(now_s, "first navigation fix: reference starts")
+        self._set_failsafe(now_s, reason)
         self._apply_params(now_s)
         ctx = self._context(meas)
         vm = self.station.vehicle
@@ -404,8 +442,8 @@ class AutopilotRunner:
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s)))
         for t_ev, text in self.pilot.drain_events():
             self._event(t_ev, text)
-            if text == "Mission Complete":
-                vm.set_mode("HOLD", now_s, ctx, reason="mission complete")
+        if (request := self.pilot.take_mode_request()) is not None:
+            vm.set_mode(request[0], now_s, ctx, reason=request[1])
         if demand.kind == "track" and meas is not None:
             ref = demand.reference
             out = self.controller.step(meas, ref)
@@ -458,12 +496,22 @@ class AutopilotRunner:
     # -- the loop --------------------------------------------------------------------------
 
     def _feed(self, msg) -> None:
+        est = self.estimator
+        now_s = self.clock.now() if self.clock.now() > -math.inf else 0.0
+        if est.is_foreign(msg):
+            est.feed(msg, now_s)   # counted as foreign, never used: not input, not the clock
+            if len(self.trust.foreign_senders) > self._foreign_reported and self._foreign_reported < 8:
+                self._foreign_reported += 1
+                self._event(now_s, f"navigation from system {msg.get_srcSystem()} component "
+                                   f"{msg.get_srcComponent()} ignored (the source is {est.source[0]}/{est.source[1]})")
+            return
+        used = est.feed(msg, now_s)
+        if not used and est.trust.signature_problem(msg) is not None:
+            return   # unsigned where signatures are required: not input, not the clock
         self.last_input_wall = time.monotonic()
-        if msg.get_type() == "SYSTEM_TIME":
+        if used and msg.get_type() == "SYSTEM_TIME":
             self.tick_wall = self.last_input_wall
             self.clock.tick(msg.time_boot_ms / 1000.0)
-            return
-        self.estimator.feed(msg, self.clock.now() if self.clock.now() > -math.inf else 0.0)
 
     def run(self) -> int:
         mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
@@ -482,9 +530,11 @@ class AutopilotRunner:
                 stepped = True
             if stepped or msg is None:
                 self._drain_can()  # ESC feedback, off the sensor-to-command path
-            if self.clock.lockstep and time.monotonic() - self.last_input_wall > self.cfg.source_timeout_s:
+            silent = self.clock.lockstep and failsafe.source_silent(failsafe.FailsafeInputs(
+                source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
+            if silent:
                 if not silent_logged:
-                    self._set_failsafe(self.clock.now(), f"no MAVLink input for {self.cfg.source_timeout_s:g} s")
+                    self._set_failsafe(self.clock.now(), silent)
                     self._send_command((0,) * self.n_esc)
                     silent_logged = True
         self.log(f"stopped by {self.stop.reason if self.stop else 'request'}")
@@ -519,6 +569,8 @@ class AutopilotRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
+            "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
+                      "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }
 
     def write(self) -> None:

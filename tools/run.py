@@ -128,7 +128,8 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
     if ap is not None:
-        doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"]}
+        doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
+                            "navigation": ap.get("navigation"), "trust": ap.get("trust")}
     return doc
 
 
