@@ -366,3 +366,12 @@ def test_scenario_file_not_utf8_is_a_scenario_error():
     from core.scenario import load_scenario
     with pytest.raises(ScenarioError, match="not a text file"):
         load_scenario(_write("bad-scenario.toml", b"\x80"))
+
+
+def test_trajectory_type_not_a_string_is_a_scenario_error():
+    """Found by hypothesis: ``[trajectory] type = []`` raised TypeError (unhashable) in compose."""
+    import pytest
+    data = copy.deepcopy(SCENARIOS["paper_circle"])
+    data["trajectory"] = {"type": []}
+    with pytest.raises(ScenarioError, match=r"\[trajectory\]\.type must be one of"):
+        compose(scenario_from_data(data, "prop.toml", SCENARIO_DIR))

@@ -24,7 +24,7 @@ def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajec
     if not isinstance(table, dict):
         raise ConfigError(f"[{where}] must be a table")
     kind = table.get("type", "paper_circle")
-    if kind not in _FIELDS:
+    if not isinstance(kind, str) or kind not in _FIELDS:
         raise ConfigError(f"[{where}].type must be one of {', '.join(_FIELDS)}, got {kind!r}")
     for key in table:
         if key != "type" and key not in _FIELDS[kind]:
