@@ -67,6 +67,8 @@ def autopilot_setup(view: AutopilotView) -> AutopilotSetup:
     for key in view.controller_table:
         if key not in _CONTROLLER_TABLES:
             raise ScenarioError(f"{src}: unknown field [controller].{key}")
+        if not isinstance(view.controller_table[key], dict):
+            raise ScenarioError(f"{src}: [controller.{key}] must be a table")
     with scenario_errors(src):
         setup = AutopilotSetup(view, autopilot_config(view.settings_table))
         setup.make_trajectory()

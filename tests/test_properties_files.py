@@ -375,3 +375,12 @@ def test_trajectory_type_not_a_string_is_a_scenario_error():
     data["trajectory"] = {"type": []}
     with pytest.raises(ScenarioError, match=r"\[trajectory\]\.type must be one of"):
         compose(scenario_from_data(data, "prop.toml", SCENARIO_DIR))
+
+
+def test_controller_sub_table_not_a_table_is_a_scenario_error():
+    """Found by hypothesis: ``[controller] asmc = false`` raised TypeError from compose."""
+    import pytest
+    data = copy.deepcopy(SCENARIOS["paper_circle"])
+    data["controller"] = {"type": "asmc", "asmc": False}
+    with pytest.raises(ScenarioError, match=r"\[controller\.asmc\] must be a table"):
+        compose(scenario_from_data(data, "prop.toml", SCENARIO_DIR))
