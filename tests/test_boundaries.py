@@ -333,3 +333,58 @@ def test_estimator_measurement_at_under_and_over_max_age(max_age_s):
     assert est.measurement(float(np.nextafter(at, 0.0))) is not None
     assert est.measurement(10.0 + est.max_age_s * 0.999) is not None
     assert est.measurement(10.0 + max_age_s * 1.001 + 1e-9) is None
+
+
+# -- the failsafe checks (autopilot/failsafe.py) at their thresholds ----------------------
+
+from autopilot import failsafe as fs  # noqa: E402
+
+LIMITS = fs.FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
+
+
+def _under(x):
+    return float(np.nextafter(x, -np.inf))
+
+
+def _over(x):
+    return float(np.nextafter(x, np.inf))
+
+
+@pytest.mark.parametrize("field,limit,check", [("nav_age_s", "nav_timeout_s", fs.nav_stale),
+                                               ("source_silence_s", "source_timeout_s", fs.source_silent),
+                                               ("gcs_silence_s", "gcs_timeout_s", fs.gcs_lost)])
+def test_failsafe_at_under_and_over_its_threshold(field, limit, check):
+    bound = getattr(LIMITS, limit)
+    for value, trips in ((0.0, False), (_under(bound), False), (bound, False), (_over(bound), True), (1e9, True)):
+        reason = check(fs.FailsafeInputs(**{field: value}), LIMITS)
+        assert (reason is not None) is trips, (field, value, reason)
+        if trips:
+            assert reason.strip()
+    # the same through the registry: active() and, for STOP ones, stop_reason()
+    tripped = fs.FailsafeInputs(**{field: _over(bound)})
+    assert [f.name for f, _ in fs.active(tripped, LIMITS)] == [check.name]
+    assert [f.name for f, _ in fs.active(fs.FailsafeInputs(**{field: bound}), LIMITS)] == []
+    if check.response is fs.Response.STOP:
+        assert fs.stop_reason(tripped, LIMITS) == check(tripped, LIMITS)
+    else:
+        assert fs.stop_reason(tripped, LIMITS) is None
+
+
+def test_failsafe_reasons_and_priorities():
+    lim = LIMITS
+    assert fs.nav_stale(fs.FailsafeInputs(nav_age_s=math.inf, nav_started=False), lim) == "waiting for navigation"
+    assert fs.nav_stale(fs.FailsafeInputs(nav_age_s=0.75), lim) == "navigation stale (age 0.75 s > 0.5 s)"
+    assert fs.nav_stale(fs.FailsafeInputs(nav_age_s=math.nan), lim) is not None     # NaN age is stale
+    assert fs.source_silent(fs.FailsafeInputs(source_silence_s=3.0), lim) == "no MAVLink input for 2 s"
+    assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=None), lim) is None            # no GCS ever heard
+    assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=6.0), lim) == "GCS link lost"
+    everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump")
+    assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent", "gcs_lost"]
+    assert fs.stop_reason(everything, lim) == "jump"
+    assert [f.priority for f in fs.failsafes()] == sorted(f.priority for f in fs.failsafes())
+    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["gcs_lost"]
+    assert fs.stop_reason(fs.FailsafeInputs(), lim) is None and fs.active(fs.FailsafeInputs(), lim) == []
+    with pytest.raises(ValueError, match="clashes"):
+        fs.failsafe("nav_stale", 99, fs.Response.STOP)(lambda i, l: None)
+    with pytest.raises(ValueError, match="clashes"):
+        fs.failsafe("new_one", 10, fs.Response.STOP)(lambda i, l: None)
