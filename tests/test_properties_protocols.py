@@ -335,3 +335,88 @@ def test_param_set_reply_is_the_value_in_force(name, value):
         assert echoed.param_value == held
     if not resp.set_result.ok:
         assert resp.set_result.reason.strip() and resp.set_result.reason.startswith(name)
+
+
+# -- the ground station: router, vehicle commands and modes, telemetry --------------------
+
+from autopilot.gcs.mavlink_enums import ROVER_MODES, mavlink  # noqa: E402
+from autopilot.gcs.station import GroundStation, StationEvents  # noqa: E402
+from autopilot.gcs.telemetry import VehicleState  # noqa: E402
+from autopilot.gcs.vehicle import VehicleContext  # noqa: E402
+from core.geodesy import Home  # noqa: E402
+
+HOME = Home(63.4305, 10.3951, 0.0)
+CMDS = st.one_of(st.sampled_from([mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE,
+                                  mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_MISSION_START,
+                                  mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                  mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAV_CMD_GET_HOME_POSITION,
+                                  mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, mavlink.MAV_CMD_DO_REPOSITION,
+                                  mavlink.MAV_CMD_NAV_LOITER_UNLIM, 21196]), u16)
+CMD_PARAM = st.one_of(f32, st.sampled_from([0.0, 1.0, 21196.0, 2989.0, 4.0, 10.0, 11.0, 15.0, 242.0, 33.0, -1.0]))
+i16 = st.integers(-32768, 32767)
+
+
+@st.composite
+def _station_message(draw, mav):
+    kind = draw(st.sampled_from(["long", "long", "int", "mode", "heartbeat", "manual", "rc", "target_global",
+                                 "target_local", "signing", "mission", "param"]))
+    tgt = draw(st.sampled_from([VEHICLE, VEHICLE, (0, 0), (1, 0), (2, 1)]))
+    if kind == "long":
+        return mav.command_long_encode(*tgt, draw(CMDS), draw(u8), *[draw(CMD_PARAM) for _ in range(7)])
+    if kind == "int":
+        return mav.command_int_encode(*tgt, draw(st.sampled_from([0, 3, 5, 6, 255])), draw(CMDS), draw(u8), draw(u8),
+                                      *[draw(CMD_PARAM) for _ in range(4)], draw(i32), draw(i32), draw(f32))
+    if kind == "mode":
+        return mav.set_mode_encode(tgt[0], draw(st.sampled_from([0, 1, 129, 255])),
+                                   draw(st.one_of(st.sampled_from(sorted(ROVER_MODES.values())), st.integers(0, 2**32 - 1))))
+    if kind == "heartbeat":
+        return mav.heartbeat_encode(draw(st.sampled_from([6, 1, 10, 0])), draw(st.sampled_from([8, 3, 0])),
+                                    draw(u8), draw(st.integers(0, 2**32 - 1)), draw(u8))
+    if kind == "manual":
+        return mav.manual_control_encode(tgt[0], draw(i16), draw(i16), draw(i16), draw(i16), draw(u16))
+    if kind == "rc":
+        return mav.rc_channels_override_encode(*tgt, *[draw(u16) for _ in range(8)])
+    if kind == "target_global":
+        return mav.set_position_target_global_int_encode(draw(st.integers(0, 2**32 - 1)), *tgt,
+                                                         draw(st.sampled_from([0, 5, 6, 11])), draw(u16), draw(i32),
+                                                         draw(i32), *[draw(f32) for _ in range(7)], draw(f32), draw(f32))
+    if kind == "target_local":
+        return mav.set_position_target_local_ned_encode(draw(st.integers(0, 2**32 - 1)), *tgt,
+                                                        draw(st.sampled_from([0, 1, 7, 8, 9])), draw(u16),
+                                                        *[draw(f32) for _ in range(9)], draw(f32), draw(f32))
+    if kind == "signing":
+        return mav.setup_signing_encode(*tgt, draw(st.binary(min_size=32, max_size=32)), draw(st.integers(0, 2**48)))
+    if kind == "mission":
+        return draw(_gcs_message(mav))
+    return draw(_param_message(mav))
+
+
+CTX = st.builds(VehicleContext, nav_fresh=st.booleans(), mission_valid=st.booleans(), escs_reporting=st.booleans(),
+                x_m=st.one_of(st.floats(-1e4, 1e4), st.just(math.nan)), y_m=st.floats(-1e4, 1e4),
+                psi_rad=st.floats(-10, 10), mission_count=st.one_of(st.none(), st.integers(0, 5)))
+
+
+@FAST
+@given(st.data())
+def test_ground_station_random_sessions(data):
+    vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
+    table = build_param_table()
+    station = GroundStation(vehicle_mav, HOME, table, mission=VALID)
+    gcs = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+    state = VehicleState()
+    now = 0.0
+    for _ in range(data.draw(st.integers(1, 25))):
+        ctx = data.draw(CTX)
+        if data.draw(st.integers(0, 4)) == 0:
+            now += data.draw(st.floats(0, 10))
+            out = station.poll(now, ctx, state)
+        else:
+            out = station.handle(_wire(data.draw(_station_message(gcs)), gcs), now, ctx, state)
+        assert isinstance(out, list)
+        for m in out:
+            _wire(m, vehicle_mav)        # every answer packs for the wire
+        assert station.vehicle.mode in ROVER_MODES
+        _session_checks(station.missions)
+        assert isinstance(station.drain_events(), StationEvents)
+    for name in table:
+        assert table.check(name, table.get(name))[0] is not None
