@@ -76,6 +76,9 @@ class EntityPaths:
     true_d_u: str = "/disturbance/true/d_u"
     true_d_v: str = "/disturbance/true/d_v"
     true_d_r: str = "/disturbance/true/d_r"
+    battery_voltage: str = "/battery/voltage"  # the simulated pack's terminal voltage [V]
+    battery_current: str = "/battery/current"  # [A]
+    battery_soc: str = "/battery/soc"          # state of charge [%]
     # loop and events
     loop_period: str = "/loop/period"
     loop_overruns: str = "/loop/overruns"
@@ -130,6 +133,8 @@ SERIES_STYLE = MappingProxyType({
     PATHS.true_d_u: ("d_u true [N]", BLACK), PATHS.true_d_v: ("d_v true [N]", GREY),
     PATHS.true_d_r: ("d_r true [N m]", PURPLE),
     PATHS.theta1: ("theta1 hat", ORANGE), PATHS.theta2: ("theta2 hat", RED),
+    PATHS.battery_voltage: ("battery voltage [V]", BLUE), PATHS.battery_current: ("battery current [A]", RED),
+    PATHS.battery_soc: ("state of charge [%]", GREEN),
     PATHS.loop_period: ("loop period [s]", BLUE), PATHS.loop_overruns: ("overruns", RED),
 })
 

@@ -1,7 +1,7 @@
 """The default layout of a run's recording in the Rerun viewer (sent with the autopilot's part).
 
 Map and events on the left; errors, forces, estimates against the SITL's truth, thrusters
-and the loop on the right; the ``sim_time`` timeline selected. Entities from
+and the loop (and the SITL's battery) on the right; the ``sim_time`` timeline selected. Entities from
 ``core.recording``; ``rerun.blueprint`` is imported only when a blueprint is built.
 """
 
@@ -36,6 +36,7 @@ def default_blueprint(n_thrusters: int = 2):
                  rrb.TimeSeriesView(name="d_r: estimate vs true", contents=[PATHS.dr_hat, PATHS.true_d_r]),
                  rrb.TimeSeriesView(name="adaptive gains", contents=[PATHS.theta1, PATHS.theta2, PATHS.nn_u, PATHS.nn_r])),
         rrb.Tabs(*thrusters),
-        rrb.TimeSeriesView(name="loop", origin="/loop"),
+        rrb.Tabs(rrb.TimeSeriesView(name="loop", origin="/loop"),
+                 rrb.TimeSeriesView(name="battery", origin="/battery")),
     )
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[2, 3]), rrb.TimePanel(timeline=SIM_TIME))

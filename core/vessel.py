@@ -1,8 +1,9 @@
 """A vessel description is data: a TOML file in ``core/vessels/`` (or any path).
 
 ``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
-uncertain ("unmodeled") terms of eq (51) and the generalised force limits of eq (2). A
-second vessel is a second file, not new code.
+uncertain ("unmodeled") terms of eq (51), the generalised force limits of eq (2), the
+thrusters (``core.thruster_config``) and the battery (``core.battery``). A second vessel is
+a second file, not new code.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from core.fields import number_field
+from core.battery import BatterySpec, battery_from_table
+from core.fields import ConfigError, number_field
 from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
@@ -44,6 +46,7 @@ class VesselModel:
     tau_r_Nm: tuple[float, float] = (-450.0, 450.0)
     description: str = ""
     thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order
+    battery: BatterySpec | None = None  # [battery]; None: no battery simulated or monitored
 
     def __post_init__(self) -> None:
         if not (self.m11 > 0 and self.m22 > 0 and self.m33 > 0):
@@ -85,7 +88,7 @@ def _vec(src: str, table: dict[str, Any], section: str, key: str, n: int, defaul
 
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
     """Build a vessel from parsed TOML; every error names ``src`` and the field."""
-    known = {"name", "description", "mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits", "thrusters"}
+    known = {"name", "description", "mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits", "thrusters", "battery"}
     for key in data:
         if key not in known:
             raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
@@ -129,6 +132,7 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
             tau_u_N=tau_u,
             tau_r_Nm=tau_r,
             thrusters=_thrusters(data, src),
+            battery=_battery(data, src),
         )
     except ValueError as exc:
         if isinstance(exc, VesselFileError):
@@ -149,6 +153,15 @@ def _thrusters(data: dict[str, Any], src: str) -> tuple:
     from .thruster_config import thrusters_from_toml
 
     return thrusters_from_toml(data["thrusters"], src)
+
+
+def _battery(data: dict[str, Any], src: str) -> BatterySpec | None:
+    if "battery" not in data:
+        return None
+    try:
+        return battery_from_table(data["battery"], src)
+    except ConfigError as exc:
+        raise VesselFileError(str(exc)) from None
 
 
 def load_vessel(name_or_path: str | Path) -> VesselModel:

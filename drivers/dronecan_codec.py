@@ -6,7 +6,10 @@ Carried on the bus:
   ESC in [-8191, 8191] (ArduPilot scales a reversible output as ``8191 * u``, u in [-1, 1]);
 - ``uavcan.equipment.esc.Status`` (1034): one ESC's feedback, 14 bytes, so always a
   multi-frame transfer on classic CAN;
-- ``uavcan.protocol.NodeStatus`` (341): every node's 1 Hz heartbeat.
+- ``uavcan.protocol.NodeStatus`` (341): every node's 1 Hz heartbeat;
+- ``uavcan.equipment.power.BatteryInfo`` (1092): a power module's battery report
+  (voltage, current, state of charge, remaining energy), what ArduPilot reads with
+  ``BATT_MONITOR = 8`` (DroneCAN-BatteryInfo).
 
 Serialisation, the 29-bit CAN id, the tail bytes, the frame split and the multi-frame transfer
 CRC all come from the ``dronecan`` package: its DSDL types and ``dronecan.transport.Transfer``
@@ -63,6 +66,7 @@ PRIORITY_LOWEST = 31
 DEFAULT_RAW_COMMAND_PRIORITY = PRIORITY_HIGH - 1
 DEFAULT_ESC_STATUS_PRIORITY = PRIORITY_MEDIUM
 DEFAULT_NODE_STATUS_PRIORITY = PRIORITY_LOW
+DEFAULT_BATTERY_INFO_PRIORITY = PRIORITY_MEDIUM
 
 RAW_COMMAND_MAX = 8191
 """Largest magnitude sent in a RawCommand (int14 could carry -8192; it is never sent)."""
@@ -71,10 +75,17 @@ RAW_COMMAND_MAX_ESCS = 20
 _RAW_COMMAND = dronecan.uavcan.equipment.esc.RawCommand
 _ESC_STATUS = dronecan.uavcan.equipment.esc.Status
 _NODE_STATUS = dronecan.uavcan.protocol.NodeStatus
+_BATTERY_INFO = dronecan.uavcan.equipment.power.BatteryInfo
 
 RAW_COMMAND_DTID: int = _RAW_COMMAND.default_dtid
 ESC_STATUS_DTID: int = _ESC_STATUS.default_dtid
 NODE_STATUS_DTID: int = _NODE_STATUS.default_dtid
+BATTERY_INFO_DTID: int = _BATTERY_INFO.default_dtid
+#: BatteryInfo.status_flags bits (DSDL constants).
+_BATTERY_CONSTANTS = {c.name: int(c.value) for c in _BATTERY_INFO.constants}
+BATTERY_STATUS_FLAG_IN_USE = _BATTERY_CONSTANTS["STATUS_FLAG_IN_USE"]
+BATTERY_STATUS_FLAG_OVERLOAD = _BATTERY_CONSTANTS["STATUS_FLAG_OVERLOAD"]
+BATTERY_STATE_OF_HEALTH_UNKNOWN = _BATTERY_CONSTANTS["STATE_OF_HEALTH_UNKNOWN"]
 
 # NodeStatus constants, from the DSDL.
 HEALTH_OK = 0
@@ -198,6 +209,7 @@ _NODE_STATUS_CRC: int = _NODE_STATUS.base_crc
 _RAW_COMMAND_SIGNATURE: int = _RAW_COMMAND.get_data_type_signature()
 _ESC_STATUS_SIGNATURE: int = _ESC_STATUS.get_data_type_signature()
 _NODE_STATUS_SIGNATURE: int = _NODE_STATUS.get_data_type_signature()
+_BATTERY_INFO_SIGNATURE: int = _BATTERY_INFO.get_data_type_signature()
 
 
 def _serialize(value: Any) -> bytes:
@@ -399,6 +411,53 @@ def encode_node_status(
                    source_node_id, transfer_id, priority)
 
 
+def encode_battery_info(
+    voltage_V: float,
+    current_A: float,
+    temperature_K: float,
+    remaining_capacity_Wh: float,
+    full_charge_capacity_Wh: float,
+    state_of_charge_pct: float,
+    status_flags: int,
+    battery_id: int,
+    model_instance_id: int,
+    source_node_id: int,
+    transfer_id: int,
+    average_power_10sec_W: float = 0.0,
+    state_of_health_pct: int = BATTERY_STATE_OF_HEALTH_UNKNOWN,
+    model_name: str = "",
+    priority: int = DEFAULT_BATTERY_INFO_PRIORITY,
+) -> list[can.Message]:
+    """Frames of one ``uavcan.equipment.power.BatteryInfo`` transfer (multi-frame).
+
+    Floats are float16 on the wire (about 3 significant digits); ``state_of_charge_pct``
+    is rounded and saturated to 0..100 (uint7), ``state_of_health_pct`` 0..127 (127: unknown,
+    the DSDL's), ``status_flags`` a uint11 of ``BATTERY_STATUS_FLAG_*``, ``battery_id``
+    uint8, ``model_instance_id`` uint32, ``model_name`` at most 31 ASCII bytes.
+    ``hours_to_full_charge`` is 0 (not charging). Non-finite values raise.
+    """
+    floats = {name: _finite_float(name, v) for name, v in (
+        ("voltage_V", voltage_V), ("current_A", current_A), ("temperature_K", temperature_K),
+        ("remaining_capacity_Wh", remaining_capacity_Wh), ("full_charge_capacity_Wh", full_charge_capacity_Wh),
+        ("average_power_10sec_W", average_power_10sec_W))}
+    soc = _clamped_int("state_of_charge_pct", state_of_charge_pct, 0, 100)
+    flags = _check_int("status_flags", status_flags, 0, 0x7FF)
+    health = _check_int("state_of_health_pct", state_of_health_pct, 0, 127)
+    bid = _check_int("battery_id", battery_id, 0, 255)
+    instance = _check_int("model_instance_id", model_instance_id, 0, 0xFFFFFFFF)
+    name = model_name.encode("ascii")
+    if len(name) > 31:
+        raise ValueError(f"model_name must be at most 31 bytes, got {len(name)}")
+    value = _BATTERY_INFO(
+        temperature=floats["temperature_K"], voltage=floats["voltage_V"], current=floats["current_A"],
+        average_power_10sec=floats["average_power_10sec_W"], remaining_capacity_wh=floats["remaining_capacity_Wh"],
+        full_charge_capacity_wh=floats["full_charge_capacity_Wh"], hours_to_full_charge=0.0, status_flags=flags,
+        state_of_health_pct=health, state_of_charge_pct=soc, state_of_charge_pct_stdev=0, battery_id=bid,
+        model_instance_id=instance, model_name=list(name))
+    return _frames(_serialize(value), BATTERY_INFO_DTID, _BATTERY_INFO_SIGNATURE, _BATTERY_INFO.base_crc,
+                   source_node_id, transfer_id, priority)
+
+
 class TransferIdCounter:
     """The 5-bit transfer id sequence a publishing node keeps per message type."""
 
@@ -463,6 +522,25 @@ class NodeStatus(DecodedMessage):
     vendor_specific_status_code: int
 
 
+@dataclass(frozen=True, kw_only=True)
+class BatteryInfo(DecodedMessage):
+    """``uavcan.equipment.power.BatteryInfo``; float fields carry float16 precision."""
+
+    kind: Literal["battery_info"] = field(default="battery_info", init=False)
+    voltage_V: float
+    current_A: float
+    temperature_K: float
+    average_power_10sec_W: float
+    remaining_capacity_Wh: float
+    full_charge_capacity_Wh: float
+    status_flags: int
+    state_of_health_pct: int
+    state_of_charge_pct: int
+    battery_id: int
+    model_instance_id: int
+    model_name: str
+
+
 def _valid_payload_lengths(dtype: CompoundType) -> frozenset[int]:
     """Byte lengths that some value of ``dtype`` serialises to (tail array optimisation on).
 
@@ -513,6 +591,18 @@ def _node_status_fields(value: Any) -> dict[str, Any]:
         "mode": int(value.mode),
         "sub_mode": int(value.sub_mode),
         "vendor_specific_status_code": int(value.vendor_specific_status_code),
+    }
+
+
+def _battery_info_fields(value: Any) -> dict[str, Any]:
+    return {
+        "voltage_V": float(value.voltage), "current_A": float(value.current),
+        "temperature_K": float(value.temperature), "average_power_10sec_W": float(value.average_power_10sec),
+        "remaining_capacity_Wh": float(value.remaining_capacity_wh),
+        "full_charge_capacity_Wh": float(value.full_charge_capacity_wh), "status_flags": int(value.status_flags),
+        "state_of_health_pct": int(value.state_of_health_pct), "state_of_charge_pct": int(value.state_of_charge_pct),
+        "battery_id": int(value.battery_id), "model_instance_id": int(value.model_instance_id),
+        "model_name": bytes(int(b) for b in value.model_name).decode("ascii", "replace"),
     }
 
 
@@ -579,8 +669,8 @@ class Decoder:
     with the wrong toggle is dropped without dropping the transfer (a duplicate frame does no
     harm).
 
-    Memory is bounded: only the three known types are buffered, at most one partial transfer
-    per (node, type) (127 x 3), each at most its type's largest payload; a partial transfer
+    Memory is bounded: only the four known types are buffered, at most one partial transfer
+    per (node, type) (127 x 4), each at most its type's largest payload; a partial transfer
     with no frame for ``transfer_timeout_s`` is dropped. Time is ``now_s`` when given to
     ``feed``, else the frame's ``timestamp`` (seconds, any clock used consistently).
     """
@@ -595,6 +685,7 @@ class Decoder:
             RAW_COMMAND_DTID: _TypeSpec(_RAW_COMMAND, RawCommand, _raw_command_fields, _MEMO_MAX),
             ESC_STATUS_DTID: _TypeSpec(_ESC_STATUS, EscStatus, _esc_status_fields, 256),
             NODE_STATUS_DTID: _TypeSpec(_NODE_STATUS, NodeStatus, _node_status_fields, 0),
+            BATTERY_INFO_DTID: _TypeSpec(_BATTERY_INFO, BatteryInfo, _battery_info_fields, 0),
         }
         self._partials: dict[tuple[int, int], _PartialTransfer] = {}
         self._stats: dict[str, int] = {name: 0 for name in EVENT_COUNTERS + FRAME_DISPOSITIONS}

@@ -28,12 +28,15 @@ class SitlConfig:
     autopilot_node_id: int = 10            # RawCommands from other nodes are counted, not obeyed
     lockstep_timeout_s: float = 2.0        # wall time to wait for a command before running free
     heartbeat_rate_hz: float = 1.0
+    battery_info_rate_hz: float = 2.0      # uavcan.equipment.power.BatteryInfo (the vessel's [battery])
+    battery_node_id: int = 21              # the power module on the bus
 
     def __post_init__(self) -> None:
-        for name in ("esc_timeout_s", "esc_status_rate_hz", "node_status_rate_hz", "lockstep_timeout_s", "heartbeat_rate_hz"):
+        for name in ("esc_timeout_s", "esc_status_rate_hz", "node_status_rate_hz", "lockstep_timeout_s", "heartbeat_rate_hz",
+                     "battery_info_rate_hz"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
-        for name in ("esc_node_id", "autopilot_node_id"):
+        for name in ("esc_node_id", "autopilot_node_id", "battery_node_id"):
             if not 1 <= getattr(self, name) <= 127:
                 raise ValueError(f"{name} must be in 1..127")
 

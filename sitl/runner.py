@@ -38,15 +38,18 @@ import numpy as np
 from pymavlink import mavutil
 
 from core.scheduler import steps_per_period
-from core.thrusters import generalised_forces
-from drivers.dronecan_codec import (ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
-                                    RawCommand, TransferIdCounter, encode_esc_status, encode_node_status)
+from core.thrusters import AMBIENT_K, generalised_forces
+from drivers.dronecan_codec import (BATTERY_INFO_DTID, BATTERY_STATUS_FLAG_IN_USE, BATTERY_STATUS_FLAG_OVERLOAD,
+                                    ESC_STATUS_DTID, HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
+                                    RawCommand, TransferIdCounter, encode_battery_info, encode_esc_status,
+                                    encode_node_status)
 from drivers.mavlink_link import MavlinkLink
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.signals import StopFlag
 from core.process_args import check_speedup, clock_name
 
+from .battery import Battery, propulsion_power_W
 from .dynamics import Hull
 from .setup import SitlSetup
 from .thrusters import EscEmulator
@@ -95,6 +98,11 @@ class SitlRunner:
         self._rr_map_every = steps_per_period(0.2, self.dt)
         self._esc_every = steps_per_period(1.0 / self.cfg.esc_status_rate_hz, self.dt)
         self._node_every = steps_per_period(1.0 / self.cfg.node_status_rate_hz, self.dt)
+        # the power module: the vessel's [battery], drawn by the thrusters (reported, never limiting)
+        self.battery = Battery(vessel.battery) if vessel.battery is not None else None
+        self._battery_every = steps_per_period(1.0 / self.cfg.battery_info_rate_hz, self.dt)
+        self._rr_battery = self.sink.series([PATHS.battery_voltage, PATHS.battery_current, PATHS.battery_soc]) \
+            if self.battery is not None else None
         self.wait_s = 0.0
         self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
                          "foreign_commands": 0}
@@ -179,6 +187,22 @@ class SitlRunner:
             health = HEALTH_WARNING if self.esc.timed_out else HEALTH_OK  # while the ESCs are in timeout
             self._send_frames(encode_node_status(int(t_s), health, MODE_OPERATIONAL, 0, node,
                                                  self.tid.next(NODE_STATUS_DTID)))
+        if self.battery is not None:
+            self._publish_battery(k, t_s)
+
+    def _publish_battery(self, k: int, t_s: float) -> None:
+        """The power module's BatteryInfo (and its own NodeStatus), as a DroneCAN PMU sends them."""
+        bat, cfg = self.battery, self.cfg
+        node = cfg.battery_node_id
+        if k % self._battery_every == 0:
+            flags = BATTERY_STATUS_FLAG_IN_USE | (BATTERY_STATUS_FLAG_OVERLOAD if bat.limited_steps else 0)
+            self._send_frames(encode_battery_info(
+                bat.voltage_V, bat.current_A, AMBIENT_K, bat.remaining_Wh, bat.spec.energy_Wh, 100.0 * bat.soc,
+                flags, 0, 0, node, self.tid.next(BATTERY_INFO_DTID), average_power_10sec_W=bat.average_power_W,
+                model_name=f"SITL {bat.spec.cells_series}S Li-ion"))
+        if k % self._node_every == 0:
+            self._send_frames(encode_node_status(int(t_s), HEALTH_OK, MODE_OPERATIONAL, 0, node,
+                                                 self.tid.next(NODE_STATUS_DTID)))
 
     # -- MAVLink ---------------------------------------------------------------------------
 
@@ -260,6 +284,8 @@ class SitlRunner:
             log_timeout[k] = self.esc.timed_out
             if self.sink.enabled:
                 self._record(k, t, x, log_dist[k], thrusts)
+            if self.battery is not None:
+                self._draw_power(thrusts, dt)
             last = self.esc.last_command_s
             log_last_cmd[k] = np.nan if last is None else last
             x = self.hull.step(t, x, tau_u, tau_r, dt, sc.substeps)
@@ -287,6 +313,12 @@ class SitlRunner:
             if vel is not None and hasattr(part, "gust_mps"):
                 sink.map_arrows(x[0], x[1], wind=vel())
 
+    def _draw_power(self, thrusts, dt: float) -> None:
+        """The step's electrical load on the battery (and its Rerun row, at the step's time)."""
+        bat = self.battery
+        bat.step(propulsion_power_W(thrusts, self.scenario.vessel.thrusters) + bat.spec.hotel_power_W, dt)
+        self._rr_battery.append((bat.voltage_V, bat.current_A, 100.0 * bat.soc))
+
     def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, k_last: int, wall0: float) -> None:
         wall = time.monotonic() - wall0
         m = max(0, k_last + 1)
@@ -303,6 +335,10 @@ class SitlRunner:
             "can_decoder_last_error": self.decoder.last_error,
             "mavlink": dict(self.mav.stats),
         }
+        if self.battery is not None:
+            bat = self.battery
+            summary["battery"] = {"soc": bat.soc, "voltage_V": bat.voltage_V, "remaining_Wh": bat.remaining_Wh,
+                                  "limited_steps": bat.limited_steps, **bat.stats}
         self.log(f"done: {summary['t_final_s']:.2f} s simulated in {wall:.2f} s, "
                  f"{self.counters['commands']} commands, {self.decoder.stats.get('malformed', 0)} malformed CAN frames")
         if self.out_dir is None:

@@ -4,7 +4,9 @@ navigation source (GNSS/INS) publishes. Pure core: no sockets, no clock.
 ``SensorSuite.sample(t_s, state, accel_body)`` is called by the SITL at its own step with
 the simulated time and returns the messages due at that instant (after latency):
 
-* ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``;
+* ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``, and the GNSS receiver's
+  ``GPS_RAW_INT`` of the same fix (``gnss_*`` fields; it shares the position message's
+  latency and dropout, drawing no random numbers of its own);
 * ``HIGHRES_IMU`` at ``imu_rate_hz``.
 
 A stream emits at most one message per ``sample`` call, at the first call at or after each
@@ -71,6 +73,8 @@ G0_MPS2 = 9.80665
 _IMU_FIELDS = (mavlink2.HIGHRES_IMU_UPDATED_XACC | mavlink2.HIGHRES_IMU_UPDATED_YACC
                | mavlink2.HIGHRES_IMU_UPDATED_ZACC | mavlink2.HIGHRES_IMU_UPDATED_XGYRO
                | mavlink2.HIGHRES_IMU_UPDATED_YGYRO | mavlink2.HIGHRES_IMU_UPDATED_ZGYRO)
+_GPI_ID = mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+_UINT16_MAX = 65535
 _INT16 = 32767
 _INT32 = 2**31 - 1
 _EPS_S = 1e-9
@@ -93,6 +97,10 @@ class SensorConfig:
     latency_s: float = 0.0
     dropout_probability: float = 0.0
     seed: int = 0
+    gnss_fix_type: int = 3              # GPS_RAW_INT.fix_type: GPS_FIX_TYPE (3 = 3D fix, 6 = RTK fixed)
+    gnss_satellites: int = 12
+    gnss_hdop: float = 0.8
+    gnss_vdop: float = 1.2
 
     def __post_init__(self) -> None:
         if not isinstance(self.home, Home):
@@ -113,6 +121,14 @@ class SensorConfig:
             raise ValueError(f"sensors: dropout_probability must be in [0, 1], got {self.dropout_probability!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"sensors: seed must be an integer, got {self.seed!r}")
+        for name, hi in (("gnss_fix_type", 8), ("gnss_satellites", 254)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or not 0 <= val <= hi:
+                raise ValueError(f"sensors: {name} must be an integer in 0..{hi}, got {val!r}")
+        for name in ("gnss_hdop", "gnss_vdop"):
+            val = getattr(self, name)
+            if not (_is_finite(val) and 0.0 < val < 600.0):
+                raise ValueError(f"sensors: {name} must be finite and in (0, 600), got {val!r}")
 
 
 def _is_finite(x: object) -> bool:
@@ -215,6 +231,9 @@ class SensorSuite:
                 else:
                     kept.append(msg)
             fresh = kept
+        if fresh and fresh[0].id == _GPI_ID:
+            fresh.insert(1, self._gps_raw_int(t_s, fresh[0]))
+            stats["sampled"] += 1
         latency_s = cfg.latency_s
         queue = self._queue
         if latency_s == 0.0 and not queue:
@@ -270,6 +289,23 @@ class SensorSuite:
         vy = round(ve * 100.0)
         vy = -_INT16 - 1 if vy < -_INT16 - 1 else (_INT16 if vy > _INT16 else vy)
         return self.mav.global_position_int_encode(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg)
+
+    def _gps_raw_int(self, t_s: float, gpi: Any) -> Any:
+        """The receiver's raw fix behind ``gpi`` (same position and velocity): ``alt`` the
+        geodetic height (the plane's geoid is the ellipsoid here), ``vel`` the ground speed
+        and ``cog`` the course (UINT16_MAX below 0.1 m/s: undefined), ``eph``/``epv`` the
+        DOPs x 100, ``h_acc``/``v_acc`` one standard deviation of the position noise [mm],
+        ``vel_acc`` that of the velocity [mm/s]."""
+        cfg = self.config
+        speed_cms = math.hypot(gpi.vx, gpi.vy)
+        cog = _UINT16_MAX if speed_cms < 10.0 else int(round(math.degrees(math.atan2(gpi.vy, gpi.vx)) % 360.0 * 100.0)) % 36000
+        h_acc = _clamp_int(1000.0 * cfg.position_noise_std_m, 0, 2**32 - 1)
+        return self.mav.gps_raw_int_encode(
+            int(round(t_s * 1e6)), cfg.gnss_fix_type, gpi.lat, gpi.lon, gpi.alt,
+            _clamp_int(100.0 * cfg.gnss_hdop, 0, _UINT16_MAX - 1), _clamp_int(100.0 * cfg.gnss_vdop, 0, _UINT16_MAX - 1),
+            _clamp_int(speed_cms, 0, _UINT16_MAX - 1), cog, cfg.gnss_satellites,
+            alt_ellipsoid=gpi.alt, h_acc=h_acc, v_acc=h_acc,
+            vel_acc=_clamp_int(1000.0 * cfg.velocity_noise_std_mps, 0, 2**32 - 1), hdg_acc=0, yaw=0)
 
     def _attitude(self, t_s: float, psi_meas_rad: float, r_radps: float) -> Any:
         yaw = wrap_pi(psi_meas_rad)
