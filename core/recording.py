@@ -79,6 +79,11 @@ class EntityPaths:
     battery_voltage: str = "/battery/voltage"  # the simulated pack's terminal voltage [V]
     battery_current: str = "/battery/current"  # [A]
     battery_soc: str = "/battery/soc"          # state of charge [%]
+    true_x: str = "/position/true/x"          # the boat's real position (NED north, east [m])
+    true_y: str = "/position/true/y"
+    # the autopilot's reference position at each control step (NED north, east [m])
+    reference_x: str = "/position/reference/x"
+    reference_y: str = "/position/reference/y"
     # loop and events
     loop_period: str = "/loop/period"
     loop_overruns: str = "/loop/overruns"
