@@ -8,7 +8,8 @@ into batched tables (:meth:`RerunSink.series`: a list append per step, one Arrow
 batch per table per flush, bounded by ``max_rows``); 2D primitives (points, line strips,
 arrows), text events and a static meta document per process (``meta_prefix``, with an
 ``/end`` marker at close) are logged row-wise. ``add_rerun_arguments`` /
-``config_from_args`` are the command-line options. What is recorded where (entity paths,
+``config_from_args`` are the command-line options; :class:`WebViewerServer` serves the
+web viewer of rerun-sdk (recordings or live data) to browsers. What is recorded where (entity paths,
 styles, blueprint, meta) is the caller's: ``core/recording*.py`` for this project.
 Costs, memory and the Rerun specifics are in ``docs/recordings.md``. Nothing here imports
 ``rerun`` until a sink is enabled.
@@ -638,8 +639,106 @@ def rerun_cli() -> Path | None:
     return Path(found) if found else None
 
 
+# -- the web viewer -------------------------------------------------------------------------
+
+DEFAULT_WEB_PORT = 9090
+DEFAULT_SERVE_GRPC_PORT = 9876
+
+
+class WebViewerServer:
+    """The Rerun web viewer that ships in rerun-sdk, served over HTTP with a gRPC server.
+
+    Runs ``rerun --serve-web --web-viewer-port WEB --port GRPC --bind BIND [FILE.rrd ...]``
+    (the ``rerun`` of this environment: the viewer's HTML, JS and Wasm are inside it, nothing
+    is downloaded). With files, it serves them; without, processes log to :attr:`grpc_url`
+    (a ``GrpcSink``, ``RerunConfig(mode="connect")``) and every browser that opens
+    :meth:`url` sees the recording live (the server keeps what it got, up to
+    ``memory_limit``, for late browsers). The server runs in its own session; ``close()``
+    stops its process group. ``detach=True``: leaving the ``with`` block does not stop it
+    (as ``--viewer spawn`` leaves its viewer running for the user).
+    """
+
+    def __init__(self, paths: Sequence[Path] = (), *, web_port: int = DEFAULT_WEB_PORT,
+                 grpc_port: int = DEFAULT_SERVE_GRPC_PORT, bind: str = "0.0.0.0", memory_limit: str = "25%",
+                 detach: bool = False, log: Path | None = None, start_timeout_s: float = 30.0) -> None:
+        import subprocess  # noqa: PLC0415
+
+        for name, port in (("web_port", web_port), ("grpc_port", grpc_port)):
+            if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+                raise ValueError(f"rerun web viewer: {name} must be a port number in 1..65535, got {port!r}")
+        if web_port == grpc_port:
+            raise ValueError(f"rerun web viewer: the web and gRPC ports must differ, both are {web_port}")
+        exe = rerun_cli()
+        if exe is None:
+            raise ValueError("the web viewer needs the 'rerun' executable next to this Python (pip install rerun-sdk)")
+        for port in (web_port, grpc_port):
+            if _reachable(f"http://127.0.0.1:{port}", 0.2):
+                raise ValueError(f"rerun web viewer: port {port} is in use (choose others)")
+        self.web_port, self.grpc_port = web_port, grpc_port
+        argv = [str(exe), "--serve-web", "--web-viewer-port", str(web_port), "--port", str(grpc_port),
+                "--bind", bind, "--server-memory-limit", memory_limit, *map(str, paths)]
+        out = open(log, "ab") if log is not None else subprocess.DEVNULL  # noqa: SIM115
+        try:
+            # its own process group: `rerun` is a Python launcher with the viewer binary as its child
+            self.process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
+                                            start_new_session=True)
+        finally:
+            if log is not None:
+                out.close()
+        self.detached = detach
+        deadline = time.monotonic() + start_timeout_s
+        while not (_reachable(f"http://127.0.0.1:{web_port}", 0.2) and _reachable(self.grpc_url, 0.2)):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                self.close()
+                raise OSError(f"rerun web viewer: {' '.join(argv)} did not start serving"
+                              + (f" (see {log})" if log is not None else ""))
+            time.sleep(0.1)
+
+    @property
+    def grpc_url(self) -> str:
+        """Where a logging process connects (this machine)."""
+        return f"rerun+http://127.0.0.1:{self.grpc_port}/proxy"
+
+    def url(self, host: str = "localhost") -> str:
+        """The address to open in a browser that reaches this machine as ``host`` (both
+        ports: the page is fetched from WEB, the data from GRPC)."""
+        from urllib.parse import quote  # noqa: PLC0415
+
+        return f"http://{host}:{self.web_port}/?url={quote(f'rerun+http://{host}:{self.grpc_port}/proxy', safe='')}"
+
+    def wait(self) -> int:
+        return self.process.wait()
+
+    def close(self) -> None:
+        """Stop the server and its children (a no-op when it has ended)."""
+        import signal  # noqa: PLC0415
+        import subprocess  # noqa: PLC0415
+
+        pgid = self.process.pid   # its own session: the group id is its pid
+        try:
+            os.killpg(pgid, signal.SIGTERM)
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            self.process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(pgid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            self.process.wait()
+
+    def __enter__(self) -> "WebViewerServer":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if not self.detached:
+            self.close()
+
+
 __all__ = [
-    "DEFAULT_GRPC_URL", "GREY", "PALETTE", "RerunConfig", "RerunSink", "SeriesTable", "TICK_EPS_S",
+    "DEFAULT_GRPC_URL", "DEFAULT_SERVE_GRPC_PORT", "DEFAULT_WEB_PORT", "GREY", "PALETTE", "RerunConfig", "RerunSink",
+    "SeriesTable", "TICK_EPS_S", "WebViewerServer",
     "add_rerun_arguments", "config_from_args", "default_series_name", "new_recording_id", "next_tick", "rerun_cli",
     "utc_now",
 ]

@@ -1,9 +1,10 @@
-"""``usv review RECORDING [--plots DIR] [--json FILE] [--view]``: a verdict on a run.
+"""``usv review RECORDING [--plots DIR] [--json FILE] [--view | --web [WEB_PORT [GRPC_PORT]]]``: a verdict on a run.
 
 Reads a recording written by ``usv run`` (``run.rrd``) back in Python without a viewer
 (``tools.review_data``), prints a summary (MIAC, maximum and steady-state errors,
 saturation time, events, failsafes, loop overruns), writes PNG plots with ``--plots``, a
-JSON summary with ``--json``, and opens the Rerun viewer with ``--view``. A recording
+JSON summary with ``--json``, opens the Rerun viewer with ``--view``, or serves the web viewer
+with ``--web`` (until Ctrl-C; ``tools.web_viewer``) for a browser on this or another computer. A recording
 from another application or schema version, or a truncated file, is refused with a clear
 error (exit 2).
 
@@ -39,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG plots here")
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the summary as JSON")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer on the recording")
+    p.add_argument("--web", nargs="*", default=None, metavar="PORT",
+                   help="serve the recording in the Rerun web viewer (ports: WEB_PORT [GRPC_PORT], default 9090 9876) "
+                        "and print its URL; until Ctrl-C")
     p.add_argument("--steady-after", type=float, default=None, metavar="SECONDS",
                    help="start of the steady state (default: the scenario's steady_after_s)")
 
@@ -199,6 +203,10 @@ def write_plots(rec: Recording, out: Path) -> list[Path]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.web is not None:
+        from tools.web_viewer import ports
+
+        ports(args.web, "--web")   # a bad port: a one-line error before anything is read
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         rec = load_recording(args.recording)
@@ -228,4 +236,17 @@ def main(args: argparse.Namespace) -> int:
         if exe is None:
             raise ValueError("--view needs the 'rerun' viewer next to this Python (pip install rerun-sdk)")
         subprocess.Popen([str(exe), str(args.recording)], start_new_session=True)
+    if args.web is not None:
+        from tools.web_viewer import serve
+
+        import signal
+
+        # SIGTERM/SIGHUP as Ctrl-C: the server stops with usv review, never left behind
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.default_int_handler)
+        with serve([args.recording], args.web, "usv review") as server:
+            try:
+                server.wait()
+            except KeyboardInterrupt:
+                print("usv review: web viewer stopped", file=sys.stderr)
     return 0
