@@ -3,7 +3,8 @@
 Runs the paper scenario in process for the paper-faithful controller (``asmc``), the
 corrected variant (``asmc_corrected``), the reconstructed sliding-mode baseline
 (``smc_baseline``) and the line-of-sight PID baseline (``los_pid``); prints the table and
-writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``.
+writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``. Progress on stderr
+(``tools.progress``: a bar on a terminal, a line per tenth of ``t_f`` otherwise).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from core import metrics
 from tools.inprocess import RunLog, run_inprocess
+from tools.progress import RunProgress, WatchedController
 from core.scenario import DEFAULT_SCENARIO
 from tools.compose import load_composed
 
@@ -42,17 +44,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="output folder (default: out/reproduce)")
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=argparse.SUPPRESS)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-
-
-def _progress(name: str, tf: float):
-    def show(t: float) -> None:
-        frac = min(1.0, t / tf) if tf > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r  {name:<15} [{bar:<30}] {100 * frac:5.1f}%  t={t:6.1f} s")
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-    return show
 
 
 def ratios(results: dict[str, dict[str, float]]) -> dict[str, float]:
@@ -100,7 +91,12 @@ def main(args: argparse.Namespace) -> int:
     results: dict[str, dict[str, float]] = {}
     diverged: dict[str, float | None] = {}
     for name in NAMES:
-        log = run_inprocess(both, name, t_final_s=tf, progress=_progress(name, tf))
+        ctrl = WatchedController(both.autopilot.make_controller(name))
+        bar = RunProgress(tf, f"  {name:<15}")
+        try:
+            log = run_inprocess(both, ctrl, t_final_s=tf, progress=lambda t: bar.update(t, ctrl.error_m))
+        finally:
+            bar.close()
         logs[name] = log
         results[name] = log.summary(steady)
         diverged[name] = log.diverged_at_s

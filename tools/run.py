@@ -46,8 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/run/SCENARIO)")
     p.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
-    p.add_argument("--viewer", nargs="+", default=None, metavar=("spawn|connect", "URL"),
-                   help="live Rerun view: 'spawn' a viewer, or 'connect URL' to one (the recording is written anyway)")
+    p.add_argument("--viewer", nargs="+", default=None, metavar=("spawn|connect|web", "URL"),
+                   help="live Rerun view: 'spawn' a viewer, 'connect URL' to one, or 'web [WEB_PORT [GRPC_PORT]]' to "
+                        "serve the web viewer to browsers, here or on another computer (default ports 9090 9876; "
+                        "its URL is printed; left running); the recording is written anyway")
     p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
     p.add_argument("--mission", type=Path, default=None,
                    help="a mission (QGC WPL 110 or .plan) for the autopilot to follow in AUTO instead of the scenario's trajectory")
@@ -162,8 +164,12 @@ def _rerun_arguments(args: argparse.Namespace) -> list[str]:
             url = _spawn_viewer()
         elif kind == "connect" and len(args.viewer) == 2:
             url = args.viewer[1]
+        elif kind == "web":
+            from tools.web_viewer import serve
+
+            url = serve((), args.viewer[1:], "usv run", detach=True).grpc_url   # left running, as spawn's viewer
         else:
-            raise ValueError("--viewer takes 'spawn' or 'connect URL'")
+            raise ValueError("--viewer takes 'spawn', 'connect URL' or 'web [WEB_PORT [GRPC_PORT]]'")
         extra += ["--rerun-connect", url]
     return extra
 
@@ -383,7 +389,18 @@ def _supervise(args, both, tf: float, out: Path, rerun_args: list[str], children
         return
     sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
                               *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
+    from tools.progress import TlogRunProgress
+
+    progress = TlogRunProgress(out / "gcs.tlog", tf)   # sim time, real-time factor, error: from the GCS log
+    try:
+        _watch(args, sitl, ap, children, stop, ending, wall0, out, progress)
+    finally:
+        progress.close()
+
+
+def _watch(args, sitl, ap, children: _Children, stop, ending: Ending, wall0: float, out: Path, progress) -> None:
     while not stop.stop:
+        progress.poll()
         if sitl.poll() is not None:
             if sitl.returncode != 0:
                 ending.fail("sitl", f"sitl exited with code {sitl.returncode}", sitl.stderr_tail())
