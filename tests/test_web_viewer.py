@@ -95,3 +95,27 @@ def test_web_ports_are_checked():
 
     with pytest.raises(ValueError, match="must differ"):
         WebViewerServer(web_port=9000, grpc_port=9000)
+
+
+def test_run_viewer_web_serves_the_live_run_and_leaves_the_server_running(tmp_path):
+    import os
+    import signal
+    import urllib.request
+
+    web, grpc = find_free_port(), find_free_port()
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--tf", "5", "--out", str(tmp_path), "--gcs", "none",
+                           "--viewer", "web", str(web), str(grpc)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    line = next(x for x in done.stderr.splitlines() if "web viewer at " in x)
+    pgid = int(line.rsplit("kill -- -", 1)[1].rstrip(")"))
+    try:
+        assert f"http://localhost:{web}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{grpc}%2Fproxy" in line
+        with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=10) as page:   # the viewer's page
+            assert page.status == 200 and b"rerun" in page.read().lower()
+        from tools.review_data import load_recording
+
+        # both processes teed their part to the server (each says so in the recording)
+        live = [e for e in load_recording(tmp_path / "run.rrd").events if e.text.startswith("live view at")]
+        assert [e.text for e in live] == [f"live view at rerun+http://127.0.0.1:{grpc}/proxy"] * 2
+    finally:
+        os.killpg(pgid, signal.SIGTERM)

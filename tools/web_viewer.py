@@ -34,9 +34,11 @@ def ports(values: Sequence[str], what: str) -> tuple[int, int]:
 
 
 def announce(server: WebViewerServer, prog: str) -> None:
-    """Print where to open the viewer: here, and from another computer."""
+    """Print where to open the viewer: here, and from another computer (and, for a server
+    left running, how to stop it)."""
     host = socket.gethostname()
-    print(f"{prog}: web viewer at {server.url('localhost')}", file=sys.stderr)
+    left = f" (left running: stop it with kill -- -{server.process.pid})" if server.detached else ""
+    print(f"{prog}: web viewer at {server.url('localhost')}{left}", file=sys.stderr)
     print(f"{prog}:   from another computer: {server.url(host)} (or ssh -L {server.web_port}:localhost:"
           f"{server.web_port} -L {server.grpc_port}:localhost:{server.grpc_port} {host}, then the first address)",
           file=sys.stderr, flush=True)
