@@ -249,7 +249,7 @@ class SitlRunner:
             self._drain(t)
             dist = self.env.forces_body(t, x)   # the true disturbance at t_k: IMU and log
             d = self.hull.derivative(t, x, tau_u, tau_r, dist)
-            burst = list(self.sensors.sample(t, x, (d[3], d[4])))
+            burst = self.sensors.with_gps_raw(list(self.sensors.sample(t, x, (d[3], d[4]))))
             burst.append(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
             self._send_mav(burst)  # the step's sensor messages and its tick, one datagram
             # off the critical path: the autopilot is computing this step's command now

@@ -4,10 +4,12 @@ navigation source (GNSS/INS) publishes. Pure core: no sockets, no clock.
 ``SensorSuite.sample(t_s, state, accel_body)`` is called by the SITL at its own step with
 the simulated time and returns the messages due at that instant (after latency):
 
-* ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``, and the GNSS receiver's
-  ``GPS_RAW_INT`` of the same fix (``gnss_*`` fields; it shares the position message's
-  latency and dropout, drawing no random numbers of its own);
+* ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``;
 * ``HIGHRES_IMU`` at ``imu_rate_hz``.
+
+``with_gps_raw(msgs)`` puts the GNSS receiver's ``GPS_RAW_INT`` of the same fix (``gnss_*``
+fields) right behind each ``GLOBAL_POSITION_INT`` released: it shares the fix's latency and
+dropout and draws no random numbers (the other messages are those ``sample`` gives alone).
 
 A stream emits at most one message per ``sample`` call, at the first call at or after each
 multiple of its period, so its rate is ``min(rate, call rate)``.
@@ -231,9 +233,6 @@ class SensorSuite:
                 else:
                     kept.append(msg)
             fresh = kept
-        if fresh and fresh[0].id == _GPI_ID:
-            fresh.insert(1, self._gps_raw_int(t_s, fresh[0]))
-            stats["sampled"] += 1
         latency_s = cfg.latency_s
         queue = self._queue
         if latency_s == 0.0 and not queue:
@@ -290,8 +289,20 @@ class SensorSuite:
         vy = -_INT16 - 1 if vy < -_INT16 - 1 else (_INT16 if vy > _INT16 else vy)
         return self.mav.global_position_int_encode(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg)
 
-    def _gps_raw_int(self, t_s: float, gpi: Any) -> Any:
-        """The receiver's raw fix behind ``gpi`` (same position and velocity): ``alt`` the
+    def with_gps_raw(self, msgs: list[Any]) -> list[Any]:
+        """``msgs`` with a ``GPS_RAW_INT`` after each ``GLOBAL_POSITION_INT`` (module doc)."""
+        if not any(m.id == _GPI_ID for m in msgs):
+            return msgs
+        out: list[Any] = []
+        for m in msgs:
+            out.append(m)
+            if m.id == _GPI_ID:
+                out.append(self.gps_raw_int(m))
+        return out
+
+    def gps_raw_int(self, gpi: Any) -> Any:
+        """The receiver's raw fix behind ``gpi`` (same position and velocity, its sampling
+        time ``time_boot_ms``): ``alt`` the
         geodetic height (the plane's geoid is the ellipsoid here), ``vel`` the ground speed
         and ``cog`` the course (UINT16_MAX below 0.1 m/s: undefined), ``eph``/``epv`` the
         DOPs x 100, ``h_acc``/``v_acc`` one standard deviation of the position noise [mm],
@@ -301,7 +312,7 @@ class SensorSuite:
         cog = _UINT16_MAX if speed_cms < 10.0 else int(round(math.degrees(math.atan2(gpi.vy, gpi.vx)) % 360.0 * 100.0)) % 36000
         h_acc = _clamp_int(1000.0 * cfg.position_noise_std_m, 0, 2**32 - 1)
         return self.mav.gps_raw_int_encode(
-            int(round(t_s * 1e6)), cfg.gnss_fix_type, gpi.lat, gpi.lon, gpi.alt,
+            gpi.time_boot_ms * 1000, cfg.gnss_fix_type, gpi.lat, gpi.lon, gpi.alt,
             _clamp_int(100.0 * cfg.gnss_hdop, 0, _UINT16_MAX - 1), _clamp_int(100.0 * cfg.gnss_vdop, 0, _UINT16_MAX - 1),
             _clamp_int(speed_cms, 0, _UINT16_MAX - 1), cog, cfg.gnss_satellites,
             alt_ellipsoid=gpi.alt, h_acc=h_acc, v_acc=h_acc,

@@ -152,23 +152,27 @@ def test_sitl_sends_battery_info_and_gps_raw_int():
 
 
 def test_gps_raw_int_shares_the_fix_and_its_fate():
-    cfg = SensorConfig(position_noise_std_m=0.5, velocity_noise_std_mps=0.1, dropout_probability=0.3, seed=4)
-    with_gps = SensorSuite(cfg)
+    cfg = SensorConfig(position_noise_std_m=0.5, velocity_noise_std_mps=0.1, dropout_probability=0.3, latency_s=0.05,
+                       seed=4)
+    with_gps, alone = SensorSuite(cfg), SensorSuite(cfg)
     state = [10.0, -5.0, 0.4, 1.2, 0.1, 0.02]
-    kinds = []
+    n_raw = 0
     for k in range(200):
-        msgs = with_gps.sample(k * 0.02, state, (0.0, 0.0))
+        t = k * 0.02
+        msgs = with_gps.with_gps_raw(with_gps.sample(t, state, (0.0, 0.0)))
         types = [m.get_type() for m in msgs]
-        kinds += types
-        # a GPS_RAW_INT goes out exactly when its GLOBAL_POSITION_INT does, right behind it
-        assert ("GPS_RAW_INT" in types) == ("GLOBAL_POSITION_INT" in types)
-        if "GPS_RAW_INT" in types:
-            gpi, raw = msgs[types.index("GLOBAL_POSITION_INT")], msgs[types.index("GPS_RAW_INT")]
-            assert (raw.lat, raw.lon, raw.alt) == (gpi.lat, gpi.lon, gpi.alt)
-            assert raw.vel == round(math.hypot(gpi.vx, gpi.vy))
-            assert raw.h_acc == 500 and raw.vel_acc == 100 and raw.epv == 120
-    assert 0 < kinds.count("GPS_RAW_INT") < 100   # some dropped with their fix
-    st = with_gps.stats
-    assert st["sampled"] == st["dropped"] + st["released"] + with_gps.pending
+        # the other messages are exactly those of a suite without it
+        assert [m.pack(with_gps.mav) for m in msgs if m.get_type() != "GPS_RAW_INT"] == \
+            [m.pack(alone.mav) for m in alone.sample(t, state, (0.0, 0.0))]
+        for i, kind in enumerate(types):
+            if kind == "GLOBAL_POSITION_INT":    # right behind its fix, the same fix
+                gpi, raw = msgs[i], msgs[i + 1]
+                assert types[i + 1] == "GPS_RAW_INT"
+                assert (raw.lat, raw.lon, raw.alt, raw.time_usec) == (gpi.lat, gpi.lon, gpi.alt, 1000 * gpi.time_boot_ms)
+                assert raw.vel == round(math.hypot(gpi.vx, gpi.vy))
+                assert raw.h_acc == 500 and raw.vel_acc == 100 and raw.epv == 120
+        n_raw += types.count("GPS_RAW_INT")
+        assert types.count("GPS_RAW_INT") == types.count("GLOBAL_POSITION_INT")
+    assert 0 < n_raw < 100   # some dropped with their fix (10 Hz over 4 s: 40 fixes)
     with pytest.raises(ValueError, match="gnss_fix_type"):
         SensorConfig(gnss_fix_type=9)
