@@ -43,8 +43,9 @@ from core.process_args import clock_name
 
 from .allocation import TwinThrusterAllocator
 from core.interface import SIGNALS
-from .gcs.param_table import apply_changes, build_param_table, effective_configs
-from .gcs.params import load_params, save_params
+from .params.apply import apply_changes, build_param_table
+from .params.configs import effective_configs
+from .params.files import load_params, save_params
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
@@ -116,28 +117,14 @@ def load_mission_file(path: Path) -> tuple:
 
 
 def _rebuild_controller(old, configs, scenario, switched: bool):
-    """The controller with new parameters. Internal states carry over (no jump in the
-    command beyond the new gains' own effect) unless the controller type changed, in which
-    case the new one starts from its initial state."""
-    from .control.asmc import AsmcController
-    from .control.los_pid import LosPid
-    from .control.smc_baseline import SmcBaseline
+    """The controller with new parameters; its state carries over unless the controller
+    type changed (``registry.rebuild``)."""
+    from .control import registry
+    from .params.configs import member_of
 
-    model = scenario.vessel.nominal_model()
     name = configs.controller
-    if name in ("asmc", "asmc_corrected"):
-        new = AsmcController(configs.asmc, model, configs.box, old.dt_s)
-    elif name == "smc_baseline":
-        new = SmcBaseline(configs.smc, model, configs.box, old.dt_s)
-    else:
-        new = LosPid(configs.los, model, configs.box, old.dt_s)
-    if not switched and type(new) is type(old):
-        if hasattr(old, "state"):
-            new.state = old.state
-        for attr in ("int_u_e_m", "beta_u", "beta_r"):
-            if hasattr(old, attr) and not hasattr(old, "state"):
-                setattr(new, attr, getattr(old, attr))
-    return new
+    params = getattr(configs, member_of(registry.entry(name).table))
+    return registry.rebuild(old, name, params, scenario.vessel.nominal_model(), configs.box, switched)
 
 
 class AutopilotRunner:
@@ -329,7 +316,7 @@ class AutopilotRunner:
             self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
 
     def _apply_params(self, now_s: float) -> None:
-        """Parameter changes take effect here, at a step boundary (reset rules: param_table)."""
+        """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""
         changes = self.param_table.pending_changes()
         if not changes:
             return

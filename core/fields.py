@@ -1,20 +1,166 @@
-"""Configuration fields at the edge: TOML tables into frozen parameter values, with clear errors.
+"""The field schema: every configurable field declared once, and TOML tables read through it.
 
-``replace_from_table`` applies a TOML table to a frozen dataclass of defaults: unknown keys
-and wrongly typed values raise ``ConfigError`` naming the field (``[controller.asmc].lam``).
+A field of a frozen configuration dataclass is declared with ``spec(default, unit, doc,
+gt=..., ge=..., choices=..., param=Param(...))``: the declaration (``FieldSpec``) rides in
+the dataclass field's metadata. From it come the checks of ``check_fields`` (called by the
+dataclass's ``__post_init__``), the TOML reading of ``replace_from_table`` (unknown keys and
+wrong types raise ``ConfigError`` naming ``[table].key``), the MAVLink parameter rows
+(``autopilot.params``) and ``docs/parameters.md`` (``schema_rows``). Plain dataclasses with
+metadata, no third-party schema library: docs/parameters.md says why. None of it runs on
+the control step; controllers read the frozen values.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, TypeVar
+import numbers
+from dataclasses import dataclass
+from typing import Any, Iterator, TypeVar
 
 T = TypeVar("T")
 
 
 class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names the field."""
+
+
+def is_number(v: Any) -> bool:
+    """A real number that is not a bool (TOML and MAVLink both have booleans)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def is_finite_number(v: Any) -> bool:
+    return is_number(v) and math.isfinite(v)
+
+
+def is_integer(v: Any) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True, slots=True)
+class Param:
+    """A field's MAVLink parameter: ``id`` after its group's prefix (``LAMBDA`` in
+    ``ASMC_LAMBDA``), the table's range (a sane envelope, possibly tighter than the
+    field's own rule) and, when it differs from its group's, what a change resets."""
+
+    id: str
+    min: float
+    max: float
+    reset: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class FieldSpec:
+    """One field: unit ("" when dimensionless), description, the rule (``gt``/``ge``/``le``
+    bounds, ``choices``, ``integer``, ``nonempty`` for lists), its parameter or
+    ``not_param`` (why it is none, for classes whose fields are parameters)."""
+
+    unit: str
+    doc: str
+    gt: float | None = None
+    ge: float | None = None
+    le: float | None = None
+    choices: tuple[Any, ...] | None = None
+    integer: bool = False
+    nonempty: bool = False
+    param: Param | None = None
+    not_param: str = ""
+
+    def rule(self) -> str:
+        parts = []
+        if self.choices is not None:
+            parts.append("one of " + ", ".join(map(str, self.choices)))
+        if self.gt is not None:
+            parts.append(f"> {self.gt:g}")
+        if self.ge is not None:
+            parts.append(f">= {self.ge:g}")
+        if self.le is not None:
+            parts.append(f"<= {self.le:g}")
+        if self.nonempty:
+            parts.append("non-empty")
+        return ", ".join(parts)
+
+
+def spec(default: Any = dataclasses.MISSING, unit: str = "", doc: str = "", *, factory: Any = None,
+         **rule: Any) -> Any:
+    """A dataclass field with its ``FieldSpec`` (``rule``: the ``FieldSpec`` keywords)."""
+    meta = {"spec": FieldSpec(unit, doc, **rule)}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def field_spec(f: dataclasses.Field) -> FieldSpec | None:
+    return f.metadata.get("spec")
+
+
+def _kind(f: dataclasses.Field) -> str:
+    ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    for kind in ("bool", "int", "float", "str", "tuple"):
+        if ann.startswith(kind):
+            return kind
+    return "other"
+
+
+def check_fields(obj: Any, owner: str) -> None:
+    """Check every declared field of the dataclass ``obj`` against its spec; the first
+    violation raises ``ValueError("owner: name must be ..., got value")``."""
+    for f in dataclasses.fields(obj):
+        s = field_spec(f)
+        if s is None:
+            continue
+        v = getattr(obj, f.name)
+        kind = _kind(f)
+        if s.choices is not None:
+            if v not in s.choices:
+                raise ValueError(f"{owner}: {f.name} must be one of {s.choices}, got {v!r}")
+            continue
+        if kind == "bool":
+            if not isinstance(v, bool):
+                raise ValueError(f"{owner}: {f.name} must be true or false, got {v!r}")
+            continue
+        if kind == "str":
+            if not isinstance(v, str):
+                raise ValueError(f"{owner}: {f.name} must be a string, got {v!r}")
+            continue
+        if kind == "tuple":
+            if s.nonempty and len(v) == 0:
+                raise ValueError(f"{owner}: {f.name} must not be empty")
+            continue
+        if kind not in ("int", "float"):
+            continue
+        if (s.integer or kind == "int") and not is_integer(v):
+            raise ValueError(f"{owner}: {f.name} must be an integer, got {v!r}")
+        if not is_finite_number(v):
+            raise ValueError(f"{owner}: {f.name} must be a finite number, got {v!r}")
+        if s.gt is not None and not v > s.gt:
+            raise ValueError(f"{owner}: {f.name} must be > {s.gt:g}, got {v!r}")
+        if s.ge is not None and not v >= s.ge:
+            raise ValueError(f"{owner}: {f.name} must be >= {s.ge:g}, got {v!r}")
+        if s.le is not None and not v <= s.le:
+            raise ValueError(f"{owner}: {f.name} must be <= {s.le:g}, got {v!r}")
+
+
+def schema_rows(cls: type, prefix: str = "", nested: bool = True
+                ) -> Iterator[tuple[str, dataclasses.Field, FieldSpec, type]]:
+    """``(dotted name, field, spec, declaring class)`` of every declared field of ``cls``,
+    nested dataclasses (a ``factory`` that is a dataclass) expanded in place when ``nested``."""
+    for f in dataclasses.fields(cls):
+        s = field_spec(f)
+        sub = f.default_factory if f.default_factory is not dataclasses.MISSING else None
+        if nested and isinstance(sub, type) and dataclasses.is_dataclass(sub):
+            yield from schema_rows(sub, f"{prefix}{f.name}.")
+        elif s is not None:
+            yield f"{prefix}{f.name}", f, s, cls
+
+
+def default_of(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return dataclasses.MISSING
 
 
 _MISSING = object()
@@ -30,7 +176,7 @@ def number_field(table: dict[str, Any], key: str, where: str, default: Any = _MI
             raise exc(f"missing field [{where}].{key}")
         return default
     val = table[key]
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+    if not is_finite_number(val):
         raise exc(f"[{where}].{key} must be a finite number, got {val!r}")
     return float(val)
 
@@ -45,7 +191,7 @@ def _coerce(where: str, current: Any, value: Any) -> Any:
             raise ConfigError(f"{where} must be true or false, got {value!r}")
         return value
     if isinstance(current, (int, float)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_number(value):
             raise ConfigError(f"{where} must be a number, got {value!r}")
         if not math.isfinite(value):
             raise ConfigError(f"{where} must be finite, got {value!r}")
@@ -59,7 +205,7 @@ def _coerce(where: str, current: Any, value: Any) -> Any:
             raise ConfigError(f"{where} must be a non-empty list, got {value!r}")
         out = []
         for i, x in enumerate(value):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            if not is_finite_number(x):
                 raise ConfigError(f"{where}[{i}] must be a finite number, got {x!r}")
             out.append(float(x))
         return tuple(out)

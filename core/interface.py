@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from core.fields import Param, spec
 from typing import Protocol
 
 NAN = math.nan
@@ -64,10 +66,14 @@ def _capped(x: float) -> float:
 class ForceBox:
     """The saturation box of eq (2) on the generalised forces (Table 2 defaults)."""
 
-    tau_u_min_N: float = -250.0
-    tau_u_max_N: float = 250.0
-    tau_r_min_Nm: float = -450.0
-    tau_r_max_Nm: float = 450.0
+    tau_u_min_N: float = spec(-250.0, "N", "Surge force box, eq (2): lower limit (astern); must stay < 0",
+                              param=Param("U_MIN", -1.0e6, 0.0))
+    tau_u_max_N: float = spec(250.0, "N", "Surge force box, eq (2): upper limit (ahead); must stay > 0",
+                              param=Param("U_MAX", 0.0, 1.0e6))
+    tau_r_min_Nm: float = spec(-450.0, "N m", "Yaw moment box, eq (2): lower limit (to port); must stay < 0",
+                               param=Param("R_MIN", -1.0e6, 0.0))
+    tau_r_max_Nm: float = spec(450.0, "N m", "Yaw moment box, eq (2): upper limit (to starboard); must stay > 0",
+                               param=Param("R_MAX", 0.0, 1.0e6))
 
     def __post_init__(self) -> None:
         if not (self.tau_u_min_N < self.tau_u_max_N and self.tau_r_min_Nm < self.tau_r_max_Nm):

@@ -1,8 +1,8 @@
 """``usv reproduce [--tf SECONDS] [--out DIR]``: the paper's Table 3 and Figures 3-10.
 
-Runs the paper scenario in process for the paper-faithful controller (``asmc``), the
-corrected variant (``asmc_corrected``), the reconstructed sliding-mode baseline
-(``smc_baseline``) and the line-of-sight PID baseline (``los_pid``); prints the table and
+Runs the paper scenario in process for every registered controller
+(``autopilot.control.registry``: ``asmc``, ``asmc_corrected``, ``smc_baseline``,
+``los_pid``, in ``CTRL_TYPE`` order); prints the table and
 writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``.
 """
 
@@ -14,11 +14,13 @@ import math
 import sys
 from pathlib import Path
 
+from autopilot.control import registry
+from autopilot.control.registry import CONTROLLERS
 from core import metrics
 from tools.inprocess import RunLog, run_inprocess
 from tools.scenario import DEFAULT_SCENARIO, load_scenario
 
-NAMES = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+NAMES = CONTROLLERS
 #: Table 3 of the paper; the baseline there is "(Zhu et al., 2012)", ref. [28].
 PUBLISHED = {
     "asmc": {"miac_x_m": 0.318, "miac_y_m": 17.11},
@@ -26,12 +28,7 @@ PUBLISHED = {
     "ratio_asmc_to_baseline": {"x": 0.1408, "y": 0.5809},
     "source": "Qiu et al. 2019, Table 3 (t_f not stated; errata row 11)",
 }
-DESCRIPTIONS = {
-    "asmc": "proposed scheme, paper-faithful (eq 33 as printed, guarded)",
-    "asmc_corrected": "proposed scheme, corrected r_dot coefficient (errata row 9)",
-    "smc_baseline": "sliding-mode baseline, reconstruction of (Zhu et al. 2012) (errata row 12)",
-    "los_pid": "LOS guidance + PID turn-rate / PI speed loops (ArduPilot-style)",
-}
+DESCRIPTIONS = {name: registry.entry(name).description for name in CONTROLLERS}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

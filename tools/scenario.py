@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from core.fields import ConfigError, number_field
-from autopilot.control.registry import CONTROLLERS, asmc_params, make_controller
+from autopilot.control import registry
+from autopilot.control.registry import CONTROLLERS, DesignInputs
 from autopilot.control.smc_baseline import switching_gains
 from core.interface import Controller
 from autopilot.guidance.config import build_trajectory
@@ -92,15 +93,13 @@ class Scenario:
         robust design assumes known, from the vessel file and the environment."""
         vs = self.vessel
         bu, _, br = self.make_environment().bound()
-        lam = asmc_params(self.controller_table, "paper").lam
+        lam = registry.controller_params("asmc", DesignInputs(vs.nominal_model(), self.controller_table)).lam
         return switching_gains(bu, br, (vs.d11, vs.quadratic[0], vs.cubic[0]), (vs.d33, vs.quadratic[2], vs.cubic[2]),
                                self.reference_speed_bound_mps() + lam)
 
     def make_controller(self, name: str | None = None) -> Controller:
-        name = name or self.controller
-        gains = self.smc_gains() if name == "smc_baseline" else None
-        return make_controller(name, self.vessel.nominal_model(), self.vessel.force_box(),
-                               self.dt_s, self.controller_table, gains)
+        inputs = DesignInputs(self.vessel.nominal_model(), self.controller_table, self.smc_gains)
+        return registry.build(name or self.controller, inputs, self.vessel.force_box(), self.dt_s)
 
     def with_overrides(self, **changes: Any) -> "Scenario":
         import dataclasses
@@ -166,7 +165,7 @@ def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     if ctrl_name not in CONTROLLERS:
         raise ScenarioError(f"{src}: field [controller].type must be one of {', '.join(CONTROLLERS)}, got {ctrl_name!r}")
     for key in ctrl_tab:
-        if key not in ("type", "asmc", "smc_baseline", "los_pid"):
+        if key != "type" and key not in registry.tables():
             raise ScenarioError(f"{src}: unknown field [controller].{key}")
     try:
         vessel = load_vessel(model_ref)

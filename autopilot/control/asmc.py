@@ -22,94 +22,83 @@ with the errata row they resolve (docs/controller.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
 from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .rbf import GaussianGrid
+from .sliding_params import SlidingParams
+from core.fields import Param, spec
 from .shunting import shunting_rate, shunting_step
 from .surge_law import surge_command, surge_surface
 from .virtual_law import tracking_errors
 from .yaw_law import guard_coefficient, sway_surface, yaw_coefficient, yaw_command
 
+#: wire order of the MAVLink enums (ASMC_DZ_RULE, ASMC_VDOT_SRC): append only
 VARIANTS = ("paper", "corrected")
 V_DOT_SOURCES = ("measured", "model")
 DEAD_ZONE_RULES = ("leak", "paper")
 
 
 @dataclass(frozen=True, slots=True)
-class AsmcParams:
-    """Controller parameters. Table 2 of the paper unless the comment names an errata row."""
+class AsmcParams(SlidingParams):
+    """Controller parameters. Table 2 of the paper unless the doc names an errata row; the
+    gains shared with the baseline are ``SlidingParams``'."""
 
-    # virtual laws (9)
-    lam: float = 4.5
-    big_m: float = 2.0
-    # surfaces (12), (22)
-    gamma1: float = 0.1
-    gamma2: float = 0.1
-    # reaching laws (16), (28)
-    eps1: float = 1.0
-    eps2: float = 0.05
-    rho1: float = 0.1
-    rho2: float = 0.1
+    OWNER: ClassVar[str] = "asmc"
+
     # disturbance-bound laws (17), (29)
-    Gamma1: float = 2.8
-    kappa1: float = 0.06
-    du0: float = 0.1
-    Gamma2: float = 2.0
-    kappa2: float = 0.005
-    dr0: float = 0.1
+    Gamma1: float = spec(2.8, "N/m", "Adaptation gain Gamma1 (capital) of the surge disturbance bound "
+                         "du_hat (17); 0 freezes it", ge=0.0, param=Param("BGAMMA1", 0.0, 1.0e5))
+    kappa1: float = spec(0.06, "m/(N s)", "Leak kappa1 of the du_hat law (17), towards ASMC_DU0; >= 0",
+                         ge=0.0, param=Param("KAPPA1", 0.0, 100.0))
+    du0: float = spec(0.1, "N", "Prior du0 of the surge disturbance bound: initial du_hat and leak "
+                      "target (17); >= 0", ge=0.0, param=Param("DU0", 0.0, 1.0e5))
+    Gamma2: float = spec(2.0, "kg m^2/s^2", "Adaptation gain Gamma2 (capital) of the yaw disturbance "
+                         "bound dr_hat (29); 0 freezes it", ge=0.0, param=Param("BGAMMA2", 0.0, 1.0e5))
+    kappa2: float = spec(0.005, "s/(kg m^2)", "Leak kappa2 of the dr_hat law (29), towards ASMC_DR0; >= 0",
+                         ge=0.0, param=Param("KAPPA2", 0.0, 100.0))
+    dr0: float = spec(0.1, "kg m^3/s^3", "Prior dr0 of the yaw disturbance bound: initial dr_hat and "
+                      "leak target (29); >= 0", ge=0.0, param=Param("DR0", 0.0, 1.0e5))
     # MLP laws (19), (31); errata row 4: Table 2's zeta_1, zeta_2 are these gains
-    varsigma1: float = 10.0
-    phi1: float = 0.8
-    varsigma2: float = 5.0
-    phi2: float = 0.5
+    varsigma1: float = spec(10.0, "kg/m^2", "MLP adaptation gain varsigma1 of theta1_hat (19); Table 2's "
+                            "zeta_1 (errata row 4); >= 0", ge=0.0, param=Param("VARSIGMA1", 0.0, 1.0e6))
+    phi1: float = spec(0.8, "m^2/(kg s)", "Leak phi1 of the theta1_hat law (19); >= 0",
+                       ge=0.0, param=Param("PHI1", 0.0, 1.0e3))
+    varsigma2: float = spec(5.0, "kg s^2", "MLP adaptation gain varsigma2 of theta2_hat (31); Table 2's "
+                            "zeta_2 (errata row 4); >= 0", ge=0.0, param=Param("VARSIGMA2", 0.0, 1.0e6))
+    phi2: float = spec(0.5, "1/(kg s^3)", "Leak phi2 of the theta2_hat law (31); >= 0",
+                       ge=0.0, param=Param("PHI2", 0.0, 1.0e3))
     # auxiliary systems (20), (32)
-    K_zeta_u: float = 4.0
-    sigma_u: float = 0.1
-    ks1: float = 1.0
-    K_zeta_r: float = 4.0
-    sigma_r: float = 0.1
-    ks2: float = 1.0
-    # shunting models (13), (25); errata row 6: B and D are not given, B = D as the proof needs
-    A_u: float = 1.0
-    B_u: float = 10.0
-    D_u: float = 10.0
-    A_r: float = 1.0
-    B_r: float = 10.0
-    D_r: float = 10.0
+    K_zeta_u: float = spec(4.0, "1/s", "Decay rate K of the surge auxiliary system zeta_u (20); >= 0",
+                           ge=0.0, param=Param("KZETA_U", 0.0, 1.0e3))
+    sigma_u: float = spec(0.1, "N", "Dead zone sigma of zeta_u (20); >= 0",
+                          ge=0.0, param=Param("SIGMA_U", 0.0, 1.0e5))
+    ks1: float = spec(1.0, "", "Gain k_s1 of zeta_u in the surge law (21); >= 0",
+                      ge=0.0, param=Param("KS1", 0.0, 1.0e3))
+    K_zeta_r: float = spec(4.0, "1/s", "Decay rate K of the yaw auxiliary system zeta_r (32); >= 0",
+                           ge=0.0, param=Param("KZETA_R", 0.0, 1.0e3))
+    sigma_r: float = spec(0.1, "kg m^3/s^3", "Dead zone sigma of zeta_r (32); >= 0",
+                          ge=0.0, param=Param("SIGMA_R", 0.0, 1.0e5))
+    ks2: float = spec(1.0, "", "Gain k_s2 of zeta_r in the yaw law (33); >= 0",
+                      ge=0.0, param=Param("KS2", 0.0, 1.0e3))
     # errata row 7: RBF centres and widths
-    rbf: GaussianGrid = field(default_factory=GaussianGrid)
-    # errata row 9: which coefficient of tau_r in s2_dot, and the guard on it
-    variant: str = "paper"
-    g_min_mps: float = 0.5
+    rbf: GaussianGrid = spec(factory=GaussianGrid, doc="RBF network of eq (5) (errata row 7)")
+    # errata row 9: which coefficient of tau_r in s2_dot
+    variant: str = spec("paper", "", "Coefficient of tau_r in s2_dot: as printed or corrected (errata row 9)",
+                        choices=VARIANTS,
+                        not_param="selected by CTRL_TYPE (asmc: paper, asmc_corrected: corrected)")
     # errata row 3: what the auxiliary state does inside its dead zone
-    dead_zone_rule: str = "leak"
+    dead_zone_rule: str = spec("leak", "", "Auxiliary state inside its dead zone (errata row 3)",
+                               choices=DEAD_ZONE_RULES, param=Param("DZ_RULE", 0, 1))
     # errata row 8: where v_dot comes from
-    v_dot_source: str = "measured"
+    v_dot_source: str = spec("measured", "", "Sway acceleration v_dot in s2 (errata row 8; IMU or nominal f_v)",
+                             choices=V_DOT_SOURCES, param=Param("VDOT_SRC", 0, 1))
     # upper bound of the adaptive estimates' projection (never reached in shipped scenarios)
-    estimate_max: float = 1.0e6
-
-    def __post_init__(self) -> None:
-        if self.variant not in VARIANTS:
-            raise ValueError(f"asmc: variant must be one of {VARIANTS}, got {self.variant!r}")
-        if self.v_dot_source not in V_DOT_SOURCES:
-            raise ValueError(f"asmc: v_dot_source must be one of {V_DOT_SOURCES}, got {self.v_dot_source!r}")
-        if self.dead_zone_rule not in DEAD_ZONE_RULES:
-            raise ValueError(f"asmc: dead_zone_rule must be one of {DEAD_ZONE_RULES}, got {self.dead_zone_rule!r}")
-        for f in fields(self):
-            val = getattr(self, f.name)
-            if isinstance(val, float) and not math.isfinite(val):
-                raise ValueError(f"asmc: {f.name} must be finite")
-        for name in ("lam", "big_m", "gamma1", "gamma2", "eps1", "eps2", "g_min_mps", "estimate_max"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"asmc: {name} must be > 0, got {getattr(self, name)}")
-        for name in ("rho1", "rho2", "Gamma1", "Gamma2", "kappa1", "kappa2", "varsigma1", "varsigma2",
-                     "phi1", "phi2", "K_zeta_u", "K_zeta_r", "sigma_u", "sigma_r", "ks1", "ks2",
-                     "A_u", "B_u", "D_u", "A_r", "B_r", "D_r", "du0", "dr0"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"asmc: {name} must be >= 0, got {getattr(self, name)}")
+    estimate_max: float = spec(1.0e6, "", "Upper bound of the adaptive estimates' projection (never "
+                               "reached in shipped scenarios)", gt=0.0, param=Param("EST_MAX", 1.0, 1.0e9))
 
 
 @dataclass(slots=True)

@@ -58,7 +58,9 @@ All arithmetic is scalar ``math``; ``step`` allocates nothing but its ``ControlO
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from core.fields import Param, check_fields, spec
 
 from core.angles import wrap_pi
 from core.interface import NAN, ControlOutput, ForceBox, Measurement, NominalModel, Reference
@@ -71,41 +73,43 @@ class LosPidParams:
     """Gains and limits of the LOS + PID cascade. Defaults are ``from_model(NominalModel())``."""
 
     # guidance (step 1)
-    lookahead_time_s: float = 3.2            # Delta / U_ref
-    lookahead_min_m: float = 5.0             # floor on Delta
-    k_along_per_s: float = 0.25              # along-track catch-up gain, (m/s) per m
-    speed_max_mps: float = 12.0              # clamp on U_cmd
-    ref_speed_min_mps: float = 1.0e-3        # below: reference at rest, chi_d points at it
+    lookahead_time_s: float = spec(3.2, "s", "Lookahead time: Delta = max(LOS_LA_MIN, LOS_LA_TIME x U_ref); >= 0",
+                                   ge=0.0, param=Param("LA_TIME", 0.0, 60.0))
+    lookahead_min_m: float = spec(5.0, "m", "Shortest lookahead distance Delta; > 0",
+                                  gt=0.0, param=Param("LA_MIN", 0.1, 1000.0))
+    k_along_per_s: float = spec(0.25, "1/s", "Along-track catch-up: U_cmd = U_ref - k e_along; >= 0",
+                                ge=0.0, param=Param("K_ALONG", 0.0, 10.0))
+    speed_max_mps: float = spec(12.0, "m/s", "Clamp on the speed command U_cmd; > 0",
+                                gt=0.0, param=Param("SPEED_MAX", 0.05, 30.0))
+    ref_speed_min_mps: float = spec(1.0e-3, "m/s", "Reference speed below which it is at rest (the course "
+                                    "then points at it); > 0", gt=0.0, param=Param("REF_SPD_MIN", 1.0e-6, 10.0))
     # course-over-ground compensation (step 2)
-    sideslip_min_speed_mps: float = 1.0      # floor on u in beta = atan2(v, u)
+    sideslip_min_speed_mps: float = spec(1.0, "m/s", "Floor on u in the sideslip beta = atan2(v, u); > 0",
+                                         gt=0.0, param=Param("BETA_SPD_MIN", 0.01, 10.0))
     # heading loop (step 3)
-    k_psi_per_s: float = 1.25                # turn rate per heading error, (rad/s) per rad
-    r_max_radps: float = 1.0                 # clamp on r_cmd
+    k_psi_per_s: float = spec(1.25, "1/s", "Heading P gain: turn-rate command per rad of heading error; > 0",
+                              gt=0.0, param=Param("K_PSI", 1.0e-3, 100.0))
+    r_max_radps: float = spec(1.0, "rad/s", "Clamp on the turn-rate command; > 0",
+                              gt=0.0, param=Param("RATE_MAX", 1.0e-3, 10.0))
     # turn-rate PID (step 4)
-    rate_kp_Nms_per_rad: float = 13.8        # N m per rad/s
-    rate_ki_Nm_per_rad: float = 17.25        # N m per (rad/s * s)
-    rate_kd_Nms2_per_rad: float = 0.0        # N m per rad/s^2
-    rate_d_filter_hz: float = 10.0           # low-pass cut-off on de_r/dt
-    rate_ff_coupling: bool = True            # FF_r = -m33 f_r(u, v, r_cmd); false: d33 r_cmd
+    rate_kp_Nms_per_rad: float = spec(13.8, "N m s/rad", "Turn-rate PID: P gain; >= 0",
+                                      ge=0.0, param=Param("RATE_P", 0.0, 1.0e6))
+    rate_ki_Nm_per_rad: float = spec(17.25, "N m/rad", "Turn-rate PID: I gain; >= 0",
+                                     ge=0.0, param=Param("RATE_I", 0.0, 1.0e6))
+    rate_kd_Nms2_per_rad: float = spec(0.0, "N m s^2/rad", "Turn-rate PID: D gain; >= 0",
+                                       ge=0.0, param=Param("RATE_D", 0.0, 1.0e6))
+    rate_d_filter_hz: float = spec(10.0, "Hz", "Low-pass cut-off on the rate error's derivative; > 0",
+                                   gt=0.0, param=Param("RATE_FLTD", 0.01, 500.0))
+    rate_ff_coupling: bool = spec(True, "", "Turn-rate feed-forward: 1 -m33 f_r(u, v, r_cmd) with the hull "
+                                  "coupling, 0 d33 r_cmd only", param=Param("RATE_FF_CPL", 0, 1))
     # speed PI (step 5)
-    speed_kp_Ns_per_m: float = 25.8          # N per m/s
-    speed_ki_N_per_m: float = 6.45           # N per (m/s * s)
+    speed_kp_Ns_per_m: float = spec(25.8, "N s/m", "Speed PI: P gain; >= 0",
+                                    ge=0.0, param=Param("SPD_P", 0.0, 1.0e6))
+    speed_ki_N_per_m: float = spec(6.45, "N/m", "Speed PI: I gain; >= 0",
+                                   ge=0.0, param=Param("SPD_I", 0.0, 1.0e6))
 
     def __post_init__(self) -> None:
-        if not isinstance(self.rate_ff_coupling, bool):
-            raise ValueError(f"los_pid: rate_ff_coupling must be true or false, got {self.rate_ff_coupling!r}")
-        for f in fields(self):
-            val = getattr(self, f.name)
-            if isinstance(val, float) and not math.isfinite(val):
-                raise ValueError(f"los_pid: {f.name} must be finite, got {val}")
-        for name in ("lookahead_min_m", "speed_max_mps", "ref_speed_min_mps", "sideslip_min_speed_mps",
-                     "k_psi_per_s", "r_max_radps", "rate_d_filter_hz"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"los_pid: {name} must be > 0, got {getattr(self, name)}")
-        for name in ("lookahead_time_s", "k_along_per_s", "rate_kp_Nms_per_rad", "rate_ki_Nm_per_rad",
-                     "rate_kd_Nms2_per_rad", "speed_kp_Ns_per_m", "speed_ki_N_per_m"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"los_pid: {name} must be >= 0, got {getattr(self, name)}")
+        check_fields(self, "los_pid")
 
     @classmethod
     def from_model(cls, model: NominalModel, *, speed_bandwidth_radps: float = 1.0,

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.fields import Param, check_fields, spec
+
 
 def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
     if n == 1:
@@ -30,20 +32,22 @@ class GaussianGrid:
     """Centres per input and widths per input; defaults cover the paper circle's range
     (``u`` up to about 10 m/s, sway of a few m/s, yaw rates of a few tenths of rad/s)."""
 
-    centres_u: tuple[float, ...] = _grid(-2.0, 12.0, 8)
-    centres_v: tuple[float, ...] = _grid(-8.0, 8.0, 5)
-    centres_r: tuple[float, ...] = _grid(-0.6, 0.6, 5)
-    width_u: float = 2.0
-    width_v: float = 4.0
-    width_r: float = 0.3
+    centres_u: tuple[float, ...] = spec(_grid(-2.0, 12.0, 8), "m/s", "RBF node centres in u (errata row 7)",
+                                        nonempty=True, not_param="configuration file only ([controller.asmc] "
+                                        "rbf); a list, and moving centres changes what theta_hat means")
+    centres_v: tuple[float, ...] = spec(_grid(-8.0, 8.0, 5), "m/s", "RBF node centres in v (errata row 7)",
+                                        nonempty=True, not_param="configuration file only ([controller.asmc] rbf)")
+    centres_r: tuple[float, ...] = spec(_grid(-0.6, 0.6, 5), "rad/s", "RBF node centres in r (errata row 7)",
+                                        nonempty=True, not_param="configuration file only ([controller.asmc] rbf)")
+    width_u: float = spec(2.0, "m/s", "RBF node width in u (errata row 7); centres are configuration-file only",
+                          gt=0.0, param=Param("RBF_W_U", 0.01, 100.0))
+    width_v: float = spec(4.0, "m/s", "RBF node width in v (errata row 7); centres are configuration-file only",
+                          gt=0.0, param=Param("RBF_W_V", 0.01, 100.0))
+    width_r: float = spec(0.3, "rad/s", "RBF node width in r (errata row 7); centres are configuration-file only",
+                          gt=0.0, param=Param("RBF_W_R", 0.001, 10.0))
 
     def __post_init__(self) -> None:
-        for name in ("width_u", "width_v", "width_r"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"rbf: {name} must be > 0")
-        for name in ("centres_u", "centres_v", "centres_r"):
-            if len(getattr(self, name)) == 0:
-                raise ValueError(f"rbf: {name} must not be empty")
+        check_fields(self, "rbf")
 
     @property
     def n_nodes(self) -> int:

@@ -1,50 +1,177 @@
-"""Controllers by name, built from the nominal model, the force box and TOML overrides.
+"""Controllers by name: one ``ControllerEntry`` per controller, registered once.
 
-Names (the keys of ``table3.json`` and ``summary.json``): ``asmc`` (paper-faithful),
-``asmc_corrected`` (errata row 9), ``smc_baseline`` (reconstructed Table 3 baseline),
-``los_pid`` (line-of-sight guidance with PID/PI loops, as ArduPilot Rover users run).
+An entry says everything the rest of the tree needs: the name (the key of ``table3.json``,
+``summary.json`` and ``CTRL_TYPE``), its fixed ``CTRL_TYPE`` wire value, a description, the
+frozen parameter dataclass (whose fields declare units, rules and MAVLink ids:
+``core.fields``), the scenario sub-table ``[controller.<table>]``, the MAVLink prefix and
+what a live change of each parameter resets, the factory from (parameters, nominal model,
+force box, dt) and how a live re-tune carries the internal state over. The registry, the
+parameter table (``autopilot.params``), the runner's re-tune, ``usv reproduce``, scenario
+loading and ``docs/parameters.md`` all read ``CONTROLLERS``/``ENTRIES``.
+
+Adding a controller: one module with its parameter class and controller, and one
+``register(ControllerEntry(...))`` line at the end of this file (docs/controller.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
 from core.fields import ConfigError, replace_from_table
-
-from .asmc import AsmcController, AsmcParams
 from core.interface import Controller, ForceBox, NominalModel
-from .smc_baseline import SmcBaseline, SmcParams
-
-CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
 
 
-def asmc_params(overrides: dict[str, Any] | None, variant: str) -> AsmcParams:
-    table = dict((overrides or {}).get("asmc", {}))
-    table.pop("variant", None)
-    return dataclasses.replace(replace_from_table(AsmcParams(), table, "controller.asmc"), variant=variant)
+@dataclass(frozen=True, slots=True)
+class DesignInputs:
+    """What a controller's default parameters may be designed from: the nominal model, the
+    scenario's ``[controller]`` sub-tables, and the baseline's switching gains (computed
+    on demand from the scenario's bounds; ``None``: the parameter class's defaults)."""
+
+    model: NominalModel = field(default_factory=NominalModel)
+    tables: Mapping[str, Any] = field(default_factory=dict)
+    switching_gains: Callable[[], tuple[float, float]] | None = None
+
+
+def carry_state(old: Controller, new: Controller) -> None:
+    """The default re-tune rule: the new controller continues from the old one's ``state``."""
+    new.state = old.state  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerEntry:
+    name: str
+    ctrl_type: int                       # CTRL_TYPE wire value: fixed, a saved file must not renumber
+    description: str
+    params_type: type                    # frozen parameter dataclass, fields declared with core.fields.spec
+    build: Callable[[Any, NominalModel, ForceBox, float], Controller]
+    table: str                           # scenario sub-table [controller.<table>]; also the ParamConfigs member
+    param_prefix: str                    # MAVLink ids: PREFIX_<Param.id>
+    param_resets: Mapping[str, str]      # field name -> what a live change resets ("*": every other field)
+    defaults: Callable[[DesignInputs], Any] | None = None   # parameters before the table (None: the class's)
+    fixed: Mapping[str, Any] = field(default_factory=dict)  # fields the name fixes (e.g. variant)
+    retune: Callable[[Controller, Controller], None] = carry_state
+
+    def params(self, inputs: DesignInputs) -> Any:
+        """The parameters of a scenario: the designed defaults, the scenario's sub-table,
+        then the fields the name fixes."""
+        base = self.defaults(inputs) if self.defaults is not None else self.params_type()
+        table = inputs.tables.get(self.table, {})
+        if self.fixed and isinstance(table, dict):
+            table = {k: v for k, v in table.items() if k not in self.fixed}
+        p = replace_from_table(base, table, f"controller.{self.table}")
+        return dataclasses.replace(p, **self.fixed) if self.fixed else p
+
+
+ENTRIES: dict[str, ControllerEntry] = {}
+#: the names, in CTRL_TYPE order
+CONTROLLERS: tuple[str, ...] = ()
+
+
+def register(entry: ControllerEntry) -> ControllerEntry:
+    global CONTROLLERS
+    if entry.name in ENTRIES:
+        raise ValueError(f"controller {entry.name!r} registered twice")
+    if entry.ctrl_type != len(ENTRIES) or any(e.ctrl_type == entry.ctrl_type for e in ENTRIES.values()):
+        raise ValueError(f"controller {entry.name!r}: CTRL_TYPE {entry.ctrl_type} must be the next value, "
+                         f"{len(ENTRIES)}")
+    shared = [e for e in ENTRIES.values() if e.table == entry.table]
+    if shared and (shared[0].params_type is not entry.params_type or shared[0].param_prefix != entry.param_prefix):
+        raise ValueError(f"controller {entry.name!r} shares [controller.{entry.table}] with a different class")
+    ENTRIES[entry.name] = entry
+    CONTROLLERS = tuple(sorted(ENTRIES, key=lambda n: ENTRIES[n].ctrl_type))
+    return entry
+
+
+def entry(name: str) -> ControllerEntry:
+    try:
+        return ENTRIES[name]
+    except (KeyError, TypeError):
+        raise ConfigError(f"unknown controller {name!r} (known: {', '.join(CONTROLLERS)})") from None
+
+
+def tables() -> tuple[str, ...]:
+    """The ``[controller]`` sub-tables (one per parameter class), in registration order."""
+    return tuple(dict.fromkeys(e.table for e in ENTRIES.values()))
+
+
+def table_entry(table: str) -> ControllerEntry:
+    """The first entry of a sub-table: the one its parameters are built with when another
+    controller is selected."""
+    return next(e for e in ENTRIES.values() if e.table == table)
+
+
+def controller_params(name: str, inputs: DesignInputs) -> Any:
+    return entry(name).params(inputs)
+
+
+def build(name: str, inputs: DesignInputs, box: ForceBox, dt_s: float) -> Controller:
+    """Controller ``name`` with the parameters ``inputs`` design (``ControllerEntry.params``)."""
+    e = entry(name)
+    return e.build(e.params(inputs), inputs.model, box, dt_s)
 
 
 def make_controller(name: str, model: NominalModel, box: ForceBox, dt_s: float,
                     overrides: dict[str, Any] | None = None,
                     smc_gains: tuple[float, float] | None = None) -> Controller:
     """Build controller ``name``; ``overrides`` is the scenario's ``[controller]`` table
-    (sub-tables ``asmc``, ``smc_baseline``, ``los_pid``); ``smc_gains`` the baseline's
-    switching gains from ``smc_baseline.switching_gains`` (the table may still override)."""
-    overrides = overrides or {}
-    if name == "asmc":
-        return AsmcController(asmc_params(overrides, "paper"), model, box, dt_s)
-    if name == "asmc_corrected":
-        return AsmcController(asmc_params(overrides, "corrected"), model, box, dt_s)
-    if name == "smc_baseline":
-        k_u, k_r = smc_gains if smc_gains is not None else (SmcParams().k_u_N, SmcParams().k_r_Nm)
-        base = SmcParams.from_asmc(asmc_params(overrides, "paper"), k_u, k_r)
-        params = replace_from_table(base, overrides.get("smc_baseline", {}), "controller.smc_baseline")
-        return SmcBaseline(params, model, box, dt_s)
-    if name == "los_pid":
-        from .los_pid import LosPid, LosPidParams
+    (one sub-table per parameter class); ``smc_gains`` the baseline's switching gains."""
+    return build(name, DesignInputs(model, overrides or {}, (lambda: smc_gains) if smc_gains is not None else None),
+                 box, dt_s)
 
-        base = LosPidParams.from_model(model)
-        params = replace_from_table(base, overrides.get("los_pid", {}), "controller.los_pid")
-        return LosPid(params, model, box, dt_s)
-    raise ConfigError(f"unknown controller {name!r} (known: {', '.join(CONTROLLERS)})")
+
+def rebuild(old: Controller, name: str, params: Any, model: NominalModel, box: ForceBox,
+            switched: bool) -> Controller:
+    """The live re-tune: controller ``name`` with new parameters and box, at ``old``'s
+    period. Its state carries over (``retune``) unless the controller type changed, in
+    which case it starts from its initial state."""
+    e = entry(name)
+    new = e.build(params, model, box, old.dt_s)  # type: ignore[attr-defined]
+    if not switched and type(new) is type(old):
+        e.retune(old, new)
+    return new
+
+
+# -- the registrations ----------------------------------------------------------------------
+# Imports here, below the machinery: each controller module is plain and imports nothing above.
+
+from .asmc import AsmcController, AsmcParams  # noqa: E402
+from .los_pid import LosPid, LosPidParams  # noqa: E402
+from .smc_baseline import SmcBaseline, SmcParams  # noqa: E402
+
+_R_ASMC = ("next step; adaptive estimates, shunting, auxiliary and integral states kept "
+           "(the command changes only by the gain's own effect)")
+_R_ASMC_SHUNT = "next step; the shunting state beta is kept and settles to the new steady state"
+_R_ASMC_PRIOR = "next step; the estimate is kept, its leak now pulls towards the new value"
+_R_ASMC_RESETS = {"*": _R_ASMC, **{f: _R_ASMC_SHUNT for f in ("A_u", "B_u", "D_u", "A_r", "B_r", "D_r")},
+                  "du0": _R_ASMC_PRIOR, "dr0": _R_ASMC_PRIOR,
+                  "estimate_max": "next step; an estimate above the new cap is projected onto it",
+                  **{f"rbf.width_{k}": "next step; theta_hat kept, Theta^T Theta changes at once" for k in "uvr"}}
+_R_LOS = "next step; integrators and derivative filter kept"
+_R_LOS_I = "next step; the integrator is held as a force, so only its rate changes (no jump)"
+
+
+def _smc_defaults(inputs: DesignInputs) -> SmcParams:
+    """Table 2's shared gains as the scenario's ``[controller.asmc]`` sets them, and the
+    switching gains of ``smc_baseline.switching_gains``."""
+    gains = inputs.switching_gains() if inputs.switching_gains is not None else None
+    k_u, k_r = gains if gains is not None else (SmcParams().k_u_N, SmcParams().k_r_Nm)
+    return SmcParams.from_asmc(controller_params("asmc", inputs), k_u, k_r)
+
+
+register(ControllerEntry(
+    "asmc", 0, "proposed scheme, paper-faithful (eq 33 as printed, guarded)", AsmcParams, AsmcController,
+    "asmc", "ASMC", _R_ASMC_RESETS, fixed={"variant": "paper"}))
+register(ControllerEntry(
+    "asmc_corrected", 1, "proposed scheme, corrected r_dot coefficient (errata row 9)", AsmcParams,
+    AsmcController, "asmc", "ASMC", _R_ASMC_RESETS, fixed={"variant": "corrected"}))
+register(ControllerEntry(
+    "smc_baseline", 2, "sliding-mode baseline, reconstruction of (Zhu et al. 2012) (errata row 12)",
+    SmcParams, SmcBaseline, "smc_baseline", "SMC", {"*": "next step; shunting states and the integral of u_e kept"},
+    defaults=_smc_defaults))
+register(ControllerEntry(
+    "los_pid", 3, "LOS guidance + PID turn-rate / PI speed loops (ArduPilot-style)", LosPidParams, LosPid,
+    "los_pid", "LOS", {"*": _R_LOS, "rate_ki_Nm_per_rad": _R_LOS_I, "speed_ki_N_per_m": _R_LOS_I,
+                       "rate_d_filter_hz": "next step; the filter state is kept"},
+    defaults=lambda inputs: LosPidParams.from_model(inputs.model)))

@@ -26,9 +26,12 @@ scheme does not, which is its point.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import ClassVar
 
-from .asmc import AsmcParams
+from core.fields import Param, spec
+
+from .sliding_params import SlidingParams
 from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, Reference
 from .shunting import shunting_rate, shunting_step
 from .virtual_law import tracking_errors
@@ -62,38 +65,31 @@ def sat(x: float) -> float:
 
 
 @dataclass(frozen=True, slots=True)
-class SmcParams:
-    lam: float = 4.5
-    big_m: float = 2.0
-    gamma1: float = 0.1
-    gamma2: float = 0.1
-    eps1: float = 1.0
-    eps2: float = 0.05
-    rho1: float = 0.1
-    rho2: float = 0.1
-    k_u_N: float = 247.0   # switching_gains() for the paper scenario
-    k_r_Nm: float = 42.4
-    A_u: float = 1.0
-    B_u: float = 10.0
-    D_u: float = 10.0
-    A_r: float = 1.0
-    B_r: float = 10.0
-    D_r: float = 10.0
-    g_min_mps: float = 0.5
+class SmcParams(SlidingParams):
+    """The baseline's gains: ``SlidingParams`` (Table 2's) and the two switching gains."""
 
-    def __post_init__(self) -> None:
-        for name in ("lam", "big_m", "gamma1", "gamma2", "eps1", "eps2", "g_min_mps"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"smc_baseline: {name} must be > 0")
-        for name in ("rho1", "rho2", "k_u_N", "k_r_Nm", "A_u", "B_u", "D_u", "A_r", "B_r", "D_r"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"smc_baseline: {name} must be >= 0")
+    OWNER: ClassVar[str] = "smc_baseline"
+
+    k_u_N: float = spec(247.0, "N", "Switching gain k_u of sat(s1/eps1): 1.2 x the surge uncertainty bound "
+                        "(switching_gains); >= 0", ge=0.0, param=Param("K_U", 0.0, 1.0e6))
+    k_r_Nm: float = spec(42.4, "kg m^3/s^3", "Switching gain k_r of sat(s2/eps2), before division by g "
+                         "(N m x m/s); >= 0", ge=0.0, param=Param("K_R", 0.0, 1.0e6))
 
     @classmethod
-    def from_asmc(cls, p: AsmcParams, k_u_N: float, k_r_Nm: float) -> "SmcParams":
+    def from_asmc(cls, p: SlidingParams, k_u_N: float, k_r_Nm: float) -> "SmcParams":
         """Table 2's shared gains with the given switching gains (``switching_gains``)."""
-        return cls(p.lam, p.big_m, p.gamma1, p.gamma2, p.eps1, p.eps2, p.rho1, p.rho2,
-                   k_u_N, k_r_Nm, p.A_u, p.B_u, p.D_u, p.A_r, p.B_r, p.D_r, p.g_min_mps)
+        shared = {f.name: getattr(p, f.name) for f in fields(SlidingParams)}
+        return cls(**shared, k_u_N=k_u_N, k_r_Nm=k_r_Nm)
+
+
+@dataclass(slots=True)
+class SmcState:
+    """Every internal state of the baseline, explicit (the integral of ``u_e`` and the
+    shunting states)."""
+
+    int_u_e_m: float = 0.0
+    beta_u: float = 0.0
+    beta_r: float = 0.0
 
 
 class SmcBaseline:
@@ -106,19 +102,17 @@ class SmcBaseline:
         self.reset()
 
     def reset(self) -> None:
-        self.int_u_e_m = 0.0
-        self.beta_u = 0.0
-        self.beta_r = 0.0
+        self.state = SmcState()
 
     def step(self, meas: Measurement, ref: Reference) -> ControlOutput:
-        p, m, h = self.params, self.model, self.dt_s
+        p, m, h, st = self.params, self.model, self.dt_s, self.state
         u, v, r = meas.u_mps, meas.v_mps, meas.r_radps
         vl, u_e, v_e, alpha_v_dot = tracking_errors(meas, ref, p.lam, p.big_m)
         alpha_u = vl.alpha_u_mps
-        beta_u_dot = shunting_rate(self.beta_u, alpha_u, p.A_u, p.B_u, p.D_u)
-        beta_r_dot = shunting_rate(self.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r)
+        beta_u_dot = shunting_rate(st.beta_u, alpha_u, p.A_u, p.B_u, p.D_u)
+        beta_r_dot = shunting_rate(st.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r)
 
-        s1 = surge_surface(u_e, self.int_u_e_m, p.gamma1)
+        s1 = surge_surface(u_e, st.int_u_e_m, p.gamma1)
         tau_cu = surge_h1(beta_u_dot, u_e, m.f_u(u, v, r), m.m11, p.gamma1) - p.k_u_N * sat(s1 / p.eps1) - p.rho1 * s1
         v_dot = meas.v_dot_mps2
         s2 = sway_surface(v_dot, alpha_v_dot, v_e, p.gamma2)
@@ -127,10 +121,10 @@ class SmcBaseline:
         tau_cr = (h2 - p.k_r_Nm * sat(s2 / p.eps2) - p.rho2 * s2) / g - m.m33 * m.f_r(u, v, r)
         tau_cu, tau_cr, tau_u, tau_r = self.box.command(tau_cu, tau_cr)
         out = ControlOutput(tau_cu, tau_cr, tau_u, tau_r, vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2,
-                            alpha_u, vl.alpha_v_mps, beta_u=self.beta_u, beta_r=self.beta_r)
-        self.int_u_e_m += h * u_e
-        self.beta_u = shunting_step(self.beta_u, alpha_u, p.A_u, p.B_u, p.D_u, h)
-        self.beta_r = shunting_step(self.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r, h)
-        if not math.isfinite(self.int_u_e_m):
-            self.int_u_e_m = 0.0
+                            alpha_u, vl.alpha_v_mps, beta_u=st.beta_u, beta_r=st.beta_r)
+        st.int_u_e_m += h * u_e
+        st.beta_u = shunting_step(st.beta_u, alpha_u, p.A_u, p.B_u, p.D_u, h)
+        st.beta_r = shunting_step(st.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r, h)
+        if not math.isfinite(st.int_u_e_m):
+            st.int_u_e_m = 0.0
         return out

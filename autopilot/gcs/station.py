@@ -23,7 +23,8 @@ from drivers.geodesy import Home
 
 from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService
-from .params import ParamService, ParamServiceConfig, ParamTable
+from autopilot.params.service import ParamService, ParamServiceConfig
+from autopilot.params.table import ParamTable
 from .telemetry import Telemetry, TelemetryRates, VehicleState
 from .vehicle import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_CMD_GET_HOME_POSITION, MAV_CMD_REQUEST_MESSAGE,
                       MAV_CMD_SET_MESSAGE_INTERVAL, MavResult, Severity, VehicleContext, VehicleModes)
