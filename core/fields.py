@@ -53,7 +53,7 @@ class Param:
 @dataclass(frozen=True, slots=True)
 class FieldSpec:
     """One field: unit ("" when dimensionless), description, the rule (``gt``/``ge``/``le``
-    bounds, ``choices``, ``integer``, ``nonempty`` for lists), its parameter or
+    bounds, ``choices``, ``integer``; for tuples of numbers ``nonempty``, ``length``), its parameter or
     ``not_param`` (why it is none, for classes whose fields are parameters)."""
 
     unit: str
@@ -64,6 +64,7 @@ class FieldSpec:
     choices: tuple[Any, ...] | None = None
     integer: bool = False
     nonempty: bool = False
+    length: int | None = None
     param: Param | None = None
     not_param: str = ""
 
@@ -79,6 +80,8 @@ class FieldSpec:
             parts.append(f"<= {self.le:g}")
         if self.nonempty:
             parts.append("non-empty")
+        if self.length is not None:
+            parts.append(f"{self.length} values")
         return ", ".join(parts)
 
 
@@ -125,8 +128,12 @@ def check_fields(obj: Any, owner: str) -> None:
                 raise ValueError(f"{owner}: {f.name} must be a string, got {v!r}")
             continue
         if kind == "tuple":
+            if not isinstance(v, tuple) or not all(is_finite_number(x) for x in v):
+                raise ValueError(f"{owner}: {f.name} must be a tuple of finite numbers, got {v!r}")
             if s.nonempty and len(v) == 0:
                 raise ValueError(f"{owner}: {f.name} must not be empty")
+            if s.length is not None and len(v) != s.length:
+                raise ValueError(f"{owner}: {f.name} must hold {s.length} numbers, got {v!r}")
             continue
         if kind not in ("int", "float"):
             continue

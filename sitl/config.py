@@ -7,7 +7,7 @@ from typing import Any
 
 from dataclasses import dataclass
 
-from core.fields import ConfigError, replace_from_table
+from core.fields import ConfigError, check_fields, replace_from_table, spec
 from core.fields import number_field as _num
 
 from .environment import Calm, Environment, Sum
@@ -21,21 +21,16 @@ STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
 class SitlConfig:
     """The SITL process's own settings (scenario table ``[sitl]``)."""
 
-    esc_timeout_s: float = 0.3             # a real ESC stops when commands stop (vessels.md 4)
-    esc_status_rate_hz: float = 10.0       # uavcan.equipment.esc.Status per ESC
-    node_status_rate_hz: float = 1.0       # uavcan.protocol.NodeStatus
-    esc_node_id: int = 20                  # the ESC node on the thruster bus
-    autopilot_node_id: int = 10            # RawCommands from other nodes are counted, not obeyed
-    lockstep_timeout_s: float = 2.0        # wall time to wait for a command before running free
-    heartbeat_rate_hz: float = 1.0
+    esc_timeout_s: float = spec(0.3, "s", "A real ESC stops when commands stop (vessels.md 4)", gt=0.0)
+    esc_status_rate_hz: float = spec(10.0, "Hz", "uavcan.equipment.esc.Status rate per ESC", gt=0.0)
+    node_status_rate_hz: float = spec(1.0, "Hz", "uavcan.protocol.NodeStatus rate", gt=0.0)
+    esc_node_id: int = spec(20, "", "The ESC node on the thruster bus", ge=1, le=127)
+    autopilot_node_id: int = spec(10, "", "RawCommands from other nodes are counted, not obeyed", ge=1, le=127)
+    lockstep_timeout_s: float = spec(2.0, "s", "Wall time to wait for a command before running free", gt=0.0)
+    heartbeat_rate_hz: float = spec(1.0, "Hz", "MAVLink HEARTBEAT rate", gt=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("esc_timeout_s", "esc_status_rate_hz", "node_status_rate_hz", "lockstep_timeout_s", "heartbeat_rate_hz"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0")
-        for name in ("esc_node_id", "autopilot_node_id"):
-            if not 1 <= getattr(self, name) <= 127:
-                raise ValueError(f"{name} must be in 1..127")
+        check_fields(self, "sitl")
 
 
 def sitl_config(table: dict[str, Any], where: str = "sitl") -> SitlConfig:

@@ -57,12 +57,13 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
+from core.fields import check_fields, spec
 from drivers.geodesy import Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
@@ -81,42 +82,26 @@ class SensorConfig:
     """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
     10 Hz navigation / 50 Hz IMU, home in Trondheim harbour."""
 
-    home: Home = field(default_factory=lambda: Home(63.4305, 10.3951, 0.0))
-    nav_rate_hz: float = 10.0
-    imu_rate_hz: float = 50.0
-    position_noise_std_m: float = 0.0
-    velocity_noise_std_mps: float = 0.0
-    heading_noise_std_rad: float = 0.0
-    gyro_noise_std_radps: float = 0.0
-    accel_noise_std_mps2: float = 0.0
-    accel_bias_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    latency_s: float = 0.0
-    dropout_probability: float = 0.0
-    seed: int = 0
+    home: Home = spec(factory=lambda: Home(63.4305, 10.3951, 0.0), unit="deg, deg, m",
+                      doc="Origin of the NED plane: lat_deg, lon_deg, h0_m (WGS-84)")
+    nav_rate_hz: float = spec(10.0, "Hz", "GLOBAL_POSITION_INT and ATTITUDE rate", gt=0.0)
+    imu_rate_hz: float = spec(50.0, "Hz", "HIGHRES_IMU rate", gt=0.0)
+    position_noise_std_m: float = spec(0.0, "m", "White noise on north and east position, each", ge=0.0)
+    velocity_noise_std_mps: float = spec(0.0, "m/s", "White noise on each NED velocity axis", ge=0.0)
+    heading_noise_std_rad: float = spec(0.0, "rad", "White noise on heading (yaw and hdg alike)", ge=0.0)
+    gyro_noise_std_radps: float = spec(0.0, "rad/s", "White noise on yawspeed and zgyro (independent draws)",
+                                       ge=0.0)
+    accel_noise_std_mps2: float = spec(0.0, "m/s^2", "White noise on each accelerometer axis", ge=0.0)
+    accel_bias_mps2: tuple[float, float, float] = spec((0.0, 0.0, 0.0), "m/s^2",
+                                                       "Constant accelerometer bias (x, y, z)", length=3)
+    latency_s: float = spec(0.0, "s", "Delay from sampling to release of each message", ge=0.0)
+    dropout_probability: float = spec(0.0, "", "Probability that a sampled message is lost", ge=0.0, le=1.0)
+    seed: int = spec(0, "", "Seed of the noise and dropout streams")
 
     def __post_init__(self) -> None:
         if not isinstance(self.home, Home):
             raise ValueError(f"sensors: home must be a Home, got {self.home!r}")
-        for name in ("nav_rate_hz", "imu_rate_hz"):
-            val = getattr(self, name)
-            if not (_is_finite(val) and val > 0.0):
-                raise ValueError(f"sensors: {name} must be finite and > 0, got {val!r}")
-        for name in ("position_noise_std_m", "velocity_noise_std_mps", "heading_noise_std_rad",
-                     "gyro_noise_std_radps", "accel_noise_std_mps2", "latency_s"):
-            val = getattr(self, name)
-            if not (_is_finite(val) and val >= 0.0):
-                raise ValueError(f"sensors: {name} must be finite and >= 0, got {val!r}")
-        bias = self.accel_bias_mps2
-        if not isinstance(bias, tuple) or len(bias) != 3 or not all(_is_finite(b) for b in bias):
-            raise ValueError(f"sensors: accel_bias_mps2 must be a tuple of 3 finite numbers, got {bias!r}")
-        if not (_is_finite(self.dropout_probability) and 0.0 <= self.dropout_probability <= 1.0):
-            raise ValueError(f"sensors: dropout_probability must be in [0, 1], got {self.dropout_probability!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ValueError(f"sensors: seed must be an integer, got {self.seed!r}")
-
-
-def _is_finite(x: object) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+        check_fields(self, "sensors")
 
 
 def _clamp_int(x: float, lo: int, hi: int) -> int:

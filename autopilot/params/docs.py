@@ -18,7 +18,7 @@ def markdown_table(table: ParamTable, *, with_exclusions: bool = False) -> str:
     lines = ["| Parameter | Default | Range | Unit | Type | Description | On change |",
              "|---|---|---|---|---|---|---|"]
     for s in table.specs:
-        b = _BY_NAME.get(s.name)
+        b = BY_NAME.get(s.name)
         default = format_value(s.default)
         if b is not None and b.kind == "enum":
             default = f"{s.default} ({b.choices[int(s.default)]})"
