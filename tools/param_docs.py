@@ -1,0 +1,117 @@
+"""``python -m tools.param_docs [--check]``: regenerate the generated parts of docs/parameters.md.
+
+The MAVLink parameter table (the paper scenario's defaults) and one table per scenario TOML
+table, all from the field declarations (``core.fields.spec``) and the controller registry.
+The generated text sits between ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->``
+markers; the prose around it is hand-written. ``--check`` exits 1 when the file is stale
+(``tests/test_param_docs.py`` does the same).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+from pathlib import Path
+
+from autopilot.config import AutopilotConfig
+from autopilot.control import registry
+from autopilot.params.apply import build_param_table
+from autopilot.params.bindings import BINDINGS, GROUPS
+from autopilot.params.configs import effective_configs
+from autopilot.params.docs import markdown_table
+from autopilot.params.encoding import format_value
+from core.fields import default_of, schema_rows
+from sitl.config import SitlConfig
+from sitl.sensors import SensorConfig
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
+
+
+def _param_names() -> dict[tuple[type, str], str]:
+    """``(class, dotted field) -> parameter id``."""
+    classes = {g.member: g.cls for g in GROUPS}
+    return {(classes[b.target], ".".join(b.path)): b.name for b in BINDINGS}
+
+
+def _value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return format_value(v)
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if dataclasses.is_dataclass(v):
+        return "{" + ", ".join(f"{f.name} = {_value(getattr(v, f.name))}" for f in dataclasses.fields(v)) + "}"
+    return "-"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ") or "-"
+
+
+def fields_table(cls: type) -> str:
+    """One row per declared field of ``cls``: TOML key, default, unit, rule, parameter, description."""
+    names = _param_names()
+    lines = ["| Field | Default | Unit | Rule | Parameter | Description |", "|---|---|---|---|---|---|"]
+    for dotted, f, s, _owner in schema_rows(cls):
+        param = names.get((cls, dotted))
+        lines.append(f"| `{dotted}` | {_cell(_value(default_of(f)))} | {_cell(s.unit)} | {_cell(s.rule())} | "
+                     f"{f'`{param}`' if param else '-'} | {_cell(s.doc)} |")
+    return "\n".join(lines) + "\n"
+
+
+def sections() -> dict[str, str]:
+    """The generated blocks, by marker name."""
+    from tools.scenario import load_scenario
+
+    sc = load_scenario("paper_circle")
+    configs = effective_configs(sc.controller, model=sc.vessel.nominal_model(), box=sc.vessel.force_box(),
+                                controller_table=sc.controller_table, smc_gains=sc.smc_gains(),
+                                autopilot=sc.autopilot_config(), trajectory=sc.make_trajectory(),
+                                control_rate_hz=sc.control_rate_hz)
+    out = {"mavlink": markdown_table(build_param_table(configs), with_exclusions=True)}
+    tables = []
+    for table in registry.tables():
+        e = registry.table_entry(table)
+        users = ", ".join(f"`{n}`" for n, x in registry.ENTRIES.items() if x.table == table)
+        tables.append((f"[controller.{table}]", f"`{e.params_type.__name__}`, used by {users}", e.params_type))
+    tables += [("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
+               ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
+               ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig)]
+    out["fields"] = "\n".join(f"### `{name}`\n\n{what}.\n\n{fields_table(cls)}" for name, what, cls in tables)
+    return out
+
+
+def render(text: str) -> str:
+    """``text`` with every generated block replaced by its current content."""
+    for name, body in sections().items():
+        pattern = re.compile(rf"(<!-- generated: {name} -->\n).*?(<!-- end: {name} -->)", re.S)
+        if not pattern.search(text):
+            raise ValueError(f"{DOC}: no '<!-- generated: {name} -->' ... '<!-- end: {name} -->' block")
+        text = pattern.sub(lambda m: m.group(1) + "\n" + body + "\n" + m.group(2), text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tools.param_docs", description=__doc__.splitlines()[0])
+    p.add_argument("--check", action="store_true", help="exit 1 if docs/parameters.md is stale")
+    args = p.parse_args(argv)
+    old = DOC.read_text()
+    new = render(old)
+    if args.check:
+        if new != old:
+            print(f"{DOC} is stale: run python -m tools.param_docs", file=sys.stderr)
+            return 1
+        return 0
+    if new != old:
+        DOC.write_text(new)
+    print(f"{DOC}: {'updated' if new != old else 'up to date'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
