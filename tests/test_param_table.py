@@ -12,23 +12,16 @@ from core.interface import ForceBox
 from autopilot.control.los_pid import LosPidParams
 from autopilot.control.rbf import GaussianGrid
 from autopilot.control.smc_baseline import SmcParams
-from autopilot.gcs.param_table import (
-    CTRL_TYPES,
-    EXCLUDED_FIELDS,
-    PARAM_FIELDS,
-    ConfigParamTable,
-    GcsFailsafe,
-    GuidanceDefaults,
-    ManualLimits,
-    ParamConfigs,
-    apply_changes,
-    build_param_table,
-    effective_configs,
-    markdown_table,
-    param_values,
-    revert_refused,
-)
-from autopilot.gcs.params import ParamService, ParamTable, ParamType, load_params, to_float32
+from autopilot.control.registry import CONTROLLERS as CTRL_TYPES
+from autopilot.params.apply import ConfigParamTable, apply_changes, build_param_table, revert_refused
+from autopilot.params.bindings import EXCLUDED_FIELDS, PARAM_FIELDS, param_values
+from autopilot.params.configs import ParamConfigs, effective_configs
+from autopilot.params.docs import markdown_table
+from autopilot.params.settings import GcsFailsafe, GuidanceDefaults, ManualLimits
+from autopilot.params.encoding import ParamType, to_float32
+from autopilot.params.files import load_params
+from autopilot.params.service import ParamService
+from autopilot.params.table import ParamTable
 
 PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "ASMC_", "SMC_", "LOS_")
 

@@ -9,20 +9,11 @@ import pytest
 from pymavlink import mavparm
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.gcs.params import (
-    LoadReport,
-    ParamService,
-    ParamServiceConfig,
-    ParamSpec,
-    ParamTable,
-    ParamType,
-    decode_param_id,
-    format_param_file,
-    format_value,
-    load_params,
-    save_params,
-    to_float32,
-)
+from autopilot.params.encoding import ParamType, decode_param_id, format_value, to_float32
+from autopilot.params.files import LoadReport, format_param_file, load_params, save_params
+from autopilot.params.service import ParamService, ParamServiceConfig
+from autopilot.params.spec import ParamSpec
+from autopilot.params.table import ParamTable
 
 VEHICLE = (1, 1)
 GCS = (255, 190)

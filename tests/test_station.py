@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as m2
 
-from autopilot.gcs.params import ParamSpec, ParamTable
+from autopilot.params.spec import ParamSpec
+from autopilot.params.table import ParamTable
 from autopilot.gcs.station import GroundStation
 from autopilot.gcs.telemetry import VehicleState
 from autopilot.gcs.vehicle import VehicleContext
