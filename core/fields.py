@@ -61,10 +61,13 @@ class FieldSpec:
     gt: float | None = None
     ge: float | None = None
     le: float | None = None
+    lt: float | None = None
+    allow_inf: bool = False
     choices: tuple[Any, ...] | None = None
     integer: bool = False
     nonempty: bool = False
     length: int | None = None
+    hint: str = ""
     param: Param | None = None
     not_param: str = ""
 
@@ -78,6 +81,8 @@ class FieldSpec:
             parts.append(f">= {self.ge:g}")
         if self.le is not None:
             parts.append(f"<= {self.le:g}")
+        if self.lt is not None:
+            parts.append(f"< {self.lt:g}")
         if self.nonempty:
             parts.append("non-empty")
         if self.length is not None:
@@ -106,47 +111,65 @@ def _kind(f: dataclasses.Field) -> str:
     return "other"
 
 
+_COUNT = {2: "two", 3: "three", 4: "four"}
+
+
+def _bounds(s: FieldSpec, v: float, what: str = "") -> str | None:
+    for bound, op, ok in ((s.gt, ">", lambda b: v > b), (s.ge, ">=", lambda b: v >= b),
+                          (s.le, "<=", lambda b: v <= b), (s.lt, "<", lambda b: v < b)):
+        if bound is not None and not ok(bound):
+            return f"{what}must be {op} {bound:g}"
+    return None
+
+
+def problem(s: FieldSpec, kind: str, v: Any) -> str | None:
+    """What is wrong with value ``v`` of a field of ``kind`` (``"float"``, ``"int"``,
+    ``"bool"``, ``"str"``, ``"tuple"``) declared by ``s``: ``"must be ..., got v"``, or
+    ``None``. The one rule check: ``check_fields`` and ``read_field`` frame its text."""
+    if s.choices is not None:
+        if v not in s.choices:
+            return f"must be one of {', '.join(map(repr, s.choices))}, got {v!r}"
+        return None
+    if kind == "bool":
+        return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+    if kind == "str":
+        return None if isinstance(v, str) else f"must be a string, got {v!r}"
+    if kind == "tuple":
+        n = s.length
+        if not (isinstance(v, (tuple, list)) and (n is None or len(v) == n)
+                and all(is_finite_number(x) for x in v)):
+            count = f"{_COUNT.get(n, n)} " if n is not None else ""
+            return f"must be an array of {count}finite numbers{' ' + s.hint if s.hint else ''}, got {v!r}"
+        if s.nonempty and len(v) == 0:
+            return "must not be empty"
+        for x in v:
+            bad = _bounds(s, x, "entries ")
+            if bad:
+                return f"{bad}, got {v!r}"
+        return None
+    if kind not in ("int", "float"):
+        return None
+    if (s.integer or kind == "int") and not is_integer(v):
+        return f"must be an integer, got {v!r}"
+    if not is_number(v) or math.isnan(v) or (math.isinf(v) and not s.allow_inf):
+        return f"must be a finite number, got {v!r}"
+    bad = _bounds(s, v)
+    return f"{bad}, got {v!r}" if bad else None
+
+
+def kind_of(f: dataclasses.Field) -> str:
+    return _kind(f)
+
+
 def check_fields(obj: Any, owner: str) -> None:
     """Check every declared field of the dataclass ``obj`` against its spec; the first
     violation raises ``ValueError("owner: name must be ..., got value")``."""
     for f in dataclasses.fields(obj):
         s = field_spec(f)
-        if s is None:
-            continue
-        v = getattr(obj, f.name)
-        kind = _kind(f)
-        if s.choices is not None:
-            if v not in s.choices:
-                raise ValueError(f"{owner}: {f.name} must be one of {s.choices}, got {v!r}")
-            continue
-        if kind == "bool":
-            if not isinstance(v, bool):
-                raise ValueError(f"{owner}: {f.name} must be true or false, got {v!r}")
-            continue
-        if kind == "str":
-            if not isinstance(v, str):
-                raise ValueError(f"{owner}: {f.name} must be a string, got {v!r}")
-            continue
-        if kind == "tuple":
-            if not isinstance(v, tuple) or not all(is_finite_number(x) for x in v):
-                raise ValueError(f"{owner}: {f.name} must be a tuple of finite numbers, got {v!r}")
-            if s.nonempty and len(v) == 0:
-                raise ValueError(f"{owner}: {f.name} must not be empty")
-            if s.length is not None and len(v) != s.length:
-                raise ValueError(f"{owner}: {f.name} must hold {s.length} numbers, got {v!r}")
-            continue
-        if kind not in ("int", "float"):
-            continue
-        if (s.integer or kind == "int") and not is_integer(v):
-            raise ValueError(f"{owner}: {f.name} must be an integer, got {v!r}")
-        if not is_finite_number(v):
-            raise ValueError(f"{owner}: {f.name} must be a finite number, got {v!r}")
-        if s.gt is not None and not v > s.gt:
-            raise ValueError(f"{owner}: {f.name} must be > {s.gt:g}, got {v!r}")
-        if s.ge is not None and not v >= s.ge:
-            raise ValueError(f"{owner}: {f.name} must be >= {s.ge:g}, got {v!r}")
-        if s.le is not None and not v <= s.le:
-            raise ValueError(f"{owner}: {f.name} must be <= {s.le:g}, got {v!r}")
+        if s is not None:
+            bad = problem(s, _kind(f), getattr(obj, f.name))
+            if bad:
+                raise ValueError(f"{owner}: {f.name} {bad}")
 
 
 def schema_rows(cls: type, prefix: str = "", nested: bool = True

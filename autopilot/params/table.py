@@ -15,6 +15,8 @@ import types
 from dataclasses import dataclass
 from typing import Any, Iterable, Iterator, Mapping
 
+from core.fields import is_integer
+
 from .encoding import MAX_PARAMS, format_value, to_float32
 from .spec import ParamSpec
 
@@ -98,7 +100,7 @@ class ParamTable:
 
     def by_index(self, index: int) -> ParamSpec | None:
         """The spec at ``param_index`` ``index``, ``None`` when out of range."""
-        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(self._specs):
+        if not is_integer(index) or not 0 <= index < len(self._specs):
             return None
         return self._specs[index]
 

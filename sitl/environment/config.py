@@ -39,7 +39,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from core.fields import ConfigError
+from core.fields import ConfigError, FieldSpec, is_integer, problem
 
 from .current import GaussMarkovCurrent
 from .waves import WaveForces
@@ -60,23 +60,16 @@ def component_seed(seed: int, name: str) -> int:
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class _Field:
-    """One key of a sub-table: its constructor parameter, kind, default and constraints."""
+    """One key of a sub-table: its constructor parameter, default (``_REQUIRED``: none),
+    kind (``"float"``, ``"tuple"``, ``"str"``) and declaration (``core.fields.FieldSpec``)."""
 
     key: str
     param: str
-    default: Any = _REQUIRED
-    kind: str = "number"  # "number" | "triple" | "choice"
-    ge: float | None = None
-    gt: float | None = None
-    lt: float | None = None
-    allow_inf: bool = False
-    options: tuple[str, ...] = ()
-
-
-def _is_number(x: Any) -> bool:
-    return not isinstance(x, bool) and isinstance(x, (int, float))
+    default: Any
+    kind: str
+    spec: FieldSpec
 
 
 def _parse(field: _Field, table: dict[str, Any], where: str) -> Any:
@@ -86,70 +79,68 @@ def _parse(field: _Field, table: dict[str, Any], where: str) -> Any:
             raise ConfigError(f"[{where}].{key} is required")
         return field.default
     val = table[key]
-    if field.kind == "choice":
-        if val not in field.options:
-            raise ConfigError(f"[{where}].{key} must be one of {', '.join(map(repr, field.options))}, got {val!r}")
-        return val
-    if field.kind == "triple":
-        if not (isinstance(val, (list, tuple)) and len(val) == 3
-                and all(_is_number(x) and math.isfinite(x) for x in val)):
-            raise ConfigError(f"[{where}].{key} must be an array of three finite numbers [u, v, r], got {val!r}")
-        if field.ge is not None and any(x < field.ge for x in val):
-            raise ConfigError(f"[{where}].{key} entries must be >= {field.ge:g}, got {val!r}")
-        return (float(val[0]), float(val[1]), float(val[2]))
-    if not _is_number(val) or math.isnan(val) or (math.isinf(val) and not field.allow_inf):
-        raise ConfigError(f"[{where}].{key} must be a finite number, got {val!r}")
-    if field.ge is not None and not val >= field.ge:
-        raise ConfigError(f"[{where}].{key} must be >= {field.ge:g}, got {val!r}")
-    if field.gt is not None and not val > field.gt:
-        raise ConfigError(f"[{where}].{key} must be > {field.gt:g}, got {val!r}")
-    if field.lt is not None and not val < field.lt:
-        raise ConfigError(f"[{where}].{key} must be < {field.lt:g}, got {val!r}")
-    return float(val)
+    bad = problem(field.spec, field.kind, val)
+    if bad:
+        raise ConfigError(f"[{where}].{key} {bad}")
+    if field.kind == "tuple":
+        return tuple(float(x) for x in val)
+    return val if field.kind == "str" else float(val)
 
 
-def _f(key: str, default: Any = _REQUIRED, param: str | None = None, **kw: Any) -> _Field:
-    return _Field(key, param or key, default, **kw)
+def _f(key: str, unit: str, doc: str, default: Any = _REQUIRED, param: str | None = None,
+       kind: str = "float", **rule: Any) -> _Field:
+    if kind == "tuple":
+        rule = {"length": 3, "hint": "[u, v, r]", **rule}
+    return _Field(key, param or key, default, kind, FieldSpec(unit, doc, **rule))
 
 
+_PER_AXIS = "per axis [u, v, r]"
 _SPECS: dict[str, tuple[Callable[..., Any], tuple[_Field, ...]]] = {
     "current": (GaussMarkovCurrent, (
-        _f("mean_speed_mps", ge=0.0),
-        _f("sigma_speed", 0.0, ge=0.0),
-        _f("mu_speed", 0.0, ge=0.0),
-        _f("speed_min_mps", 0.0, ge=0.0),
-        _f("speed_max_mps", math.inf, ge=0.0, allow_inf=True),
-        _f("mean_direction_rad", 0.0),
-        _f("sigma_direction", 0.0, ge=0.0),
-        _f("mu_direction", 0.0, ge=0.0),
+        _f("mean_speed_mps", "m/s", "Mean current speed (required)", ge=0.0),
+        _f("sigma_speed", "m/s/sqrt(s)", "Noise intensity of the speed", 0.0, ge=0.0),
+        _f("mu_speed", "1/s", "Inverse correlation time of the speed (0: random walk)", 0.0, ge=0.0),
+        _f("speed_min_mps", "m/s", "Lower clamp of the speed", 0.0, ge=0.0),
+        _f("speed_max_mps", "m/s", "Upper clamp of the speed (inf: none)", math.inf, ge=0.0, allow_inf=True),
+        _f("mean_direction_rad", "rad", "Mean direction the current flows TOWARDS", 0.0),
+        _f("sigma_direction", "rad/sqrt(s)", "Noise intensity of the direction", 0.0, ge=0.0),
+        _f("mu_direction", "1/s", "Inverse correlation time of the direction", 0.0, ge=0.0),
     )),
     "wind": (Wind, (
-        _f("speed_mps", ge=0.0),
-        _f("direction_rad", 0.0),
-        _f("gust_sigma_mps", 0.0, ge=0.0),
-        _f("gust_mu", 0.1, ge=0.0),
-        _f("A_Fw_m2", 0.3, gt=0.0),
-        _f("A_Lw_m2", 0.8, gt=0.0),
-        _f("L_m", 2.0, gt=0.0),
-        _f("s_L_m", 0.0),
-        _f("CD_t", 0.90, gt=0.0),
-        _f("CD_lAF_bow", 0.55, ge=0.0),
-        _f("CD_lAF_stern", 0.80, ge=0.0),
-        _f("delta", 0.55, ge=0.0),
-        _f("rho_air", 1.224, gt=0.0),
+        _f("speed_mps", "m/s", "Mean wind speed (required)", ge=0.0),
+        _f("direction_rad", "rad", "Direction the wind comes FROM", 0.0),
+        _f("gust_sigma_mps", "m/s", "Stationary standard deviation of the gusts", 0.0, ge=0.0),
+        _f("gust_mu", "1/s", "Inverse correlation time of the gusts", 0.1, ge=0.0),
+        _f("A_Fw_m2", "m^2", "Frontal projected area above water", 0.3, gt=0.0),
+        _f("A_Lw_m2", "m^2", "Lateral projected area above water", 0.8, gt=0.0),
+        _f("L_m", "m", "Length overall (moment arm scale)", 2.0, gt=0.0),
+        _f("s_L_m", "m", "Centre of the lateral area ahead of midships", 0.0),
+        _f("CD_t", "", "Blendermann transverse drag coefficient", 0.90, gt=0.0),
+        _f("CD_lAF_bow", "", "Longitudinal drag coefficient, head wind", 0.55, ge=0.0),
+        _f("CD_lAF_stern", "", "Longitudinal drag coefficient, stern wind", 0.80, ge=0.0),
+        _f("delta", "", "Blendermann cross-force parameter", 0.55, ge=0.0),
+        _f("rho_air", "kg/m^3", "Air density", 1.224, gt=0.0),
     )),
     "waves": (WaveForces, (
-        _f("Hs_m", ge=0.0),
-        _f("w0_radps", gt=0.0),
-        _f("lambda", 0.1, param="lambda_", gt=0.0, lt=1.0),
-        _f("gains_per_m", kind="triple"),
-        _f("drift_mean", (0.0, 0.0, 0.0), kind="triple"),
-        _f("drift_sigma", (0.0, 0.0, 0.0), kind="triple", ge=0.0),
-        _f("drift_mu", 0.01, ge=0.0),
-        _f("gamma", 3.3, ge=1.0),
-        _f("sigma_match", "peak", kind="choice", options=("peak", "variance")),
+        _f("Hs_m", "m", "Significant wave height (required)", ge=0.0),
+        _f("w0_radps", "rad/s", "Peak frequency (required)", gt=0.0),
+        _f("lambda", "", "Damping ratio of the shaping filter", 0.1, param="lambda_", gt=0.0, lt=1.0),
+        _f("gains_per_m", "N/m, N/m, N m/m", "First-order force gains " + _PER_AXIS + " (required)",
+           kind="tuple"),
+        _f("drift_mean", "N, N, N m", "Mean second-order drift force " + _PER_AXIS, (0.0, 0.0, 0.0), kind="tuple"),
+        _f("drift_sigma", "N, N, N m", "Stationary standard deviation of the drift " + _PER_AXIS,
+           (0.0, 0.0, 0.0), kind="tuple", ge=0.0),
+        _f("drift_mu", "1/s", "Inverse correlation time of the drift", 0.01, ge=0.0),
+        _f("gamma", "", "JONSWAP peak-enhancement factor", 3.3, ge=1.0),
+        _f("sigma_match", "", "Match the spectrum's peak or its variance", "peak", kind="str",
+           choices=("peak", "variance")),
     )),
 }
+
+
+def schema(name: str) -> tuple[_Field, ...]:
+    """The declared keys of ``[environment.<name>]`` (docs/parameters.md)."""
+    return _SPECS[name][1]
 
 
 def known_fields(name: str) -> tuple[str, ...]:
@@ -167,7 +158,7 @@ def _build(name: str, table: Any, where: str, derived_seed: int) -> Any:
     cls, fields = _SPECS[name]
     kwargs = {f.param: _parse(f, table, where) for f in fields}
     seed = table.get("seed", derived_seed)
-    if isinstance(seed, bool) or not isinstance(seed, int):
+    if not is_integer(seed):
         raise ConfigError(f"[{where}].seed must be an integer, got {seed!r}")
     try:
         return cls(**kwargs, seed=seed % (1 << 63))
