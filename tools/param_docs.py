@@ -22,7 +22,8 @@ from autopilot.params.bindings import BINDINGS, GROUPS
 from autopilot.params.configs import effective_configs
 from autopilot.params.docs import markdown_table
 from autopilot.params.encoding import format_value
-from core.fields import default_of, schema_rows
+from core.fields import FieldSpec, default_of, schema_rows
+from sitl.environment import config as env_config
 from sitl.config import SitlConfig
 from sitl.sensors import SensorConfig
 
@@ -53,15 +54,26 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ") or "-"
 
 
+_HEAD = ["| Field | Default | Unit | Rule | Parameter | Description |", "|---|---|---|---|---|---|"]
+
+
+def _row(key: str, default: object, spec: FieldSpec, param: str | None) -> str:
+    shown = "required" if default is dataclasses.MISSING else _value(default)
+    return (f"| `{key}` | {_cell(shown)} | {_cell(spec.unit)} | {_cell(spec.rule())} | "
+            f"{f'`{param}`' if param else '-'} | {_cell(spec.doc)} |")
+
+
 def fields_table(cls: type) -> str:
     """One row per declared field of ``cls``: TOML key, default, unit, rule, parameter, description."""
     names = _param_names()
-    lines = ["| Field | Default | Unit | Rule | Parameter | Description |", "|---|---|---|---|---|---|"]
-    for dotted, f, s, _owner in schema_rows(cls):
-        param = names.get((cls, dotted))
-        lines.append(f"| `{dotted}` | {_cell(_value(default_of(f)))} | {_cell(s.unit)} | {_cell(s.rule())} | "
-                     f"{f'`{param}`' if param else '-'} | {_cell(s.doc)} |")
-    return "\n".join(lines) + "\n"
+    rows = [_row(dotted, default_of(f), s, names.get((cls, dotted))) for dotted, f, s, _ in schema_rows(cls)]
+    return "\n".join(_HEAD + rows) + "\n"
+
+
+def environment_table(name: str) -> str:
+    rows = [_row(f.key, dataclasses.MISSING if f.default is env_config._REQUIRED else f.default, f.spec, None)
+            for f in env_config.schema(name)]
+    return "\n".join(_HEAD + rows) + "\n"
 
 
 def sections() -> dict[str, str]:
@@ -82,7 +94,10 @@ def sections() -> dict[str, str]:
     tables += [("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
                ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
                ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig)]
-    out["fields"] = "\n".join(f"### `{name}`\n\n{what}.\n\n{fields_table(cls)}" for name, what, cls in tables)
+    blocks = [f"### `{name}`\n\n{what}.\n\n{fields_table(cls)}" for name, what, cls in tables]
+    blocks += [f"### `[environment.{name}]`\n\nThe simulator's {name} model (`seed`: an optional integer, "
+               f"else derived from the scenario's).\n\n{environment_table(name)}" for name in env_config.COMPONENT_NAMES]
+    out["fields"] = "\n".join(blocks)
     return out
 
 

@@ -54,7 +54,7 @@ def component_seed(seed: int, name: str) -> int:
     """A 63-bit seed from the scenario ``seed`` and the component ``name``:
     ``SeedSequence(seed mod 2^64, spawn_key=(crc32(name),))`` (stable across runs and
     Python processes, unlike ``hash``)."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+    if not is_integer(seed):
         raise ConfigError(f"seed must be an integer, got {seed!r}")
     ss = np.random.SeedSequence(int(seed) % (1 << 64), spawn_key=(zlib.crc32(name.encode("utf-8")),))
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
