@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from core.fields import Param, spec
 from typing import Protocol
+
+from core.fields import Param, check_fields, spec
 
 NAN = math.nan
 
@@ -110,20 +111,16 @@ class NominalModel:
     designed for (see docs/controller.md).
     """
 
-    m11: float = 25.8
-    m22: float = 33.8
-    m33: float = 2.76
-    d11: float = 0.72
-    d22: float = 0.8896
-    d33: float = 1.9
-    yaw_coupling: str = "ur"
+    m11: float = spec(25.8, "kg", "Surge inertia (rigid body + added mass)", gt=0.0)
+    m22: float = spec(33.8, "kg", "Sway inertia (rigid body + added mass)", gt=0.0)
+    m33: float = spec(2.76, "kg m^2", "Yaw inertia (rigid body + added mass)", gt=0.0)
+    d11: float = spec(0.72, "kg/s", "Linear surge damping")
+    d22: float = spec(0.8896, "kg/s", "Linear sway damping")
+    d33: float = spec(1.9, "kg m^2/s", "Linear yaw damping")
+    yaw_coupling: str = spec("ur", "", "Product in the yaw coupling term of f_r", choices=YAW_COUPLINGS)
 
     def __post_init__(self) -> None:
-        for name in ("m11", "m22", "m33"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"nominal model: {name} must be > 0")
-        if self.yaw_coupling not in YAW_COUPLINGS:
-            raise ValueError(f"nominal model: yaw_coupling must be one of {YAW_COUPLINGS}, got {self.yaw_coupling!r}")
+        check_fields(self, "nominal model")
 
     def f_u(self, u: float, v: float, r: float) -> float:
         """Eq (4): ``f_u = (m22/m11) v r - (d11/m11) u``."""
