@@ -115,11 +115,16 @@ _COUNT = {2: "two", 3: "three", 4: "four"}
 
 
 def _bounds(s: FieldSpec, v: float, what: str = "") -> str | None:
-    for bound, op, ok in ((s.gt, ">", lambda b: v > b), (s.ge, ">=", lambda b: v >= b),
-                          (s.le, "<=", lambda b: v <= b), (s.lt, "<", lambda b: v < b)):
-        if bound is not None and not ok(bound):
-            return f"{what}must be {op} {bound:g}"
-    return None
+    """The violated bound as text; with a lower and an upper bound, the interval."""
+    lower = (s.ge, "[", v >= s.ge) if s.ge is not None else ((s.gt, "(", v > s.gt) if s.gt is not None else None)
+    upper = (s.le, "]", v <= s.le) if s.le is not None else ((s.lt, ")", v < s.lt) if s.lt is not None else None)
+    if (lower is None or lower[2]) and (upper is None or upper[2]):
+        return None
+    if lower is not None and upper is not None:
+        return f"{what}must be in {lower[1]}{lower[0]:g}, {upper[0]:g}{upper[1]}"
+    bound, bracket, _ = lower if lower is not None else upper  # type: ignore[misc]
+    op = {"[": ">=", "(": ">", "]": "<=", ")": "<"}[bracket]
+    return f"{what}must be {op} {bound:g}"
 
 
 def problem(s: FieldSpec, kind: str, v: Any) -> str | None:
@@ -133,7 +138,9 @@ def problem(s: FieldSpec, kind: str, v: Any) -> str | None:
     if kind == "bool":
         return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
     if kind == "str":
-        return None if isinstance(v, str) else f"must be a string, got {v!r}"
+        if not isinstance(v, str) or (s.nonempty and not v):
+            return f"must be a {'non-empty ' if s.nonempty else ''}string, got {v!r}"
+        return None
     if kind == "tuple":
         n = s.length
         if not (isinstance(v, (tuple, list)) and (n is None or len(v) == n)
@@ -163,13 +170,14 @@ def kind_of(f: dataclasses.Field) -> str:
 
 def check_fields(obj: Any, owner: str) -> None:
     """Check every declared field of the dataclass ``obj`` against its spec; the first
-    violation raises ``ValueError("owner: name must be ..., got value")``."""
+    violation raises ``ValueError("owner: name must be ..., got value")`` (no prefix for
+    an empty ``owner``)."""
     for f in dataclasses.fields(obj):
         s = field_spec(f)
         if s is not None:
             bad = problem(s, _kind(f), getattr(obj, f.name))
             if bad:
-                raise ValueError(f"{owner}: {f.name} {bad}")
+                raise ValueError(f"{owner + ': ' if owner else ''}{f.name} {bad}")
 
 
 def schema_rows(cls: type, prefix: str = "", nested: bool = True

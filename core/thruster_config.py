@@ -15,12 +15,12 @@ The shipped layouts are in the vessel files themselves (``core/vessels/cybership
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any, Sequence
 
+from core.fields import field_spec, kind_of, problem
 from core.thrusters import ThrusterSpec
 from core.vessel import VESSEL_DIR, VesselFileError
 
@@ -55,14 +55,12 @@ def thrusters_from_toml(tables: Sequence[dict[str, Any]] | Any, src: str = "<ves
                 raise ThrusterConfigError(f"{where}: missing field {key}")
         kwargs: dict[str, Any] = {}
         for key, val in table.items():
-            if key == "name":
-                if not isinstance(val, str) or not val:
-                    raise ThrusterConfigError(f"{where}.name must be a non-empty string, got {val!r}")
-                kwargs[key] = val
-                continue
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise ThrusterConfigError(f"{where}.{key} must be a finite number, got {val!r}")
-            kwargs[key] = float(val)
+            f = _FIELDS[key]
+            kind = kind_of(f)
+            bad = problem(field_spec(f), kind, val)
+            if bad:
+                raise ThrusterConfigError(f"{where}.{key} {bad}")
+            kwargs[key] = val if kind == "str" else float(val)
         if kwargs["name"] in names:
             raise ThrusterConfigError(f"{where}.name {kwargs['name']!r} is used twice")
         names.add(kwargs["name"])

@@ -45,8 +45,9 @@ enough for telemetry and battery-budget plausibility, not a motor model):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from numbers import Real
+from dataclasses import MISSING, dataclass
+
+from core.fields import check_fields, spec
 from typing import Sequence
 
 RAW_MAX = 8191
@@ -68,45 +69,24 @@ class ThrusterSpec:
     the full command. Electrical figures: see the module docstring.
     """
 
-    name: str
-    y_m: float
-    k_pos: float
-    k_neg: float
-    n_max_radps: float
-    n_min_radps: float
-    time_constant_s: float
-    x_m: float = 0.0
-    deadband: float = 0.0
-    voltage_nominal_V: float = 24.0
-    propeller_diameter_m: float = 0.2
-    efficiency: float = 0.5
-    idle_current_A: float = 0.2
-    thermal_resistance_K_per_W: float = 0.05
-    thermal_time_constant_s: float = 120.0
+    name: str = spec(MISSING, "", "Thruster name (unique in the vessel)", nonempty=True)
+    y_m: float = spec(MISSING, "m", "Lateral position in the body frame, positive starboard")
+    k_pos: float = spec(MISSING, "N/(rad/s)^2", "Thrust coefficient forward, T = k n|n|", gt=0.0)
+    k_neg: float = spec(MISSING, "N/(rad/s)^2", "Thrust coefficient reverse", gt=0.0)
+    n_max_radps: float = spec(MISSING, "rad/s", "Largest forward propeller speed", gt=0.0)
+    n_min_radps: float = spec(MISSING, "rad/s", "Largest reverse propeller speed (negative)", lt=0.0)
+    time_constant_s: float = spec(MISSING, "s", "First-order propeller speed lag (0: instantaneous)", ge=0.0)
+    x_m: float = spec(0.0, "m", "Longitudinal position in the body frame (plots only)")
+    deadband: float = spec(0.0, "", "Fraction of the full command the ESC treats as zero", ge=0.0, lt=1.0)
+    voltage_nominal_V: float = spec(24.0, "V", "Nominal bus voltage", gt=0.0)
+    propeller_diameter_m: float = spec(0.2, "m", "Propeller diameter", gt=0.0)
+    efficiency: float = spec(0.5, "", "Shaft-to-electric efficiency", gt=0.0, le=1.0)
+    idle_current_A: float = spec(0.2, "A", "Current drawn at zero speed", ge=0.0)
+    thermal_resistance_K_per_W: float = spec(0.05, "K/W", "Winding temperature rise per watt lost", ge=0.0)
+    thermal_time_constant_s: float = spec(120.0, "s", "Thermal time constant of the motor", gt=0.0)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError("name must be a non-empty string")
-        for f in fields(self):
-            if f.name == "name":
-                continue
-            val = getattr(self, f.name)
-            if isinstance(val, bool) or not isinstance(val, Real) or not math.isfinite(val):
-                raise ValueError(f"{f.name} must be a finite number, got {val!r}")
-        positive = ("k_pos", "k_neg", "n_max_radps", "voltage_nominal_V", "propeller_diameter_m",
-                    "thermal_time_constant_s")
-        for key in positive:
-            if not getattr(self, key) > 0.0:
-                raise ValueError(f"{key} must be > 0")
-        if not self.n_min_radps < 0.0:
-            raise ValueError("n_min_radps must be < 0")
-        for key in ("time_constant_s", "idle_current_A", "thermal_resistance_K_per_W"):
-            if not getattr(self, key) >= 0.0:
-                raise ValueError(f"{key} must be >= 0")
-        if not 0.0 <= self.deadband < 1.0:
-            raise ValueError("deadband must be in [0, 1)")
-        if not 0.0 < self.efficiency <= 1.0:
-            raise ValueError("efficiency must be in (0, 1]")
+        check_fields(self, "")
 
     # -- thrust curve -------------------------------------------------------------------
     @property

@@ -342,7 +342,7 @@ def test_components_from_table_builds_in_order():
     ("current", {"speed_max_mps": 0.1}, r"\[environment\.current\]: need speed_min_mps"),
     ("current", {"seed": 1.5}, r"\[environment\.current\]\.seed must be an integer"),
     ("waves", {"gains_per_m": [1, 2]}, r"\[environment\.waves\]\.gains_per_m must be an array of three"),
-    ("waves", {"lambda": 1.5}, r"\[environment\.waves\]\.lambda must be < 1, got 1.5"),
+    ("waves", {"lambda": 1.5}, r"\[environment\.waves\]\.lambda must be in \(0, 1\), got 1.5"),
     ("waves", {"drift_sigma": [1, -1, 0]}, r"\[environment\.waves\]\.drift_sigma entries must be >= 0"),
     ("waves", {"sigma_match": "rms"}, r"\[environment\.waves\]\.sigma_match must be one of 'peak', 'variance'"),
     ("waves", {"w0_radps": 0}, r"\[environment\.waves\]\.w0_radps must be > 0, got 0"),
