@@ -68,6 +68,7 @@ class FieldSpec:
     nonempty: bool = False
     length: int | None = None
     hint: str = ""
+    key: str = ""          # where a file names it (``section.key``), when not the field name
     param: Param | None = None
     not_param: str = ""
 

@@ -7,13 +7,13 @@ second vessel is a second file, not new code.
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import tomllib
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
 from pathlib import Path
 from typing import Any
 
-from core.fields import number_field
+from core.fields import check_fields, field_spec, kind_of, problem, spec
 from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
@@ -23,35 +23,38 @@ class VesselFileError(ValueError):
 
 @dataclass(frozen=True, slots=True)
 class VesselModel:
-    name: str
-    m11: float
-    m22: float
-    m33: float
-    d11: float
-    d22: float
-    d33: float
-    m23: float = 0.0
-    m32: float = 0.0
-    d23: float = 0.0
-    d32: float = 0.0
-    d11_quad: float = 0.0
-    d22_quad: float = 0.0
-    d33_quad: float = 0.0
-    yaw_coupling: str = "ur"
-    quadratic: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    cubic: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    tau_u_N: tuple[float, float] = (-250.0, 250.0)
-    tau_r_Nm: tuple[float, float] = (-450.0, 450.0)
-    description: str = ""
-    thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order
+    name: str = spec(MISSING, "", "Vessel name (default: the file's stem)", key="name")
+    m11: float = spec(MISSING, "kg", "Surge inertia, rigid body + added mass", gt=0.0, key="mass.m11")
+    m22: float = spec(MISSING, "kg", "Sway inertia, rigid body + added mass", gt=0.0, key="mass.m22")
+    m33: float = spec(MISSING, "kg m^2", "Yaw inertia, rigid body + added mass", gt=0.0, key="mass.m33")
+    d11: float = spec(MISSING, "kg/s", "Linear surge damping", key="damping.d11")
+    d22: float = spec(MISSING, "kg/s", "Linear sway damping", key="damping.d22")
+    d33: float = spec(MISSING, "kg m^2/s", "Linear yaw damping", key="damping.d33")
+    m23: float = spec(0.0, "kg m", "Sway-yaw inertia coupling (m x_g)", key="mass.m23")
+    m32: float = spec(0.0, "kg m", "Yaw-sway inertia coupling", key="mass.m32")
+    d23: float = spec(0.0, "kg m/s", "Sway-yaw damping coupling", key="damping.d23")
+    d32: float = spec(0.0, "kg m/s", "Yaw-sway damping coupling", key="damping.d32")
+    d11_quad: float = spec(0.0, "kg/m", "Quadratic surge damping", key="damping_quadratic.d11")
+    d22_quad: float = spec(0.0, "kg/m", "Quadratic sway damping", key="damping_quadratic.d22")
+    d33_quad: float = spec(0.0, "kg m^2", "Quadratic yaw damping", key="damping_quadratic.d33")
+    yaw_coupling: str = spec("ur", "", "Product in the yaw coupling term of eq (4)", choices=YAW_COUPLINGS,
+                             key="coupling.yaw")
+    quadratic: tuple[float, float, float] = spec((0.0, 0.0, 0.0), "", "Eq (51): quadratic unmodeled term "
+                                                 "per axis [u, v, r], times d_ii nu_i^2", length=3,
+                                                 key="unmodeled.quadratic")
+    cubic: tuple[float, float, float] = spec((0.0, 0.0, 0.0), "", "Eq (51): cubic unmodeled term per axis "
+                                             "[u, v, r], times d_ii nu_i^3", length=3, key="unmodeled.cubic")
+    tau_u_N: tuple[float, float] = spec((-250.0, 250.0), "N", "Surge force limits [min, max] of eq (2); "
+                                        "min < 0 < max", length=2, key="limits.tau_u_N")
+    tau_r_Nm: tuple[float, float] = spec((-450.0, 450.0), "N m", "Yaw moment limits [min, max] of eq (2); "
+                                         "min < 0 < max", length=2, key="limits.tau_r_Nm")
+    description: str = spec("", "", "One line for listings", key="description")
+    thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order ([[thrusters]], core.thruster_config)
 
     def __post_init__(self) -> None:
-        if not (self.m11 > 0 and self.m22 > 0 and self.m33 > 0):
-            raise ValueError(f"vessel {self.name}: m11, m22, m33 must be > 0")
+        check_fields(self, f"vessel {self.name}")
         if self.m22 * self.m33 - self.m23 * self.m32 <= 0:
             raise ValueError(f"vessel {self.name}: the sway-yaw inertia block must be positive definite")
-        if self.yaw_coupling not in YAW_COUPLINGS:
-            raise ValueError(f"vessel {self.name}: coupling.yaw must be one of {YAW_COUPLINGS}")
 
     def nominal_model(self) -> NominalModel:
         """The part of the model a controller may know: eq (4) without the uncertain terms."""
@@ -61,75 +64,48 @@ class VesselModel:
         return ForceBox(self.tau_u_N[0], self.tau_u_N[1], self.tau_r_Nm[0], self.tau_r_Nm[1])
 
 
-def _num(src: str, table: dict[str, Any], section: str, key: str, default: float | None = None) -> float:
-    kw = {} if default is None else {"default": default}
-    try:
-        return number_field(table, key, section, error=VesselFileError, **kw)
-    except VesselFileError as exc:
-        raise VesselFileError(f"{src}: {exc}") from None
-
-
-def _vec(src: str, table: dict[str, Any], section: str, key: str, n: int, default: tuple) -> tuple:
-    if key not in table:
-        return default
-    val = table[key]
-    if not isinstance(val, list) or len(val) != n:
-        raise VesselFileError(f"{src}: field [{section}].{key} must be a list of {n} numbers, got {val!r}")
-    out = []
-    for i, x in enumerate(val):
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise VesselFileError(f"{src}: field [{section}].{key}[{i}] must be a finite number, got {x!r}")
-        out.append(float(x))
-    return tuple(out)
+_SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits")
 
 
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
-    """Build a vessel from parsed TOML; every error names ``src`` and the field."""
-    known = {"name", "description", "mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits", "thrusters"}
+    """Build a vessel from parsed TOML, each field read where its declaration says
+    (``FieldSpec.key``); every error names ``src`` and the field."""
+    known = {"name", "description", *_SECTIONS, "thrusters"}
     for key in data:
         if key not in known:
             raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
-    mass = data.get("mass", {})
-    damp = data.get("damping", {})
-    coup = data.get("coupling", {})
-    unm = data.get("unmodeled", {})
-    lim = data.get("limits", {})
-    quad = data.get("damping_quadratic", {})
-    for section, table in (("mass", mass), ("damping", damp), ("damping_quadratic", quad), ("coupling", coup),
-                           ("unmodeled", unm), ("limits", lim)):
-        if not isinstance(table, dict):
+    for section in _SECTIONS:
+        if not isinstance(data.get(section, {}), dict):
             raise VesselFileError(f"{src}: [{section}] must be a table")
-    yaw = coup.get("yaw", "ur")
-    if yaw not in YAW_COUPLINGS:
-        raise VesselFileError(f"{src}: field [coupling].yaw must be one of {', '.join(YAW_COUPLINGS)}, got {yaw!r}")
-    tau_u = _vec(src, lim, "limits", "tau_u_N", 2, (-250.0, 250.0))
-    tau_r = _vec(src, lim, "limits", "tau_r_Nm", 2, (-450.0, 450.0))
+    values: dict[str, Any] = {"name": Path(src).stem}
+    declared: dict[str, set[str]] = {}
+    for f in dataclasses.fields(VesselModel):
+        s = field_spec(f)
+        if s is None:
+            continue
+        section, _, key = s.key.rpartition(".")
+        declared.setdefault(section, set()).add(key)
+        table = data.get(section, {}) if section else data
+        if key not in table:
+            if f.default is MISSING and f.name != "name":
+                raise VesselFileError(f"{src}: missing field [{section}].{key}")
+            continue
+        val = table[key]
+        bad = problem(s, kind_of(f), val)
+        if bad:
+            raise VesselFileError(f"{src}: field {f'[{section}].' if section else ''}{key} {bad}")
+        values[f.name] = tuple(float(x) for x in val) if kind_of(f) == "tuple" else (
+            val if kind_of(f) == "str" else float(val))
+    for section in _SECTIONS:
+        for key in data.get(section, {}):
+            if key not in declared.get(section, ()):
+                raise VesselFileError(f"{src}: unknown field [{section}].{key} "
+                                      f"(known: {', '.join(sorted(declared.get(section, ())))})")
+    tau_u, tau_r = values.get("tau_u_N", (-250.0, 250.0)), values.get("tau_r_Nm", (-450.0, 450.0))
     if not (tau_u[0] < 0 < tau_u[1] and tau_r[0] < 0 < tau_r[1]):
         raise VesselFileError(f"{src}: [limits] need min < 0 < max, got tau_u_N={tau_u}, tau_r_Nm={tau_r}")
     try:
-        return VesselModel(
-            name=str(data.get("name", Path(src).stem)),
-            description=str(data.get("description", "")),
-            m11=_num(src, mass, "mass", "m11"),
-            m22=_num(src, mass, "mass", "m22"),
-            m33=_num(src, mass, "mass", "m33"),
-            m23=_num(src, mass, "mass", "m23", 0.0),
-            m32=_num(src, mass, "mass", "m32", 0.0),
-            d11=_num(src, damp, "damping", "d11"),
-            d22=_num(src, damp, "damping", "d22"),
-            d33=_num(src, damp, "damping", "d33"),
-            d23=_num(src, damp, "damping", "d23", 0.0),
-            d32=_num(src, damp, "damping", "d32", 0.0),
-            d11_quad=_num(src, quad, "damping_quadratic", "d11", 0.0),
-            d22_quad=_num(src, quad, "damping_quadratic", "d22", 0.0),
-            d33_quad=_num(src, quad, "damping_quadratic", "d33", 0.0),
-            yaw_coupling=yaw,
-            quadratic=_vec(src, unm, "unmodeled", "quadratic", 3, (0.0, 0.0, 0.0)),
-            cubic=_vec(src, unm, "unmodeled", "cubic", 3, (0.0, 0.0, 0.0)),
-            tau_u_N=tau_u,
-            tau_r_Nm=tau_r,
-            thrusters=_thrusters(data, src),
-        )
+        return VesselModel(**values, thrusters=_thrusters(data, src))
     except ValueError as exc:
         if isinstance(exc, VesselFileError):
             raise

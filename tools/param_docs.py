@@ -24,6 +24,8 @@ from autopilot.params.docs import markdown_table
 from autopilot.params.encoding import format_value
 from core.fields import FieldSpec, default_of, schema_rows
 from sitl.environment import config as env_config
+from core.thrusters import ThrusterSpec
+from core.vessel import VesselModel
 from sitl.config import SitlConfig
 from sitl.sensors import SensorConfig
 
@@ -64,9 +66,10 @@ def _row(key: str, default: object, spec: FieldSpec, param: str | None) -> str:
 
 
 def fields_table(cls: type) -> str:
-    """One row per declared field of ``cls``: TOML key, default, unit, rule, parameter, description."""
+    """One row per declared field of ``cls``: TOML key (``FieldSpec.key`` where the file names
+    it otherwise), default, unit, rule, parameter, description."""
     names = _param_names()
-    rows = [_row(dotted, default_of(f), s, names.get((cls, dotted))) for dotted, f, s, _ in schema_rows(cls)]
+    rows = [_row(s.key or dotted, default_of(f), s, names.get((cls, dotted))) for dotted, f, s, _ in schema_rows(cls)]
     return "\n".join(_HEAD + rows) + "\n"
 
 
@@ -93,7 +96,11 @@ def sections() -> dict[str, str]:
         tables.append((f"[controller.{table}]", f"`{e.params_type.__name__}`, used by {users}", e.params_type))
     tables += [("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
                ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
-               ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig)]
+               ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig),
+               ("vessel file", "`core.vessel.VesselModel`: a file in `core/vessels/` (keys `section.key`)",
+                VesselModel),
+               ("[[thrusters]] (vessel file)", "`core.thrusters.ThrusterSpec`, one table per thruster in ESC "
+                "index order", ThrusterSpec)]
     blocks = [f"### `{name}`\n\n{what}.\n\n{fields_table(cls)}" for name, what, cls in tables]
     blocks += [f"### `[environment.{name}]`\n\nThe simulator's {name} model (`seed`: an optional integer, "
                f"else derived from the scenario's).\n\n{environment_table(name)}" for name in env_config.COMPONENT_NAMES]
