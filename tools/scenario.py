@@ -98,7 +98,8 @@ class Scenario:
                                self.reference_speed_bound_mps() + lam)
 
     def make_controller(self, name: str | None = None) -> Controller:
-        inputs = DesignInputs(self.vessel.nominal_model(), self.controller_table, self.smc_gains)
+        inputs = DesignInputs(self.vessel.nominal_model(), self.controller_table, self.smc_gains,
+                              vessel=self.vessel, dt_s=self.dt_s, reference_speed_mps=self.reference_speed_bound_mps)
         return registry.build(name or self.controller, inputs, self.vessel.force_box(), self.dt_s)
 
     def with_overrides(self, **changes: Any) -> "Scenario":

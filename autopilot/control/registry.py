@@ -26,12 +26,17 @@ from core.interface import Controller, ForceBox, NominalModel
 @dataclass(frozen=True, slots=True)
 class DesignInputs:
     """What a controller's default parameters may be designed from: the nominal model, the
-    scenario's ``[controller]`` sub-tables, and the baseline's switching gains (computed
-    on demand from the scenario's bounds; ``None``: the parameter class's defaults)."""
+    scenario's ``[controller]`` sub-tables, and (optional, computed on demand where costly)
+    the baseline's switching gains, the autopilot's vessel description (inertia couplings,
+    thrusters), the control period and the largest reference speed. A design rule that
+    needs one that is ``None`` uses its own default or raises ``ConfigError``."""
 
     model: NominalModel = field(default_factory=NominalModel)
     tables: Mapping[str, Any] = field(default_factory=dict)
     switching_gains: Callable[[], tuple[float, float]] | None = None
+    vessel: Any = None
+    dt_s: float | None = None
+    reference_speed_mps: Callable[[], float] | None = None
 
 
 def carry_state(old: Controller, new: Controller) -> None:
@@ -110,6 +115,13 @@ def build(name: str, inputs: DesignInputs, box: ForceBox, dt_s: float) -> Contro
     """Controller ``name`` with the parameters ``inputs`` design (``ControllerEntry.params``)."""
     e = entry(name)
     return e.build(e.params(inputs), inputs.model, box, dt_s)
+
+
+def asmc_params(overrides: dict[str, Any] | None, variant: str) -> Any:
+    """``AsmcParams`` of a ``[controller]`` table with ``variant`` (kept for callers written
+    against the earlier registry; new code: ``controller_params``)."""
+    name = next(e.name for e in ENTRIES.values() if e.table == "asmc" and e.fixed.get("variant") == variant)
+    return controller_params(name, DesignInputs(tables=overrides or {}))
 
 
 def make_controller(name: str, model: NominalModel, box: ForceBox, dt_s: float,
