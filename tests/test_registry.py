@@ -106,3 +106,15 @@ def test_an_entry_is_all_a_controller_needs():
     assert isinstance(e, ControllerEntry)
     assert e.params(DesignInputs(MODEL, {"los_pid": {"k_psi_per_s": 2.0}})).k_psi_per_s == 2.0
     assert e.description and e.param_prefix == "LOS" and e.table == "los_pid"
+
+
+def test_an_experimental_entry_is_built_by_name_only():
+    e = dataclasses.replace(registry.entry("los_pid"), name="los_pid_try", ctrl_type=None, table="los_pid_try",
+                            param_prefix="LOSX")
+    registry.register(e)
+    try:
+        assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+        assert "los_pid_try" not in registry.tables()
+        assert registry.make_controller("los_pid_try", MODEL, BOX, DT).params == LosPidParams.from_model(MODEL)
+    finally:
+        del registry.ENTRIES["los_pid_try"]

@@ -47,7 +47,8 @@ def carry_state(old: Controller, new: Controller) -> None:
 @dataclass(frozen=True, slots=True)
 class ControllerEntry:
     name: str
-    ctrl_type: int                       # CTRL_TYPE wire value: fixed, a saved file must not renumber
+    ctrl_type: int | None                # CTRL_TYPE wire value: fixed, a saved file must not renumber;
+                                         # None: experimental, built by name only (not in CONTROLLERS)
     description: str
     params_type: type                    # frozen parameter dataclass, fields declared with core.fields.spec
     build: Callable[[Any, NominalModel, ForceBox, float], Controller]
@@ -75,17 +76,22 @@ CONTROLLERS: tuple[str, ...] = ()
 
 
 def register(entry: ControllerEntry) -> ControllerEntry:
+    """Add ``entry``. A listed controller (``ctrl_type`` not ``None``) takes the next
+    ``CTRL_TYPE`` value and appears in ``CONTROLLERS`` (scenarios, parameters, ``usv
+    reproduce``); an experimental one is only built by name (``make_controller``)."""
     global CONTROLLERS
     if entry.name in ENTRIES:
         raise ValueError(f"controller {entry.name!r} registered twice")
-    if entry.ctrl_type != len(ENTRIES) or any(e.ctrl_type == entry.ctrl_type for e in ENTRIES.values()):
+    listed = [e for e in ENTRIES.values() if e.ctrl_type is not None]
+    if entry.ctrl_type is not None and entry.ctrl_type != len(listed):
         raise ValueError(f"controller {entry.name!r}: CTRL_TYPE {entry.ctrl_type} must be the next value, "
-                         f"{len(ENTRIES)}")
+                         f"{len(listed)}")
     shared = [e for e in ENTRIES.values() if e.table == entry.table]
     if shared and (shared[0].params_type is not entry.params_type or shared[0].param_prefix != entry.param_prefix):
         raise ValueError(f"controller {entry.name!r} shares [controller.{entry.table}] with a different class")
     ENTRIES[entry.name] = entry
-    CONTROLLERS = tuple(sorted(ENTRIES, key=lambda n: ENTRIES[n].ctrl_type))
+    CONTROLLERS = tuple(sorted((n for n, e in ENTRIES.items() if e.ctrl_type is not None),
+                               key=lambda n: ENTRIES[n].ctrl_type))
     return entry
 
 
@@ -97,14 +103,15 @@ def entry(name: str) -> ControllerEntry:
 
 
 def tables() -> tuple[str, ...]:
-    """The ``[controller]`` sub-tables (one per parameter class), in registration order."""
-    return tuple(dict.fromkeys(e.table for e in ENTRIES.values()))
+    """The ``[controller]`` sub-tables of the listed controllers (one per parameter class),
+    in registration order."""
+    return tuple(dict.fromkeys(e.table for e in ENTRIES.values() if e.ctrl_type is not None))
 
 
 def table_entry(table: str) -> ControllerEntry:
     """The first entry of a sub-table: the one its parameters are built with when another
     controller is selected."""
-    return next(e for e in ENTRIES.values() if e.table == table)
+    return next(e for e in ENTRIES.values() if e.table == table and e.ctrl_type is not None)
 
 
 def controller_params(name: str, inputs: DesignInputs) -> Any:
