@@ -252,16 +252,51 @@ def _coerce(where: str, current: Any, value: Any) -> Any:
 
 
 def replace_from_table(obj: T, table: dict[str, Any], where: str) -> T:
-    """A copy of the frozen dataclass ``obj`` with the fields of ``table`` replaced."""
+    """A copy of the frozen dataclass ``obj`` with the fields of ``table`` replaced; each
+    value is checked against its declaration (``problem``) before the dataclass's own
+    (cross-field) checks run."""
     if not isinstance(table, dict):
         raise ConfigError(f"[{where}] must be a table")
-    names = {f.name for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
     changes = {}
     for key, value in table.items():
-        if key not in names:
-            raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(sorted(names))})")
+        if key not in fields:
+            raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(sorted(fields))})")
         changes[key] = _coerce(f"[{where}].{key}", getattr(obj, key), value)
+        s = field_spec(fields[key])
+        bad = problem(s, _kind(fields[key]), changes[key]) if s is not None else None
+        if bad:
+            raise ConfigError(f"[{where}].{key} {bad}")
     try:
         return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
     except ValueError as exc:
         raise ConfigError(f"[{where}]: {exc}") from None
+
+
+def read_table(cls: type, table: Any, where: str, error: type[ValueError] = ConfigError) -> dict[str, Any]:
+    """The values ``table`` gives for the declared fields of ``cls`` (key = field name),
+    each checked by ``problem``; unknown keys, missing required fields and bad values raise
+    ``error`` naming ``[where].key`` (``key`` alone for ``where=""``). Absent optional
+    fields are left out; numbers come back as ``float``, arrays as tuples of ``float``."""
+    def name(key: str) -> str:
+        return f"[{where}].{key}" if where else key
+
+    if not isinstance(table, dict):
+        raise error(f"[{where}] must be a table")
+    declared = {f.name: f for f in dataclasses.fields(cls) if field_spec(f) is not None}
+    for key in table:
+        if key not in declared:
+            raise error(f"unknown field {name(key)} (known: {', '.join(sorted(declared))})")
+    out: dict[str, Any] = {}
+    for key, f in declared.items():
+        if key not in table:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise error(f"missing field {name(key)}")
+            continue
+        kind, val = _kind(f), table[key]
+        bad = problem(field_spec(f), kind, val)  # type: ignore[arg-type]
+        if bad:
+            raise error(f"field {name(key)} {bad}")
+        out[key] = (tuple(float(x) for x in val) if kind == "tuple" else
+                    float(val) if kind == "float" else val)
+    return out
