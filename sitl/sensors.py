@@ -14,7 +14,7 @@ Frames and conventions:
 
 * the simulated world is the flat NED tangent plane at ``config.home``, the boat at
   ``d = 0``. ``GLOBAL_POSITION_INT`` carries the exact WGS-84 coordinates of the plane
-  point (``drivers.geodesy``): ``lat, lon`` in 1e-7 deg, ``alt`` the geodetic height in
+  point (``core.geodesy``): ``lat, lon`` in 1e-7 deg, ``alt`` the geodetic height in
   mm (``h0_m`` plus the tangent plane's rise ``s^2/2R``, 7.8 cm at 1 km), ``relative_alt``
   ``alt - h0`` in mm; ``vx, vy`` the NED velocity in cm/s,
   ``vx = u cos psi - v sin psi``, ``vy = u sin psi + v cos psi``; ``vz = 0``; ``hdg`` the
@@ -64,7 +64,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
 from core.fields import check_fields, spec
-from drivers.geodesy import Home, geodetic_from_ned
+from core.geodesy import DEFAULT_HOME, Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
 G0_MPS2 = 9.80665
@@ -82,8 +82,8 @@ class SensorConfig:
     """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
     10 Hz navigation / 50 Hz IMU, home in Trondheim harbour."""
 
-    home: Home = spec(factory=lambda: Home(63.4305, 10.3951, 0.0), unit="deg, deg, m",
-                      doc="Origin of the NED plane: lat_deg, lon_deg, h0_m (WGS-84)")
+    home: Home = spec(DEFAULT_HOME, "deg, deg, m", "Origin of the NED plane: lat0_deg, lon0_deg, h0_m "
+                      "(WGS-84); a scenario gives it in [home]")
     nav_rate_hz: float = spec(10.0, "Hz", "GLOBAL_POSITION_INT and ATTITUDE rate", gt=0.0)
     imu_rate_hz: float = spec(50.0, "Hz", "HIGHRES_IMU rate", gt=0.0)
     position_noise_std_m: float = spec(0.0, "m", "White noise on north and east position, each", ge=0.0)

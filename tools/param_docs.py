@@ -81,13 +81,13 @@ def environment_table(name: str) -> str:
 
 def sections() -> dict[str, str]:
     """The generated blocks, by marker name."""
-    from tools.scenario import load_scenario
+    from tools.compose import load_composed
 
-    sc = load_scenario("paper_circle")
-    configs = effective_configs(sc.controller, model=sc.vessel.nominal_model(), box=sc.vessel.force_box(),
-                                controller_table=sc.controller_table, smc_gains=sc.smc_gains(),
-                                autopilot=sc.autopilot_config(), trajectory=sc.make_trajectory(),
-                                control_rate_hz=sc.control_rate_hz)
+    ap = load_composed("paper_circle").autopilot
+    v = ap.view
+    configs = effective_configs(v.controller, model=v.model, box=v.force_box, controller_table=v.controller_table,
+                                smc_gains=ap.smc_gains(), autopilot=ap.config, trajectory=ap.make_trajectory(),
+                                control_rate_hz=v.control_rate_hz)
     out = {"mavlink": markdown_table(build_param_table(configs), with_exclusions=True)}
     tables = []
     for table in registry.tables():
