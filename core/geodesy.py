@@ -50,7 +50,9 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
+
+from core.fields import check_fields, spec
 
 #: WGS-84 semi-major axis [m].
 A_M = 6378137.0
@@ -75,19 +77,12 @@ class Home:
     ``dh * s / R`` (1.6 mm per 10 m at 1 km from home).
     """
 
-    lat0_deg: float
-    lon0_deg: float
-    h0_m: float = 0.0
+    lat0_deg: float = spec(MISSING, "deg", "WGS-84 latitude of the origin", ge=-90.0, le=90.0)
+    lon0_deg: float = spec(MISSING, "deg", "WGS-84 longitude of the origin", ge=-180.0, le=180.0)
+    h0_m: float = spec(0.0, "m", "Height of the origin (the datum of the altitudes converted with it)")
 
     def __post_init__(self) -> None:
-        for name in ("lat0_deg", "lon0_deg", "h0_m"):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise ValueError(f"home: {name} must be a finite number, got {val!r}")
-        if abs(self.lat0_deg) > 90.0:
-            raise ValueError(f"home: |lat0_deg| must be <= 90, got {self.lat0_deg}")
-        if not -180.0 <= self.lon0_deg <= 180.0:
-            raise ValueError(f"home: lon0_deg must be in [-180, 180], got {self.lon0_deg}")
+        check_fields(self, "home")
 
 
 #: The home when a scenario gives none: Trondheim harbour.

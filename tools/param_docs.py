@@ -22,6 +22,8 @@ from autopilot.params.bindings import BINDINGS, GROUPS
 from autopilot.params.configs import effective_configs
 from autopilot.params.docs import markdown_table
 from autopilot.params.encoding import format_value
+from core.geodesy import Home
+from core.scenario.file import DesignFields, RunFields
 from core.fields import FieldSpec, default_of, schema_rows
 from sitl.environment import config as env_config
 from core.thrusters import ThrusterSpec
@@ -94,7 +96,11 @@ def sections() -> dict[str, str]:
         e = registry.table_entry(table)
         users = ", ".join(f"`{n}`" for n, x in registry.ENTRIES.items() if x.table == table)
         tables.append((f"[controller.{table}]", f"`{e.params_type.__name__}`, used by {users}", e.params_type))
-    tables += [("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
+    tables = [("top level", "`core.scenario.file.RunFields`, the scenario file's own scalars", RunFields),
+              ("[home]", "`core.geodesy.Home`, the origin of the NED frame for both processes", Home)] + tables
+    tables += [("[autopilot.design]", "`core.scenario.file.DesignFields`, the disturbance bound the robust "
+                "design assumes (docs/scenarios.md)", DesignFields),
+               ("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
                ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
                ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig),
                ("vessel file", "`core.vessel.VesselModel`: a file in `core/vessels/` (keys `section.key`)",

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from core.fields import ConfigError, number_field, replace_from_table
+from core.fields import ConfigError, read_table, replace_from_table, spec
 from core.geodesy import DEFAULT_HOME, Home
 from core.vessel import VesselFileError, VesselModel, load_vessel
 
@@ -30,6 +30,7 @@ DEFAULT_SCENARIO = "paper_circle"
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 _TOP = {"name", "description", "t_final_s", "control_rate_hz", "substeps", "steady_after_s", "seed", "home",
         "vessel", "environment", "trajectory", "initial_state", "controller", "sensors", "sitl", "autopilot"}
+_SCALARS = ("name", "description", "t_final_s", "control_rate_hz", "substeps", "steady_after_s", "seed")
 _TABLES = ("environment", "trajectory", "initial_state", "controller", "sensors", "sitl", "autopilot")
 #: sub-tables of ``[autopilot]`` read here, not by ``AutopilotConfig`` (``model_error`` comes later)
 _AUTOPILOT_SUBTABLES = ("design",)
@@ -143,22 +144,32 @@ def read_scenario_data(name_or_path: str | Path) -> tuple[dict[str, Any], str, P
         raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
 
 
-def _num(src: str, data: dict[str, Any], key: str, default: float, positive: bool = True, where: str = "") -> float:
+@dataclass(frozen=True, slots=True)
+class RunFields:
+    """The scenario's top-level scalars, declared once (docs/parameters.md)."""
+
+    name: str = spec("", "", "Scenario name (default: the file's stem)")
+    description: str = spec("", "", "One line for listings and reports")
+    t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0)
+    control_rate_hz: float = spec(50.0, "Hz", "Control loop rate (the autopilot's CTRL_RATE_HZ default)", gt=0.0)
+    substeps: int = spec(1, "", "Integrator steps per control period", ge=1)
+    steady_after_s: float = spec(200.0, "s", "Start of the steady window of the metrics")
+    seed: int = spec(0, "", "Seed of the simulator's random streams")
+
+
+@dataclass(frozen=True, slots=True)
+class DesignFields:
+    """``[autopilot.design]``: the disturbance bound the robust design assumes."""
+
+    disturbance_u_N: float = spec(0.0, "N", "Bound on the surge disturbance", ge=0.0)
+    disturbance_r_Nm: float = spec(0.0, "N m", "Bound on the yaw disturbance", ge=0.0)
+
+
+def _fields(src: str, cls: type, table: dict[str, Any], where: str = "") -> dict[str, Any]:
     try:
-        val = number_field(data, key, where, default, error=ScenarioError)
+        return read_table(cls, table, where, error=ScenarioError)
     except ScenarioError as exc:
-        raise ScenarioError(f"{src}: field {str(exc).replace('[].', '')}") from None
-    if positive and not val > 0:
-        raise ScenarioError(f"{src}: field {f'[{where}].' if where else ''}{key} must be > 0, got {val!r}")
-    return val
-
-
-def _int(src: str, data: dict[str, Any], key: str, default: int, minimum: int | None = None) -> int:
-    val = data.get(key, default)
-    if isinstance(val, bool) or not isinstance(val, int) or (minimum is not None and val < minimum):
-        rule = f"an integer >= {minimum}" if minimum is not None else "an integer"
-        raise ScenarioError(f"{src}: field {key} must be {rule}, got {val!r}")
-    return val
+        raise ScenarioError(f"{src}: {exc}") from None
 
 
 def _home(src: str, data: dict[str, Any], sensors: dict[str, Any]) -> Home:
@@ -175,17 +186,10 @@ def _home(src: str, data: dict[str, Any], sensors: dict[str, Any]) -> Home:
 def _design(src: str, table: dict[str, Any]) -> tuple[float, float] | None:
     if not isinstance(table, dict):
         raise ScenarioError(f"{src}: [autopilot.design] must be a table")
-    known = ("disturbance_u_N", "disturbance_r_Nm")
-    for key in table:
-        if key not in known:
-            raise ScenarioError(f"{src}: unknown field [autopilot.design].{key} (known: {', '.join(known)})")
     if not table:
         return None
-    vals = [_num(src, table, k, 0.0, positive=False, where="autopilot.design") for k in known]
-    for k, v in zip(known, vals):
-        if v < 0:
-            raise ScenarioError(f"{src}: field [autopilot.design].{k} must be >= 0, got {v!r}")
-    return vals[0], vals[1]
+    d = DesignFields(**_fields(src, DesignFields, table, "autopilot.design"))
+    return d.disturbance_u_N, d.disturbance_r_Nm
 
 
 def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) -> Scenario:
@@ -210,19 +214,19 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
     sensors = dict(data.get("sensors", {}))
     autopilot = dict(data.get("autopilot", {}))
     sub = {k: autopilot.pop(k) for k in _AUTOPILOT_SUBTABLES if k in autopilot}
-    substeps = _int(src, data, "substeps", 1, minimum=1)
-    seed = _int(src, data, "seed", 0)
+    run = RunFields(**{"name": Path(src).stem,
+                       **_fields(src, RunFields, {k: data[k] for k in _SCALARS if k in data})})
     with scenario_errors(src):
         vessel = load_vessel(model_ref)
     return Scenario(
-        name=str(data.get("name", Path(src).stem)),
-        description=str(data.get("description", "")),
+        name=run.name,
+        description=run.description,
         source=src,
-        t_final_s=_num(src, data, "t_final_s", 600.0),
-        control_rate_hz=_num(src, data, "control_rate_hz", 50.0),
-        substeps=substeps,
-        steady_after_s=_num(src, data, "steady_after_s", 200.0, positive=False),
-        seed=seed,
+        t_final_s=run.t_final_s,
+        control_rate_hz=run.control_rate_hz,
+        substeps=run.substeps,
+        steady_after_s=run.steady_after_s,
+        seed=run.seed,
         vessel=vessel,
         home=_home(src, data, sensors),
         environment_table=data.get("environment", {}),
