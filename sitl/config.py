@@ -3,18 +3,39 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from typing import Any
 
-from dataclasses import dataclass
-
-from core.fields import ConfigError, check_fields, replace_from_table, spec
-from core.fields import number_field as _num
+from core.fields import ConfigError, check_fields, read_table, replace_from_table, spec
 
 from .environment import Calm, Environment, Sum
 from .environment.config import COMPONENT_NAMES, components_from_table
 from .environment.paper_disturbance import PaperDisturbance
 
-STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+
+
+@dataclass(frozen=True, slots=True)
+class InitialState:
+    """``[initial_state]``: the state the run starts from (NED, body velocities)."""
+
+    x_m: float = spec(0.0, "m", "North position")
+    y_m: float = spec(0.0, "m", "East position")
+    psi_rad: float = spec(0.0, "rad", "Heading from north, clockwise")
+    u_mps: float = spec(0.0, "m/s", "Surge speed")
+    v_mps: float = spec(0.0, "m/s", "Sway speed")
+    r_radps: float = spec(0.0, "rad/s", "Yaw rate")
+
+
+STATE_FIELDS = tuple(f.name for f in dataclasses.fields(InitialState))
+
+
+@dataclass(frozen=True, slots=True)
+class EnvironmentFields:
+    """``[environment]``'s own keys (its sub-tables: ``sitl.environment.config``)."""
+
+    disturbance: str = spec("none", "", "The paper's disturbance of eq (52), or none", choices=("none", "paper"))
+    disturbance_gain: float = spec(1.0, "", "Scale of the eq (52) disturbance")
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,12 +75,11 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
     for key in table:
         if key not in known:
             raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(sorted(known))})")
+    env = EnvironmentFields(**read_table(EnvironmentFields, {k: v for k, v in table.items()
+                                                             if k not in COMPONENT_NAMES}, where))
     parts: list[Environment] = []
-    kind = table.get("disturbance", "none")
-    if kind == "paper":
-        parts.append(PaperDisturbance(_num(table, "disturbance_gain", where, 1.0)))
-    elif kind != "none":
-        raise ConfigError(f"[{where}].disturbance must be 'paper' or 'none', got {kind!r}")
+    if env.disturbance == "paper":
+        parts.append(PaperDisturbance(env.disturbance_gain))
     parts += components_from_table(table, where, seed)
     if not parts:
         return Calm()
@@ -67,9 +87,5 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
 
 
 def initial_state(table: dict[str, Any], where: str = "initial_state") -> list[float]:
-    if not isinstance(table, dict):
-        raise ConfigError(f"[{where}] must be a table")
-    for key in table:
-        if key not in STATE_FIELDS:
-            raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(STATE_FIELDS)})")
-    return [_num(table, k, where, 0.0) for k in STATE_FIELDS]
+    state = InitialState(**read_table(InitialState, table, where))
+    return [getattr(state, k) for k in STATE_FIELDS]

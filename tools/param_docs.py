@@ -28,7 +28,7 @@ from core.fields import FieldSpec, default_of, schema_rows
 from sitl.environment import config as env_config
 from core.thrusters import ThrusterSpec
 from core.vessel import VesselModel
-from sitl.config import SitlConfig
+from sitl.config import EnvironmentFields, InitialState, SitlConfig
 from sitl.sensors import SensorConfig
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
@@ -102,6 +102,9 @@ def sections() -> dict[str, str]:
                 "design assumes (docs/scenarios.md)", DesignFields),
                ("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
                ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
+               ("[initial_state]", "`sitl.config.InitialState`, where the run starts", InitialState),
+               ("[environment]", "`sitl.config.EnvironmentFields`, the keys besides its sub-tables",
+                EnvironmentFields),
                ("[sensors]", "`SensorConfig`, the simulated navigation sensors", SensorConfig),
                ("vessel file", "`core.vessel.VesselModel`: a file in `core/vessels/` (keys `section.key`)",
                 VesselModel),
