@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from core.fields import ConfigError
+from core.fields import ConfigError, is_integer
 from core.fields import number_field as _num
 
 from .path import WaypointPath, lawnmower
@@ -52,7 +52,7 @@ def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajec
         start = _num(table, "start_time_s", where, 0.0)
         if kind == "lawnmower":
             n_legs = table.get("n_legs", 4)
-            if isinstance(n_legs, bool) or not isinstance(n_legs, int):
+            if not is_integer(n_legs):
                 raise ConfigError(f"[{where}].n_legs must be an integer, got {n_legs!r}")
             turn = table.get("first_turn", "starboard")
             pts = lawnmower(_num(table, "origin_x_m", where, 0.0), _num(table, "origin_y_m", where, 0.0),
