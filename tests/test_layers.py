@@ -22,13 +22,7 @@ ALLOWED = {
 }
 
 #: files exempt from the rule for now, each with the reason and its end
-TEMPORARY = {
-    # The Rerun code knows the controller's signal names and the SITL's truth paths and is
-    # being split into schema, sink and blueprint (issue 8 item 5, by another helper); until
-    # that lands it may import what it needs. It imports no project package today: drop
-    # this entry when the split is merged and the test still passes.
-    "drivers/rerun_sink.py",
-}
+TEMPORARY: set[str] = set()
 
 
 def _package_of(path: Path, root: Path) -> list[str]:

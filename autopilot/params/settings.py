@@ -11,7 +11,7 @@ from typing import Any
 from core.fields import Param, check_fields, is_finite_number, spec
 from core.interface import ForceBox
 
-from autopilot.gcs.mission_guidance import MissionReference
+from autopilot.guidance.mission import MissionReference
 
 from .encoding import format_value
 
