@@ -4,7 +4,8 @@ the signing policy derived from it."""
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as m2
 
-from autopilot.gcs import params, router, vehicle
+from autopilot.gcs import router, vehicle
+from autopilot.params.service import ParamService
 from autopilot.gcs.mission_protocol import MissionService
 from autopilot.gcs.router import INBOUND, Router
 from autopilot.gcs.vehicle import VehicleModes
@@ -17,7 +18,7 @@ def test_every_message_a_service_handles_is_registered_to_it():
     (and with it the signing decision) cannot be skipped."""
     assert VehicleModes(MAV).messages == INBOUND.messages("vehicle")
     assert MissionService(MAV).messages == INBOUND.messages("missions")
-    assert frozenset(params._PARAM_TYPES) == INBOUND.messages("params")
+    assert ParamService.messages == INBOUND.messages("params")
     assert INBOUND.messages("link") == {"SETUP_SIGNING"}
 
 

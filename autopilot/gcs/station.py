@@ -25,7 +25,8 @@ from core.geodesy import Home
 from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService
 from .mavlink_enums import MavResult, Severity, mavlink
-from .params import ParamService, ParamServiceConfig, ParamTable
+from autopilot.params.service import ParamService, ParamServiceConfig
+from autopilot.params.table import ParamTable
 from .router import INBOUND
 from .telemetry import Telemetry, TelemetryRates, VehicleState
 from .vehicle import VehicleContext, VehicleModes
