@@ -21,14 +21,11 @@ from core.interface import Controller
 from core.scenario import AutopilotView, ScenarioError, scenario_errors
 
 from .config import AutopilotConfig, autopilot_config
-from .control.registry import CONTROLLERS, asmc_params, make_controller
+from .control import registry
+from .control.registry import CONTROLLERS, DesignInputs
 from .control.smc_baseline import switching_gains
 from .guidance.config import build_trajectory
 from .guidance.trajectory import Trajectory
-
-#: the sub-tables a ``[controller]`` table may hold besides ``type``
-_CONTROLLER_TABLES = ("asmc", "smc_baseline", "los_pid")
-
 
 @dataclass(frozen=True)
 class AutopilotSetup:
@@ -47,15 +44,18 @@ class AutopilotSetup:
     def smc_gains(self) -> tuple[float, float]:
         """The sliding-mode baseline's switching gains ``(k_u_N, k_r_Nm)`` (module docstring)."""
         d = self.view.design
-        lam = asmc_params(self.view.controller_table, "paper").lam
+        lam = registry.controller_params("asmc", DesignInputs(self.view.model, self.view.controller_table)).lam
         return switching_gains(d.disturbance_u_N, d.disturbance_r_Nm, d.unmodeled_u, d.unmodeled_r,
                                self.reference_speed_bound_mps() + lam)
 
-    def make_controller(self, name: str | None = None) -> Controller:
-        name = name or self.view.controller
-        gains = self.smc_gains() if name == "smc_baseline" else None
+    def design_inputs(self) -> DesignInputs:
+        """What the registry's design rules may use (the costly ones computed on demand)."""
         v = self.view
-        return make_controller(name, v.model, v.force_box, v.dt_s, v.controller_table, gains)
+        return DesignInputs(v.model, v.controller_table, self.smc_gains, vessel=v, dt_s=v.dt_s,
+                            reference_speed_mps=self.reference_speed_bound_mps)
+
+    def make_controller(self, name: str | None = None) -> Controller:
+        return registry.build(name or self.view.controller, self.design_inputs(), self.view.force_box, self.view.dt_s)
 
 
 def autopilot_setup(view: AutopilotView) -> AutopilotSetup:
@@ -65,7 +65,7 @@ def autopilot_setup(view: AutopilotView) -> AutopilotSetup:
         raise ScenarioError(f"{src}: field [controller].type must be one of {', '.join(CONTROLLERS)}, "
                             f"got {view.controller!r}")
     for key in view.controller_table:
-        if key not in _CONTROLLER_TABLES:
+        if key not in registry.tables():
             raise ScenarioError(f"{src}: unknown field [controller].{key}")
     with scenario_errors(src):
         setup = AutopilotSetup(view, autopilot_config(view.settings_table))

@@ -3,42 +3,58 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from typing import Any
 
-from dataclasses import dataclass
-
-from core.fields import ConfigError, replace_from_table
-from core.fields import number_field as _num
+from core.fields import ConfigError, check_fields, read_table, replace_from_table, spec
 
 from .environment import Calm, Environment, Sum
 from .environment.config import COMPONENT_NAMES, components_from_table
 from .environment.paper_disturbance import PaperDisturbance
 
-STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+
+
+@dataclass(frozen=True, slots=True)
+class InitialState:
+    """``[initial_state]``: the state the run starts from (NED, body velocities)."""
+
+    x_m: float = spec(0.0, "m", "North position")
+    y_m: float = spec(0.0, "m", "East position")
+    psi_rad: float = spec(0.0, "rad", "Heading from north, clockwise")
+    u_mps: float = spec(0.0, "m/s", "Surge speed")
+    v_mps: float = spec(0.0, "m/s", "Sway speed")
+    r_radps: float = spec(0.0, "rad/s", "Yaw rate")
+
+
+STATE_FIELDS = tuple(f.name for f in dataclasses.fields(InitialState))
+
+
+@dataclass(frozen=True, slots=True)
+class EnvironmentFields:
+    """``[environment]``'s own keys (its sub-tables: ``sitl.environment.config``)."""
+
+    disturbance: str = spec("none", "", "The paper's disturbance of eq (52), or none", choices=("none", "paper"))
+    disturbance_gain: float = spec(1.0, "", "Scale of the eq (52) disturbance")
 
 
 @dataclass(frozen=True, slots=True)
 class SitlConfig:
     """The SITL process's own settings (scenario table ``[sitl]``)."""
 
-    esc_timeout_s: float = 0.3             # a real ESC stops when commands stop (vessels.md 4)
-    esc_status_rate_hz: float = 10.0       # uavcan.equipment.esc.Status per ESC
-    node_status_rate_hz: float = 1.0       # uavcan.protocol.NodeStatus
-    esc_node_id: int = 20                  # the ESC node on the thruster bus
-    autopilot_node_id: int = 10            # RawCommands from other nodes are counted, not obeyed
-    lockstep_timeout_s: float = 2.0        # wall time to wait for a command before running free
-    heartbeat_rate_hz: float = 1.0
-    battery_info_rate_hz: float = 2.0      # uavcan.equipment.power.BatteryInfo (the vessel's [battery])
-    battery_node_id: int = 21              # the power module on the bus
+    esc_timeout_s: float = spec(0.3, "s", "A real ESC stops when commands stop (vessels.md 4)", gt=0.0)
+    esc_status_rate_hz: float = spec(10.0, "Hz", "uavcan.equipment.esc.Status rate per ESC", gt=0.0)
+    node_status_rate_hz: float = spec(1.0, "Hz", "uavcan.protocol.NodeStatus rate", gt=0.0)
+    esc_node_id: int = spec(20, "", "The ESC node on the thruster bus", ge=1, le=127)
+    autopilot_node_id: int = spec(10, "", "Whose RawCommand is the lockstep reply (the ESCs obey any; others are counted)", ge=1, le=127)
+    lockstep_timeout_s: float = spec(2.0, "s", "Wall time to wait for a command before running free", gt=0.0)
+    heartbeat_rate_hz: float = spec(1.0, "Hz", "MAVLink HEARTBEAT rate", gt=0.0)
+    battery_info_rate_hz: float = spec(2.0, "Hz", "uavcan.equipment.power.BatteryInfo rate (the vessel's [battery])",
+                                       gt=0.0)
+    battery_node_id: int = spec(21, "", "The power module (battery monitor) node on the thruster bus", ge=1, le=127)
 
     def __post_init__(self) -> None:
-        for name in ("esc_timeout_s", "esc_status_rate_hz", "node_status_rate_hz", "lockstep_timeout_s", "heartbeat_rate_hz",
-                     "battery_info_rate_hz"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0")
-        for name in ("esc_node_id", "autopilot_node_id", "battery_node_id"):
-            if not 1 <= getattr(self, name) <= 127:
-                raise ValueError(f"{name} must be in 1..127")
+        check_fields(self, "sitl")
 
 
 def sitl_config(table: dict[str, Any], where: str = "sitl") -> SitlConfig:
@@ -62,12 +78,11 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
     for key in table:
         if key not in known:
             raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(sorted(known))})")
+    env = EnvironmentFields(**read_table(EnvironmentFields, {k: v for k, v in table.items()
+                                                             if k not in COMPONENT_NAMES}, where))
     parts: list[Environment] = []
-    kind = table.get("disturbance", "none")
-    if kind == "paper":
-        parts.append(PaperDisturbance(_num(table, "disturbance_gain", where, 1.0)))
-    elif kind != "none":
-        raise ConfigError(f"[{where}].disturbance must be 'paper' or 'none', got {kind!r}")
+    if env.disturbance == "paper":
+        parts.append(PaperDisturbance(env.disturbance_gain))
     parts += components_from_table(table, where, seed)
     if not parts:
         return Calm()
@@ -75,9 +90,5 @@ def build_environment(table: dict[str, Any], where: str = "environment", seed: i
 
 
 def initial_state(table: dict[str, Any], where: str = "initial_state") -> list[float]:
-    if not isinstance(table, dict):
-        raise ConfigError(f"[{where}] must be a table")
-    for key in table:
-        if key not in STATE_FIELDS:
-            raise ConfigError(f"unknown field [{where}].{key} (known: {', '.join(STATE_FIELDS)})")
-    return [_num(table, k, where, 0.0) for k in STATE_FIELDS]
+    state = InitialState(**read_table(InitialState, table, where))
+    return [getattr(state, k) for k in STATE_FIELDS]

@@ -61,12 +61,13 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
+from core.fields import check_fields, spec
 from core.geodesy import DEFAULT_HOME, Home, geodetic_from_ned
 
 #: Standard gravity [m/s^2].
@@ -87,54 +88,30 @@ class SensorConfig:
     """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
     10 Hz navigation / 50 Hz IMU, home in Trondheim harbour."""
 
-    home: Home = DEFAULT_HOME
-    nav_rate_hz: float = 10.0
-    imu_rate_hz: float = 50.0
-    position_noise_std_m: float = 0.0
-    velocity_noise_std_mps: float = 0.0
-    heading_noise_std_rad: float = 0.0
-    gyro_noise_std_radps: float = 0.0
-    accel_noise_std_mps2: float = 0.0
-    accel_bias_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    latency_s: float = 0.0
-    dropout_probability: float = 0.0
-    seed: int = 0
-    gnss_fix_type: int = 3              # GPS_RAW_INT.fix_type: GPS_FIX_TYPE (3 = 3D fix, 6 = RTK fixed)
-    gnss_satellites: int = 12
-    gnss_hdop: float = 0.8
-    gnss_vdop: float = 1.2
+    home: Home = spec(DEFAULT_HOME, "deg, deg, m", "Origin of the NED plane: lat0_deg, lon0_deg, h0_m "
+                      "(WGS-84); a scenario gives it in [home]")
+    nav_rate_hz: float = spec(10.0, "Hz", "GLOBAL_POSITION_INT and ATTITUDE rate", gt=0.0)
+    imu_rate_hz: float = spec(50.0, "Hz", "HIGHRES_IMU rate", gt=0.0)
+    position_noise_std_m: float = spec(0.0, "m", "White noise on north and east position, each", ge=0.0)
+    velocity_noise_std_mps: float = spec(0.0, "m/s", "White noise on each NED velocity axis", ge=0.0)
+    heading_noise_std_rad: float = spec(0.0, "rad", "White noise on heading (yaw and hdg alike)", ge=0.0)
+    gyro_noise_std_radps: float = spec(0.0, "rad/s", "White noise on yawspeed and zgyro (independent draws)",
+                                       ge=0.0)
+    accel_noise_std_mps2: float = spec(0.0, "m/s^2", "White noise on each accelerometer axis", ge=0.0)
+    accel_bias_mps2: tuple[float, float, float] = spec((0.0, 0.0, 0.0), "m/s^2",
+                                                       "Constant accelerometer bias (x, y, z)", length=3)
+    latency_s: float = spec(0.0, "s", "Delay from sampling to release of each message", ge=0.0)
+    dropout_probability: float = spec(0.0, "", "Probability that a sampled message is lost", ge=0.0, le=1.0)
+    seed: int = spec(0, "", "Seed of the noise and dropout streams")
+    gnss_fix_type: int = spec(3, "", "GPS_RAW_INT.fix_type (GPS_FIX_TYPE: 3 = 3D fix, 6 = RTK fixed)", ge=0, le=8)
+    gnss_satellites: int = spec(12, "", "GPS_RAW_INT.satellites_visible", ge=0, le=254)
+    gnss_hdop: float = spec(0.8, "", "Horizontal dilution of precision (GPS_RAW_INT.eph = 100 HDOP)", gt=0.0, lt=600.0)
+    gnss_vdop: float = spec(1.2, "", "Vertical dilution of precision (GPS_RAW_INT.epv = 100 VDOP)", gt=0.0, lt=600.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.home, Home):
             raise ValueError(f"sensors: home must be a Home, got {self.home!r}")
-        for name in ("nav_rate_hz", "imu_rate_hz"):
-            val = getattr(self, name)
-            if not (_is_finite(val) and val > 0.0):
-                raise ValueError(f"sensors: {name} must be finite and > 0, got {val!r}")
-        for name in ("position_noise_std_m", "velocity_noise_std_mps", "heading_noise_std_rad",
-                     "gyro_noise_std_radps", "accel_noise_std_mps2", "latency_s"):
-            val = getattr(self, name)
-            if not (_is_finite(val) and val >= 0.0):
-                raise ValueError(f"sensors: {name} must be finite and >= 0, got {val!r}")
-        bias = self.accel_bias_mps2
-        if not isinstance(bias, tuple) or len(bias) != 3 or not all(_is_finite(b) for b in bias):
-            raise ValueError(f"sensors: accel_bias_mps2 must be a tuple of 3 finite numbers, got {bias!r}")
-        if not (_is_finite(self.dropout_probability) and 0.0 <= self.dropout_probability <= 1.0):
-            raise ValueError(f"sensors: dropout_probability must be in [0, 1], got {self.dropout_probability!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ValueError(f"sensors: seed must be an integer, got {self.seed!r}")
-        for name, hi in (("gnss_fix_type", 8), ("gnss_satellites", 254)):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, int) or not 0 <= val <= hi:
-                raise ValueError(f"sensors: {name} must be an integer in 0..{hi}, got {val!r}")
-        for name in ("gnss_hdop", "gnss_vdop"):
-            val = getattr(self, name)
-            if not (_is_finite(val) and 0.0 < val < 600.0):
-                raise ValueError(f"sensors: {name} must be finite and in (0, 600), got {val!r}")
-
-
-def _is_finite(x: object) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+        check_fields(self, "sensors")
 
 
 def _clamp_int(x: float, lo: int, hi: int) -> int:

@@ -146,7 +146,11 @@ def _wait(cond, timeout_s: float, what: str) -> None:
 def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
     r = rig(tf=200.0)
     r.start()
-    time.sleep(2.5)                       # the SITL starts, then lockstep at ~20x: tens of seconds
+    # kill mid-run: once the first fix has arrived (the SITL runs), plus a second of lockstep
+    # (~20x: tens of simulated seconds); a sleep from the start fails on a loaded host
+    log = r.out / "autopilot.log"
+    _wait(lambda: log.is_file() and "first navigation fix" in log.read_text(), 60.0, "the first fix")
+    time.sleep(1.0)
     r.ap.proc.kill()
     _wait(lambda: r.sitl.poll() is not None, 60.0, "the SITL to finish")
     assert r.sitl.returncode == 0
@@ -216,6 +220,9 @@ def test_garbage_udp_and_malformed_can_frames_are_counted_and_survived(rig):
     assert ignored > 0.5 * sent_can
     assert st["counters"]["commands"] >= 1500   # the run went on in lockstep
     assert ap["counters"]["failsafe_steps"] <= 1
+    # the few frames that decode as RawCommands from random nodes are counted, never confirmed
+    # as a second publisher (the boat stays armed and tracking)
+    assert ap["trust"]["can_conflicts"] == [] and ap["counters"].get("idle_steps", 0) <= 1
 
 
 def test_bad_scenario_field_is_named(tmp_path, capsys):
