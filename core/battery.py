@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from core.fields import ConfigError
+from core.fields import ConfigError, check_fields, spec
 
 #: Li-ion NMC cell at rest (typical datasheet curve, 0.05 C), state of charge -> volts.
 LI_ION_SOC = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
@@ -23,33 +23,24 @@ LI_ION_CELL_V = (3.0, 3.3, 3.45, 3.55, 3.62, 3.68, 3.74, 3.82, 3.9, 3.98, 4.07, 
 
 @dataclass(frozen=True, slots=True)
 class BatterySpec:
-    cells_series: int = 13
-    capacity_Ah: float = 20.0
-    internal_resistance_ohm: float = 0.05
-    initial_soc: float = 1.0
-    hotel_power_W: float = 10.0
-    ocv_soc: tuple[float, ...] = LI_ION_SOC
-    ocv_cell_V: tuple[float, ...] = LI_ION_CELL_V
+    cells_series: int = spec(13, "", "Cells in series", ge=1, integer=True)
+    capacity_Ah: float = spec(20.0, "Ah", "Rated capacity", gt=0.0)
+    internal_resistance_ohm: float = spec(0.05, "ohm", "Pack resistance at the terminals (the I R drop)", ge=0.0)
+    initial_soc: float = spec(1.0, "", "State of charge at the start of a run", gt=0.0, le=1.0)
+    hotel_power_W: float = spec(10.0, "W", "Avionics, radios and lights, drawn whenever powered", ge=0.0)
+    ocv_soc: tuple[float, ...] = spec(LI_ION_SOC, "", "State-of-charge points of the open-circuit curve, 0 ... 1",
+                                      nonempty=True)
+    ocv_cell_V: tuple[float, ...] = spec(LI_ION_CELL_V, "V", "One cell's open-circuit voltage at those points "
+                                         "(default Li-ion NMC)", nonempty=True)
 
     def __post_init__(self) -> None:
-        if isinstance(self.cells_series, bool) or not isinstance(self.cells_series, int) or self.cells_series < 1:
-            raise ValueError(f"cells_series must be an integer >= 1, got {self.cells_series!r}")
-        for name in ("capacity_Ah", "internal_resistance_ohm", "initial_soc", "hotel_power_W"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{name} must be a finite number, got {v!r}")
-        if not self.capacity_Ah > 0:
-            raise ValueError("capacity_Ah must be > 0")
-        if self.internal_resistance_ohm < 0 or self.hotel_power_W < 0:
-            raise ValueError("internal_resistance_ohm and hotel_power_W must be >= 0")
-        if not 0.0 < self.initial_soc <= 1.0:
-            raise ValueError("initial_soc must be in (0, 1]")
+        check_fields(self, "")
         s, v = self.ocv_soc, self.ocv_cell_V
         if len(s) != len(v) or len(s) < 2:
             raise ValueError("ocv_soc and ocv_cell_V need the same length, at least 2")
         if s[0] != 0.0 or s[-1] != 1.0 or any(b <= a for a, b in zip(s, s[1:])):
             raise ValueError("ocv_soc must rise strictly from 0 to 1")
-        if any(not (math.isfinite(x) and x > 0) for x in v) or any(b < a for a, b in zip(v, v[1:])):
+        if any(not x > 0 for x in v) or any(b < a for a, b in zip(v, v[1:])):
             raise ValueError("ocv_cell_V must be positive and not decreasing")
 
     def open_circuit_V(self, soc: float) -> float:

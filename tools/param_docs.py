@@ -26,6 +26,7 @@ from core.geodesy import Home
 from core.scenario.file import DesignFields, RunFields
 from core.fields import FieldSpec, default_of, schema_rows
 from sitl.environment import config as env_config
+from core.battery import BatterySpec
 from core.thrusters import ThrusterSpec
 from core.vessel import VesselModel
 from sitl.config import EnvironmentFields, InitialState, SitlConfig
@@ -109,7 +110,9 @@ def sections() -> dict[str, str]:
                ("vessel file", "`core.vessel.VesselModel`: a file in `core/vessels/` (keys `section.key`)",
                 VesselModel),
                ("[[thrusters]] (vessel file)", "`core.thrusters.ThrusterSpec`, one table per thruster in ESC "
-                "index order", ThrusterSpec)]
+                "index order", ThrusterSpec),
+               ("[battery] (vessel file)", "`core.battery.BatterySpec`, the pack the SITL simulates "
+                "(`sitl/battery.py`); none: no battery", BatterySpec)]
     blocks = [f"### `{name}`\n\n{what}.\n\n{fields_table(cls)}" for name, what, cls in tables]
     blocks += [f"### `[environment.{name}]`\n\nThe simulator's {name} model (`seed`: an optional integer, "
                f"else derived from the scenario's).\n\n{environment_table(name)}" for name in env_config.COMPONENT_NAMES]
