@@ -129,7 +129,9 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 def test_86_parameters_with_the_frozen_ranges():
     assert len(FROZEN_RANGES) == 86
-    assert [(s.name, s.min, s.max) for s in TABLE.specs] == [tuple(r) for r in FROZEN_RANGES]
+    # the ranges by name (param_index order is the table's, not pinned here)
+    assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
+    assert len(TABLE.specs) == len(FROZEN_RANGES)
 
 
 def test_documented_ranges_are_the_frozen_ones():

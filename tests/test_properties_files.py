@@ -312,44 +312,31 @@ def test_scenario_random_tables(data):
     _scenario_and_compose(data)
 
 
-@FAST
-@given(st.text(max_size=200))
-def test_scenario_file_random_text(text):
-    from core.scenario import load_scenario
+def _raises_only(call, cls):
     try:
-        load_scenario(_write("s.toml", text))
+        call()
     except Exception as exc:  # noqa: BLE001
-        _own_error(exc, ScenarioError)
+        _own_error(exc, cls)
+
+
+@FAST
+@given(st.one_of(st.text(max_size=200), st.binary(max_size=200)))
+def test_scenario_file_random_text_and_bytes(data):
+    from core.scenario import load_scenario
+    _raises_only(lambda: load_scenario(_write("s.toml", data)), ScenarioError)
 
 
 @FAST
 @given(_mutated_toml(VESSELS))
 def test_vessel_mutated_valid_files(case):
-    try:
-        vessel_from_dict(case[1], "prop-vessel")
-    except Exception as exc:  # noqa: BLE001
-        _own_error(exc, VesselFileError)
+    _raises_only(lambda: vessel_from_dict(case[1], "prop-vessel"), VesselFileError)
 
 
 @FAST
 @given(st.binary(max_size=200))
 def test_vessel_file_random_bytes(data):
-    try:
-        load_vessel(_write("v.toml", data))
-    except Exception as exc:  # noqa: BLE001
-        _own_error(exc, VesselFileError)
+    _raises_only(lambda: load_vessel(_write("v.toml", data)), VesselFileError)
 
-
-
-
-@FAST
-@given(st.binary(max_size=200))
-def test_scenario_file_random_bytes(data):
-    from core.scenario import load_scenario
-    try:
-        load_scenario(_write("b.toml", data))
-    except Exception as exc:  # noqa: BLE001
-        _own_error(exc, ScenarioError)
 
 
 # -- regressions found by the properties above --------------------------------------------
