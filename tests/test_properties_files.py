@@ -26,7 +26,7 @@ from autopilot.gcs.mission_files import (MissionFileError, PlannedHome, load_mis
                                          load_wpl, save_plan, save_wpl)
 from autopilot.gcs.mission_items import MissionItem  # noqa: E402
 from autopilot.gcs.param_table import build_param_table  # noqa: E402
-from autopilot.gcs.params import LoadReport, format_param_file, load_params, parse_param_file  # noqa: E402
+from autopilot.params.files import LoadReport, format_param_file, load_params, parse_param_file  # noqa: E402
 from core.scenario import SCENARIO_DIR, ScenarioError, scenario_from_data  # noqa: E402
 from core.vessel import VESSEL_DIR, VesselFileError, load_vessel, vessel_from_dict  # noqa: E402
 from tools.compose import compose  # noqa: E402
