@@ -9,12 +9,15 @@ lowest number first; the first active check of a response wins:
    5  nav_untrusted    STOP      the navigation source keeps being refused (``navigation.trust``)
   10  nav_stale        STOP      navigation older than ``nav_timeout_s`` (or none yet)
   20  source_silent    STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
+  25  can_conflict     MODE      a CAN node-id conflict or a second RawCommand publisher (``can_monitor``)
   30  gcs_lost         MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard
 ====  ===============  ========  ==================================================
 
 STOP: the runner sends zero thrust while it holds (``stop_reason``). MODE: the vehicle
-acts once per loss (``VehicleModes.poll``: the ``FS_GCS`` action, RTL or HOLD). The ESCs'
-own command timeout is emulated hardware behaviour and lives in ``sitl/thrusters.py``.
+acts once per loss (``VehicleModes.poll``: the ``FS_GCS`` action, RTL or HOLD); the runner
+acts once per CAN conflict (disarm or HOLD). The identity of a failsafe in its events and
+counts (``failsafe_events``) is its ``name``, never its reason text. The ESCs' own command
+timeout is emulated hardware behaviour and lives in ``sitl/thrusters.py``.
 
 Adding one (battery, geofence, CAN node conflict): a field in ``FailsafeInputs`` (whose
 default is healthy) and, if it has one, its limit in ``FailsafeLimits``, and a function
@@ -43,6 +46,7 @@ class FailsafeInputs:
     nav_started: bool = True             # a first fix has been seen
     source_silence_s: float = 0.0        # wall time without any MAVLink input [s]
     gcs_silence_s: float | None = None   # time since the last GCS HEARTBEAT [s]; None: none heard
+    can_conflict: str | None = None      # why someone else is on the thruster bus; None: nobody
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,13 +100,20 @@ def active(inputs: FailsafeInputs, limits: FailsafeLimits,
     return out
 
 
-def stop_reason(inputs: FailsafeInputs, limits: FailsafeLimits) -> str | None:
-    """The reason of the highest-priority STOP failsafe that trips, or None."""
-    for fs in failsafes(Response.STOP):
+def first(inputs: FailsafeInputs, limits: FailsafeLimits,
+          response: Response | None = None) -> tuple[Failsafe, str] | None:
+    """The highest-priority failsafe (of one response, if given) that trips, with its reason; or None."""
+    for fs in failsafes(response):
         reason = fs.check(inputs, limits)
         if reason is not None:
-            return reason
+            return fs, reason
     return None
+
+
+def stop_reason(inputs: FailsafeInputs, limits: FailsafeLimits) -> str | None:
+    """The reason of the highest-priority STOP failsafe that trips, or None."""
+    hit = first(inputs, limits, Response.STOP)
+    return hit[1] if hit is not None else None
 
 
 @failsafe("nav_untrusted", 5, Response.STOP)
@@ -126,6 +137,11 @@ def source_silent(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return None
 
 
+@failsafe("can_conflict", 25, Response.MODE)
+def can_conflict(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    return inp.can_conflict      # the runner's: it knows the bus and applies can_conflict_action
+
+
 @failsafe("gcs_lost", 30, Response.MODE)
 def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     if inp.gcs_silence_s is not None and inp.gcs_silence_s > lim.gcs_timeout_s:
@@ -133,5 +149,5 @@ def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return None
 
 
-__all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes",
-           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "gcs_lost"]
+__all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes", "first",
+           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost"]

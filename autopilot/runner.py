@@ -14,8 +14,9 @@ due); ``core.scheduler`` keeps the deadlines without drift and counts overruns.
 Every step sends one ``RawCommand``. Failsafes (``autopilot/failsafe.py``, in their priority
 order): a navigation source that keeps being rejected (``navigation.trust``), navigation
 older than ``nav_timeout_s``, or no MAVLink input from the source for ``source_timeout_s``
-of wall time, gives zero thrust and a log line; a ground-station loss is the vehicle's
-(``gcs/vehicle.py``). A non-finite value never reaches the bus (the allocator maps it to
+of wall time, gives zero thrust; a ground-station loss is the vehicle's (``gcs/vehicle.py``).
+Each failsafe is an event on entry and one on exit (``failsafe_events``: by its registered
+name, STATUSTEXT rate-limited, counted in the summary). A non-finite value never reaches the bus (the allocator maps it to
 zero). Only the configured source's messages count (its ``SYSTEM_TIME`` is the lockstep
 clock). On CAN, ESC feedback comes only from the configured ESC node, and a node-id conflict
 or a second RawCommand publisher (``can_monitor``) is an event and the configured action
@@ -49,6 +50,7 @@ from core.metrics import TrackingMetrics, steady_start
 from core.process_args import clock_name
 
 from . import failsafe
+from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .allocation import TwinThrusterAllocator
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
@@ -170,7 +172,13 @@ class AutopilotRunner:
         self.n_esc = len(scenario.thrusters)
         self.t_start: float | None = None
         self._t_last_s: float | None = None     # the time of the last control step
-        self.failsafe: str | None = "waiting for navigation"
+        # the failsafes as events: the STOP one in force (from the wait for the first fix on,
+        # not counted) and the CAN conflict; their counts and STATUSTEXT limit
+        self.fs_counts = FailsafeCounts([f.name for f in failsafe.failsafes(failsafe.Response.STOP)]
+                                        + [failsafe.can_conflict.name])
+        self._fs_stop = FailsafeSlot(self.fs_counts, initial=(failsafe.nav_stale.name, "waiting for navigation"))
+        self._fs_can = FailsafeSlot(self.fs_counts)
+        self._fs_texts = TextLimiter()
         self._fs_limits: tuple = (None, None)
         self.last_input_wall = time.monotonic()
         self.tick_wall = time.monotonic()
@@ -252,14 +260,29 @@ class AutopilotRunner:
         self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO",
                         t_s=t_s if math.isfinite(t_s) else 0.0)
 
-    def _set_failsafe(self, t_s: float, reason: str | None) -> None:
-        if reason == self.failsafe:
+    @property
+    def failsafe(self) -> str | None:
+        """The reason of the STOP failsafe in force (its latest text), or None."""
+        return self._fs_stop.reason
+
+    def _failsafe_event(self, t_s: float, key: str, text: str, ending: bool = False) -> None:
+        """A failsafe's event: logged and recorded always, its STATUSTEXT through the limiter."""
+        self._event(t_s, text, announce=False)
+        severity = Severity.INFO if ending else Severity.WARNING
+        if self._fs_texts.offer(t_s, key, text, severity):
+            self._gcs_send(self.station.text(text[:200], severity))
+
+    def _set_failsafe(self, t_s: float, hit: tuple[failsafe.Failsafe, str] | None) -> None:
+        """The STOP failsafe in force at ``t_s`` (``failsafe.first``), as events."""
+        ev = self._fs_stop.update(t_s, *((hit[0].name, hit[1]) if hit is not None else (None, None)))
+        if ev is None:
             return
-        if reason is None:
-            self._event(t_s, f"navigation OK ({self.failsafe} cleared): tracking")
+        if ev.kind == EXIT:
+            why = f"{ev.name} cleared after {ev.duration_s:.2f} s" if ev.counted else f"{ev.reason} cleared"
+            self._failsafe_event(t_s, "stop", f"navigation OK ({why}): tracking", ending=True)
         else:
-            self._event(t_s, f"FAILSAFE: {reason}: zero thrust")
-        self.failsafe = reason
+            was = "" if ev.previous is None else f" ({ev.previous} ended after {ev.duration_s:.2f} s)"
+            self._failsafe_event(t_s, "stop", f"FAILSAFE: {ev.reason}: zero thrust{was}")
 
     def _failsafe_limits(self) -> failsafe.FailsafeLimits:
         """The runner's (STOP) failsafes' limits from the settings in force (rebuilt when they change)."""
@@ -385,6 +408,11 @@ class AutopilotRunner:
                 self.counters["esc_status"] += 1
         for t_s, reason in self.can_monitor.take_new():
             self._can_conflict(t_s, reason)
+        if self._fs_can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
+                now_s, can_conflict=self.can_monitor.condition(now_s)), self._failsafe_limits()) is None:
+            ev = self._fs_can.update(now_s, None)
+            self._failsafe_event(now_s, ev.name, f"{ev.name} cleared after {ev.duration_s:.2f} s (nothing "
+                                                 f"offending on CAN for {self.can_monitor.hold_s:g} s)", ending=True)
 
     def _can_conflict(self, now_s: float, reason: str) -> None:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
@@ -398,7 +426,9 @@ class AutopilotRunner:
             done = "disarmed" if vm.armed else "already disarmed"
             vm.disarm(now_s, reason)
         self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
-        self._event(now_s, f"FAILSAFE: {reason}: {done}")
+        # a second kind of conflict while one holds is the same failsafe: an event, not an entry
+        self._fs_can.update(now_s, failsafe.can_conflict.name, reason)
+        self._failsafe_event(now_s, failsafe.can_conflict.name, f"FAILSAFE: {reason}: {done}")
 
     # -- one control step ------------------------------------------------------------------
 
@@ -408,13 +438,15 @@ class AutopilotRunner:
         meas = self.estimator.measurement(now_s)
         age = self.estimator.age_s(now_s)
         sig = ref_row = None
-        reason = failsafe.stop_reason(failsafe.FailsafeInputs(
+        hit = failsafe.first(failsafe.FailsafeInputs(
             now_s, nav_untrusted=self.trust.condition(now_s), nav_age_s=age, nav_started=self.t_start is not None,
-            source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
-        if reason is None and self.t_start is None:
+            source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits(), failsafe.Response.STOP)
+        if hit is None and self.t_start is None:
             self.t_start = now_s
             self._event(now_s, "first navigation fix: reference starts")
-        self._set_failsafe(now_s, reason)
+        self._set_failsafe(now_s, hit)
+        for text, severity in self._fs_texts.due(now_s):
+            self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
         ctx = self._context(meas)
         vm = self.station.vehicle
@@ -521,13 +553,21 @@ class AutopilotRunner:
                 source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
             if silent:
                 if not silent_logged:
-                    self._set_failsafe(self.clock.now(), silent)
+                    now = self.clock.now()
+                    self._set_failsafe(now if now > -math.inf else 0.0, (failsafe.source_silent, silent))
                     self._send_command((0,) * self.n_esc)
                     silent_logged = True
         self.log(f"stopped by {self.stop.reason if self.stop else 'request'}")
         self.write()
         self.sink.close()
         return 0
+
+    def failsafe_counts(self) -> dict[str, dict]:
+        """Per registered failsafe, in priority order: entries, total and longest time held
+        [s] (the runner's and the vehicle's; an active one up to the last step)."""
+        now = self._t_last_s
+        held = {**self.fs_counts.summary(now), **self.station.vehicle.failsafe_counts.summary(now)}
+        return {f.name: held[f.name] for f in failsafe.failsafes() if f.name in held}
 
     def summary(self) -> dict:
         lat = sorted(self.latency_s)
@@ -548,6 +588,8 @@ class AutopilotRunner:
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},
             "counters": self.counters,
             "failsafe_at_end": self.failsafe,
+            "failsafes": self.failsafe_counts(),
+            "failsafe_texts_not_sent": self._fs_texts.suppressed,
             "rss_mb": self.rss_samples,
             "events": self.events,
             "mavlink": dict(self.mav.stats),

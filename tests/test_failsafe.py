@@ -13,8 +13,8 @@ LIM = FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
 def test_priority_order_and_responses():
     assert [(f.name, f.response) for f in fs.failsafes()] == [
         ("nav_untrusted", Response.STOP), ("nav_stale", Response.STOP), ("source_silent", Response.STOP),
-        ("gcs_lost", Response.MODE)]
-    assert [f.name for f in fs.failsafes(Response.MODE)] == ["gcs_lost"]
+        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE)]
+    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost"]
 
 
 def test_defaults_are_healthy():
@@ -33,6 +33,7 @@ def test_the_higher_priority_reason_wins():
     assert [f.name for f, _ in fs.active(both, LIM)] == ["nav_stale", "source_silent", "gcs_lost"]
     assert fs.stop_reason(both, LIM).startswith("navigation stale")
     assert fs.stop_reason(In(source_silence_s=2.5), LIM) == "no MAVLink input for 2 s"
+    assert fs.first(both, LIM, Response.STOP)[0] is fs.nav_stale and fs.first(In(), LIM) is None
 
 
 def test_gcs_loss_only_after_a_gcs_was_heard():
@@ -48,7 +49,8 @@ def test_a_new_failsafe_is_one_registration(monkeypatch):
     def battery_low(inp, lim):
         return "battery low" if inp.now_s > 100.0 else None
 
-    assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "battery_low", "source_silent", "gcs_lost"]
+    assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "battery_low", "source_silent",
+                                                "can_conflict", "gcs_lost"]
     assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "battery low"
     with pytest.raises(ValueError):
         fs.failsafe("other", 15, Response.STOP)(battery_low.check)

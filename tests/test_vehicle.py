@@ -572,14 +572,17 @@ def test_gcs_loss_rtl_once_per_loss_and_recovery():
     w.mode("AUTO")                                                 # the operator's command (no link needed here)
     assert w.poll(31.0) == [] and w.vm.mode == "AUTO"
     w.now = 32.0
-    assert [m.text for m in w.heartbeat()] == ["GCS link regained (system 255)"]
+    assert [m.text for m in w.heartbeat()] == ["GCS link regained (system 255) after 27.0 s"]
     assert w.poll(36.0) == []
     assert [m.text for m in w.poll(37.5)] == ["Failsafe: GCS link lost, RTL"]   # a second loss
     events = w.vm.drain_events()
     texts = [e.text for e in events]
     assert texts[:2] == ["Failsafe: GCS link lost, RTL", "Mode RTL (was AUTO): GCS failsafe"]
-    assert "GCS link regained (system 255)" in texts
+    assert "GCS link regained (system 255) after 27.0 s" in texts
     assert w.vm.stats["gcs_losses"] == 2
+    counts = w.vm.failsafe_counts.summary(40.0)["gcs_lost"]      # the second loss still holds
+    assert counts["entries"] == 2 and counts["active"]
+    assert counts["total_s"] == pytest.approx(26.99 + 2.5) and counts["longest_s"] == pytest.approx(26.99)
 
 
 def test_gcs_loss_hold_records_the_position():

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from autopilot import failsafe as fs
+from autopilot.failsafe_events import FailsafeCounts
 from autopilot.modes import mode as find_mode
 from autopilot.modes import mode_by_number, mode_names
 from core import geodesy
@@ -169,6 +170,8 @@ class VehicleModes(VehicleCommands):
         self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
             "gcs_lost": self._apply_gcs_failsafe}
         self._tripped: set[str] = set()
+        #: per MODE failsafe: entries, total and longest time held (the runner's summary)
+        self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
         self._target_refusals: set[str] = set()
         self._events: list[Event] = []
         self.statustext = StatusText(mav)
@@ -276,6 +279,7 @@ class VehicleModes(VehicleCommands):
             respond = self._failsafe_responses.get(trip.name)
             if respond is not None and trip.name not in self._tripped:
                 self._tripped.add(trip.name)       # once per trip; what ends it clears it
+                self.failsafe_counts.enter(trip.name, now_s)
                 out += respond(now_s, ctx)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
@@ -319,7 +323,8 @@ class VehicleModes(VehicleCommands):
         out = []
         if "gcs_lost" in self._tripped and not self.gcs_lost(now_s):
             self._tripped.discard("gcs_lost")
-            out = self._announce(now_s, f"GCS link regained (system {sysid})", Severity.INFO)
+            held_s = self.failsafe_counts.exit("gcs_lost", now_s)
+            out = self._announce(now_s, f"GCS link regained (system {sysid}) after {held_s:.1f} s", Severity.INFO)
         return Reply(out, handled=True)
 
     def _on_command(self, msg: Any, now_s: float, ctx: VehicleContext) -> Reply:
