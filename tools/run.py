@@ -114,6 +114,7 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
         doc["loop"] = ap["loop"]
         doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
         doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
+        doc["failsafes"] = ap.get("failsafes")   # per failsafe: entries, total_s, longest_s, active
     doc["status"] = ending.status
     doc["failed_process"] = ending.process
     doc["failure"] = ending.message
