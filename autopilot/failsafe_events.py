@@ -29,7 +29,7 @@ class FailsafeEvent:
     reason: str                     # its reason: now (entry, change), the last one (exit)
     duration_s: float | None = None  # exit: how long it held; change: how long ``previous`` held
     previous: str | None = None     # change: the failsafe it replaced
-    counted: bool = True            # False: the start-up wait, not counted
+    counted: bool = True            # False: part of the start-up wait, not counted
 
 
 class FailsafeCounts:
@@ -69,7 +69,8 @@ class FailsafeCounts:
 
 class FailsafeSlot:
     """One failsafe at a time (module doc). ``initial``: (name, reason) held from the first
-    update on and not counted (the runner's wait for the first fix)."""
+    update on; until the slot first clears (the runner's wait for the first fix) nothing
+    is counted, whichever failsafe holds."""
 
     def __init__(self, counts: FailsafeCounts, initial: tuple[str, str] | None = None) -> None:
         self.counts = counts
@@ -91,13 +92,15 @@ class FailsafeSlot:
         held = now_s - self._since if old is not None else None
         if old is not None and counted:
             self.counts.exit(old, now_s)
-        self.name, self.reason, self._since, self._counted = name, reason, now_s, True
+        self.name, self.reason, self._since = name, reason, now_s
         if name is None:
+            self._counted = True
             return FailsafeEvent(EXIT, now_s, old, old_reason, held, counted=counted)
-        self.counts.enter(name, now_s)
+        if counted:
+            self.counts.enter(name, now_s)
         if old is None:
             return FailsafeEvent(ENTRY, now_s, name, reason)
-        return FailsafeEvent(CHANGE, now_s, name, reason, held, previous=old)
+        return FailsafeEvent(CHANGE, now_s, name, reason, held, previous=old, counted=counted)
 
 
 class TextLimiter:

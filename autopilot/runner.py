@@ -281,7 +281,8 @@ class AutopilotRunner:
             why = f"{ev.name} cleared after {ev.duration_s:.2f} s" if ev.counted else f"{ev.reason} cleared"
             self._failsafe_event(t_s, "stop", f"navigation OK ({why}): tracking", ending=True)
         else:
-            was = "" if ev.previous is None else f" ({ev.previous} ended after {ev.duration_s:.2f} s)"
+            was = ("" if ev.previous is None else f" ({ev.previous} ended after {ev.duration_s:.2f} s)"
+                   if ev.counted else " (before the first fix)")
             self._failsafe_event(t_s, "stop", f"FAILSAFE: {ev.reason}: zero thrust{was}")
 
     def _failsafe_limits(self) -> failsafe.FailsafeLimits:

@@ -80,6 +80,17 @@ def test_the_wait_for_the_first_fix_is_held_but_not_counted():
     assert counts.summary(2.0)["nav_stale"]["entries"] == 0
 
 
+def test_until_the_first_fix_a_silent_source_is_still_the_start_up_wait():
+    counts = FailsafeCounts(["nav_stale", "source_silent"])
+    slot = FailsafeSlot(counts, initial=("nav_stale", "waiting for navigation"))
+    ev = _stop(slot, 0.0, source_silence_s=2.5)                   # a SITL slow to start (lockstep: t = 0)
+    assert (ev.kind, ev.name, ev.previous, ev.counted) == (CHANGE, "source_silent", "nav_stale", False)
+    assert _stop(slot, 0.0).counted is False                       # the first fix
+    ev = _stop(slot, 30.0, source_silence_s=2.5)                   # a real silence later on
+    assert (ev.kind, ev.counted) == (ENTRY, True)
+    assert [counts.summary(31.0)[n]["entries"] for n in ("nav_stale", "source_silent")] == [0, 1]
+
+
 def test_texts_are_limited_per_key_and_the_latest_held_one_goes_out():
     lim = TextLimiter(burst=3, interval_s=1.0)
     flap = [(k * DT, f"text {k}") for k in range(50)]              # a failsafe flapping every step
