@@ -76,6 +76,9 @@ class EntityPaths:
     true_d_u: str = "/disturbance/true/d_u"
     true_d_v: str = "/disturbance/true/d_v"
     true_d_r: str = "/disturbance/true/d_r"
+    battery_voltage: str = "/battery/voltage"  # the simulated pack's terminal voltage [V]
+    battery_current: str = "/battery/current"  # [A]
+    battery_soc: str = "/battery/soc"          # state of charge [%]
     true_x: str = "/position/true/x"          # the boat's real position (NED north, east [m])
     true_y: str = "/position/true/y"
     # the autopilot's reference position at each control step (NED north, east [m])
@@ -135,6 +138,8 @@ SERIES_STYLE = MappingProxyType({
     PATHS.true_d_u: ("d_u true [N]", BLACK), PATHS.true_d_v: ("d_v true [N]", GREY),
     PATHS.true_d_r: ("d_r true [N m]", PURPLE),
     PATHS.theta1: ("theta1 hat", ORANGE), PATHS.theta2: ("theta2 hat", RED),
+    PATHS.battery_voltage: ("battery voltage [V]", BLUE), PATHS.battery_current: ("battery current [A]", RED),
+    PATHS.battery_soc: ("state of charge [%]", GREEN),
     PATHS.loop_period: ("loop period [s]", BLUE), PATHS.loop_overruns: ("overruns", RED),
 })
 

@@ -49,6 +49,9 @@ class SitlConfig:
     autopilot_node_id: int = spec(10, "", "Whose RawCommand is the lockstep reply (the ESCs obey any; others are counted)", ge=1, le=127)
     lockstep_timeout_s: float = spec(2.0, "s", "Wall time to wait for a command before running free", gt=0.0)
     heartbeat_rate_hz: float = spec(1.0, "Hz", "MAVLink HEARTBEAT rate", gt=0.0)
+    battery_info_rate_hz: float = spec(2.0, "Hz", "uavcan.equipment.power.BatteryInfo rate (the vessel's [battery])",
+                                       gt=0.0)
+    battery_node_id: int = spec(21, "", "The power module (battery monitor) node on the thruster bus", ge=1, le=127)
 
     def __post_init__(self) -> None:
         check_fields(self, "sitl")
