@@ -517,7 +517,8 @@ class AutopilotRunner:
                 stepped = True
             if stepped or msg is None:
                 self._drain_can()  # ESC feedback, off the sensor-to-command path
-            silent = self.clock.lockstep and failsafe.source_silent(failsafe.FailsafeInputs(
+            # before the first fix the state is "waiting for navigation" (whenever the SITL starts)
+            silent = self.clock.lockstep and self.t_start is not None and failsafe.source_silent(failsafe.FailsafeInputs(
                 source_silence_s=time.monotonic() - self.last_input_wall), self._failsafe_limits())
             if silent:
                 if not silent_logged:

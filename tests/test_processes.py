@@ -168,7 +168,8 @@ def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
 def test_stopping_the_sitl_puts_the_autopilot_in_failsafe(rig, tmp_path):
     r = rig(tf=600.0)
     r.start()
-    time.sleep(1.5)
+    log = r.out / "autopilot.log"
+    _wait(lambda: log.is_file() and "first navigation fix" in log.read_text(), 60.0, "the first fix")
     r.sitl.proc.terminate()
     _wait(lambda: "FAILSAFE" in r.ap.stderr_tail(5), 10.0, "the autopilot's failsafe line")
     assert r.ap.poll() is None            # still running, commanding zero thrust
