@@ -55,6 +55,7 @@ from core.interface import SIGNALS
 from .params.apply import apply_changes, build_param_table
 from .params.configs import effective_configs
 from .params.files import load_params, save_params
+from .gcs.identity import uid_for
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
@@ -220,11 +221,13 @@ class AutopilotRunner:
         self.station = GroundStation(gcs.mav if gcs is not None else _NullEncoder(), home, self.param_table,
                                      rates=None if gcs is not None else no_streams,
                                      initial_mode=self.cfg.start_mode, mission=mission,
+                                     uid=uid_for(self.scenario.vessel_name),
                                      **_failsafe_settings(self.param_configs))
         if mission:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
         self._auto_armed = not self.cfg.start_armed
+        self._speed_changes = 0
         self._esc_status_wall = -math.inf
         self._log_static()
 
@@ -339,6 +342,10 @@ class AutopilotRunner:
             self._event(t_ev, text, announce=False)  # the services announced them already
         if ev.mission_changed:
             self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
+        vm = self.station.vehicle
+        if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
+            self._speed_changes = vm.speed_changes
+            self.pilot.command_speed(vm.speed_mps, now_s)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""
@@ -426,7 +433,8 @@ class AutopilotRunner:
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
                                    manual=vm.manual_demand(now_s))
-        self._gcs_send(self.station.progress(self.pilot.current_item(now_s)))
+        self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
+                                             complete=self.pilot.mission_complete))
         for t_ev, text in self.pilot.drain_events():
             self._event(t_ev, text)
         if (request := self.pilot.take_mode_request()) is not None:

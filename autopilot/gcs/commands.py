@@ -62,7 +62,7 @@ class VehicleCommands:
 
     @command(mavlink.MAV_CMD_DO_SET_MODE)
     def _cmd_set_mode(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
-        return self._request_mode(p[0], p[1], now_s, ctx, src)
+        return self._request_mode(p[0], p[1], now_s, ctx, src, sub_mode=p[2])
 
     @command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     def _cmd_rtl(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):

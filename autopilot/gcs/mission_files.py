@@ -46,6 +46,7 @@ import os
 from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
+from . import identity
 from .mission_items import (
     DO_JUMP,
     FRAME_GLOBAL,
@@ -56,9 +57,9 @@ from .mission_items import (
 )
 
 WPL_HEADER = "QGC WPL 110"
-#: MAV_TYPE_SURFACE_BOAT, MAV_AUTOPILOT_GENERIC: what ``save_plan`` declares
-PLAN_VEHICLE_TYPE = 11
-PLAN_FIRMWARE_TYPE = 0
+#: what ``save_plan`` declares: the vehicle's own identity (MAV_TYPE, MAV_AUTOPILOT)
+PLAN_VEHICLE_TYPE = identity.VEHICLE_TYPE
+PLAN_FIRMWARE_TYPE = identity.AUTOPILOT
 
 
 class MissionFileError(ValueError):

@@ -101,6 +101,12 @@ R = MavMissionResult
 #: MISSION_STATE (MISSION_CURRENT.mission_state)
 MISSION_STATE_UNKNOWN = mavlink.MISSION_STATE_UNKNOWN
 MISSION_STATE_NO_MISSION = mavlink.MISSION_STATE_NO_MISSION
+MISSION_STATE_NOT_STARTED = mavlink.MISSION_STATE_NOT_STARTED
+MISSION_STATE_ACTIVE = mavlink.MISSION_STATE_ACTIVE
+MISSION_STATE_PAUSED = mavlink.MISSION_STATE_PAUSED
+MISSION_STATE_COMPLETE = mavlink.MISSION_STATE_COMPLETE
+#: MISSION_CURRENT.mission_mode (the spec's values; pymavlink has no enum for them)
+MISSION_MODE_UNKNOWN, MISSION_MODE_ACTIVE, MISSION_MODE_SUSPENDED = 0, 1, 2
 
 
 @dataclass
@@ -151,6 +157,8 @@ class MissionService:
             raise ValueError(f"initial mission: {text}")
         self._mission: tuple[MissionItem, ...] = mission
         self._current_seq = 0
+        #: (MISSION_STATE, mission_mode) for MISSION_CURRENT, kept up to date by the autopilot
+        self.progress: tuple[int, int] = (MISSION_STATE_NOT_STARTED, MISSION_MODE_UNKNOWN)
         #: incremented whenever the GCS changes the active mission or its current item
         self.changed = 0
         #: incremented whenever a mission is installed (upload, clear)
@@ -240,12 +248,13 @@ class MissionService:
         self._current_seq = seq
         return [self.current_message()]
 
-    def current_message(self, mission_state: int | None = None) -> Any:
-        """MISSION_CURRENT for the periodic stream (``mission_state`` from the autopilot,
-        else NO_MISSION / UNKNOWN)."""
-        if mission_state is None:
-            mission_state = MISSION_STATE_NO_MISSION if not self._mission else MISSION_STATE_UNKNOWN
-        return self._mav.mission_current_encode(self._current_seq, len(self._mission), mission_state, 0)
+    def current_message(self) -> Any:
+        """MISSION_CURRENT: the current item, and ``progress`` (mission state and mode, told
+        by the autopilot; NO_MISSION without items)."""
+        state, mode = self.progress
+        if not self._mission:
+            state = MISSION_STATE_NO_MISSION
+        return self._mav.mission_current_encode(self._current_seq, len(self._mission), state, mode)
 
     # --- handlers -----------------------------------------------------------------------
 

@@ -41,6 +41,11 @@ class Pilot:
         self.t0 = 0.0
         self.mission_ref = None
         self.mission_complete = False
+        #: MAV_CMD_DO_CHANGE_SPEED in force (None: ``speed_mps``); AUTO's next plan starts at
+        #: ``start_speed_mps`` when set (a re-plan while moving)
+        self.commanded_speed_mps: float | None = None
+        self.start_speed_mps: float | None = None
+        self._reached: tuple[object, int] = (None, 0)    # (mission_ref, steps reported)
         self.events: list[tuple[float, str]] = []
         #: (mode, reason) a mode asks the vehicle to change to (AUTO's mission complete -> HOLD)
         self.mode_request: tuple[str, str] | None = None
@@ -50,7 +55,28 @@ class Pilot:
         start): AUTO re-plans from the boat's position at its next step."""
         self.mission = tuple(items)
         self.start_seq = int(start_seq)
+        self.mission_complete = False
         self._key = None  # rebuild at the next AUTO step
+
+    @property
+    def cruise_speed_mps(self) -> float:
+        """The speed the tracking modes plan with: a commanded one, else ``speed_mps``."""
+        return self.speed_mps if self.commanded_speed_mps is None else self.commanded_speed_mps
+
+    def command_speed(self, speed_mps: float | None, now_s: float) -> None:
+        """MAV_CMD_DO_CHANGE_SPEED (None: back to the default): the reference in force is
+        re-planned from where the boat is at its current speed; a mission in progress resumes
+        from the item being executed."""
+        if speed_mps == self.commanded_speed_mps:
+            return
+        self.commanded_speed_mps = speed_mps
+        if self.reference is None or self._key is None:
+            return
+        r = self.reference.sample(now_s - self.t0)
+        self.start_speed_mps = math.hypot(r.vx_mps, r.vy_mps)
+        if self._key[0] == "AUTO" and self.mission_ref is not None and not self.mission_complete:
+            self.start_seq = self.current_item(now_s)
+        self._key = None
 
     # -- for the modes ----------------------------------------------------------------------
 
@@ -74,7 +100,7 @@ class Pilot:
         """A straight path at ``speed_mps`` from ``start`` to ``end`` (a point when they meet)."""
         if math.hypot(end[0] - start[0], end[1] - start[1]) < 1e-3:
             return StraightLine(end[0], end[1], 0.0, 0.0)
-        return WaypointPath([start, end], self.speed_mps, self.turn_radius_m)
+        return WaypointPath([start, end], self.cruise_speed_mps, self.turn_radius_m)
 
     # -- every step -------------------------------------------------------------------------
 
@@ -94,6 +120,22 @@ class Pilot:
         if self.mission_ref is None or self._key is None or self._key[0] != "AUTO":
             return None
         return self.mission_ref.item_at(now_s - self.t0)
+
+    def take_reached(self, now_s: float) -> list[int]:
+        """The seqs of the mission items reached (done) since the last call, in order."""
+        ref = self.mission_ref
+        if ref is None or self._key is None or self._key[0] != "AUTO":
+            return []
+        seen_ref, n = self._reached
+        if seen_ref is not ref:
+            n = 0
+        t = now_s - self.t0
+        out = []
+        while n < len(ref.steps) and ref.steps[n].done_time_s <= t:
+            out.append(ref.steps[n].seq)
+            n += 1
+        self._reached = (ref, n)
+        return out
 
     def take_mode_request(self) -> tuple[str, str] | None:
         """The mode change a mode asked for (once), else None."""

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 from core.geodesy import Home
 
+from . import identity
 from .mission_items import DEFAULT_MAX_SPEED_MPS
+from . import mission_protocol as mp
 from .mission_protocol import MissionService
 from .mavlink_enums import MavResult, Severity, mavlink
 from autopilot.params.service import ParamService, ParamServiceConfig
@@ -49,7 +51,7 @@ class StationEvents:
 class GroundStation:
     def __init__(self, mav: Any, home: Home, params: ParamTable, *, rates: TelemetryRates | None = None,
                  max_mission_items: int = MAX_MISSION_ITEMS, max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, mission=(),
-                 **vehicle_kw: Any) -> None:
+                 uid: int | None = None, **vehicle_kw: Any) -> None:
         self.mav = mav
         self.home = home
         self.params = params
@@ -62,6 +64,10 @@ class GroundStation:
         self._mission_installs = self.missions.installs
         self.stats = {"handled": 0, "ignored": 0}
         self._next_mission_current = 0.0
+        self._mission_started = False
+        #: the AUTOPILOT_VERSION uid (``identity.uid_for``: stable per boat and system id)
+        self.uid = identity.uid_for("usv") if uid is None else int(uid)
+        self._gcs_seen: set[int] = set()
         self.router = INBOUND.bind({"params": self._on_params, "missions": self._on_missions,
                                     "vehicle": self._on_vehicle})
 
@@ -81,6 +87,7 @@ class GroundStation:
         self.events.mission_changed = True
         if self.missions.installs != self._mission_installs:
             self._mission_installs = self.missions.installs
+            self._mission_started = False
             self.events.texts.append((now_s, f"mission of {len(self.missions.mission)} items accepted"))
         else:
             self.events.texts.append((now_s, f"mission continues at item {self.missions.current_seq}"))
@@ -111,6 +118,10 @@ class GroundStation:
     def _on_vehicle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         reply = self.vehicle.handle(msg, now_s, ctx)
         out = list(reply)
+        if msg.get_type() == "HEARTBEAT" and int(msg.type) == mavlink.MAV_TYPE_GCS \
+                and msg.get_srcSystem() not in self._gcs_seen:
+            self._gcs_seen.add(msg.get_srcSystem())     # a new ground station: tell it who we are
+            out.append(self.autopilot_version())
         if reply.deferred is not None:
             out += self._deferred(reply.deferred, now_s, state)
         if (first := self.vehicle.take_mission_start()) is not None:
@@ -139,13 +150,12 @@ class GroundStation:
             ok = self.telemetry.set_rate(name, rate)
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED if ok else MavResult.DENIED)]
         if cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
-            name = self._message_name(d.params[0])
-            if name == "HOME_POSITION":
-                return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
-            msg = self.telemetry.build(name, now_s, state) if name else None
-            if msg is None:
-                return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED if name is None else MavResult.TEMPORARILY_REJECTED)]
-            return [self.vehicle.command_ack(d, MavResult.ACCEPTED), msg]
+            result, msg = self.requested_message(self._message_name(d.params[0]), now_s, state)
+            return [self.vehicle.command_ack(d, result)] + ([msg] if msg is not None else [])
+        if cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            if d.params[0] != 1.0:
+                return [self.vehicle.command_ack(d, MavResult.DENIED)]
+            return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.autopilot_version()]
         if cmd == mavlink.MAV_CMD_GET_HOME_POSITION:
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
         if cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
@@ -154,6 +164,24 @@ class GroundStation:
                 return [self.vehicle.command_ack(d, MavResult.FAILED)]
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED)] + self.missions.set_current(int(seq))
         return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED)]
+
+    def requested_message(self, name: str | None, now_s: float, state: VehicleState) -> tuple[MavResult, Any]:
+        """MAV_CMD_REQUEST_MESSAGE: (ACCEPTED, the message); TEMPORARILY_REJECTED for a stream
+        whose data is not there yet (a position before the first fix); UNSUPPORTED for a
+        message this vehicle does not send."""
+        if name == "HOME_POSITION":
+            return MavResult.ACCEPTED, self.home_position(now_s)
+        if name == "AUTOPILOT_VERSION":
+            return MavResult.ACCEPTED, self.autopilot_version()
+        if name == "MISSION_CURRENT":
+            return MavResult.ACCEPTED, self.mission_current()
+        if name not in self.telemetry.rates:
+            return MavResult.UNSUPPORTED, None
+        msg = self.telemetry.build(name, now_s, state)
+        return (MavResult.TEMPORARILY_REJECTED, None) if msg is None else (MavResult.ACCEPTED, msg)
+
+    def autopilot_version(self):
+        return identity.autopilot_version(self.mav, self.uid)
 
     def _message_name(self, msg_id: float) -> str | None:
         try:
@@ -174,7 +202,7 @@ class GroundStation:
         out = self.telemetry.due(now_s, state)
         if now_s >= self._next_mission_current:       # MISSION_CURRENT at 1 Hz
             self._next_mission_current = now_s + 1.0
-            out.append(self.missions.current_message())
+            out.append(self.mission_current())
         out += self.param_service.poll(now_s)
         out += self.missions.poll(now_s)
         out += self.vehicle.poll(now_s, ctx)
@@ -182,9 +210,30 @@ class GroundStation:
             self.events.texts.append((ev.t_s, ev.text))
         return out
 
-    def progress(self, seq: int | None) -> list:
-        """The autopilot is executing mission item ``seq``: MISSION_CURRENT when it changes."""
-        return self.missions.note_progress(seq) if seq is not None else []
+    def progress(self, seq: int | None, reached: Sequence[int] = (), complete: bool = False) -> list:
+        """Mission progress, every step: ``seq`` the item being executed (None when AUTO is not
+        executing the mission), ``reached`` the items reached since the last call, ``complete``
+        the mission is done. MISSION_ITEM_REACHED for each, then MISSION_CURRENT when the item,
+        the mission state or the mission mode changed."""
+        out = [self.mav.mission_item_reached_encode(int(r)) for r in reached]
+        if seq is not None:
+            self._mission_started = True
+        in_auto = self.vehicle.mode == "AUTO"
+        if complete:
+            state = mp.MISSION_STATE_COMPLETE
+        elif seq is not None:
+            state = mp.MISSION_STATE_ACTIVE
+        else:
+            state = mp.MISSION_STATE_PAUSED if self._mission_started else mp.MISSION_STATE_NOT_STARTED
+        progress = (state, mp.MISSION_MODE_ACTIVE if in_auto else mp.MISSION_MODE_SUSPENDED)
+        moved = self.missions.note_progress(seq) if seq is not None else []
+        if moved or progress != self.missions.progress:
+            self.missions.progress = progress
+            out.append(self.missions.current_message())
+        return out
+
+    def mission_current(self):
+        return self.missions.current_message()
 
     def drain_events(self) -> StationEvents:
         ev, self.events = self.events, StationEvents()

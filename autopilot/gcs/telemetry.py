@@ -2,8 +2,8 @@
 
 A pure core fed time and the autopilot's state; it returns the MAVLink messages due (built
 with the pymavlink encoder it is given) and never sends anything itself. Identity: a
-surface boat (``MAV_TYPE_SURFACE_BOAT``) whose custom modes use ArduPilot Rover's numbers,
-so existing ground stations name them (``../shared/reference/protocols.md``).
+ArduPilot-Rover-compatible surface boat (``identity.py``), so existing ground stations
+name its modes and decode its parameters.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from core.geodesy import Home, geodetic_from_ned
 
+from . import identity
 from .mavlink_enums import ROVER_MODES, mavlink
 
 _HOLD = ROVER_MODES["HOLD"]          # a mode without a Rover number is reported as HOLD
@@ -92,7 +93,7 @@ class Telemetry:
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if st.armed else 0)
             status = mavlink.MAV_STATE_CRITICAL if st.failsafe and st.armed else \
                 (mavlink.MAV_STATE_ACTIVE if st.armed else mavlink.MAV_STATE_STANDBY)
-            return mav.heartbeat_encode(mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_GENERIC, base,
+            return mav.heartbeat_encode(identity.VEHICLE_TYPE, identity.AUTOPILOT, base,
                                         ROVER_MODES.get(st.mode, _HOLD), status)
         if name == "SYS_STATUS":
             health = _ONBOARD if not st.failsafe else 0

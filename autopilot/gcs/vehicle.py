@@ -50,7 +50,8 @@ __all__ = ["VehicleContext", "VehicleModes", "Event", "Deferred", "Reply", "MavR
 SET_MODE_MSG_ID = mavlink.MAVLINK_MSG_ID_SET_MODE
 #: Commands handed to the caller (``Reply.deferred``) instead of being answered here.
 DEFERRED_COMMANDS = frozenset({mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
-                               mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT})
+                               mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
+                               mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES})
 
 
 @dataclass(frozen=True, slots=True)
@@ -389,11 +390,14 @@ class VehicleModes(VehicleCommands):
     # --- mode and arming ----------------------------------------------------------------
 
     def _request_mode(self, base_mode: float, custom_mode: float, now_s: float, ctx: VehicleContext,
-                      src: tuple[int, int]) -> tuple[MavResult, list[str]]:
+                      src: tuple[int, int], sub_mode: float = 0.0) -> tuple[MavResult, list[str]]:
         base_mode, custom_mode = float(base_mode), float(custom_mode)
         if not (math.isfinite(base_mode) and base_mode == int(base_mode) and base_mode >= 0) \
                 or not int(base_mode) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return MavResult.DENIED, [f"Mode: base mode {base_mode:g} lacks custom-mode flag"]
+        if not (sub_mode == 0.0 or math.isnan(sub_mode)):
+            # Rover modes have no sub mode: this is another autopilot's mode (PX4: main, sub)
+            return MavResult.DENIED, [f"Mode: sub mode {sub_mode:g} not a Rover mode"]
         if not (math.isfinite(custom_mode) and custom_mode == int(custom_mode)):
             return MavResult.DENIED, [f"Mode: custom mode {custom_mode:g} invalid"]
         num = int(custom_mode)

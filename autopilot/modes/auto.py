@@ -26,10 +26,11 @@ class AutoMode(Mode):
                 from autopilot.guidance.mission import MissionReference
 
                 pilot.mission_ref = MissionReference(
-                    pilot.mission, pilot.home, speed_mps=pilot.speed_mps, min_turn_radius_m=pilot.turn_radius_m,
+                    pilot.mission, pilot.home, speed_mps=pilot.cruise_speed_mps, min_turn_radius_m=pilot.turn_radius_m,
                     accel_mps2=pilot.accel_mps2, default_acceptance_radius_m=pilot.acceptance_radius_m,
                     default_loiter_radius_m=pilot.loiter_radius_m, start_xy_m=inputs.position,
-                    start_seq=pilot.start_seq)
+                    start_seq=pilot.start_seq, start_speed_mps=pilot.start_speed_mps)
+                pilot.start_speed_mps = None
                 pilot.reference = pilot.mission_ref
             else:
                 pilot.mission_ref = None
