@@ -120,13 +120,29 @@ def test_waypoints_are_reached_at_the_acceptance_radius_or_closest_approach():
         r = ref.sample(st.done_time_s)
         n, e = xy(items[st.seq])
         dist.append(math.hypot(r.x_m - n, r.y_m - e))
-    closest = 8.0 * (math.sqrt(2.0) - 1.0)       # a 90 degree fillet of radius 8 misses by r (sqrt 2 - 1)
-    assert dist == pytest.approx([6.0, closest, 30.0, 0.0], abs=1e-6)
+    # item 1 (1 m): a 90 degree fillet of radius 8 would miss it by 8 (sqrt 2 - 1) = 3.3 m, so
+    # the boat stops on it and turns there; items 0 and 2 are reached at their radius
+    assert dist == pytest.approx([6.0, 0.0, 30.0, 0.0], abs=1e-6)
     assert [ref.item_at(st.done_time_s - 0.1) for st in ref.steps] == [0, 1, 2, 3]
     assert ref.item_at(-5.0) == 0 and ref.item_at(ref.complete_time_s + 1.0) == 3
-    # the unit-speed fillet geometry used for these events is WaypointPath's
+    # the unit-speed fillet geometry used for these events is WaypointPath's: two runs
     pts = [(0.0, 0.0)] + [xy(it) for it in items]
-    assert ref.path_length_m == pytest.approx(WaypointPath(pts, 1.0, 8.0).duration_s, abs=1e-6)
+    runs = WaypointPath(pts[:3], 1.0, 8.0).duration_s + WaypointPath(pts[2:], 1.0, 8.0).duration_s
+    assert ref.path_length_m == pytest.approx(runs, abs=1e-6)
+
+
+@pytest.mark.parametrize("accept_m, stops", [(3.0, True), (4.2, False)])
+def test_a_fillet_never_cuts_a_corner_by_more_than_its_acceptance_radius(accept_m, stops):
+    # issue 11: a 3 m waypoint on a 90 degree corner of a 10 m fillet was passed 4.1 m away
+    items = [nav(0, 100, 0, param2=accept_m), nav(1, 100, 100)]
+    ref = build(items, min_turn_radius_m=10.0)
+    closest = min(math.hypot(r.x_m - 100.0, r.y_m) for r in
+                  (ref.sample(float(t)) for t in np.arange(0.0, ref.complete_time_s, 0.05)))
+    miss = 10.0 * (math.sqrt(2.0) - 1.0)          # 4.14 m
+    assert closest == pytest.approx(0.0 if stops else miss, abs=0.05)
+    assert closest <= accept_m
+    done = ref.sample(ref.steps[0].done_time_s)
+    assert math.hypot(done.x_m - 100.0, done.y_m) <= accept_m + 1e-6
 
 
 def test_hold_time_stops_at_the_waypoint():

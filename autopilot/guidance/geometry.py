@@ -41,6 +41,13 @@ def fillet_cut_m(radius_m: float, turn_rad: float) -> float:
     return radius_m * math.tan(abs(turn_rad) / 2.0) if abs(turn_rad) < math.pi - 1e-9 else math.inf
 
 
+def fillet_miss_m(radius_m: float, turn_rad: float) -> float:
+    """How far a fillet arc of ``radius_m`` passes from the corner it rounds (turning by
+    ``turn_rad``): ``r (1 / cos(|d| / 2) - 1)``, at the arc's middle; infinite for a U-turn."""
+    half = abs(turn_rad) / 2.0
+    return radius_m * (1.0 / math.cos(half) - 1.0) if half < math.pi / 2.0 - 1e-9 else math.inf
+
+
 def tangent(c1: Vec, r1: float, s1: float, c2: Vec, r2: float, s2: float) -> tuple[float, Vec, Vec] | None:
     """The line leaving circle 1 (centre, radius, turn +1 clockwise / -1) and arriving on
     circle 2 tangentially, both in their turning directions (radius 0: a point).

@@ -39,7 +39,7 @@ from core.interface import Reference
 from core.geodesy import Home
 from core.geodesy import ned_from_geodetic as _geodesy_ned
 
-from .geometry import TAU, Loop, Vec, distance, fillet_cut_m, heading, starboard_normal, tangent, turn_angle
+from .geometry import TAU, Loop, Vec, distance, fillet_cut_m, fillet_miss_m, heading, starboard_normal, tangent, turn_angle
 from .path import WaypointPath
 from .speed_profile import SpeedProfile, distance_in, eval_knots, forward_knots
 from .trajectory import Circle
@@ -232,8 +232,13 @@ class MissionReference:
             return False
         if len(run) >= 2:
             prev = run[-2]
-            cut = fillet_cut_m(self.min_turn_radius_m, turn_angle(heading(prev, p), heading(p, x)))
-            if cut > min(distance(prev, p), distance(p, x)) / 2.0:
+            turn = turn_angle(heading(prev, p), heading(p, x))
+            cut = fillet_cut_m(self.min_turn_radius_m, turn)
+            accept = self._acceptance_at(len(run) - 1)
+            if cut > min(distance(prev, p), distance(p, x)) / 2.0 \
+                    or (accept is not None and fillet_miss_m(self.min_turn_radius_m, turn) > accept):
+                # the fillet does not fit, or would pass the waypoint outside its acceptance
+                # radius: stop on the waypoint and turn there
                 self._close_run()
                 self._stop(0.0)
         elif self._run_heading_in is not None:
@@ -243,6 +248,12 @@ class MissionReference:
         if ev is not None:
             self._pending.append((len(self._run) - 1, ev, accept_m))
         return True
+
+    def _acceptance_at(self, run_idx: int) -> float | None:
+        """The smallest acceptance radius of the waypoints at point ``run_idx`` of the open
+        run (None: no waypoint is reached there)."""
+        radii = [accept for k, _, accept in self._pending if k == run_idx]
+        return min(radii) if radii else None
 
     def _run_heading_out(self) -> float | None:
         """The heading at the current point of the open run (None if free)."""
