@@ -80,6 +80,12 @@ def test_mavproxy_session(tmp_path):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
         assert int(child.match.group(1)) >= 80
+        child.sendline("version")                 # MAV_CMD_REQUEST_MESSAGE(AUTOPILOT_VERSION)
+        time.sleep(0.5)
+        child.sendline("status AUTOPILOT_VERSION")
+        child.expect(r"AUTOPILOT_VERSION \{capabilities : (\d+), flight_sw_version : (\d+)")
+        caps, version = int(child.match.group(1)), int(child.match.group(2))
+        assert caps & 131072 and not caps & 16 and version >> 8 == 0x000100      # C-cast; 0.1.0
         child.sendline("param set LOS_K_ALONG 0.3")
         time.sleep(0.5)
         child.sendline("param show LOS_K_ALONG")
@@ -103,6 +109,8 @@ def test_mavproxy_session(tmp_path):
         child.expect("AUTO>", timeout=30)
         child.expect("Mission Complete", timeout=120)
         child.expect("HOLD>", timeout=30)
+        child.sendline("status MISSION_CURRENT")
+        child.expect(r"MISSION_CURRENT \{seq : 1, total : 2, mission_state : 5")   # MISSION_STATE_COMPLETE
 
 
 PAPER_LOITER = """

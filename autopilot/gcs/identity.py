@@ -60,6 +60,5 @@ def uid_for(name: str, system_id: int = 1) -> int:
 
 def autopilot_version(mav, uid: int, version: str | None = None):
     """The AUTOPILOT_VERSION message (capabilities, versions, uid)."""
-    text = (package_version() if version is None else version).encode()[:8]
     return mav.autopilot_version_encode(CAPABILITIES, flight_sw_version(version), 0, 0, 0,
-                                        list(text.ljust(8, b"\x00")), [0] * 8, [0] * 8, 0, 0, uid, [0] * 18)
+                                        [0] * 8, [0] * 8, [0] * 8, 0, 0, uid, [0] * 18)

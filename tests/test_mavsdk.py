@@ -1,0 +1,116 @@
+"""MAVSDK (the Dronecode SDK, C++ core: no pymavlink inside), a second independent ground-station
+library, against the running autopilot and SITL: the identity it sees, modes named and set,
+integer and float parameters, the version, a mission uploaded, started and seen to finish."""
+
+from __future__ import annotations
+
+import contextlib
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from core.geodesy import Home, geodetic_from_ned
+from drivers.mavlink_link import free_udp_port
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk import Autopilot, ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.info import Info  # noqa: E402
+from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
+from mavsdk.plugins.param import Param  # noqa: E402
+from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
+
+HOME = Home(63.4305, 10.3951, 0.0)
+
+
+@contextlib.contextmanager
+def vehicle(tmp_path: Path, speedup: float, tf: float):
+    """``usv run otter_gcs`` in a paced lockstep and a MAVSDK ground station on its port."""
+    port = free_udp_port()
+    run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "otter_gcs", "--lockstep", "--speedup",
+                            str(speedup), "--tf", str(tf), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
+                            "--out", str(tmp_path / "out")],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = sdk.first_autopilot(60.0)
+        assert system is not None, "MAVSDK saw no autopilot"
+        yield system
+    finally:
+        sdk.destroy()
+        if run.poll() is None:
+            run.terminate()
+            try:
+                run.wait(20)
+            except subprocess.TimeoutExpired:
+                run.kill()
+
+
+def wait_for(what, timeout_s: float, poll_s: float = 0.1):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        value = what()
+        if value:
+            return value
+        time.sleep(poll_s)
+    raise AssertionError(f"timed out after {timeout_s} s")
+
+
+def item(seq: int, n: float, e: float) -> MissionItem:
+    lat, lon, _ = geodetic_from_ned(n, e, 0.0, HOME)
+    return MissionItem(seq=seq, frame=6, command=16, current=int(seq == 0), autocontinue=1, param1=0.0,
+                       param2=3.0, param3=0.0, param4=float("nan"), x=int(round(lat * 1e7)), y=int(round(lon * 1e7)),
+                       z=0.0, mission_type=0)
+
+
+def test_mavsdk_session(tmp_path):
+    with vehicle(tmp_path, speedup=5, tf=300) as system:
+        # identity: ArduPilot, a boat; the HOLD it waits in is named
+        assert system.autopilot_type() == Autopilot.ARDUPILOT
+        tel, params, info, action, mission = Telemetry(system), Param(system), Info(system), Action(system), \
+            MissionRaw(system)
+        assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 10)
+        # the version, from AUTOPILOT_VERSION
+        v = info.get_version()
+        assert (v.flight_sw_major, v.flight_sw_minor, v.flight_sw_patch) == (0, 1, 0)
+        # integer (C-cast) and float parameters, read and set
+        assert params.get_param_int("FS_GCS_ACTION") == 1
+        params.set_param_int("FS_GCS_ACTION", 2)
+        assert params.get_param_int("FS_GCS_ACTION") == 2
+        assert params.get_param_float("LOS_K_ALONG") == pytest.approx(0.25)
+        params.set_param_float("LOS_K_ALONG", 0.3)
+        assert params.get_param_float("LOS_K_ALONG") == pytest.approx(0.3)
+        # x5: MAVSDK's 1 Hz heartbeat is 5 simulated seconds apart
+        params.set_param_float("FS_GCS_TIMEOUT", 60.0)
+        # a mode set by the client and named back: RTL, then HOLD
+        action.return_to_launch()
+        assert wait_for(lambda: tel.flight_mode() == FlightMode.RETURN_TO_LAUNCH, 10)
+        action.hold()
+        assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 10)
+        # a mission (seq 0 a real item, as the spec has it), started from the client
+        items = [item(0, 25.0, 0.0), item(1, 25.0, 25.0)]
+        mission.upload_mission(items)
+        assert [(i.seq, i.command, i.x, i.y) for i in mission.download_mission()] == \
+            [(i.seq, i.command, i.x, i.y) for i in items]
+        wait_for(lambda: _arm(action), 20, poll_s=0.5)
+        assert wait_for(lambda: tel.armed(), 10)
+        seen = []
+        mission.subscribe_mission_progress(lambda p, *_: seen.append((p.current, p.total)))
+        mission.start_mission()
+        assert wait_for(lambda: tel.flight_mode() == FlightMode.MISSION, 10)
+        # finished: every item reached, and the boat holds
+        assert wait_for(lambda: seen and seen[-1] == (2, 2), 120, poll_s=0.5), seen
+        assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 20)
+        print(f"\nMAVSDK {mavsdk.__version__}: mission progress {seen}")
+
+
+def _arm(action) -> bool:
+    try:
+        action.arm()
+        return True
+    except Exception:  # noqa: BLE001 - pre-arm checks pass once the ESCs report: retried
+        return False
