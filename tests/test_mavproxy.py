@@ -110,7 +110,7 @@ def test_mavproxy_session(tmp_path):
         child.expect("Mission Complete", timeout=120)
         child.expect("HOLD>", timeout=30)
         child.sendline("status MISSION_CURRENT")
-        child.expect(r"MISSION_CURRENT \{seq : 1, total : 2, mission_state : 5")   # MISSION_STATE_COMPLETE
+        child.expect(r"MISSION_CURRENT \{seq : 2, total : 3, mission_state : 5")   # COMPLETE (item 0: home)
 
 
 PAPER_LOITER = """
