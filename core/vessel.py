@@ -1,8 +1,9 @@
 """A vessel description is data: a TOML file in ``core/vessels/`` (or any path).
 
 ``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
-uncertain ("unmodeled") terms of eq (51) and the generalised force limits of eq (2). A
-second vessel is a second file, not new code.
+uncertain ("unmodeled") terms of eq (51), the generalised force limits of eq (2), the
+thrusters (``core.thruster_config``) and the battery (``core.battery``). A second vessel is
+a second file, not new code.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from dataclasses import MISSING, dataclass
 from pathlib import Path
 from typing import Any
 
-from core.fields import check_fields, field_spec, kind_of, problem, spec
+from core.battery import BatterySpec, battery_from_table
+from core.fields import ConfigError, check_fields, field_spec, kind_of, problem, spec
 from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
 
 
@@ -50,6 +52,7 @@ class VesselModel:
                                          "min < 0 < max", length=2, key="limits.tau_r_Nm")
     description: str = spec("", "", "One line for listings", key="description")
     thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order ([[thrusters]], core.thruster_config)
+    battery: BatterySpec | None = None  # [battery] (core.battery); None: no battery simulated or monitored
 
     def __post_init__(self) -> None:
         check_fields(self, f"vessel {self.name}")
@@ -70,7 +73,7 @@ _SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "unmodeled", "l
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
     """Build a vessel from parsed TOML, each field read where its declaration says
     (``FieldSpec.key``); every error names ``src`` and the field."""
-    known = {"name", "description", *_SECTIONS, "thrusters"}
+    known = {"name", "description", *_SECTIONS, "thrusters", "battery"}
     for key in data:
         if key not in known:
             raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
@@ -105,7 +108,8 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
     if not (tau_u[0] < 0 < tau_u[1] and tau_r[0] < 0 < tau_r[1]):
         raise VesselFileError(f"{src}: [limits] need min < 0 < max, got tau_u_N={tau_u}, tau_r_Nm={tau_r}")
     try:
-        return VesselModel(**values, thrusters=_thrusters(data, src))
+        return VesselModel(**values, thrusters=_thrusters(data, src),
+                           battery=_battery(data, src))
     except ValueError as exc:
         if isinstance(exc, VesselFileError):
             raise
@@ -125,6 +129,15 @@ def _thrusters(data: dict[str, Any], src: str) -> tuple:
     from .thruster_config import thrusters_from_toml
 
     return thrusters_from_toml(data["thrusters"], src)
+
+
+def _battery(data: dict[str, Any], src: str) -> BatterySpec | None:
+    if "battery" not in data:
+        return None
+    try:
+        return battery_from_table(data["battery"], src)
+    except ConfigError as exc:
+        raise VesselFileError(str(exc)) from None
 
 
 def load_vessel(name_or_path: str | Path) -> VesselModel:
