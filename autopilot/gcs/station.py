@@ -11,7 +11,9 @@ and returns the messages to send. It routes each message by its registration in
   HOME_POSITION for MAV_CMD_GET_HOME_POSITION),
 
 and answers the commands ``VehicleModes`` defers to it (message intervals and requests,
-home, the current mission item). It holds no socket and reads no clock.
+AUTOPILOT_VERSION (``identity``; also once to each new ground station), home, the current
+mission item), and reports mission progress (``progress``: MISSION_CURRENT state and mode,
+MISSION_ITEM_REACHED). It holds no socket and reads no clock.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ from typing import Any, Sequence
 from core.geodesy import Home
 
 from . import identity
-from .mission_items import DEFAULT_MAX_SPEED_MPS
 from . import mission_protocol as mp
+from .mission_items import DEFAULT_MAX_SPEED_MPS
 from .mission_protocol import MissionService
 from .mavlink_enums import MavResult, Severity, mavlink
 from autopilot.params.service import ParamService, ParamServiceConfig
