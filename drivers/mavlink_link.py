@@ -62,6 +62,23 @@ def passphrase_key(passphrase: str) -> bytes:
     return hashlib.sha256(passphrase.encode("utf-8")).digest()
 
 
+_NET_SCHEMES = ("udpin", "udpout", "udp", "udpbcast", "tcpin", "tcp")
+
+
+def check_url(url: str, flag: str = "--mavlink") -> str:
+    """``url`` if it is a MAVLink connection pymavlink opens (``SCHEME:HOST:PORT`` with a
+    network scheme, or a serial device path); otherwise a ``ValueError`` naming ``flag``."""
+    scheme, _, rest = url.partition(":")
+    if scheme in _NET_SCHEMES:
+        host, _, port = rest.rpartition(":")
+        if host and port.isdigit() and 0 < int(port) < 65536:
+            return url
+    elif url.startswith("/") or url.upper().startswith("COM"):
+        return url     # a serial device (``/dev/ttyUSB0``, ``/dev/ttyACM0,57600``)
+    raise ValueError(f"{flag} {url!r} is not a MAVLink connection: use SCHEME:HOST:PORT with SCHEME one of "
+                     f"{', '.join(_NET_SCHEMES)}, or a serial device path")
+
+
 def free_udp_port(host: str = "127.0.0.1") -> int:
     """A UDP port on ``host`` that was free a moment ago (bind to port 0, read, close).
 

@@ -242,6 +242,18 @@ def test_bad_speedup_is_refused_before_anything_starts(tmp_path, capsys, clock, 
     assert "--speedup must be a positive number" in err and not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("argv, says", [
+    (["--gcs", "bogus://x"], "--gcs 'bogus://x' is not a MAVLink connection"),
+    (["--gcs", "udpout:127.0.0.1:99999"], "--gcs 'udpout:127.0.0.1:99999' is not a MAVLink connection"),
+    (["--wall-timeout", "-3"], "--wall-timeout must be a positive number"),
+    (["--wall-timeout", "nan"], "--wall-timeout must be a positive number"),
+])
+def test_bad_gcs_url_or_wall_timeout_is_refused_before_anything_starts(tmp_path, capsys, argv, says):
+    assert usv(["run", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert says in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
 def test_realtime_with_speedup_runs_on_the_wall_clock(tmp_path):
     out = tmp_path / "rt"
     t0 = time.monotonic()

@@ -305,6 +305,7 @@ def _one_line(text: str) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    from drivers.mavlink_link import check_url
     from drivers.signals import StopFlag
     from core.process_args import check_speedup, clock_name
 
@@ -312,6 +313,10 @@ def main(args: argparse.Namespace) -> int:
     sc = both.scenario
     tf = sc.run_length_s(args.tf)
     check_speedup(args.speedup)
+    if args.gcs and args.gcs != "none":
+        check_url(args.gcs, "--gcs")
+    if not (args.wall_timeout > 0 and math.isfinite(args.wall_timeout)):
+        raise ValueError(f"--wall-timeout must be a positive number of seconds, got {args.wall_timeout:g}")
     if args.controller is not None:
         both.autopilot.make_controller(args.controller)  # unknown name -> clear error now
     if args.mission is not None:
