@@ -1,0 +1,255 @@
+"""``asmc_extended``: the paper's law (virtual laws (9), surfaces (12), (22), adaptive bounds
+(17), (29), MLP network (19), (31), auxiliary systems (20), (32), shunting models (13), (25))
+with five options for real boats, each switchable for an ablation (issue 10):
+
+a ``pivot``       full inertia: the law runs at the pivot point ``x_p = m23/m22``, where the
+                  sway equation has no yaw moment (``extended_model``), with ``m33p``
+b ``realisable``  saturation = the forces the allocator realises (``TwinThrusterAllocator``),
+                  not the box of eq (2); no integration/adaptation wind-up while limited
+c ``rule``        every gain from ``extended_gains.rule_gains`` (else Table 2)
+d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and yaw-rate damping where
+                  ``|g|`` is small (no singularity, no sign jump at ``alpha_u -> 0``)
+e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no measured second
+                  derivative), and a switching term whose slope is capped (``eps = d_hat/K``)
+
+Equations, stability reasoning and measurements: docs/controller_extended.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
+from .auxiliary import auxiliary_step
+from .extended_gains import ExtendedGains, rule_gains, table2_gains, top_speed_mps
+from .extended_model import PivotModel
+from .shunting import shunting_rate, shunting_step
+from .velocity_observer import VelocityObserver
+from .virtual_law import virtual_law
+from core.interface import COMMAND_CAP, ControlOutput, ForceBox, Measurement, Reference
+
+EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer")
+#: the loop delay the rule assumes for the navigation solution (a 10 Hz GNSS/INS)
+NAV_PERIOD_S = 0.1
+
+
+@dataclass(frozen=True, slots=True)
+class ExtendedParams:
+    """The options (all on by default) and the figures the rule is given."""
+
+    pivot: bool = True
+    realisable: bool = True
+    rule: bool = True
+    low_speed: bool = True
+    observer: bool = True
+    reference_speed_mps: float = 1.0
+    top_speed_mps: float = math.inf
+    nav_period_s: float = NAV_PERIOD_S
+    estimate_max: float = 1.0e6
+
+
+@dataclass(slots=True)
+class ExtendedState:
+    int_u_e_m: float = 0.0
+    beta_u: float = 0.0
+    beta_r: float = 0.0
+    du_hat_N: float = 0.0
+    dr_hat_Nm: float = 0.0
+    theta1_hat: float = 0.0
+    theta2_hat: float = 0.0
+    zeta_u: float = 0.0
+    zeta_r: float = 0.0
+    tau_u_N: float = 0.0      # realised forces of the last step (observer input)
+    tau_r_Nm: float = 0.0
+    r_prev: float | None = None
+
+
+class Saturation:
+    """What the thrusters can realise: the allocator's prioritised set (option b) or the
+    box of eq (2). ``apply`` returns the realised pair and whether the demand was limited."""
+
+    def __init__(self, box: ForceBox, allocator=None) -> None:
+        self.box = box
+        self.allocator = allocator
+
+    def apply(self, tau_cu: float, tau_cr: float) -> tuple[float, float, bool, bool]:
+        u, r = self.box.saturate(tau_cu, tau_cr)
+        if self.allocator is None:
+            return u, r, u != tau_cu, r != tau_cr
+        res = self.allocator.allocate(u, r)
+        if not res.limited:
+            return u, r, u != tau_cu, r != tau_cr
+        lim_r = abs(res.achieved_tau_r_Nm - tau_cr) > 1e-3 * (1.0 + abs(tau_cr)) + 0.05
+        lim_u = abs(res.achieved_tau_u_N - tau_cu) > 1e-3 * (1.0 + abs(tau_cu)) + 0.5
+        return res.achieved_tau_u_N, res.achieved_tau_r_Nm, lim_u, lim_r
+
+    def limits(self) -> tuple[float, float, float]:
+        """``(F_u forward, F_u reverse magnitude, N_max)`` realisable one axis at a time
+        (inside the box of eq (2) and, with an allocator, by the thrusters)."""
+        b = self.box
+        f_f, f_r, n = b.tau_u_max_N, -b.tau_u_min_N, min(b.tau_r_max_Nm, -b.tau_r_min_Nm)
+        if self.allocator is None:
+            return f_f, f_r, n
+        lo, hi = self.allocator.surge_range_N(0.0)
+        r_lo, r_hi = self.allocator.yaw_range_Nm()
+        return min(hi, f_f), min(-lo, f_r), min(r_hi, -r_lo, n)
+
+
+def _finite(x: float) -> float:
+    if x != x:
+        return 0.0
+    return COMMAND_CAP if x > COMMAND_CAP else (-COMMAND_CAP if x < -COMMAND_CAP else x)
+
+
+class AsmcExtended:
+    name = "asmc_extended"
+
+    def __init__(self, params: ExtendedParams, model: PivotModel, saturation: Saturation, dt_s: float,
+                 thruster_lag_s: float = 0.0) -> None:
+        if not dt_s > 0.0:
+            raise ValueError("asmc_extended: dt_s must be > 0")
+        self.params = params
+        self.model = model
+        self.sat = saturation
+        self.dt_s = float(dt_s)
+        f_u, _, n_max = saturation.limits()
+        delay = self.dt_s + thruster_lag_s + params.nav_period_s
+        if params.rule:
+            self.gains: ExtendedGains = rule_gains(model.m11, model.m22, model.m33p, params.top_speed_mps,
+                                                   f_u, n_max, params.reference_speed_mps, self.dt_s, delay,
+                                                   params.nav_period_s)
+        else:
+            self.gains = table2_gains(self.dt_s, params.nav_period_s)
+        self.observer = VelocityObserver(model, self.gains.omega_o, self.dt_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = ExtendedState(du_hat_N=self.gains.du0, dr_hat_Nm=self.gains.dr0)
+        self.observer.reset()
+
+    def _velocities(self, meas: Measurement) -> tuple[float, float, float, float]:
+        """``(u, v_p, r, v_p_dot)`` from the observer (option e) or the raw measurement."""
+        m = self.model
+        xp = m.x_p_m
+        y = (meas.u_mps, meas.v_mps + xp * meas.r_radps, meas.r_radps)
+        if self.params.observer:
+            u, vp, r = self.observer.estimate(y)
+            return u, vp, r, m.sway_rhs(u, vp, r) / m.m22 + self.observer.wh[1]
+        st = self.state
+        r_dot = 0.0 if st.r_prev is None else (meas.r_radps - st.r_prev) / self.dt_s
+        return y[0], y[1], y[2], meas.v_dot_mps2 + xp * r_dot
+
+    def step(self, meas: Measurement, ref: Reference) -> ControlOutput:
+        p, m, gn, st, h = self.params, self.model, self.gains, self.state, self.dt_s
+        u, vp, r, vp_dot = self._velocities(meas)
+        xp = m.x_p_m
+        c, s = math.cos(meas.psi_rad), math.sin(meas.psi_rad)
+        # the reference for the pivot point: x_p ahead of the origin along the reference course
+        spd = math.hypot(ref.vx_mps, ref.vy_mps)
+        shift = xp / (spd + 0.1)
+        vl = virtual_law(meas.x_m + xp * c, meas.y_m + xp * s, meas.psi_rad, u, vp,
+                         ref.x_m + shift * ref.vx_mps, ref.y_m + shift * ref.vy_mps,
+                         ref.vx_mps, ref.vy_mps, ref.ax_mps2, ref.ay_mps2, gn.lam, gn.big_m)
+        alpha_u = vl.alpha_u_mps
+        u_e, v_e = u - alpha_u, vp - vl.alpha_v_mps
+        alpha_v_dot = vl.chi_mps2 - r * alpha_u
+        beta_u_dot = shunting_rate(st.beta_u, alpha_u, gn.A_u, gn.B_u, gn.B_u)
+        beta_r_dot = shunting_rate(st.beta_r, vl.chi_mps2, gn.A_r, gn.B_r, gn.B_r)
+        phi_sq = gn.rbf.sq_norm(u, vp, r)
+
+        # surge: surface (12), law (21) with the pivot-point f_u
+        s1 = u_e + gn.gamma1 * st.int_u_e_m
+        nn_u = 0.5 * s1 * st.theta1_hat * phi_sq
+        eps1 = max(gn.eps1, st.du_hat_N / gn.K1)
+        h1 = m.m11 * beta_u_dot - gn.gamma1 * m.m11 * u_e - m.surge_rhs(u, vp, r)
+        tau_cu = -nn_u + h1 - st.du_hat_N * math.tanh(s1 / eps1) - gn.rho1 * s1 + gn.ks1 * st.zeta_u
+
+        # sway/yaw: surface (22) at the pivot point, law (33) with the true coefficient g
+        s2 = (vp_dot - alpha_v_dot) + gn.gamma2 * v_e
+        nn_r = 0.5 * s2 * st.theta2_hat * phi_sq
+        eps2 = max(gn.eps2, st.dr_hat_Nm / gn.K2)
+        u_dot = (m.surge_rhs(u, vp, r) + st.tau_u_N) / m.m11
+        h2 = m.m33p * (beta_r_dot - r * beta_u_dot - gn.gamma2 * (vp_dot - alpha_v_dot)
+                       + (m.m11 * u_dot * r + m.sway_damping(vp, r) * vp_dot) / m.m22)
+        inner = h2 - nn_r - st.dr_hat_Nm * math.tanh(s2 / eps2) - gn.rho2 * s2
+        g = m.yaw_coefficient(alpha_u, u, vp, r)
+        if p.low_speed:
+            inv_g = g / (g * g + gn.g0 * gn.g0)
+            hold = (gn.g0 * gn.g0 / (g * g + gn.g0 * gn.g0)) * m.m33p * gn.omega_i * r
+        else:
+            gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)
+            inv_g, hold = 1.0 / gg, 0.0
+        tau_cr = inner * inv_g - m.yaw_rhs(u, vp, r) - hold + gn.ks2 * st.zeta_r
+
+        tau_cu, tau_cr = _finite(tau_cu), _finite(tau_cr)
+        tau_u, tau_r, lim_u, lim_r = self.sat.apply(tau_cu, tau_cr)
+        out = ControlOutput(tau_cu, tau_cr, tau_u if lim_u else tau_cu, tau_r if lim_r else tau_cr,
+                            vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2, alpha_u, vl.alpha_v_mps,
+                            st.du_hat_N, st.dr_hat_Nm, st.theta1_hat, st.theta2_hat, nn_u, nn_r,
+                            st.zeta_u, st.zeta_r, st.beta_u, st.beta_r)
+
+        # integrate the internal states over the period
+        dtu, dtr = tau_u - tau_cu, tau_r - tau_cr
+        windup_u = p.realisable and lim_u
+        windup_r = p.realisable and lim_r
+        cap = p.estimate_max
+        if not (windup_u and dtu * u_e > 0.0):
+            st.int_u_e_m += h * u_e
+        st.beta_u = shunting_step(st.beta_u, alpha_u, gn.A_u, gn.B_u, gn.B_u, h)
+        st.beta_r = shunting_step(st.beta_r, vl.chi_mps2, gn.A_r, gn.B_r, gn.B_r, h)
+        gu = 0.0 if windup_u else 1.0
+        gr = 0.0 if windup_r else 1.0
+        st.du_hat_N = project(st.du_hat_N + h * disturbance_bound_rate(
+            st.du_hat_N, gu * s1, eps1, gn.Gamma1, gn.kappa1, gn.du0), cap)
+        st.dr_hat_Nm = project(st.dr_hat_Nm + h * disturbance_bound_rate(
+            st.dr_hat_Nm, gr * s2, eps2, gn.Gamma2, gn.kappa2, gn.dr0), cap)
+        st.theta1_hat = project(st.theta1_hat + h * mlp_weight_rate(
+            st.theta1_hat, gu * s1, phi_sq, gn.varsigma1, gn.phi1), gn.theta1_max)
+        st.theta2_hat = project(st.theta2_hat + h * mlp_weight_rate(
+            st.theta2_hat, gr * s2, phi_sq, gn.varsigma2, gn.phi2), gn.theta2_max)
+        st.zeta_u = auxiliary_step(st.zeta_u, s1, dtu, gn.K_zeta_u, gn.sigma_u, h)
+        st.zeta_r = auxiliary_step(st.zeta_r, s2, dtr, gn.K_zeta_r, gn.sigma_r, h)
+        st.tau_u_N, st.tau_r_Nm = tau_u, tau_r
+        st.r_prev = meas.r_radps
+        if p.observer:
+            self.observer.update((meas.u_mps, meas.v_mps + xp * meas.r_radps, meas.r_radps), tau_u, tau_r)
+        if not math.isfinite(st.int_u_e_m):
+            st.int_u_e_m = 0.0
+        return out
+
+
+def make_asmc_extended(vessel, dt_s: float, reference_speed_mps: float | None = None,
+                       options: dict[str, bool] | None = None, box: ForceBox | None = None) -> AsmcExtended:
+    """Build ``asmc_extended`` from a vessel (``core.vessel.VesselModel``: inertia incl.
+    ``m23``, damping, ``[[thrusters]]``) or, degraded, from a ``NominalModel`` and ``box``.
+    ``options``: any of ``EXTENDED_OPTIONS`` -> bool (default all on)."""
+    opts = dict.fromkeys(EXTENDED_OPTIONS, True)
+    for k, v in (options or {}).items():
+        if k not in opts:
+            raise ValueError(f"asmc_extended: unknown option {k!r} (known: {', '.join(EXTENDED_OPTIONS)})")
+        opts[k] = bool(v)
+    model = PivotModel.from_vessel(vessel, pivot=opts["pivot"])
+    if box is None:
+        box = vessel.force_box()
+    specs = tuple(getattr(vessel, "thrusters", ()) or ())
+    allocator = None
+    if opts["realisable"] and len(specs) >= 2:
+        from autopilot.allocation import TwinThrusterAllocator
+
+        allocator = TwinThrusterAllocator(specs)
+    lag = max((sp.time_constant_s for sp in specs), default=0.0)
+    sat = Saturation(box, allocator)
+    u_top = vessel_top_speed_mps(vessel, sat.limits()[0])
+    u_ref = reference_speed_mps if reference_speed_mps is not None else 0.5 * min(u_top, 10.0)
+    params = ExtendedParams(reference_speed_mps=float(u_ref), top_speed_mps=u_top, **opts)
+    return AsmcExtended(params, model, sat, dt_s, thruster_lag_s=lag)
+
+
+def vessel_top_speed_mps(vessel, force_N: float) -> float:
+    """The vessel's top speed at ``force_N``: its whole surge drag, linear, quadratic and,
+    standing in for the speed trial a boat owner has, the ``[unmodeled]`` terms of eq (51)."""
+    d11 = float(getattr(vessel, "d11", 0.0))
+    q = getattr(vessel, "quadratic", (0.0, 0.0, 0.0))[0]
+    k = getattr(vessel, "cubic", (0.0, 0.0, 0.0))[0]
+    return top_speed_mps(force_N, d11, float(getattr(vessel, "d11_quad", 0.0)) + q * d11, k * d11)
