@@ -175,8 +175,15 @@ class AsmcExtended:
         inner = h2 - nn_r - st.dr_hat_Nm * math.tanh(s2 / eps2) - gn.rho2 * s2
         g = m.yaw_coefficient(alpha_u, u, vp, r)
         if p.low_speed:
-            inv_g = g / (g * g + gn.g0 * gn.g0)
-            hold = (gn.g0 * gn.g0 / (g * g + gn.g0 * gn.g0)) * m.m33p * gn.omega_i * r
+            g2, g02 = g * g, gn.g0 * gn.g0
+            inv_g = g / (g2 + g02)
+            # where |g| is small the sway surface cannot steer: turn the bow towards the
+            # desired velocity (a PD on its bearing in the body frame), faded by its speed
+            a2 = alpha_u * alpha_u + vl.alpha_v_mps * vl.alpha_v_mps
+            fade = a2 / (a2 + gn.u0 * gn.u0)
+            w_h = 0.5 * gn.omega_i
+            e_psi = math.atan2(vl.alpha_v_mps, alpha_u) if a2 > 0.0 else 0.0
+            hold = (g02 / (g2 + g02)) * m.m33p * (2.0 * w_h * r - w_h * w_h * fade * e_psi)
         else:
             gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)
             inv_g, hold = 1.0 / gg, 0.0

@@ -17,6 +17,7 @@ realisable surge force ``F_u`` and yaw moment ``N_max``; the reference speed bou
     K_zeta = w_i, k_s = w_i                      auxiliary systems (20), (32)
     A = w_i, B = D = A + U_ref                   shunting (13), (25), errata row 6
     g0 = 0.25 U_ref max(|1 - m11/m22|, 0.1)      regularisation of 1/g (option d)
+    u0 = 0.25 U_ref, w_h = w_i / 2              low-speed heading term (option d)
     w_o = min(1 / (2 T_nav), 0.2 / dt)           observer (option e)
 
 Derivation and figures per vessel: docs/controller_extended.md.
@@ -65,6 +66,7 @@ class ExtendedGains:
     A_r: float
     B_r: float
     g0: float
+    u0: float            # speed below which the low-speed heading term fades out [m/s]
     omega_i: float
     omega_o: float
     U_top: float
@@ -127,7 +129,7 @@ def rule_gains(m11: float, m22: float, m33p: float, u_top_mps: float, force_u_N:
         K_zeta_u=w_i, K_zeta_r=w_i, ks1=w_i, ks2=w_i,
         sigma_u=0.01 * force_u_N / w_i, sigma_r=0.01 * moment_r_Nm / w_i,
         A_u=w_i, B_u=w_i + u_ref, A_r=w_i, B_r=w_i + u_ref,
-        g0=0.25 * g_nom, omega_i=w_i, omega_o=min(1.0 / (2.0 * nav_period_s), 0.2 / dt_s),
+        g0=0.25 * g_nom, u0=0.25 * max(u_ref, 0.1), omega_i=w_i, omega_o=min(1.0 / (2.0 * nav_period_s), 0.2 / dt_s),
         U_top=u_top, rbf=grid)
 
 
@@ -138,5 +140,5 @@ def table2_gains(dt_s: float, nav_period_s: float) -> ExtendedGains:
         eps1=1.0, eps2=0.05, Gamma1=2.8, kappa1=0.06, du0=0.1, Gamma2=2.0, kappa2=0.005, dr0=0.1,
         varsigma1=10.0, phi1=0.8, varsigma2=5.0, phi2=0.5, theta1_max=1e6, theta2_max=1e6,
         K_zeta_u=4.0, K_zeta_r=4.0, ks1=1.0, ks2=1.0, sigma_u=0.1, sigma_r=0.1,
-        A_u=1.0, B_u=10.0, A_r=1.0, B_r=10.0, g0=0.5, omega_i=2.0,
+        A_u=1.0, B_u=10.0, A_r=1.0, B_r=10.0, g0=0.5, u0=0.5, omega_i=2.0,
         omega_o=min(1.0 / (2.0 * nav_period_s), 0.2 / dt_s), U_top=math.inf, rbf=GaussianGrid())
