@@ -17,6 +17,8 @@ from core.interface import Controller, ForceBox, NominalModel
 from .smc_baseline import SmcBaseline, SmcParams
 
 CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+#: issue 10, experimental: built by name but not yet in CONTROLLERS (scenarios, param table)
+EXTENDED = "asmc_extended"
 
 
 def asmc_params(overrides: dict[str, Any] | None, variant: str) -> AsmcParams:
@@ -27,7 +29,8 @@ def asmc_params(overrides: dict[str, Any] | None, variant: str) -> AsmcParams:
 
 def make_controller(name: str, model: NominalModel, box: ForceBox, dt_s: float,
                     overrides: dict[str, Any] | None = None,
-                    smc_gains: tuple[float, float] | None = None) -> Controller:
+                    smc_gains: tuple[float, float] | None = None,
+                    vessel: Any = None, reference_speed_mps: float | None = None) -> Controller:
     """Build controller ``name``; ``overrides`` is the scenario's ``[controller]`` table
     (sub-tables ``asmc``, ``smc_baseline``, ``los_pid``); ``smc_gains`` the baseline's
     switching gains from ``smc_baseline.switching_gains`` (the table may still override)."""
@@ -47,4 +50,8 @@ def make_controller(name: str, model: NominalModel, box: ForceBox, dt_s: float,
         base = LosPidParams.from_model(model)
         params = replace_from_table(base, overrides.get("los_pid", {}), "controller.los_pid")
         return LosPid(params, model, box, dt_s)
+    if name == EXTENDED:  # needs the vessel (m23, thrusters) and the reference speed bound
+        from .asmc_extended import make_asmc_extended
+
+        return make_asmc_extended(vessel if vessel is not None else model, dt_s, reference_speed_mps, box=box)
     raise ConfigError(f"unknown controller {name!r} (known: {', '.join(CONTROLLERS)})")

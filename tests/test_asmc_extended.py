@@ -1,0 +1,84 @@
+"""asmc_extended (issue 10): the pivot-point model, the gain rule, low speed, one envelope
+cell and one Otter run in process (allocator, propeller lag, 10 Hz navigation)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from autopilot.control.asmc_extended import EXTENDED_OPTIONS, make_asmc_extended, vessel_top_speed_mps
+from autopilot.control.extended_model import PivotModel
+from autopilot.control.registry import make_controller
+from core.interface import Measurement, Reference
+from core.vessel import load_vessel
+from sitl.dynamics import Hull
+from tools.envelope_experiment import build_controller, envelope_scenario, otter, run_case, scaled_vessel
+
+
+def test_pivot_point_sway_has_no_yaw_moment():
+    otter_v = load_vessel("otter")
+    m = PivotModel.from_vessel(otter_v)
+    hull = Hull(otter_v)
+    x = [0.0, 0.0, 0.3, 1.7, 0.2, 0.12]
+    for tau_r in (-70.0, 0.0, 70.0):
+        d = hull.derivative(0.0, x, 100.0, tau_r)
+        vp_dot = d[4] + m.x_p_m * d[5]
+        assert vp_dot == pytest.approx(m.sway_rhs(x[3], x[4] + m.x_p_m * x[5], x[5]) / m.m22, abs=1e-12)
+        assert d[5] == pytest.approx((m.yaw_rhs(x[3], x[4] + m.x_p_m * x[5], x[5]) + tau_r) / m.m33p, abs=1e-12)
+    assert m.x_p_m == pytest.approx(11.0 / 162.5)
+
+
+def test_rule_figures_for_the_shipped_vessels():
+    ctl = make_asmc_extended(load_vessel("otter"), 0.02, reference_speed_mps=1.8)
+    g = ctl.gains
+    assert g.U_top == pytest.approx(3.09, abs=0.01)         # 239.6 N against 77.55 U
+    assert g.lam == pytest.approx(0.8 * (g.U_top - 1.8))
+    assert g.omega_i == pytest.approx(1.0 / (4 * (0.02 + 0.1 + 0.1)))
+    paper = load_vessel("cybership2_paper")
+    assert vessel_top_speed_mps(paper, 250.0) == pytest.approx(14.29, abs=0.01)
+
+
+def test_options_and_registry():
+    v = load_vessel("otter")
+    with pytest.raises(ValueError, match="unknown option"):
+        make_asmc_extended(v, 0.02, 1.0, options={"nope": False})
+    ctl = make_controller("asmc_extended", v.nominal_model(), v.force_box(), 0.02, vessel=v, reference_speed_mps=1.5)
+    assert ctl.name == "asmc_extended" and ctl.model.m23 == 11.0
+    assert set(EXTENDED_OPTIONS) == {"pivot", "realisable", "rule", "low_speed", "observer"}
+
+
+def test_stop_is_finite_and_continuous():
+    """A reference standing still at the boat: alpha_u = 0 exactly; the yaw moment is finite
+    and changes continuously as the boat drifts through the point (no guard sign jump)."""
+    ctl = make_asmc_extended(load_vessel("otter"), 0.02, reference_speed_mps=1.5)
+    ref = Reference(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    prev = None
+    for i in range(-20, 21):
+        ctl.reset()
+        out = ctl.step(Measurement(0.01 * i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), ref)
+        assert math.isfinite(out.tau_cr_Nm) and abs(out.tau_cr_Nm) < 74.0
+        if prev is not None:
+            assert abs(out.tau_cr_Nm - prev) < 2.0
+        prev = out.tau_cr_Nm
+
+
+def test_envelope_cell_with_model_error():
+    sc = envelope_scenario(300.0, 5.0)
+    for ms, ds in ((1.0, 1.0), (1.2, 0.8)):
+        res = run_case(sc, build_controller(sc, "asmc_extended", ms, ds))
+        assert res.diverged_at_s is None and res.steady_max_error_m < 1.0
+
+
+def test_scaled_vessel_keeps_the_plant():
+    v = load_vessel("otter")
+    s = scaled_vessel(v, 0.8, 1.2)
+    assert s.m23 == pytest.approx(8.8) and s.d33_quad == pytest.approx(464.0 * 1.2) and v.m23 == 11.0
+    assert dataclasses.replace(s, name="x").thrusters == v.thrusters
+
+
+def test_otter_circle_in_process_through_the_allocator():
+    res = otter("asmc_extended", "otter_circle", t_final_s=120.0)
+    assert res.steady_max_error_m < 1.0
+    assert res.tau_r_at_limit < 0.10 and res.tau_r_sign_changes_per_s < 1.0
