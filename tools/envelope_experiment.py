@@ -69,7 +69,8 @@ def build_controller(sc: Scenario, name: str, mass_scale: float = 1.0, damping_s
     believed = scaled_vessel(sc.vessel, mass_scale, damping_scale)
     if name == "asmc_extended":
         return make_asmc_extended(believed, sc.dt_s, reference_speed_mps=sc.reference_speed_bound_mps(),
-                                  options={k: (k not in off) for k in EXTENDED_OPTIONS})
+                                  options={k: (k not in off) for k in EXTENDED_OPTIONS},
+                                  nav_period_s=1.0 / sc.sensor_config().nav_rate_hz)
     nominal: NominalModel = believed.nominal_model()
     gains = sc.smc_gains() if name == "smc_baseline" else None
     return make_controller(name, nominal, sc.vessel.force_box(), sc.dt_s, sc.controller_table, gains)

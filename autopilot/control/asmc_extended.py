@@ -227,10 +227,12 @@ class AsmcExtended:
 
 
 def make_asmc_extended(vessel, dt_s: float, reference_speed_mps: float | None = None,
-                       options: dict[str, bool] | None = None, box: ForceBox | None = None) -> AsmcExtended:
+                       options: dict[str, bool] | None = None, box: ForceBox | None = None,
+                       nav_period_s: float = NAV_PERIOD_S) -> AsmcExtended:
     """Build ``asmc_extended`` from a vessel (``core.vessel.VesselModel``: inertia incl.
     ``m23``, damping, ``[[thrusters]]``) or, degraded, from a ``NominalModel`` and ``box``.
-    ``options``: any of ``EXTENDED_OPTIONS`` -> bool (default all on)."""
+    ``options``: any of ``EXTENDED_OPTIONS`` -> bool (default all on); ``nav_period_s`` the
+    period of the navigation solution the controller is fed (the scenario's sensors)."""
     opts = dict.fromkeys(EXTENDED_OPTIONS, True)
     for k, v in (options or {}).items():
         if k not in opts:
@@ -249,7 +251,8 @@ def make_asmc_extended(vessel, dt_s: float, reference_speed_mps: float | None = 
     sat = Saturation(box, allocator)
     u_top = vessel_top_speed_mps(vessel, sat.limits()[0])
     u_ref = reference_speed_mps if reference_speed_mps is not None else 0.5 * min(u_top, 10.0)
-    params = ExtendedParams(reference_speed_mps=float(u_ref), top_speed_mps=u_top, **opts)
+    params = ExtendedParams(reference_speed_mps=float(u_ref), top_speed_mps=u_top,
+                            nav_period_s=max(float(nav_period_s), float(dt_s)), **opts)
     return AsmcExtended(params, model, sat, dt_s, thruster_lag_s=lag)
 
 
