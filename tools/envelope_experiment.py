@@ -83,6 +83,7 @@ class CaseResult:
     miac_y_m: float
     tau_r_at_limit: float      # fraction of steady steps with the realised |tau_r| at its limit
     tau_r_sign_changes_per_s: float
+    r_max_radps: float          # largest |yaw rate| in the steady window (a spin shows here)
     diverged_at_s: float | None
 
     def as_dict(self) -> dict:
@@ -114,6 +115,7 @@ def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: boo
     ex = np.full(n, np.nan)
     ey = np.full(n, np.nan)
     tr = np.full(n, np.nan)
+    rr = np.zeros(n)
     diverged = None
     for k in range(n):
         t = k * dt
@@ -135,6 +137,7 @@ def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: boo
                     p.step(c, dt)
                 tau_u, tau_r = generalised_forces([p.thrust_N() for p in props], specs)
         tr[k] = tau_r
+        rr[k] = x[5]
         x = hull.step(t, x, tau_u, tau_r, dt, sc.substeps)
         if not all(math.isfinite(v) and abs(v) < 1e7 for v in x):
             diverged = t + dt
@@ -150,7 +153,7 @@ def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: boo
     flips = np.count_nonzero(sg[1:] != sg[:-1]) if sg.size > 1 else 0
     span = max(dt, t_arr[w][-1] - t_arr[w][0])
     return CaseResult(float(e[w].max()), float(np.mean(np.abs(ex))), float(np.mean(np.abs(ey))),
-                      float(at_lim), float(flips / span), diverged)
+                      float(at_lim), float(flips / span), float(np.max(np.abs(rr[w]))), diverged)
 
 
 def envelope(name: str, mass_scale=1.0, damping_scale=1.0, off=(), allocate=False,
@@ -175,7 +178,9 @@ def _fmt(res: dict[str, CaseResult]) -> str:
     good = [k for k, v in res.items() if v.steady_max_error_m < 1.0]
     bad = {k: round(v.steady_max_error_m, 3) for k, v in res.items() if v.steady_max_error_m >= 1.0}
     worst_lim = max(v.tau_r_at_limit for v in res.values())
-    return f"{len(good)}/{len(res)} below 1 m; failing {bad}; max tau_r-at-limit {worst_lim:.3f}"
+    spins = {k: round(v.r_max_radps, 2) for k, v in res.items() if v.r_max_radps > 1.0}
+    return (f"{len(good)}/{len(res)} below 1 m; failing {bad}; max tau_r-at-limit {worst_lim:.3f}; "
+            f"cells with |r| > 1 rad/s: {spins}")
 
 
 def main(argv: list[str] | None = None) -> int:
