@@ -18,8 +18,9 @@ Equations, stability reasoning and measurements: docs/controller_extended.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
+from .asmc import AsmcState
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
 from .extended_gains import ExtendedGains, rule_gains, table2_gains, top_speed_mps
@@ -50,16 +51,9 @@ class ExtendedParams:
 
 
 @dataclass(slots=True)
-class ExtendedState:
-    int_u_e_m: float = 0.0
-    beta_u: float = 0.0
-    beta_r: float = 0.0
-    du_hat_N: float = 0.0
-    dr_hat_Nm: float = 0.0
-    theta1_hat: float = 0.0
-    theta2_hat: float = 0.0
-    zeta_u: float = 0.0
-    zeta_r: float = 0.0
+class ExtendedState(AsmcState):
+    """The paper's nine states (``asmc.AsmcState``) plus what the extensions hold."""
+
     tau_u_N: float = 0.0      # realised forces of the last step (observer input)
     tau_r_Nm: float = 0.0
     r_prev: float | None = None
