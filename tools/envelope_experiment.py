@@ -128,15 +128,16 @@ def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: boo
         ey[k] = x[1] - ref.y_m
         if alloc is None:
             tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
+            tr[k] = tau_r
         else:
             res = alloc.allocate(out.tau_cu_N, out.tau_cr_Nm)
+            tr[k] = res.achieved_tau_r_Nm  # the allocated (steady-state) moment: the limit metric
             if props is None:
                 tau_u, tau_r = res.achieved_tau_u_N, res.achieved_tau_r_Nm
             else:
                 for p, c in zip(props, res.raw):
                     p.step(c, dt)
                 tau_u, tau_r = generalised_forces([p.thrust_N() for p in props], specs)
-        tr[k] = tau_r
         rr[k] = x[5]
         x = hull.step(t, x, tau_u, tau_r, dt, sc.substeps)
         if not all(math.isfinite(v) and abs(v) < 1e7 for v in x):
