@@ -34,7 +34,8 @@ from core.interface import Measurement, NominalModel
 from core.thrusters import generalised_forces
 from sitl.dynamics import Hull
 from sitl.thrusters import Thruster
-from tools.scenario import Scenario, load_scenario
+from core.scenario import Scenario, load_scenario
+from tools.compose import compose
 
 RADII_M = (50.0, 100.0, 300.0, 500.0)
 SPEEDS_MPS = (1.0, 2.0, 5.0, 9.0)
@@ -66,13 +67,15 @@ def build_controller(sc: Scenario, name: str, mass_scale: float = 1.0, damping_s
                      off: tuple[str, ...] = ()):
     """Controller ``name`` built with the (scaled) nominal model; ``off`` switches options
     of ``asmc_extended`` off."""
+    both = compose(sc)
+    ap = both.autopilot
     believed = scaled_vessel(sc.vessel, mass_scale, damping_scale)
     if name == "asmc_extended":
-        return make_asmc_extended(believed, sc.dt_s, reference_speed_mps=sc.reference_speed_bound_mps(),
+        return make_asmc_extended(believed, sc.dt_s, reference_speed_mps=ap.reference_speed_bound_mps(),
                                   options={k: (k not in off) for k in EXTENDED_OPTIONS},
-                                  nav_period_s=1.0 / sc.sensor_config().nav_rate_hz)
+                                  nav_period_s=1.0 / both.sitl.sensors.nav_rate_hz)
     nominal: NominalModel = believed.nominal_model()
-    gains = sc.smc_gains() if name == "smc_baseline" else None
+    gains = ap.smc_gains() if name == "smc_baseline" else None
     return make_controller(name, nominal, sc.vessel.force_box(), sc.dt_s, sc.controller_table, gains)
 
 
@@ -93,9 +96,10 @@ class CaseResult:
 def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: bool = False,
              nav_hz: float | None = None, t_final_s: float | None = None) -> CaseResult:
     """One closed-loop run; see the module docstring for the switches."""
-    env = sc.make_environment()
+    both = compose(sc)
+    env = both.sitl.make_environment()
     hull = Hull(sc.vessel, env)
-    traj = sc.make_trajectory()
+    traj = both.autopilot.make_trajectory()
     dt = sc.dt_s
     tf = t_final_s if t_final_s is not None else sc.t_final_s
     n = int(round(tf / dt)) + 1
@@ -108,7 +112,7 @@ def run_case(sc: Scenario, controller, allocate: bool = False, thruster_lag: boo
     else:
         r_lo, r_hi = box.tau_r_min_Nm, box.tau_r_max_Nm
     nav_every = 1 if not nav_hz else max(1, int(round(1.0 / (nav_hz * dt))))
-    x = list(sc.initial_state)
+    x = list(both.sitl.initial_state)
     held = list(x)
     tau_u = tau_r = 0.0
     t_arr = np.arange(n) * dt
