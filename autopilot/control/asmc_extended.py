@@ -6,11 +6,12 @@ a ``pivot``       full inertia: the law runs at the pivot point ``x_p = m23/m22`
                   sway equation has no yaw moment (``extended_model``), with ``m33p``
 b ``realisable``  saturation = the forces the allocator realises (``TwinThrusterAllocator``),
                   not the box of eq (2); no integration/adaptation wind-up while limited
-c ``rule``        every gain from ``extended_gains.rule_gains`` (else Table 2)
+c ``rule``        every gain from ``extended_gains.rule_gains`` (else Table 2), including
+                  the slope cap of the switching term (``eps = d_hat/K``)
 d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and yaw-rate damping where
                   ``|g|`` is small (no singularity, no sign jump at ``alpha_u -> 0``)
 e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no measured second
-                  derivative), and a switching term whose slope is capped (``eps = d_hat/K``)
+                  derivative, 10 Hz navigation bridged by the model)
 
 Equations, stability reasoning and measurements: docs/controller_extended.md.
 """
