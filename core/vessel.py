@@ -58,7 +58,8 @@ class VesselModel:
 
     def nominal_model(self) -> NominalModel:
         """The part of the model a controller may know: eq (4) without the uncertain terms."""
-        return NominalModel(self.m11, self.m22, self.m33, self.d11, self.d22, self.d33, self.yaw_coupling)
+        return NominalModel(self.m11, self.m22, self.m33, self.d11, self.d22, self.d33, self.yaw_coupling,
+                            self.m23, self.m32, self.d23, self.d32, self.d11_quad, self.d22_quad, self.d33_quad)
 
     def force_box(self) -> ForceBox:
         return ForceBox(self.tau_u_N[0], self.tau_u_N[1], self.tau_r_Nm[0], self.tau_r_Nm[1])

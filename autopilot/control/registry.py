@@ -194,3 +194,11 @@ register(ControllerEntry(
     "los_pid", "LOS", {"*": _R_LOS, "rate_ki_Nm_per_rad": _R_LOS_I, "speed_ki_N_per_m": _R_LOS_I,
                        "rate_d_filter_hz": "next step; the filter state is kept"},
     defaults=lambda inputs: LosPidParams.from_model(inputs.model)))
+
+from .asmc_extended import ExtendedParams, build_asmc_extended, extended_defaults, retune_extended  # noqa: E402
+
+register(ControllerEntry(
+    "asmc_extended", 4, "extended ASMC for real boats: pivot point, realisable saturation, one gain rule, "
+    "low-speed regularisation, velocity observer (issue 10)", ExtendedParams, build_asmc_extended,
+    "asmc_extended", "ASMCX", {"*": "next step; rebuilt with the rule's gains, adaptive, auxiliary and observer "
+                               "states kept"}, defaults=extended_defaults, retune=retune_extended))
