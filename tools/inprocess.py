@@ -76,6 +76,9 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     states, refs, dists, outs = [], [], [], []
     ref_row, sig_row = attrgetter(*REF_FIELDS), attrgetter(*SIGNALS)
     forces_body, loads_at, rates, sample, step = env.forces_body, hull.loads, hull.rates, traj.sample, ctrl.step
+    # a controller that knows the vessel's thrusters (asmc_extended) has its command allocated
+    # as the two processes do; the others' forces are applied as commanded
+    realise = getattr(ctrl, "realised_forces", None)
     diverged = None
     every = max(1, n // 100)
     substeps = sim.view.substeps
@@ -90,6 +93,8 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
         dists.append(forces)
         outs.append(sig_row(out))
         tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
+        if realise is not None:
+            tau_u, tau_r = realise(tau_u, tau_r)
         x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
         x0, x1, x2, x3, x4, x5 = x
         if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9

@@ -101,6 +101,14 @@ class Saturation:
         lim_u = abs(res.achieved_tau_u_N - tau_cu) > 1e-3 * (1.0 + abs(tau_cu)) + 0.5
         return res.achieved_tau_u_N, res.achieved_tau_r_Nm, lim_u, lim_r
 
+    def realised(self, tau_u: float, tau_r: float) -> tuple[float, float]:
+        """The forces the thrusters produce for the command ``(tau_u, tau_r)`` in steady
+        state: the allocator's ``achieved_*`` (int14 commands), or the pair itself."""
+        if self.allocator is None:
+            return tau_u, tau_r
+        res = self.allocator.allocate(tau_u, tau_r)
+        return res.achieved_tau_u_N, res.achieved_tau_r_Nm
+
     def limits(self) -> tuple[float, float, float]:
         """``(F_u forward, F_u reverse magnitude, N_max)`` realisable one axis at a time
         (inside the box of eq (2) and, with an allocator, by the thrusters)."""
@@ -140,6 +148,11 @@ class AsmcExtended:
             self.gains = table2_gains(self.dt_s, params.nav_period_s)
         self.observer = VelocityObserver(model, self.gains.omega_o, self.dt_s)
         self.reset()
+
+    def realised_forces(self, tau_u_N: float, tau_r_Nm: float) -> tuple[float, float]:
+        """What the vessel's thrusters make of the command (``tools.inprocess`` applies this,
+        so in-process runs allocate as the two processes do)."""
+        return self.sat.realised(tau_u_N, tau_r_Nm)
 
     def reset(self) -> None:
         self.state = ExtendedState(du_hat_N=self.gains.du0, dr_hat_Nm=self.gains.dr0)
