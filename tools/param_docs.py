@@ -23,7 +23,7 @@ from autopilot.params.configs import effective_configs
 from autopilot.params.docs import markdown_table
 from autopilot.params.encoding import format_value
 from core.geodesy import Home
-from core.scenario.file import DesignFields, RunFields
+from core.scenario.file import DesignFields, ModelError, RunFields
 from core.fields import FieldSpec, default_of, schema_rows
 from sitl.environment import config as env_config
 from core.thrusters import ThrusterSpec
@@ -100,6 +100,9 @@ def sections() -> dict[str, str]:
               ("[home]", "`core.geodesy.Home`, the origin of the NED frame for both processes", Home)] + tables
     tables += [("[autopilot.design]", "`core.scenario.file.DesignFields`, the disturbance bound the robust "
                 "design assumes (docs/scenarios.md)", DesignFields),
+               ("[autopilot.model_error]", "`core.scenario.file.ModelError`, factors on the nominal model the "
+                "autopilot's controllers are built with; the simulated hull is unchanged (docs/scenarios.md)",
+                ModelError),
                ("[autopilot]", "`AutopilotConfig`, the autopilot process", AutopilotConfig),
                ("[sitl]", "`SitlConfig`, the simulator process", SitlConfig),
                ("[initial_state]", "`sitl.config.InitialState`, where the run starts", InitialState),

@@ -63,7 +63,7 @@ class ExtendedParams:
                                                  "terms (times d11), standing in for a speed trial", length=2,
                                                  not_param=_DESIGNED)
     nav_period_s: float = spec(NAV_PERIOD_S, "s", "Period of the navigation solution the controller is fed",
-                               gt=0.0, not_param="a fact of the navigation source, set in the scenario")
+                               gt=0.0, not_param=_DESIGNED + ": 1 / [sensors].nav_rate_hz")
     thrusters: object = spec((), "", "The vessel's [[thrusters]] (core.thrusters.ThrusterSpec) for the allocator",
                              not_param=_DESIGNED)
     estimate_max: float = spec(1.0e6, "", "Cap of the adaptive estimates (projection)", gt=0.0,
