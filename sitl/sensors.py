@@ -7,6 +7,10 @@ the simulated time and returns the messages due at that instant (after latency):
 * ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``nav_rate_hz``;
 * ``HIGHRES_IMU`` at ``imu_rate_hz``.
 
+``with_gps_raw(msgs)`` puts the GNSS receiver's ``GPS_RAW_INT`` of the same fix (``gnss_*``
+fields) right behind each ``GLOBAL_POSITION_INT`` released: it shares the fix's latency and
+dropout and draws no random numbers (the other messages are those ``sample`` gives alone).
+
 A stream emits at most one message per ``sample`` call, at the first call at or after each
 multiple of its period, so its rate is ``min(rate, call rate)``.
 
@@ -72,6 +76,8 @@ G0_MPS2 = 9.80665
 _IMU_FIELDS = (mavlink2.HIGHRES_IMU_UPDATED_XACC | mavlink2.HIGHRES_IMU_UPDATED_YACC
                | mavlink2.HIGHRES_IMU_UPDATED_ZACC | mavlink2.HIGHRES_IMU_UPDATED_XGYRO
                | mavlink2.HIGHRES_IMU_UPDATED_YGYRO | mavlink2.HIGHRES_IMU_UPDATED_ZGYRO)
+_GPI_ID = mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+_UINT16_MAX = 65535
 _INT16 = 32767
 _INT32 = 2**31 - 1
 _EPS_S = 1e-9
@@ -97,6 +103,10 @@ class SensorConfig:
     latency_s: float = spec(0.0, "s", "Delay from sampling to release of each message", ge=0.0)
     dropout_probability: float = spec(0.0, "", "Probability that a sampled message is lost", ge=0.0, le=1.0)
     seed: int = spec(0, "", "Seed of the noise and dropout streams")
+    gnss_fix_type: int = spec(3, "", "GPS_RAW_INT.fix_type (GPS_FIX_TYPE: 3 = 3D fix, 6 = RTK fixed)", ge=0, le=8)
+    gnss_satellites: int = spec(12, "", "GPS_RAW_INT.satellites_visible", ge=0, le=254)
+    gnss_hdop: float = spec(0.8, "", "Horizontal dilution of precision (GPS_RAW_INT.eph = 100 HDOP)", gt=0.0, lt=600.0)
+    gnss_vdop: float = spec(1.2, "", "Vertical dilution of precision (GPS_RAW_INT.epv = 100 VDOP)", gt=0.0, lt=600.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.home, Home):
@@ -255,6 +265,35 @@ class SensorSuite:
         vy = round(ve * 100.0)
         vy = -_INT16 - 1 if vy < -_INT16 - 1 else (_INT16 if vy > _INT16 else vy)
         return self.mav.global_position_int_encode(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg)
+
+    def with_gps_raw(self, msgs: list[Any]) -> list[Any]:
+        """``msgs`` with a ``GPS_RAW_INT`` after each ``GLOBAL_POSITION_INT`` (module doc)."""
+        if not any(m.id == _GPI_ID for m in msgs):
+            return msgs
+        out: list[Any] = []
+        for m in msgs:
+            out.append(m)
+            if m.id == _GPI_ID:
+                out.append(self.gps_raw_int(m))
+        return out
+
+    def gps_raw_int(self, gpi: Any) -> Any:
+        """The receiver's raw fix behind ``gpi`` (same position and velocity, its sampling
+        time ``time_boot_ms``): ``alt`` the
+        geodetic height (the plane's geoid is the ellipsoid here), ``vel`` the ground speed
+        and ``cog`` the course (UINT16_MAX below 0.1 m/s: undefined), ``eph``/``epv`` the
+        DOPs x 100, ``h_acc``/``v_acc`` one standard deviation of the position noise [mm],
+        ``vel_acc`` that of the velocity [mm/s]."""
+        cfg = self.config
+        speed_cms = math.hypot(gpi.vx, gpi.vy)
+        cog = _UINT16_MAX if speed_cms < 10.0 else int(round(math.degrees(math.atan2(gpi.vy, gpi.vx)) % 360.0 * 100.0)) % 36000
+        h_acc = _clamp_int(1000.0 * cfg.position_noise_std_m, 0, 2**32 - 1)
+        return self.mav.gps_raw_int_encode(
+            gpi.time_boot_ms * 1000, cfg.gnss_fix_type, gpi.lat, gpi.lon, gpi.alt,
+            _clamp_int(100.0 * cfg.gnss_hdop, 0, _UINT16_MAX - 1), _clamp_int(100.0 * cfg.gnss_vdop, 0, _UINT16_MAX - 1),
+            _clamp_int(speed_cms, 0, _UINT16_MAX - 1), cog, cfg.gnss_satellites,
+            alt_ellipsoid=gpi.alt, h_acc=h_acc, v_acc=h_acc,
+            vel_acc=_clamp_int(1000.0 * cfg.velocity_noise_std_mps, 0, 2**32 - 1), hdg_acc=0, yaw=0)
 
     def _attitude(self, t_s: float, psi_meas_rad: float, r_radps: float) -> Any:
         yaw = wrap_pi(psi_meas_rad)
