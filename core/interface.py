@@ -118,6 +118,15 @@ class NominalModel:
     d22: float = spec(0.8896, "kg/s", "Linear sway damping")
     d33: float = spec(1.9, "kg m^2/s", "Linear yaw damping")
     yaw_coupling: str = spec("ur", "", "Product in the yaw coupling term of f_r", choices=YAW_COUPLINGS)
+    # the full nominal model (issue 10; zero for the paper's diagonal model): eq (4)'s laws
+    # above use none of these, the extended controller (asmc_extended) all
+    m23: float = spec(0.0, "kg m", "Sway-yaw inertia coupling")
+    m32: float = spec(0.0, "kg m", "Yaw-sway inertia coupling")
+    d23: float = spec(0.0, "kg m/s", "Sway-yaw damping coupling")
+    d32: float = spec(0.0, "kg m/s", "Yaw-sway damping coupling")
+    d11_quad: float = spec(0.0, "kg/m", "Quadratic surge damping")
+    d22_quad: float = spec(0.0, "kg/m", "Quadratic sway damping")
+    d33_quad: float = spec(0.0, "kg m^2", "Quadratic yaw damping")
 
     def __post_init__(self) -> None:
         check_fields(self, "nominal model")

@@ -22,10 +22,10 @@ MODEL, BOX, DT = NominalModel(), ForceBox(), 0.02
 
 
 def test_names_and_ctrl_type_values_are_fixed():
-    assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
-    assert [registry.entry(n).ctrl_type for n in registry.CONTROLLERS] == [0, 1, 2, 3]
-    assert registry.tables() == ("asmc", "smc_baseline", "los_pid")
-    assert list(CONTROLLER_MEMBERS) == ["asmc", "smc", "los"]
+    assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid", "asmc_extended")
+    assert [registry.entry(n).ctrl_type for n in registry.CONTROLLERS] == [0, 1, 2, 3, 4]
+    assert registry.tables() == ("asmc", "smc_baseline", "los_pid", "asmc_extended")
+    assert list(CONTROLLER_MEMBERS) == ["asmc", "smc", "los", "asmcx"]
 
 
 def test_register_refuses_a_duplicate_or_a_gap():
@@ -35,8 +35,8 @@ def test_register_refuses_a_duplicate_or_a_gap():
     with pytest.raises(ValueError, match="CTRL_TYPE"):
         registry.register(dataclasses.replace(e, name="other", ctrl_type=7))
     with pytest.raises(ValueError, match="different class"):
-        registry.register(dataclasses.replace(e, name="other", ctrl_type=4, params_type=SmcParams))
-    assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+        registry.register(dataclasses.replace(e, name="other", ctrl_type=5, params_type=SmcParams))
+    assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid", "asmc_extended")
 
 
 def test_asmc_and_smc_share_one_declaration_of_their_common_gains():
@@ -113,7 +113,7 @@ def test_an_experimental_entry_is_built_by_name_only():
                             param_prefix="LOSX")
     registry.register(e)
     try:
-        assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+        assert registry.CONTROLLERS == ("asmc", "asmc_corrected", "smc_baseline", "los_pid", "asmc_extended")
         assert "los_pid_try" not in registry.tables()
         assert registry.make_controller("los_pid_try", MODEL, BOX, DT).params == LosPidParams.from_model(MODEL)
     finally:
