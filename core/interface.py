@@ -15,16 +15,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from core.fields import Param, check_fields, spec
 
 NAN = math.nan
 
 
-@dataclass(frozen=True, slots=True)
-class Measurement:
-    """What the autopilot knows about the boat at one control instant.
+class Measurement(NamedTuple):
+    """What the autopilot knows about the boat at one control instant (immutable; a named
+    tuple because one is built every control step and a frozen dataclass costs ~4x more).
 
     ``v_dot_mps2`` is the sway acceleration the second-order sway surface (eq 22) needs
     (errata row 8): on a boat it comes from the IMU, ``v_dot = a_y - u r``.
@@ -39,9 +39,8 @@ class Measurement:
     v_dot_mps2: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
-class Reference:
-    """A point of a smooth time-parameterised reference trajectory, NED frame."""
+class Reference(NamedTuple):
+    """A point of a smooth time-parameterised reference trajectory, NED frame (immutable)."""
 
     x_m: float
     y_m: float

@@ -670,7 +670,7 @@ def _bits(x):
         return None
     if isinstance(x, float):
         return struct.pack("<d", x)
-    return tuple(_bits(getattr(x, f)) for f in x.__slots__) if isinstance(x, Measurement) else x
+    return tuple(_bits(getattr(x, f)) for f in x._fields) if isinstance(x, Measurement) else x
 
 
 def _odd_messages(rng, enc):
