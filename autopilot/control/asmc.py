@@ -127,57 +127,70 @@ class AsmcController:
         self.box = box
         self.dt_s = float(dt_s)
         self.name = "asmc" if params.variant == "paper" else "asmc_corrected"
+        # Parameters are frozen (a live re-tune builds a new controller), so ``step`` reads
+        # them from one tuple formed here rather than ~60 attribute reads a step.
+        p, m = params, model
+        self._gains = (p.lam, p.big_m, p.A_u, p.B_u, p.D_u, p.A_r, p.B_r, p.D_r, p.gamma1, p.eps1, p.rho1, p.ks1,
+                       p.gamma2, p.eps2, p.rho2, p.ks2, p.g_min_mps, p.variant, p.v_dot_source == "measured")
+        self._rates = (p.Gamma1, p.kappa1, p.du0, p.Gamma2, p.kappa2, p.dr0, p.varsigma1, p.phi1, p.varsigma2,
+                       p.phi2, p.K_zeta_u, p.sigma_u, p.K_zeta_r, p.sigma_r, p.dead_zone_rule, p.estimate_max)
+        self._model = (m.m11, m.m22, m.m33, m.f_u, m.f_v, m.f_r)
+        self._sq_norm = p.rbf.sq_norm_function()
+        self._command = box.command
         self.reset()
 
     def reset(self) -> None:
         self.state = AsmcState(du_hat_N=self.params.du0, dr_hat_Nm=self.params.dr0)
 
     def step(self, meas: Measurement, ref: Reference) -> ControlOutput:
-        p = self.params
-        m = self.model
+        lam, big_m, a_u, b_u, d_u, a_r, b_r, d_r, gamma1, eps1, rho1, ks1, gamma2, eps2, rho2, ks2, g_min, \
+            variant, v_dot_measured = self._gains
+        m11, m22, m33, f_u, f_v, f_r = self._model
         st = self.state
         h = self.dt_s
+        int_u_e, beta_u, beta_r = st.int_u_e_m, st.beta_u, st.beta_r
+        du_hat, dr_hat, theta1, theta2, zeta_u, zeta_r = (st.du_hat_N, st.dr_hat_Nm, st.theta1_hat, st.theta2_hat,
+                                                          st.zeta_u, st.zeta_r)
         u, v, r = meas.u_mps, meas.v_mps, meas.r_radps
 
-        vl, u_e, v_e, alpha_v_dot = tracking_errors(meas, ref, p.lam, p.big_m)
-        alpha_u = vl.alpha_u_mps
+        vl, u_e, v_e, alpha_v_dot = tracking_errors(meas, ref, lam, big_m)
+        x_e, y_e, alpha_u, alpha_v, chi = vl
 
-        beta_u_dot = shunting_rate(st.beta_u, alpha_u, p.A_u, p.B_u, p.D_u)
-        beta_r_dot = shunting_rate(st.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r)
-        phi_sq = p.rbf.sq_norm(u, v, r)
+        beta_u_dot = shunting_rate(beta_u, alpha_u, a_u, b_u, d_u)
+        beta_r_dot = shunting_rate(beta_r, chi, a_r, b_r, d_r)
+        phi_sq = self._sq_norm(u, v, r)
 
-        s1 = surge_surface(u_e, st.int_u_e_m, p.gamma1)
-        tau_cu, nn_u = surge_command(s1, u_e, beta_u_dot, m.f_u(u, v, r), phi_sq, st.theta1_hat,
-                                     st.du_hat_N, st.zeta_u, m.m11, p.gamma1, p.eps1, p.rho1, p.ks1)
+        s1 = surge_surface(u_e, int_u_e, gamma1)
+        tau_cu, nn_u = surge_command(s1, u_e, beta_u_dot, f_u(u, v, r), phi_sq, theta1,
+                                     du_hat, zeta_u, m11, gamma1, eps1, rho1, ks1)
 
-        v_dot = meas.v_dot_mps2 if p.v_dot_source == "measured" else m.f_v(u, v, r)
-        s2 = sway_surface(v_dot, alpha_v_dot, v_e, p.gamma2)
-        g = guard_coefficient(yaw_coefficient(p.variant, alpha_u, u, m.m11, m.m22), p.g_min_mps)
-        tau_cr, nn_r = yaw_command(s2, v_dot, alpha_v_dot, r, beta_u_dot, beta_r_dot, m.f_r(u, v, r),
-                                   phi_sq, st.theta2_hat, st.dr_hat_Nm, st.zeta_r, g,
-                                   m.m33, p.gamma2, p.eps2, p.rho2, p.ks2)
+        v_dot = meas.v_dot_mps2 if v_dot_measured else f_v(u, v, r)
+        s2 = sway_surface(v_dot, alpha_v_dot, v_e, gamma2)
+        g = guard_coefficient(yaw_coefficient(variant, alpha_u, u, m11, m22), g_min)
+        tau_cr, nn_r = yaw_command(s2, v_dot, alpha_v_dot, r, beta_u_dot, beta_r_dot, f_r(u, v, r),
+                                   phi_sq, theta2, dr_hat, zeta_r, g, m33, gamma2, eps2, rho2, ks2)
 
-        tau_cu, tau_cr, tau_u, tau_r = self.box.command(tau_cu, tau_cr)
+        tau_cu, tau_cr, tau_u, tau_r = self._command(tau_cu, tau_cr)
         out = ControlOutput(
             tau_cu, tau_cr, tau_u, tau_r,
-            vl.x_e_m, vl.y_e_m, u_e, v_e, s1, s2, alpha_u, vl.alpha_v_mps,
-            st.du_hat_N, st.dr_hat_Nm, st.theta1_hat, st.theta2_hat, nn_u, nn_r,
-            st.zeta_u, st.zeta_r, st.beta_u, st.beta_r,
+            x_e, y_e, u_e, v_e, s1, s2, alpha_u, alpha_v,
+            du_hat, dr_hat, theta1, theta2, nn_u, nn_r,
+            zeta_u, zeta_r, beta_u, beta_r,
         )
 
         # integrate the internal states over the period
+        gain1, kappa1, du0, gain2, kappa2, dr0, varsigma1, phi1, varsigma2, phi2, k_zu, sigma_u, k_zr, sigma_r, \
+            dz_rule, cap = self._rates
         dtu = tau_u - tau_cu
         dtr = tau_r - tau_cr
-        cap = p.estimate_max
-        st.int_u_e_m += h * u_e
-        st.beta_u = shunting_step(st.beta_u, alpha_u, p.A_u, p.B_u, p.D_u, h)
-        st.beta_r = shunting_step(st.beta_r, vl.chi_mps2, p.A_r, p.B_r, p.D_r, h)
-        st.du_hat_N = project(st.du_hat_N + h * disturbance_bound_rate(st.du_hat_N, s1, p.eps1, p.Gamma1, p.kappa1, p.du0), cap)
-        st.dr_hat_Nm = project(st.dr_hat_Nm + h * disturbance_bound_rate(st.dr_hat_Nm, s2, p.eps2, p.Gamma2, p.kappa2, p.dr0), cap)
-        st.theta1_hat = project(st.theta1_hat + h * mlp_weight_rate(st.theta1_hat, s1, phi_sq, p.varsigma1, p.phi1), cap)
-        st.theta2_hat = project(st.theta2_hat + h * mlp_weight_rate(st.theta2_hat, s2, phi_sq, p.varsigma2, p.phi2), cap)
-        st.zeta_u = auxiliary_step(st.zeta_u, s1, dtu, p.K_zeta_u, p.sigma_u, h, p.dead_zone_rule)
-        st.zeta_r = auxiliary_step(st.zeta_r, s2, dtr, p.K_zeta_r, p.sigma_r, h, p.dead_zone_rule)
-        if not math.isfinite(st.int_u_e_m):
-            st.int_u_e_m = 0.0  # only absurd measurements get here; restart rather than poison
+        int_u_e += h * u_e
+        st.int_u_e_m = int_u_e if math.isfinite(int_u_e) else 0.0  # only absurd measurements restart it
+        st.beta_u = shunting_step(beta_u, alpha_u, a_u, b_u, d_u, h)
+        st.beta_r = shunting_step(beta_r, chi, a_r, b_r, d_r, h)
+        st.du_hat_N = project(du_hat + h * disturbance_bound_rate(du_hat, s1, eps1, gain1, kappa1, du0), cap)
+        st.dr_hat_Nm = project(dr_hat + h * disturbance_bound_rate(dr_hat, s2, eps2, gain2, kappa2, dr0), cap)
+        st.theta1_hat = project(theta1 + h * mlp_weight_rate(theta1, s1, phi_sq, varsigma1, phi1), cap)
+        st.theta2_hat = project(theta2 + h * mlp_weight_rate(theta2, s2, phi_sq, varsigma2, phi2), cap)
+        st.zeta_u = auxiliary_step(zeta_u, s1, dtu, k_zu, sigma_u, h, dz_rule)
+        st.zeta_r = auxiliary_step(zeta_r, s2, dtr, k_zr, sigma_r, h, dz_rule)
         return out

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -55,23 +56,33 @@ class GaussianGrid:
 
     def sq_norm(self, u: float, v: float, r: float) -> float:
         """``Theta(z)^T Theta(z)`` for ``z = [u, v, r]`` (separable, exact)."""
+        return self.sq_norm_function()(u, v, r)
+
+    def sq_norm_function(self) -> Callable[[float, float, float], float]:
+        """``sq_norm`` with this grid's width constants ``-2/b^2`` formed once (the same
+        values, so the same results): for a controller calling it every step."""
         exp = math.exp
         ku = -2.0 / (self.width_u * self.width_u)
         kv = -2.0 / (self.width_v * self.width_v)
         kr = -2.0 / (self.width_r * self.width_r)
-        su = 0.0
-        for c in self.centres_u:
-            du = u - c
-            su += exp(ku * du * du)
-        sv = 0.0
-        for c in self.centres_v:
-            dv = v - c
-            sv += exp(kv * dv * dv)
-        sr = 0.0
-        for c in self.centres_r:
-            dr = r - c
-            sr += exp(kr * dr * dr)
-        return su * sv * sr
+        centres_u, centres_v, centres_r = self.centres_u, self.centres_v, self.centres_r
+
+        def sq_norm(u: float, v: float, r: float) -> float:
+            su = 0.0
+            for c in centres_u:
+                du = u - c
+                su += exp(ku * du * du)
+            sv = 0.0
+            for c in centres_v:
+                dv = v - c
+                sv += exp(kv * dv * dv)
+            sr = 0.0
+            for c in centres_r:
+                dr = r - c
+                sr += exp(kr * dr * dr)
+            return su * sv * sr
+
+        return sq_norm
 
     def features(self, u: float, v: float, r: float) -> np.ndarray:
         """The full hidden-layer vector ``Theta(z)`` (for inspection and tests)."""
