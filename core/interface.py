@@ -136,9 +136,9 @@ class NominalModel:
         return ((self.m11 - self.m22) * c - self.d33 * r) / self.m33
 
 
-@dataclass(slots=True)
-class ControlOutput:
-    """One step's result. Forces in N / N m; signals NaN where a controller has none."""
+class ControlOutput(NamedTuple):
+    """One step's result. Forces in N / N m; signals NaN where a controller has none. A
+    named tuple (immutable): a log row is the output itself, in ``SIGNALS`` order."""
 
     tau_cu_N: float
     tau_cr_Nm: float
@@ -169,7 +169,7 @@ class ControlOutput:
 
 
 #: The signal names of :class:`ControlOutput`, in order (for logs and figures).
-SIGNALS: tuple[str, ...] = tuple(ControlOutput.__slots__)  # type: ignore[attr-defined]
+SIGNALS: tuple[str, ...] = ControlOutput._fields
 
 
 class Controller(Protocol):

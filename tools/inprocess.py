@@ -9,13 +9,12 @@ over the period with the saturated input held (RK4, ``substeps``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from operator import attrgetter
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from core.interface import SIGNALS, Controller, Measurement
+from core.interface import SIGNALS, Controller, Measurement, Reference
 from sitl.dynamics import Hull
 from core import metrics
 from core.scenario import Scenario
@@ -23,6 +22,7 @@ from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
 STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
+assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
 
 
 @dataclass
@@ -74,7 +74,6 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     tau_u = tau_r = 0.0
     # rows are kept as tuples and made arrays once at the end (cheaper than per-sample writes)
     states, refs, dists, outs = [], [], [], []
-    ref_row, sig_row = attrgetter(*REF_FIELDS), attrgetter(*SIGNALS)
     forces_body, loads_at, rates, sample, step = env.forces_body, hull.loads, hull.rates, traj.sample, ctrl.step
     diverged = None
     every = max(1, n // 100)
@@ -86,9 +85,9 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
         loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
         out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
         states.append(x)
-        refs.append(ref_row(ref))
+        refs.append(ref)      # a Reference: REF_FIELDS first (the columns kept at the end)
         dists.append(forces)
-        outs.append(sig_row(out))
+        outs.append(out)      # a ControlOutput: SIGNALS, in order
         tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
         x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
         x0, x1, x2, x3, x4, x5 = x
@@ -105,4 +104,4 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     if progress is not None:
         progress(t_arr[-1])
     return RunLog(sim.view.name, ctrl.name, dt, t_arr, np.array(states, dtype=float).reshape(m, 6),
-                  np.array(refs, dtype=float).reshape(m, 6), np.array(dists, dtype=float).reshape(m, 3), sig, diverged)
+                  np.array(refs, dtype=float).reshape(m, -1)[:, :6].copy(), np.array(dists, dtype=float).reshape(m, 3), sig, diverged)
