@@ -41,11 +41,13 @@ class Hull:
         self._det = vs.m22 * vs.m33 - vs.m23 * vs.m32
         self._coupling = vs.yaw_coupling
         self._current = getattr(self.environment, "current_ned", None)
+        self._forces = self.environment.forces_body
         q, k = vs.quadratic, vs.cubic
         # eq (51) coefficients -q_i d_ii and k_i d_ii, products formed as the expressions do
         self._unm = (-q[0] * vs.d11, k[0] * vs.d11, -q[1] * vs.d22, k[1] * vs.d22, -q[2] * vs.d33, k[2] * vs.d33)
         self._c = (vs.m11, vs.m22, vs.m23, vs.m32, vs.m33, vs.m11 - vs.m22, -vs.m11, vs.d11, vs.d22, vs.d33,
                    vs.d23, vs.d32, vs.d11_quad, vs.d22_quad, vs.d33_quad, self._det)
+        self._m = (vs.m11, vs.m22, vs.m23, vs.m32, vs.m33, self._det)
 
     def unmodeled(self, u: float, v: float, r: float) -> tuple[float, float, float]:
         """Eq (51) with the vessel's coefficients."""
@@ -57,7 +59,7 @@ class Hull:
         _, _, psi, u, v, r = x
         c = cos(psi)
         s = sin(psi)
-        du, dv, dr = self.environment.forces_body(t_s, x) if forces is None else forces
+        du, dv, dr = self._forces(t_s, x) if forces is None else forces
         if self._current is not None:
             vc_n, vc_e = self._current(t_s)
             uc = vc_n * c + vc_e * s
@@ -81,8 +83,7 @@ class Hull:
         """``x_dot`` from :meth:`loads` at the same ``x`` and the input ``(tau_u, tau_r)``."""
         c, s, uc, vc, a_u, du, rhs_v, a_r, dr = loads
         _, _, _, u, v, r = x
-        m11, m22, m23, m32, m33 = self._c[:5]
-        det = self._det
+        m11, m22, m23, m32, m33, det = self._m
         rhs_u = a_u + tau_u_N + du
         rhs_r = a_r + tau_r_Nm + dr
         return [u * c - v * s, u * s + v * c, r, rhs_u / m11 + r * vc, (m33 * rhs_v - m23 * rhs_r) / det - r * uc,
