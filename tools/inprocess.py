@@ -9,6 +9,7 @@ over the period with the saturated input held (RK4, ``substeps``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import chain
 from pathlib import Path
 from typing import Callable
 
@@ -99,9 +100,14 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
             progress(t)
     m = len(states)
     t_arr = np.arange(n)[:m] * dt
-    sig_cols = np.array(outs, dtype=float).reshape(m, len(SIGNALS)).T.copy()
-    sig = dict(zip(SIGNALS, sig_cols))
+    sig = dict(zip(SIGNALS, _table(outs, len(SIGNALS)).T.copy()))
     if progress is not None:
         progress(t_arr[-1])
-    return RunLog(sim.view.name, ctrl.name, dt, t_arr, np.array(states, dtype=float).reshape(m, 6),
-                  np.array(refs, dtype=float).reshape(m, -1)[:, :6].copy(), np.array(dists, dtype=float).reshape(m, 3), sig, diverged)
+    return RunLog(sim.view.name, ctrl.name, dt, t_arr, _table(states, 6), _table(refs, len(Reference._fields))[:, :6].copy(),
+                  _table(dists, 3), sig, diverged)
+
+
+def _table(rows: list, width: int) -> np.ndarray:
+    """Rows of ``width`` floats as an ``(len(rows), width)`` array (a flat read: faster than
+    ``np.array`` on a list of named tuples)."""
+    return np.fromiter(chain.from_iterable(rows), float, len(rows) * width).reshape(len(rows), width)
