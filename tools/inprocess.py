@@ -8,6 +8,8 @@ over the period with the saturated input held (RK4, ``substeps``).
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
@@ -79,25 +81,26 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     diverged = None
     every = max(1, n // 100)
     substeps = sim.view.substeps
-    for k in range(n):
-        t = k * dt
-        ref = sample(t)
-        forces = forces_body(t, x)
-        loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
-        out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
-        states.append(x)
-        refs.append(ref)      # a Reference: REF_FIELDS first (the columns kept at the end)
-        dists.append(forces)
-        outs.append(out)      # a ControlOutput: SIGNALS, in order
-        tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
-        x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
-        x0, x1, x2, x3, x4, x5 = x
-        if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
-                and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
-            diverged = t + dt
-            break
-        if progress is not None and k % every == 0:
-            progress(t)
+    with _gc_paused():  # the loop makes no reference cycles; the collector would rescan the growing log
+        for k in range(n):
+            t = k * dt
+            ref = sample(t)
+            forces = forces_body(t, x)
+            loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
+            out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
+            states.append(x)
+            refs.append(ref)      # a Reference: REF_FIELDS first (the columns kept at the end)
+            dists.append(forces)
+            outs.append(out)      # a ControlOutput: SIGNALS, in order
+            tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
+            x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
+            x0, x1, x2, x3, x4, x5 = x
+            if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
+                    and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
+                diverged = t + dt
+                break
+            if progress is not None and k % every == 0:
+                progress(t)
     m = len(states)
     t_arr = np.arange(n)[:m] * dt
     sig = dict(zip(SIGNALS, _table(outs, len(SIGNALS)).T.copy()))
@@ -105,6 +108,18 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
         progress(t_arr[-1])
     return RunLog(sim.view.name, ctrl.name, dt, t_arr, _table(states, 6), _table(refs, len(Reference._fields))[:, :6].copy(),
                   _table(dists, 3), sig, diverged)
+
+
+@contextmanager
+def _gc_paused():
+    """The cyclic garbage collector paused (and restored as it was): a few % of a run."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _table(rows: list, width: int) -> np.ndarray:
