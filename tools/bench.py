@@ -3,7 +3,9 @@
 - ``controller_step_us``: median time of one controller step, per controller, measured
   over ``--steps`` steps of the paper scenario's closed loop (inputs are real states);
 - ``inprocess_realtime_factor``: simulated seconds per wall second of the in-process
-  runner on the paper scenario (controller ``asmc``), including logging;
+  runner on the paper scenario (controller ``asmc``), including logging, and
+  ``inprocess_realtime_factor_cpu`` the same per CPU second of the process (what a loaded
+  machine still measures honestly; target >= 1000 for the campaigns, issue 9);
 - ``lockstep_realtime_factor``: the same through the two processes (``usv run``, lockstep,
   ``--lockstep-tf`` simulated seconds): simulated seconds per wall second of the SITL loop;
 - ``latency_tick_to_can_s``: in that run, from the autopilot receiving a step's tick
@@ -39,7 +41,7 @@ from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO
 from tools.compose import Composed, load_composed
 
-TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 300.0, "lockstep_realtime_factor": 30.0,
+TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 1000.0, "lockstep_realtime_factor": 30.0,
            "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2,
            "sweep.case_overhead_fraction": 0.05, "sweep.speedup_2_workers": 1.8}
 
@@ -196,15 +198,16 @@ def main(args: argparse.Namespace) -> int:
     from autopilot.control.registry import CONTROLLERS
 
     step = {name: round(controller_step_us(both, name, args.steps), 2) for name in CONTROLLERS}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     run_inprocess(both, "asmc", t_final_s=args.tf)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     doc = {
         "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
         "scenario": sc.name,
         "control_rate_hz": sc.control_rate_hz,
         "controller_step_us": step,
         "inprocess_realtime_factor": round(args.tf / wall, 1),
+        "inprocess_realtime_factor_cpu": round(args.tf / cpu, 1),
         "targets": TARGETS,
     }
     if args.sweep_cases > 0:
