@@ -168,7 +168,8 @@ def test_killing_the_autopilot_stops_the_thrusters_within_the_esc_timeout(rig):
 def test_stopping_the_sitl_puts_the_autopilot_in_failsafe(rig, tmp_path):
     r = rig(tf=600.0)
     r.start()
-    time.sleep(1.5)
+    log = r.out / "autopilot.log"
+    _wait(lambda: log.is_file() and "first navigation fix" in log.read_text(), 60.0, "the first fix")
     r.sitl.proc.terminate()
     _wait(lambda: "FAILSAFE" in r.ap.stderr_tail(5), 10.0, "the autopilot's failsafe line")
     assert r.ap.poll() is None            # still running, commanding zero thrust
@@ -239,6 +240,18 @@ def test_bad_speedup_is_refused_before_anything_starts(tmp_path, capsys, clock, 
     assert usv(["run", clock, "--speedup", speedup, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "--speedup must be a positive number" in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--gcs", "bogus://x"], "--gcs 'bogus://x' is not a MAVLink connection"),
+    (["--gcs", "udpout:127.0.0.1:99999"], "--gcs 'udpout:127.0.0.1:99999' is not a MAVLink connection"),
+    (["--wall-timeout", "-3"], "--wall-timeout must be a positive number"),
+    (["--wall-timeout", "nan"], "--wall-timeout must be a positive number"),
+])
+def test_bad_gcs_url_or_wall_timeout_is_refused_before_anything_starts(tmp_path, capsys, argv, says):
+    assert usv(["run", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert says in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
 def test_realtime_with_speedup_runs_on_the_wall_clock(tmp_path):

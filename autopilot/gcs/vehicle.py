@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from autopilot import failsafe as fs
+from autopilot.failsafe_events import FailsafeCounts
 from autopilot.modes import mode as find_mode
 from autopilot.modes import mode_by_number, mode_names
 from core import geodesy
@@ -50,7 +51,8 @@ __all__ = ["VehicleContext", "VehicleModes", "Event", "Deferred", "Reply", "MavR
 SET_MODE_MSG_ID = mavlink.MAVLINK_MSG_ID_SET_MODE
 #: Commands handed to the caller (``Reply.deferred``) instead of being answered here.
 DEFERRED_COMMANDS = frozenset({mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
-                               mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT})
+                               mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
+                               mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES})
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,6 +171,8 @@ class VehicleModes(VehicleCommands):
         self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
             "gcs_lost": self._apply_gcs_failsafe}
         self._tripped: set[str] = set()
+        #: per MODE failsafe: entries, total and longest time held (the runner's summary)
+        self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
         self._target_refusals: set[str] = set()
         self._events: list[Event] = []
         self.statustext = StatusText(mav)
@@ -276,6 +280,7 @@ class VehicleModes(VehicleCommands):
             respond = self._failsafe_responses.get(trip.name)
             if respond is not None and trip.name not in self._tripped:
                 self._tripped.add(trip.name)       # once per trip; what ends it clears it
+                self.failsafe_counts.enter(trip.name, now_s)
                 out += respond(now_s, ctx)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
@@ -319,7 +324,8 @@ class VehicleModes(VehicleCommands):
         out = []
         if "gcs_lost" in self._tripped and not self.gcs_lost(now_s):
             self._tripped.discard("gcs_lost")
-            out = self._announce(now_s, f"GCS link regained (system {sysid})", Severity.INFO)
+            held_s = self.failsafe_counts.exit("gcs_lost", now_s)
+            out = self._announce(now_s, f"GCS link regained (system {sysid}) after {held_s:.1f} s", Severity.INFO)
         return Reply(out, handled=True)
 
     def _on_command(self, msg: Any, now_s: float, ctx: VehicleContext) -> Reply:
@@ -389,11 +395,14 @@ class VehicleModes(VehicleCommands):
     # --- mode and arming ----------------------------------------------------------------
 
     def _request_mode(self, base_mode: float, custom_mode: float, now_s: float, ctx: VehicleContext,
-                      src: tuple[int, int]) -> tuple[MavResult, list[str]]:
+                      src: tuple[int, int], sub_mode: float = 0.0) -> tuple[MavResult, list[str]]:
         base_mode, custom_mode = float(base_mode), float(custom_mode)
         if not (math.isfinite(base_mode) and base_mode == int(base_mode) and base_mode >= 0) \
                 or not int(base_mode) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return MavResult.DENIED, [f"Mode: base mode {base_mode:g} lacks custom-mode flag"]
+        if not (sub_mode == 0.0 or math.isnan(sub_mode)):
+            # Rover modes have no sub mode: this is another autopilot's mode (PX4: main, sub)
+            return MavResult.DENIED, [f"Mode: sub mode {sub_mode:g} not a Rover mode"]
         if not (math.isfinite(custom_mode) and custom_mode == int(custom_mode)):
             return MavResult.DENIED, [f"Mode: custom mode {custom_mode:g} invalid"]
         num = int(custom_mode)
