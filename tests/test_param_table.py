@@ -23,7 +23,7 @@ from autopilot.params.files import load_params
 from autopilot.params.service import ParamService
 from autopilot.params.table import ParamTable
 
-PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "ASMC_", "SMC_", "LOS_")
+PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "ASMC_", "SMC_", "LOS_", "ASMCX_")
 
 TABLE2 = {  # Qiu et al. 2019, Table 2 (errata row 4: zeta_1, zeta_2 are varsigma_1, varsigma_2)
     "ASMC_LAMBDA": 4.5, "ASMC_M": 2.0, "ASMC_GAMMA1": 0.1, "ASMC_GAMMA2": 0.1, "ASMC_EPS1": 1.0,
@@ -174,7 +174,7 @@ def test_explicit_arguments_and_out_of_range_configuration():
 
 
 @pytest.mark.parametrize("name, value", [("ASMC_LAMBDA", 0.0), ("ASMC_LAMBDA", 1e9), ("ASMC_EPS2", -1.0),
-                                         ("CTRL_TYPE", 4), ("CTRL_TYPE", 1.5), ("FS_GCS_ACTION", 3),
+                                         ("CTRL_TYPE", 5), ("CTRL_TYPE", 1.5), ("FS_GCS_ACTION", 3),
                                          ("FRC_U_MIN", 10.0), ("FS_NAV_TIMEOUT", math.nan),
                                          ("LOS_RATE_FF_CPL", 2), ("NAV_SPEED", 0.0)])
 def test_out_of_range_is_refused(name, value):

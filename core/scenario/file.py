@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from core.fields import ConfigError, read_table, replace_from_table, spec
+from core.fields import ConfigError, is_finite_number, read_table, replace_from_table, spec
 from core.geodesy import DEFAULT_HOME, Home
+from core.interface import NominalModel
 from core.vessel import VesselFileError, VesselModel, load_vessel
 
 from .views import AutopilotView, RobustDesign, SitlView
@@ -32,8 +33,8 @@ _TOP = {"name", "description", "t_final_s", "control_rate_hz", "substeps", "stea
         "vessel", "environment", "trajectory", "initial_state", "controller", "sensors", "sitl", "autopilot"}
 _SCALARS = ("name", "description", "t_final_s", "control_rate_hz", "substeps", "steady_after_s", "seed")
 _TABLES = ("environment", "trajectory", "initial_state", "controller", "sensors", "sitl", "autopilot")
-#: sub-tables of ``[autopilot]`` read here, not by ``AutopilotConfig`` (``model_error`` comes later)
-_AUTOPILOT_SUBTABLES = ("design",)
+#: sub-tables of ``[autopilot]`` read here, not by ``AutopilotConfig``
+_AUTOPILOT_SUBTABLES = ("design", "model_error")
 
 
 class ScenarioError(ValueError):
@@ -74,6 +75,8 @@ class Scenario:
     autopilot_table: dict[str, Any] = field(default_factory=dict, repr=False)  # without sub-tables
     #: ``[autopilot.design]``: the disturbance bound (d_u [N], d_r [N m]) the robust design assumes, if declared
     design_disturbance: tuple[float, float] | None = None
+    #: ``[autopilot.model_error]``: how the autopilot's nominal model differs from the hull
+    model_error: "ModelError" = field(default_factory=lambda: ModelError())
 
     @property
     def dt_s(self) -> float:
@@ -92,9 +95,9 @@ class Scenario:
                     control_rate_hz=self.control_rate_hz, steady_after_s=self.steady_after_s, home=self.home)
 
     def autopilot_model(self):
-        """The nominal model the autopilot is given: the vessel file's nominal part. The hook
-        for a model error: a later ``[autopilot.model_error]`` scales this, never the hull."""
-        return self.vessel.nominal_model()
+        """The nominal model the autopilot is given: the vessel file's nominal part, scaled
+        by ``[autopilot.model_error]`` (the hull, ``sitl_view``, is never scaled)."""
+        return self.model_error.apply(self.vessel.nominal_model())
 
     def autopilot_view(self, design_disturbance: tuple[float, float] | None = None) -> AutopilotView:
         """What the autopilot reads. ``design_disturbance`` is the robust design's disturbance
@@ -107,7 +110,8 @@ class Scenario:
         return AutopilotView(**self._common(), vessel_name=vs.name, model=self.autopilot_model(),
                              force_box=vs.force_box(), thrusters=vs.thrusters, controller=self.controller,
                              controller_table=self.controller_table, trajectory_table=self.trajectory_table,
-                             settings_table=self.autopilot_table, design=design)
+                             settings_table=self.autopilot_table, design=design,
+                             nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")))
 
     def sitl_view(self) -> SitlView:
         """What the SITL reads: the true vessel, the environment, sensors, start state."""
@@ -165,6 +169,38 @@ class DesignFields:
 
     disturbance_u_N: float = spec(0.0, "N", "Bound on the surge disturbance", ge=0.0)
     disturbance_r_Nm: float = spec(0.0, "N m", "Bound on the yaw disturbance", ge=0.0)
+
+
+_INERTIA = ("m11", "m22", "m33", "m23", "m32")
+_DAMPING = ("d11", "d22", "d33", "d23", "d32", "d11_quad", "d22_quad", "d33_quad")
+
+
+@dataclass(frozen=True, slots=True)
+class ModelError:
+    """``[autopilot.model_error]``: factors on the inertia and damping terms of the nominal
+    model the autopilot's controllers are built with (the simulated hull is unchanged)."""
+
+    mass_scale: float = spec(1.0, "", "Factor on the nominal inertia terms m11, m22, m33, m23, m32",
+                             ge=0.1, le=10.0)
+    damping_scale: float = spec(1.0, "", "Factor on the nominal damping terms (linear, coupling, quadratic)",
+                                ge=0.1, le=10.0)
+
+    def apply(self, model: NominalModel) -> NominalModel:
+        if self.mass_scale == 1.0 and self.damping_scale == 1.0:
+            return model
+        scaled = {k: getattr(model, k) * self.mass_scale for k in _INERTIA}
+        scaled.update({k: getattr(model, k) * self.damping_scale for k in _DAMPING})
+        return dataclasses.replace(model, **scaled)
+
+
+def _positive(v: Any) -> float | None:
+    return float(v) if is_finite_number(v) and v > 0 else None
+
+
+def _model_error(src: str, table: Any) -> ModelError:
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{src}: [autopilot.model_error] must be a table")
+    return ModelError(**_fields(src, ModelError, table, "autopilot.model_error"))
 
 
 def _fields(src: str, cls: type, table: dict[str, Any], where: str = "") -> dict[str, Any]:
@@ -243,6 +279,7 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
         sitl_table=data.get("sitl", {}),
         autopilot_table=autopilot,
         design_disturbance=_design(src, sub.get("design", {})),
+        model_error=_model_error(src, sub.get("model_error", {})),
     )
 
 
