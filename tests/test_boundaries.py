@@ -34,7 +34,7 @@ from core.geodesy import Home  # noqa: E402
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
 
 FROZEN_RANGES = (
-    ('CTRL_TYPE', 0, 3),
+    ('CTRL_TYPE', 0, 4),
     ('CTRL_RATE_HZ', 1.0, 200.0),
     ('FRC_U_MIN', -1000000.0, 0.0),
     ('FRC_U_MAX', 0.0, 1000000.0),
@@ -59,6 +59,13 @@ FROZEN_RANGES = (
     ('ASMC_EPS2', 1e-05, 100.0),
     ('ASMC_RHO1', 0.0, 100000.0),
     ('ASMC_RHO2', 0.0, 100000.0),
+    ('ASMC_A_U', 0.0, 1000.0),
+    ('ASMC_B_U', 0.0, 1000.0),
+    ('ASMC_D_U', 0.0, 1000.0),
+    ('ASMC_A_R', 0.0, 1000.0),
+    ('ASMC_B_R', 0.0, 1000.0),
+    ('ASMC_D_R', 0.0, 1000.0),
+    ('ASMC_G_MIN', 0.001, 100.0),
     ('ASMC_BGAMMA1', 0.0, 100000.0),
     ('ASMC_KAPPA1', 0.0, 100.0),
     ('ASMC_DU0', 0.0, 100000.0),
@@ -75,16 +82,9 @@ FROZEN_RANGES = (
     ('ASMC_KZETA_R', 0.0, 1000.0),
     ('ASMC_SIGMA_R', 0.0, 100000.0),
     ('ASMC_KS2', 0.0, 1000.0),
-    ('ASMC_A_U', 0.0, 1000.0),
-    ('ASMC_B_U', 0.0, 1000.0),
-    ('ASMC_D_U', 0.0, 1000.0),
-    ('ASMC_A_R', 0.0, 1000.0),
-    ('ASMC_B_R', 0.0, 1000.0),
-    ('ASMC_D_R', 0.0, 1000.0),
     ('ASMC_RBF_W_U', 0.01, 100.0),
     ('ASMC_RBF_W_V', 0.01, 100.0),
     ('ASMC_RBF_W_R', 0.001, 10.0),
-    ('ASMC_G_MIN', 0.001, 100.0),
     ('ASMC_DZ_RULE', 0, 1),
     ('ASMC_VDOT_SRC', 0, 1),
     ('ASMC_EST_MAX', 1.0, 1000000000.0),
@@ -96,8 +96,6 @@ FROZEN_RANGES = (
     ('SMC_EPS2', 1e-05, 100.0),
     ('SMC_RHO1', 0.0, 100000.0),
     ('SMC_RHO2', 0.0, 100000.0),
-    ('SMC_K_U', 0.0, 1000000.0),
-    ('SMC_K_R', 0.0, 1000000.0),
     ('SMC_A_U', 0.0, 1000.0),
     ('SMC_B_U', 0.0, 1000.0),
     ('SMC_D_U', 0.0, 1000.0),
@@ -105,6 +103,8 @@ FROZEN_RANGES = (
     ('SMC_B_R', 0.0, 1000.0),
     ('SMC_D_R', 0.0, 1000.0),
     ('SMC_G_MIN', 0.001, 100.0),
+    ('SMC_K_U', 0.0, 1000000.0),
+    ('SMC_K_R', 0.0, 1000000.0),
     ('LOS_LA_TIME', 0.0, 60.0),
     ('LOS_LA_MIN', 0.1, 1000.0),
     ('LOS_K_ALONG', 0.0, 10.0),
@@ -120,6 +120,12 @@ FROZEN_RANGES = (
     ('LOS_RATE_FF_CPL', 0, 1),
     ('LOS_SPD_P', 0.0, 1000000.0),
     ('LOS_SPD_I', 0.0, 1000000.0),
+    ('ASMCX_PIVOT', 0, 1),
+    ('ASMCX_REALISE', 0, 1),
+    ('ASMCX_RULE', 0, 1),
+    ('ASMCX_LOW_SPD', 0, 1),
+    ('ASMCX_OBSERVER', 0, 1),
+    ('ASMCX_EST_MAX', 1.0, 1000000000.0),
 )
 
 TABLE = build_param_table()
@@ -128,8 +134,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_86_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 86
+def test_92_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 92
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)
@@ -381,11 +387,13 @@ def test_failsafe_reasons_and_priorities():
     assert fs.source_silent(fs.FailsafeInputs(source_silence_s=3.0), lim) == "no MAVLink input for 2 s"
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=None), lim) is None            # no GCS ever heard
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=6.0), lim) == "GCS link lost"
-    everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump")
-    assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent", "gcs_lost"]
+    everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump",
+                                   can_conflict="node-id conflict")
+    assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent",
+                                                              "can_conflict", "gcs_lost"]
     assert fs.stop_reason(everything, lim) == "jump"
     assert [f.priority for f in fs.failsafes()] == sorted(f.priority for f in fs.failsafes())
-    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["gcs_lost"]
+    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost"]
     assert fs.stop_reason(fs.FailsafeInputs(), lim) is None and fs.active(fs.FailsafeInputs(), lim) == []
     with pytest.raises(ValueError, match="clashes"):
         fs.failsafe("nav_stale", 99, fs.Response.STOP)(lambda i, l: None)
