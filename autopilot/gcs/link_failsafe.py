@@ -16,7 +16,7 @@ import math
 from .mavlink_enums import Severity, mavlink
 
 GCS_ACTIONS = ("continue", "HOLD", "RTL")
-#: the FS_GCS_ACTION parameter's values (``param_table.GcsFailsafe.action``) as actions
+#: the FS_GCS_ACTION parameter's values (``autopilot.params.settings.GcsFailsafe.action``) as actions
 GCS_ACTION_OF_PARAM = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 

@@ -18,7 +18,7 @@ from tools.cli import main as usv
 from tools.review import review
 from tools.review_data import load_recording
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT = 0.02
 
 

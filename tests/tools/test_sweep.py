@@ -60,7 +60,7 @@ def test_local_and_dask_engines_give_identical_rows(tmp_path):
 def test_one_cell_equals_run_inprocess_of_that_scenario(tmp_path):
     out = sweep(tmp_path, "grid", *GRID, "--workers", "1")
     # the same case written as a scenario file of its own
-    text = (Path(__file__).parents[1] / "core" / "scenarios" / "paper_circle.toml").read_text()
+    text = (Path(__file__).parents[2] / "core" / "scenarios" / "paper_circle.toml").read_text()
     f = tmp_path / "gain2.toml"
     f.write_text(text.replace('disturbance = "paper"', 'disturbance = "paper"\ndisturbance_gain = 2.0'))
     sc = load_scenario(f)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("autopilot", "sitl", "core", "drivers", "tools")
 
 #: what each package may import of the project's packages (besides itself)
