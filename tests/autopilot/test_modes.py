@@ -13,6 +13,7 @@ from autopilot.gcs.vehicle import VehicleContext, VehicleModes
 from autopilot.guidance.trajectory import paper_circle
 from autopilot.modes import registry
 from autopilot.modes.hold import HoldMode
+from mavlink_wire import GCS, VEHICLE, encoder
 
 HOME = None          # no mission, no position messages: nothing here needs a home
 OK = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=True, x_m=3.0, y_m=4.0, psi_rad=0.0)
@@ -59,8 +60,8 @@ def test_a_new_mode_is_one_class_and_one_registration(monkeypatch):
         accepts_targets = True
 
     modes.register_mode(LoiterMode)
-    mav = m2.MAVLink(None, srcSystem=1, srcComponent=1)
-    gcs = m2.MAVLink(None, srcSystem=255, srcComponent=190)
+    mav = encoder(VEHICLE)
+    gcs = encoder(GCS)
     vm = VehicleModes(mav)
     cmd = gcs.command_long_encode(1, 1, m2.MAV_CMD_DO_SET_MODE, 0, 1, ROVER_MODES["LOITER"], 0, 0, 0, 0, 0)
     (ack,) = vm.handle(m2.MAVLink(None).parse_buffer(cmd.pack(gcs))[0], 0.0, OK)
@@ -78,5 +79,5 @@ def test_a_new_mode_is_one_class_and_one_registration(monkeypatch):
 def test_unknown_mode_names_are_idle_and_reported_as_hold():
     p = Pilot(paper_circle(), HOME, speed_mps=2.0, turn_radius_m=5.0)
     assert p.decide(0.0, (0.0, 0.0), "ACRO", True).kind == "idle"
-    mav = m2.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav = encoder(VEHICLE)
     assert Telemetry(mav, HOME).build("HEARTBEAT", 0.0, VehicleState(mode="NONE")).custom_mode == 4

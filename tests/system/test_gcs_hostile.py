@@ -3,6 +3,8 @@ while the autopilot runs in real time. It keeps its rate; mission and parameters
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import random
 import socket
@@ -12,6 +14,8 @@ import time
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
+
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs]
 
 N_FRAMES = 100_000
 #: the run's length: the attack (about 3 s of set-up, 32-36 s of flood, the read-back) must

@@ -3,6 +3,8 @@ parameters, a mission upload, arming, AUTO, "Mission Complete" and HOLD."""
 
 from __future__ import annotations
 
+import pytest
+
 import threading
 import time
 
@@ -11,6 +13,8 @@ from pymavlink.dialects.v20 import ardupilotmega as m2
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
+
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs]
 
 class GroundStation(threading.Thread):
     def __init__(self, port: int) -> None:

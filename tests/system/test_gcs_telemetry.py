@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import math
 import threading
 
@@ -9,6 +11,8 @@ from pymavlink import mavutil
 
 from drivers.mavlink_link import MavlinkLink, free_udp_port
 from tools.cli import main as usv
+
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs]
 
 
 def test_run_streams_boat_telemetry_and_writes_a_tlog(tmp_path):

@@ -18,7 +18,8 @@ from drivers.mavlink_link import free_udp_port
 
 pexpect = pytest.importorskip("pexpect")
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs,
+              pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")]
 
 HOME = Home(63.4305, 10.3951, 0.0)
 

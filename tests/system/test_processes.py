@@ -15,10 +15,11 @@ import pytest
 from drivers.can_bus import CanRemoteServer, find_free_port, open_bus
 from drivers.mavlink_link import free_udp_port
 from tools.cli import main as usv
-from tools.inprocess import run_inprocess
 from core.scenario import load_scenario
 from sitl.config import sitl_config
 from tools.supervise import Supervisor, wait_for_file
+
+pytestmark = [pytest.mark.slow, pytest.mark.processes]
 
 PY = sys.executable
 
@@ -38,10 +39,10 @@ def paper_lockstep(tmp_path_factory):
     return runs
 
 
-def test_lockstep_matches_inprocess_runner(paper_lockstep):
+def test_lockstep_matches_inprocess_runner(paper_lockstep, paper_runs):
     """Acceptance: MIAC within 10 % of the in-process runner's for the same controller and rate."""
     s = _summary(paper_lockstep[0])
-    ref = run_inprocess(load_scenario(), "asmc").summary(200.0)
+    ref = paper_runs["asmc"].summary(200.0)
     for key in ("miac_x_m", "miac_y_m"):
         assert abs(s[key] - ref[key]) / ref[key] < 0.10, (key, s[key], ref[key])
     assert s["steady_max_error_m"] < 1.0

@@ -24,6 +24,8 @@ from tools.cli import main as usv
 from tools.review import review
 from tools.review_data import load_recording
 
+pytestmark = [pytest.mark.slow, pytest.mark.processes]
+
 TF_S = 10.0
 
 

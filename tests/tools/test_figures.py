@@ -103,11 +103,11 @@ def test_decimate_keeps_extremes_and_bounds_the_length():
     assert short_t.size == 50 and np.array_equal(short_y, y[:50], equal_nan=True)
 
 
-def test_the_full_paper_run_is_fast(tmp_path):
+@pytest.mark.slow
+def test_the_full_paper_run_is_fast(tmp_path, paper_runs):
     import time
 
-    sc = load_scenario()
-    lg = run_inprocess(sc, "asmc")
+    lg = paper_runs["asmc"]
     assert lg.t_s.size == 30001
     t0 = time.perf_counter()
     write_figures({"asmc": lg, "copy": lg}, tmp_path, ForceBox())

@@ -250,6 +250,8 @@ def test_survey_final_stop():
 
 # -- one short run through the two processes -------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.processes
 def test_two_process_los_pid_on_the_otter_circle(tmp_path):
     """60 s of otter_circle through SITL + autopilot (10 Hz GNSS, thruster lag and deadband,
     allocation): the best controller is within 1 m after convergence there too."""

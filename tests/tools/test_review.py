@@ -12,6 +12,8 @@ from tools.cli import main as usv
 from tools.review import review
 from tools.review_data import load_recording
 
+pytestmark = [pytest.mark.slow, pytest.mark.processes]
+
 EXPECTED = [
     PATHS.boat, PATHS.hull, PATHS.trail, PATHS.reference, PATHS.target,
     PATHS.x_e, PATHS.y_e, PATHS.u_e, PATHS.v_e, PATHS.s1, PATHS.s2,

@@ -26,6 +26,8 @@ from tools.cli import main as usv
 from tools.inprocess import run_inprocess
 from core.scenario import load_scenario
 
+pytestmark = [pytest.mark.slow]
+
 GRID = ["--set", "environment.disturbance_gain=0.5,2.0", "--controller", "asmc,los_pid", "--tf", "6"]
 METRICS = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
 

@@ -108,6 +108,8 @@ def run_dir(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.processes
 def test_summary_and_review_report_the_truth_next_to_the_estimate(run_dir):
     s = json.loads((run_dir / "summary.json").read_text())
     tr = s["truth"]
@@ -130,6 +132,8 @@ def test_summary_and_review_report_the_truth_next_to_the_estimate(run_dir):
         assert r["truth"][key] == pytest.approx(tr[key], abs=1e-9, rel=1e-12)
 
 
+@pytest.mark.slow
+@pytest.mark.processes
 def test_usv_review_prints_the_truth(run_dir, capsys):
     assert usv(["review", str(run_dir / "run.rrd")]) == 0
     out = capsys.readouterr().out

@@ -82,15 +82,17 @@ def test_guard_on_small_alpha_u_keeps_yaw_command_finite():
 
 
 @pytest.fixture(scope="module")
-def paper_runs():
-    sc = load_scenario("paper_circle")
+def paper(paper_runs):
+    """The scenario and the paper runs of both variants (shared with the session: tests/conftest.py)."""
+    sc = paper_runs.scenario
     assert sc.t_final_s == 600.0
-    return sc, {name: run_inprocess(sc, name) for name in ("asmc", "asmc_corrected")}
+    return sc, {name: paper_runs[name] for name in ("asmc", "asmc_corrected")}
 
 
-def test_paper_faithful_reproduces_table3(paper_runs):
+@pytest.mark.slow
+def test_paper_faithful_reproduces_table3(paper):
     """Acceptance: MIAC_y within 25 % of 17.11 m, MIAC_x below the baseline's 2.259 m."""
-    sc, logs = paper_runs
+    sc, logs = paper
     s = logs["asmc"].summary(200.0)
     assert abs(s["miac_y_m"] - 17.11) / 17.11 < 0.25
     assert s["miac_x_m"] < 2.259
@@ -98,9 +100,10 @@ def test_paper_faithful_reproduces_table3(paper_runs):
     assert logs["asmc"].diverged_at_s is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["asmc", "asmc_corrected"])
-def test_paper_scenario_bounds(paper_runs, name):
-    sc, logs = paper_runs
+def test_paper_scenario_bounds(paper, name):
+    sc, logs = paper
     log = logs[name]
     sig = log.signals
     box = sc.vessel.force_box()
@@ -121,13 +124,15 @@ def test_paper_scenario_bounds(paper_runs, name):
     assert sig["tau_cu_N"][0] > box.tau_u_max_N and sig["tau_u_N"][0] == box.tau_u_max_N
 
 
-def test_corrected_variant_tracks_tighter_in_steady_state(paper_runs):
-    _, logs = paper_runs
+@pytest.mark.slow
+def test_corrected_variant_tracks_tighter_in_steady_state(paper):
+    _, logs = paper
     faithful = logs["asmc"].summary(200.0)
     corrected = logs["asmc_corrected"].summary(200.0)
     assert corrected["steady_max_error_m"] < 0.5 * faithful["steady_max_error_m"]
 
 
+@pytest.mark.slow
 def test_model_v_dot_source_also_converges():
     sc = load_scenario("paper_circle")
     sc2 = dataclasses.replace(sc, controller_table={"asmc": {"v_dot_source": "model"}})

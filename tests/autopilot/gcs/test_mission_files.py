@@ -21,6 +21,7 @@ from autopilot.gcs.mission_files import (  # noqa: E402
 )
 from autopilot.gcs.mission_items import MissionItem  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
+from mavlink_wire import GCS, VEHICLE, encoder
 
 HOME = PlannedHome(59.9138688, 10.7522454, 12.5)
 
@@ -213,8 +214,8 @@ def test_a_loaded_file_uploads_and_downloads_unchanged(tmp_path):
     path = tmp_path / "m.plan"
     save_plan(path, _items(), home=HOME)
     items = load_plan(path).items
-    vehicle = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    vehicle = encoder(VEHICLE)
+    gcs = encoder(GCS)
     rx_v, rx_g = mavlink2.MAVLink(None), mavlink2.MAVLink(None)
     svc = MissionService(vehicle)
 

@@ -13,37 +13,24 @@ from autopilot.gcs import mission_items as mi
 from autopilot.gcs.mission_items import MavMissionResult as R
 from autopilot.gcs.mission_items import MissionItem
 from autopilot.gcs.mission_protocol import MissionService
-
-GCS = (255, 190)
-VEHICLE = (1, 1)
+from mavlink_wire import GCS, VEHICLE, Wire, encoder
 
 
-class Wire:
+
+class MissionWire(Wire):
     """A vehicle (MissionService) and a GCS joined by packed bytes."""
 
     def __init__(self, **kw):
-        self.vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
-        self.gcs_mav = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
-        self.other_gcs_mav = mavlink2.MAVLink(None, srcSystem=254, srcComponent=190)
-        self._to_vehicle = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
-        self._to_gcs = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+        super().__init__()
         self.svc = MissionService(self.vehicle_mav, **kw)
-        self.now = 0.0
-
-    @staticmethod
-    def _carry(msg, packer, parser):
-        parsed = parser.parse_buffer(msg.pack(packer))
-        assert parsed is not None and len(parsed) == 1 and parsed[0].get_type() == msg.get_type()
-        return parsed[0]
 
     def send(self, msg, sender=None):
         """GCS -> vehicle; returns what the vehicle answered, as the GCS parses it."""
-        rx = self._carry(msg, sender or self.gcs_mav, self._to_vehicle)
-        return [self._carry(out, self.vehicle_mav, self._to_gcs) for out in self.svc.handle(rx, self.now)]
+        return self.to_gcs(self.svc.handle(self.to_vehicle(msg, sender), self.now))
 
     def poll(self, now):
         self.now = now
-        return [self._carry(out, self.vehicle_mav, self._to_gcs) for out in self.svc.poll(now)]
+        return self.to_gcs(self.svc.poll(now))
 
     # GCS-side message builders (addressed to the vehicle)
     def count(self, n, mav=None, mission_type=0):
@@ -129,9 +116,9 @@ def test_result_codes_and_commands_match_pymavlink():
 
 
 def test_full_upload_then_download_is_identical():
-    w = Wire()
+    w = MissionWire()
     items = _mission()
-    sent = [w._carry(w.item_int(it), w.gcs_mav, w._to_vehicle) for it in items]  # as the wire carries them
+    sent = [w.to_vehicle(w.item_int(it)) for it in items]  # as the wire carries them
     ack = w.upload(items)
     assert (ack.type, ack.mission_type) == (R.MAV_MISSION_ACCEPTED, 0)
     assert (ack.target_system, ack.target_component) == GCS
@@ -149,7 +136,7 @@ def test_full_upload_then_download_is_identical():
 
 
 def test_out_of_order_and_duplicate_items_are_re_requested():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:3]
     out = w.send(w.count(3))
     assert (out[0].get_type(), out[0].seq) == ("MISSION_REQUEST_INT", 0)
@@ -164,7 +151,7 @@ def test_out_of_order_and_duplicate_items_are_re_requested():
 
 
 def test_lost_item_is_re_requested_and_upload_completes():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:2]
     assert w.send(w.count(2))[0].seq == 0
     assert w.poll(0.2) == []
@@ -176,7 +163,7 @@ def test_lost_item_is_re_requested_and_upload_completes():
 
 
 def test_timeout_retries_then_cancel_keep_the_old_mission():
-    w = Wire()
+    w = MissionWire()
     old = _mission()[:2]
     w.upload(old)
     before = (w.svc.mission, w.svc.changed)
@@ -194,14 +181,14 @@ def test_timeout_retries_then_cancel_keep_the_old_mission():
 
 
 def test_timeouts_are_configurable():
-    w = Wire(item_timeout_s=0.1, max_retries=2, default_timeout_s=10.0)
+    w = MissionWire(item_timeout_s=0.1, max_retries=2, default_timeout_s=10.0)
     w.send(w.count(2))
     assert [len(w.poll(t)) for t in (0.05, 0.1, 0.2)] == [0, 1, 1]
     assert w.poll(0.3)[0].type == R.MAV_MISSION_OPERATION_CANCELLED
 
 
 def test_wrong_items_forever_end_at_the_overall_timeout():
-    w = Wire()
+    w = MissionWire()
     items = _mission()
     w.send(w.count(3))
     for k in range(7):
@@ -214,7 +201,7 @@ def test_wrong_items_forever_end_at_the_overall_timeout():
 
 
 def test_second_count_restarts_the_upload():
-    w = Wire()
+    w = MissionWire()
     items = _mission()
     w.send(w.count(5))
     w.send(w.item_int(items[0]))
@@ -228,7 +215,7 @@ def test_second_count_restarts_the_upload():
 
 
 def test_count_from_another_gcs_mid_upload_is_denied():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:2]
     w.send(w.count(2))
     out = w.send(w.count(3, mav=w.other_gcs_mav), sender=w.other_gcs_mav)
@@ -278,7 +265,7 @@ BAD_ITEMS = [
 
 @pytest.mark.parametrize("label,item,code", BAD_ITEMS, ids=[b[0] for b in BAD_ITEMS])
 def test_each_invalid_item_gets_its_code_and_the_previous_mission_stays(label, item, code):
-    w = Wire(max_speed_mps=20.0)
+    w = MissionWire(max_speed_mps=20.0)
     w.upload(_mission())
     before = (w.svc.mission, w.svc.current_seq, w.svc.changed)
     items = [_wp(0, 0.0, 0.001), item, _wp(2, 0.0, 0.002)]
@@ -291,14 +278,14 @@ def test_each_invalid_item_gets_its_code_and_the_previous_mission_stays(label, i
 
 
 def test_legacy_float_item_with_nan_latitude_is_invalid_param5():
-    w = Wire()
+    w = MissionWire()
     w.send(w.count(1))
     out = w.send(w.item_float(_bad(seq=0, frame=mi.FRAME_GLOBAL_RELATIVE_ALT, x=math.nan)))
     assert out[0].type == R.MAV_MISSION_INVALID_PARAM5_X and w.svc.mission == ()
 
 
 def test_a_mission_too_large_gets_no_space():
-    w = Wire(max_items=3)
+    w = MissionWire(max_items=3)
     w.upload(_mission()[:2])
     out = w.send(w.count(4))
     assert (out[0].get_type(), out[0].type) == ("MISSION_ACK", R.MAV_MISSION_NO_SPACE)
@@ -309,7 +296,7 @@ def test_a_mission_too_large_gets_no_space():
 def test_jump_expansion_beyond_the_bound_is_refused():
     items = [_wp(0, 0.0, 0.001), MissionItem(1, 2, mi.DO_JUMP, param1=0.0, param2=900.0),
              MissionItem(2, 2, mi.DO_JUMP, param1=0.0, param2=900.0)]
-    w = Wire(max_steps=3000)   # 1 + 2 x 900 steps for the first loop, 3 x 900 more for the second
+    w = MissionWire(max_steps=3000)   # 1 + 2 x 900 steps for the first loop, 3 x 900 more for the second
     assert w.upload(items).type == R.MAV_MISSION_INVALID_PARAM2
     assert w.svc.mission == ()
 
@@ -321,7 +308,7 @@ def test_items_out_of_sequence_in_validate_mission():
 
 
 def test_clear_all_and_count_zero_clear_the_mission():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission())
     out = w.send(w.gcs_mav.mission_clear_all_encode(*VEHICLE, 0))
     assert (out[0].get_type(), out[0].type) == ("MISSION_ACK", R.MAV_MISSION_ACCEPTED)
@@ -334,7 +321,7 @@ def test_clear_all_and_count_zero_clear_the_mission():
 
 
 def test_set_current_broadcasts_mission_current_or_statustext():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission())
     out = w.send(w.gcs_mav.mission_set_current_encode(*VEHICLE, 3))
     assert [m.get_type() for m in out] == ["MISSION_CURRENT"]
@@ -349,7 +336,7 @@ def test_set_current_broadcasts_mission_current_or_statustext():
 
 
 def test_legacy_upload_and_download():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:4]
     ack = w.upload(items, legacy=True)
     assert ack.type == R.MAV_MISSION_ACCEPTED
@@ -358,13 +345,13 @@ def test_legacy_upload_and_download():
     assert [m.get_type() for m in got] == ["MISSION_ITEM"] * 4      # answered in the form asked
     assert [m.command for m in got] == [it.command for it in items]
     assert got[2].x == pytest.approx(items[2].x, abs=1e-5)
-    w2 = Wire(legacy_request_reply="item_int")
+    w2 = MissionWire(legacy_request_reply="item_int")
     w2.upload(items)
     assert {m.get_type() for m in w2.download(legacy=True)} == {"MISSION_ITEM_INT"}
 
 
 def test_legacy_items_get_legacy_requests():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:2]
     assert w.send(w.count(2))[0].get_type() == "MISSION_REQUEST_INT"
     out = w.send(w.item_float(items[0]))
@@ -373,7 +360,7 @@ def test_legacy_items_get_legacy_requests():
 
 
 def test_cancellation_by_the_gcs_keeps_the_old_mission():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission()[:1])
     before = (w.svc.mission, w.svc.changed)
     w.send(w.count(3))
@@ -384,7 +371,7 @@ def test_cancellation_by_the_gcs_keeps_the_old_mission():
 
 
 def test_lost_final_ack_is_repeated():
-    w = Wire()
+    w = MissionWire()
     items = _mission()[:2]
     w.upload(items)
     again = w.send(w.item_int(items[1]))          # the GCS did not hear the ACK and resends
@@ -393,14 +380,14 @@ def test_lost_final_ack_is_repeated():
 
 
 def test_download_request_beyond_the_mission_is_invalid_sequence():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission()[:2])
     out = w.send(w.gcs_mav.mission_request_int_encode(*VEHICLE, 2, 0))
     assert out[0].get_type() == "MISSION_ACK" and out[0].type == R.MAV_MISSION_INVALID_SEQUENCE
 
 
 def test_download_during_an_upload_serves_the_active_mission():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission()[:2])
     w.send(w.count(3))
     out = w.send(w.gcs_mav.mission_request_list_encode(*VEHICLE, 0), sender=w.other_gcs_mav)
@@ -409,7 +396,7 @@ def test_download_during_an_upload_serves_the_active_mission():
 
 
 def test_messages_for_other_targets_are_ignored_broadcast_accepted():
-    w = Wire()
+    w = MissionWire()
     assert w.send(w.gcs_mav.mission_request_list_encode(2, 1, 0)) == []
     assert w.send(w.gcs_mav.mission_request_list_encode(1, 5, 0)) == []
     assert w.send(w.gcs_mav.mission_request_list_encode(0, 0, 0))[0].get_type() == "MISSION_COUNT"
@@ -418,7 +405,7 @@ def test_messages_for_other_targets_are_ignored_broadcast_accepted():
 
 
 def test_other_mission_types_are_unsupported_and_change_nothing():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission()[:2])
     before = (w.svc.mission, w.svc.changed)
     for msg in (w.count(3, mission_type=mavlink2.MAV_MISSION_TYPE_FENCE),
@@ -431,7 +418,7 @@ def test_other_mission_types_are_unsupported_and_change_nothing():
 
 
 def test_partial_lists_are_unsupported():
-    w = Wire()
+    w = MissionWire()
     w.upload(_mission()[:3])
     for msg in (w.gcs_mav.mission_write_partial_list_encode(*VEHICLE, 1, 1, 0),
                 w.gcs_mav.mission_request_partial_list_encode(*VEHICLE, 0, 2, 0)):
@@ -441,7 +428,7 @@ def test_partial_lists_are_unsupported():
 
 
 def test_initial_mission_is_validated():
-    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav = encoder(VEHICLE)
     got = MissionService(mav, mission=_mission()).mission
     assert all(_same(_fields(a), _fields(b)) for a, b in zip(got, _mission())) and len(got) == len(_mission())
     with pytest.raises(ValueError, match="item 1"):

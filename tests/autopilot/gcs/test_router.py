@@ -9,8 +9,9 @@ from autopilot.params.service import ParamService
 from autopilot.gcs.mission_protocol import MissionService
 from autopilot.gcs.router import INBOUND, Router
 from autopilot.gcs.vehicle import VehicleModes
+from mavlink_wire import VEHICLE, encoder
 
-MAV = m2.MAVLink(None, srcSystem=1, srcComponent=1)
+MAV = encoder(VEHICLE)
 
 
 def test_every_message_a_service_handles_is_registered_to_it():

@@ -11,12 +11,13 @@ from autopilot.gcs.station import GroundStation
 from autopilot.gcs.telemetry import VehicleState
 from autopilot.gcs.vehicle import VehicleContext
 from core.geodesy import Home
+from mavlink_wire import GCS, VEHICLE, encoder
 
 HOME = Home(63.4305, 10.3951, 0.0)
 
 
 def gcs_msg(build):
-    gcs = m2.MAVLink(None, srcSystem=255, srcComponent=190)
+    gcs = encoder(GCS)
     parsed = m2.MAVLink(None).parse_buffer(build(gcs).pack(gcs))
     return parsed[0]
 
@@ -25,7 +26,7 @@ def gcs_msg(build):
 def station():
     table = ParamTable([ParamSpec("ASMC_LAMBDA", 4.5, 0.1, 20.0, "m/s", "approach speed"),
                         ParamSpec("FS_NAV_TIMEOUT", 0.5, 0.05, 10.0, "s", "navigation timeout")])
-    return GroundStation(m2.MAVLink(None, srcSystem=1, srcComponent=1), HOME, table)
+    return GroundStation(encoder(VEHICLE), HOME, table)
 
 
 def kinds(msgs):
@@ -90,7 +91,7 @@ def _three_waypoints():
 @pytest.fixture
 def station_with_mission():
     table = ParamTable([ParamSpec("ASMC_LAMBDA", 4.5, 0.1, 20.0, "m/s", "approach speed")])
-    return GroundStation(m2.MAVLink(None, srcSystem=1, srcComponent=1), HOME, table, mission=_three_waypoints())
+    return GroundStation(encoder(VEHICLE), HOME, table, mission=_three_waypoints())
 
 
 @pytest.mark.parametrize("seq", [float("nan"), float("inf"), -1.0, 1.5, 3.0, 1e30])

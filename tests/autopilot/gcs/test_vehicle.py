@@ -14,10 +14,8 @@ from autopilot.gcs.mavlink_enums import INT16_MAX, ROVER_MODES, mavlink
 from autopilot.gcs.vehicle import MavResult as R
 from autopilot.gcs.vehicle import Severity, VehicleContext, VehicleModes
 from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
+from mavlink_wire import GCS, OTHER_GCS, VEHICLE, Wire, carry, encoder
 
-GCS = (255, 190)
-OTHER_GCS = (254, 190)
-VEHICLE = (1, 1)
 HOME = Home(59.9, 10.7, 2.0)
 
 OK = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=True, x_m=10.0, y_m=-5.0,
@@ -32,35 +30,23 @@ ARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
 SET_MODE = mavlink.MAV_CMD_DO_SET_MODE
 
 
-class Wire:
+class VehicleWire(Wire):
     """A vehicle (VehicleModes) and ground stations joined by packed bytes."""
 
     def __init__(self, **kw):
-        self.vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
-        self.gcs_mav = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
-        self.other_mav = mavlink2.MAVLink(None, srcSystem=OTHER_GCS[0], srcComponent=OTHER_GCS[1])
-        self._to_vehicle = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
-        self._to_gcs = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+        super().__init__()
         kw.setdefault("home", HOME)
         self.vm = VehicleModes(self.vehicle_mav, **kw)
-        self.now = 0.0
         self.reply = None
-
-    @staticmethod
-    def _carry(msg, packer, parser):
-        parsed = parser.parse_buffer(msg.pack(packer))
-        assert parsed is not None and len(parsed) == 1 and parsed[0].get_type() == msg.get_type()
-        return parsed[0]
 
     def send(self, msg, ctx=OK, sender=None):
         """GCS -> vehicle; returns what the vehicle answered, as the GCS parses it."""
-        rx = self._carry(msg, sender or self.gcs_mav, self._to_vehicle)
-        self.reply = self.vm.handle(rx, self.now, ctx)
-        return [self._carry(out, self.vehicle_mav, self._to_gcs) for out in self.reply]
+        self.reply = self.vm.handle(self.to_vehicle(msg, sender), self.now, ctx)
+        return self.to_gcs(self.reply)
 
     def poll(self, now, ctx=OK):
         self.now = now
-        return [self._carry(out, self.vehicle_mav, self._to_gcs) for out in self.vm.poll(now, ctx)]
+        return self.to_gcs(self.vm.poll(now, ctx))
 
     # GCS-side builders
     def long(self, cmd, *params, target=VEHICLE, mav=None):
@@ -105,7 +91,7 @@ def check_ack(ack, command, result, dest=GCS):
 
 
 def test_arm_with_all_checks_passing_and_disarm():
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.arm()
     check_ack(ack, ARM, R.ACCEPTED)
     assert texts == [] and w.vm.armed
@@ -122,7 +108,7 @@ def test_arm_with_all_checks_passing_and_disarm():
     (NO_ESC, R.TEMPORARILY_REJECTED, "PreArm: ESCs not reporting"),
 ])
 def test_arm_refused_by_each_prearm_check(ctx, result, reason):
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.arm(ctx)
     check_ack(ack, ARM, result)
     assert texts == [reason]
@@ -132,7 +118,7 @@ def test_arm_refused_by_each_prearm_check(ctx, result, reason):
 
 
 def test_arm_in_auto_needs_a_valid_mission():
-    w = Wire()
+    w = VehicleWire()
     check_ack(w.mode("AUTO")[0], SET_MODE, R.ACCEPTED)
     ack, texts = w.arm(NO_MISSION)
     check_ack(ack, ARM, R.FAILED)                 # the operator must upload one: not temporary
@@ -143,7 +129,7 @@ def test_arm_in_auto_needs_a_valid_mission():
 
 
 def test_every_failing_check_is_reported_and_failed_dominates():
-    w = Wire()
+    w = VehicleWire()
     w.mode("AUTO")
     ack, texts = w.arm(NOTHING)
     check_ack(ack, ARM, R.FAILED)
@@ -152,7 +138,7 @@ def test_every_failing_check_is_reported_and_failed_dominates():
 
 
 def test_force_arm_skips_checks_and_disarm_is_always_allowed():
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.arm(NOTHING, force=True)
     check_ack(ack, ARM, R.ACCEPTED)
     assert texts == [] and w.vm.armed
@@ -166,19 +152,19 @@ def test_force_arm_skips_checks_and_disarm_is_always_allowed():
 
 
 def test_arm_with_a_bad_param1_is_denied():
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.command(ARM, 2.0)
     check_ack(ack, ARM, R.DENIED)
     assert texts == ["Arm: param1 2 must be 0 or 1"] and not w.vm.armed
 
 
 def test_arming_checks_can_be_disabled():
-    w = Wire(arming_checks={"escs"})
+    w = VehicleWire(arming_checks={"escs"})
     check_ack(w.arm(NO_NAV)[0], ARM, R.ACCEPTED)
 
 
 def test_arming_in_hold_refreshes_the_hold_position():
-    w = Wire()
+    w = VehicleWire()
     assert w.vm.mode == "HOLD" and w.vm.hold_xy is None
     w.arm(VehicleContext(nav_fresh=True, escs_reporting=True, x_m=3.0, y_m=4.0))
     assert w.vm.hold_xy == (3.0, 4.0)
@@ -199,7 +185,7 @@ def test_arming_in_hold_refreshes_the_hold_position():
 ])
 @pytest.mark.parametrize("as_int", [False, True])
 def test_mode_change_from_manual(name, ctx, result, text, as_int):
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     if as_int:
         ack, texts = split(w.send(w.int_(SET_MODE, 1.0, float(MODE[name])), ctx))
     else:
@@ -219,7 +205,7 @@ def test_mode_change_from_manual(name, ctx, result, text, as_int):
 
 
 def test_hold_needs_navigation_and_records_where_it_was_entered():
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     ack, texts = w.mode("HOLD", NO_NAV)
     check_ack(ack, SET_MODE, R.TEMPORARILY_REJECTED)
     assert texts == ["Mode HOLD: navigation not fresh"]
@@ -229,7 +215,7 @@ def test_hold_needs_navigation_and_records_where_it_was_entered():
 
 
 def test_guided_starts_at_the_current_position():
-    w = Wire()
+    w = VehicleWire()
     w.mode("GUIDED")
     assert w.vm.guided_target == (10.0, -5.0)
 
@@ -243,20 +229,20 @@ def test_guided_starts_at_the_current_position():
     (128.0, 10.0, "Mode: base mode 128 lacks custom-mode flag"),
 ])
 def test_unsupported_modes_are_denied(base, custom, text):
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.command(SET_MODE, base, custom)
     check_ack(ack, SET_MODE, R.DENIED)
     assert texts == [text] and w.vm.mode == "HOLD"
 
 
 def test_base_mode_bits_besides_custom_mode_are_ignored():
-    w = Wire()
+    w = VehicleWire()
     check_ack(w.command(SET_MODE, 1.0 + 128.0 + 64.0, 0.0)[0], SET_MODE, R.ACCEPTED)   # SAFETY_ARMED set
     assert w.vm.mode == "MANUAL" and not w.vm.armed
 
 
 def test_same_mode_is_accepted_without_a_change():
-    w = Wire()
+    w = VehicleWire()
     w.mode("GUIDED")
     w.vm.drain_events()
     check_ack(w.mode("GUIDED", NO_NAV)[0], SET_MODE, R.ACCEPTED)
@@ -264,7 +250,7 @@ def test_same_mode_is_accepted_without_a_change():
 
 
 def test_set_mode_message():
-    w = Wire()
+    w = VehicleWire()
     out = w.send(w.gcs_mav.set_mode_encode(VEHICLE[0], 1, MODE["MANUAL"]))
     ack, texts = split(out)
     check_ack(ack, vh.SET_MODE_MSG_ID, R.ACCEPTED)
@@ -276,7 +262,7 @@ def test_set_mode_message():
 
 
 def test_internal_set_mode_and_disarm():
-    w = Wire()
+    w = VehicleWire()
     w.arm()
     w.vm.drain_events()
     assert w.vm.set_mode("AUTO", 1.0, NO_MISSION) == (R.FAILED, ["Mode AUTO: no valid mission"])
@@ -290,7 +276,7 @@ def test_internal_set_mode_and_disarm():
 
 
 def test_unknown_command_is_unsupported():
-    w = Wire()
+    w = VehicleWire()
     ack, texts = w.command(31000)
     check_ack(ack, 31000, R.UNSUPPORTED)
     assert texts == []
@@ -299,11 +285,11 @@ def test_unknown_command_is_unsupported():
 
 
 def test_target_filtering_and_ack_to_the_sender():
-    w = Wire()
+    w = VehicleWire()
     assert w.send(w.long(ARM, 1.0, target=(2, 1))) == []            # another system
     assert w.send(w.long(ARM, 1.0, target=(1, 154))) == []          # another component of ours
     assert not w.vm.armed and not w.reply.handled
-    ack, _ = split(w.send(w.long(ARM, 1.0, target=(0, 0), mav=w.other_mav), sender=w.other_mav))
+    ack, _ = split(w.send(w.long(ARM, 1.0, target=(0, 0), mav=w.other_gcs_mav), sender=w.other_gcs_mav))
     check_ack(ack, ARM, R.ACCEPTED, dest=OTHER_GCS)                  # broadcast; ack to that sender
     assert w.vm.armed
     ack, _ = split(w.send(w.long(ARM, 0.0, target=(1, 0))))
@@ -313,19 +299,19 @@ def test_target_filtering_and_ack_to_the_sender():
 @pytest.mark.parametrize("cmd", [mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
                                  mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT])
 def test_stream_and_mission_commands_are_deferred_to_the_caller(cmd):
-    w = Wire()
+    w = VehicleWire()
     assert w.send(w.long(cmd, 33.0, 200000.0)) == []
     d = w.reply.deferred
     assert w.reply.handled and d is not None
     assert d.command == cmd and d.params[:2] == (33.0, 200000.0) and d.sender == GCS and d.frame is None
-    ack = Wire._carry(w.vm.command_ack(d, R.ACCEPTED), w.vehicle_mav, w._to_gcs)
+    ack = carry(w.vm.command_ack(d, R.ACCEPTED), w.vehicle_mav, w._to_gcs)
     check_ack(ack, cmd, R.ACCEPTED)
     w.send(w.int_(cmd, 1.0, x=5, frame=0))
     assert w.reply.deferred.params[4] == 5.0 and w.reply.deferred.frame == 0
 
 
 def test_return_to_launch():
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     ack, texts = w.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, ctx=NO_NAV)
     check_ack(ack, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, R.TEMPORARILY_REJECTED)
     assert texts == ["Mode RTL: navigation not fresh"]
@@ -334,7 +320,7 @@ def test_return_to_launch():
 
 
 def test_mission_start():
-    w = Wire()
+    w = VehicleWire()
     start = mavlink.MAV_CMD_MISSION_START
     ack, texts = w.command(start, 0.0, 0.0, ctx=NO_MISSION)
     check_ack(ack, start, R.FAILED)
@@ -350,7 +336,7 @@ def test_mission_start():
 
 
 def test_change_speed():
-    w = Wire()
+    w = VehicleWire()
     cs = mavlink.MAV_CMD_DO_CHANGE_SPEED
     ack, texts = w.command(cs, 1.0, 2.0)
     check_ack(ack, cs, R.FAILED)                                  # HOLD has no speed
@@ -383,7 +369,7 @@ def rc(w, ch1=65535, ch3=65535, target=VEHICLE):
 
 
 def test_manual_control_mapping_and_timeout():
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     assert manual(w, x=500, r=-250, y=900, z=100) == []
     assert w.vm.manual_demand(0.0) == (0.5, -0.25)
     manual(w, x=2000, r=-1000)
@@ -397,13 +383,13 @@ def test_manual_control_mapping_and_timeout():
 
 
 def test_manual_axes_are_configurable():
-    w = Wire(manual_axes=("z", "y"))
+    w = VehicleWire(manual_axes=("z", "y"))
     manual(w, x=500, y=-400, z=800, r=100)
     assert w.vm.manual_demand(0.0) == (0.8, -0.4)
 
 
 def test_rc_override_mapping_release_ignore_and_timeout():
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     assert rc(w, ch1=1250, ch3=2000) == []
     assert w.vm.manual_demand(0.0) == (1.0, -0.5)
     rc(w, ch1=2100, ch3=900)
@@ -419,7 +405,7 @@ def test_rc_override_mapping_release_ignore_and_timeout():
 
 
 def test_manual_input_loss_in_manual_is_a_failsafe_once():
-    w = Wire(initial_mode="MANUAL")
+    w = VehicleWire(initial_mode="MANUAL")
     w.arm()
     w.vm.drain_events()
     manual(w, x=600, r=0)
@@ -436,7 +422,7 @@ def test_manual_input_loss_in_manual_is_a_failsafe_once():
 
 
 def test_manual_input_loss_outside_manual_is_silent():
-    w = Wire()
+    w = VehicleWire()
     w.arm()
     manual(w, x=600)
     assert w.poll(2.0) == []
@@ -458,7 +444,7 @@ def global_int(w, lat, lon, frame=6, mask=0):
 
 
 def guided(**kw):
-    w = Wire(**kw)
+    w = VehicleWire(**kw)
     w.mode("GUIDED")
     w.vm.drain_events()
     return w
@@ -514,7 +500,7 @@ def test_guided_global_uses_the_function_passed_in():
 
 
 def test_guided_targets_refused_say_why_once():
-    w = Wire()                                                     # HOLD
+    w = VehicleWire()                                                     # HOLD
     out = local(w, 5.0, 5.0)
     assert [m.text for m in out] == ["Target ignored: not in GUIDED (mode HOLD)"]
     assert local(w, 6.0, 6.0) == []                                # said once
@@ -543,7 +529,7 @@ def test_guided_target_for_another_vehicle_is_ignored():
 
 
 def armed_in(mode, **kw):
-    w = Wire(**kw)
+    w = VehicleWire(**kw)
     w.arm()
     w.mode(mode)
     w.heartbeat()
@@ -552,7 +538,7 @@ def armed_in(mode, **kw):
 
 
 def test_no_heartbeat_no_loss_and_other_vehicles_do_not_count():
-    w = Wire()
+    w = VehicleWire()
     w.arm()
     w.mode("AUTO")
     assert w.poll(100.0) == [] and not w.vm.gcs_lost(100.0)
@@ -596,7 +582,7 @@ def test_gcs_loss_continue():
 
 
 def test_gcs_loss_while_disarmed_or_already_safe():
-    w = Wire()
+    w = VehicleWire()
     w.mode("AUTO")
     w.heartbeat()
     assert [m.text for m in w.poll(6.0)] == ["GCS link lost (disarmed): no action"]
@@ -609,7 +595,7 @@ def test_gcs_loss_while_disarmed_or_already_safe():
 def test_gcs_loss_needs_every_gcs_silent_and_timeout_is_configurable():
     w = armed_in("AUTO", gcs_timeout_s=2.0)
     w.now = 1.5
-    w.heartbeat(w.other_mav)
+    w.heartbeat(w.other_gcs_mav)
     assert w.vm.gcs_seen == {255: 0.0, 254: 1.5}
     assert w.poll(3.0) == []
     assert len(w.poll(3.6)) == 1 and w.vm.mode == "RTL"
@@ -635,7 +621,7 @@ def test_reads_and_heartbeats_need_no_signature(name):
 
 
 def test_requires_signature_on_messages():
-    m = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    m = encoder(GCS)
     assert vh.requires_signature(m.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
     assert vh.requires_signature(m.setup_signing_encode(1, 1, bytes(32), 0))
     assert vh.requires_signature(m.param_set_encode(1, 1, b"X", 1.0, 9))
@@ -646,13 +632,13 @@ def test_requires_signature_on_messages():
 
 
 def test_long_statustext_is_chunked_with_an_id():
-    w = Wire()
+    w = VehicleWire()
     text = "".join(chr(ord("a") + i % 26) for i in range(120))
-    out = [Wire._carry(m, w.vehicle_mav, w._to_gcs) for m in w.vm.statustext(text, Severity.WARNING)]
+    out = w.to_gcs(w.vm.statustext(text, Severity.WARNING))
     assert [m.chunk_seq for m in out] == [0, 1, 2]
     assert len({m.id for m in out}) == 1 and out[0].id != 0
     assert "".join(m.text for m in out) == text
-    out2 = [Wire._carry(m, w.vehicle_mav, w._to_gcs) for m in w.vm.statustext("x" * 100)]
+    out2 = w.to_gcs(w.vm.statustext("x" * 100))
     assert [len(m.text) for m in out2] == [50, 50, 0]              # an empty chunk ends it
     assert out2[0].id != out[0].id
     (short,) = w.vm.statustext("short")
@@ -665,4 +651,4 @@ def test_long_statustext_is_chunked_with_an_id():
                                 dict(manual_axes=("x", "q")), dict(rc_channels=(0, 1))])
 def test_bad_configuration_is_refused(kw):
     with pytest.raises(ValueError):
-        VehicleModes(mavlink2.MAVLink(None, srcSystem=1, srcComponent=1), **kw)
+        VehicleModes(encoder(VEHICLE), **kw)

@@ -15,35 +15,12 @@ from autopilot.navigation import NavEstimator
 from core.geodesy import Home
 from core.angles import wrap_pi
 from sitl.sensors import G0_MPS2, SensorConfig, SensorSuite
+from mavlink_wire import VEHICLE, Sink, encoder, wire
 
 HOME = Home(63.4305, 10.3951, 0.0)
 POS_TOL_M = 0.012          # 1e-7 deg on lat and lon (GLOBAL_POSITION_INT)
 VEL_TOL_MPS = 0.01         # 1 cm/s on vx, vy, rotated by a float32 heading
 HEADING_TOL_RAD = 1e-6     # float32 near pi: ulp 2.4e-7
-
-
-class _Sink:
-    def __init__(self) -> None:
-        self.data = bytearray()
-
-    def write(self, buf: bytes) -> None:
-        self.data += buf
-
-
-def wire(msgs: list, src: tuple[int, int] = (1, 1)) -> list:
-    """Pack with a MAVLink 2 encoder (ids ``src``) and parse the bytes with a fresh parser."""
-    sink = _Sink()
-    enc = mavlink2.MAVLink(sink, srcSystem=src[0], srcComponent=src[1])
-    for m in msgs:
-        enc.send(m)
-    if not sink.data:
-        return []
-    assert sink.data[0] == mavlink2.PROTOCOL_MARKER_V2
-    parser = mavlink2.MAVLink(None)
-    parser.robust_parsing = True
-    out = parser.parse_buffer(bytes(sink.data)) or []
-    assert [m.get_type() for m in out] == [m.get_type() for m in msgs]
-    return out
 
 
 def truth(t: float) -> tuple[list[float], tuple[float, float]]:
@@ -242,8 +219,8 @@ NOISY = SensorConfig(home=HOME, position_noise_std_m=0.5, velocity_noise_std_mps
 
 
 def _bytes(cfg: SensorConfig, n: int = 300) -> bytes:
-    suite, sink = SensorSuite(cfg), _Sink()
-    enc = mavlink2.MAVLink(sink, srcSystem=1, srcComponent=1)
+    suite, sink = SensorSuite(cfg), Sink()
+    enc = encoder(VEHICLE, sink)
     for k in range(n):
         state, acc = truth(k * 0.01)
         for m in suite.sample(k * 0.01, state, acc):
@@ -350,7 +327,7 @@ class _Exploding:
 
 def test_garbage_is_ignored_and_counted():
     est, before = _primed()
-    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = encoder(VEHICLE)
     garbage = [
         None, "GLOBAL_POSITION_INT", 42, object(), _Exploding(),
         mavlink2.MAVLink_bad_data(b"\x01\x02", "Bad prefix"),
@@ -383,7 +360,7 @@ def test_wire_garbage_never_raises():
     rng = random.Random(2024)
     parser = mavlink2.MAVLink(None)
     parser.robust_parsing = True
-    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = encoder(VEHICLE)
     for i in range(500):
         data = bytearray(rng.getrandbits(8) for _ in range(rng.randint(1, 120)))
         if i % 3 == 0:  # a valid frame with a flipped payload byte (bad CRC)
@@ -396,7 +373,7 @@ def test_wire_garbage_never_raises():
 
 
 def test_out_of_order_reboot_source_filter_and_optional_imu():
-    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = encoder(VEHICLE)
     est = NavEstimator(HOME, require_imu=False, source=(1, 1))
     gpi = lambda ms: wire([enc.global_position_int_encode(ms, 634305000, 103951000, 0, 0, 100, 0, 0, 0)])[0]  # noqa: E731
     att = lambda ms, yaw: wire([enc.attitude_encode(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.1)])[0]  # noqa: E731
@@ -426,7 +403,7 @@ def test_estimator_rejects_bad_construction():
 def test_packing_a_nan_float_field_is_possible_but_ints_are_not():
     """pymavlink packs NaN floats (the estimator must reject them) but refuses to pack
     out-of-range or non-finite ints (the sensor suite clamps them)."""
-    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = encoder(VEHICLE)
     nan_att = wire([enc.attitude_encode(0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0)])[0]
     assert math.isnan(nan_att.yaw)
     with pytest.raises(struct.error):
@@ -695,7 +672,7 @@ def test_estimator_equals_the_reference_code(kwargs):
     rng = random.Random(len(repr(kwargs)))
     fast, ref = NavEstimator(HOME, **kwargs), _ReferenceEstimator(HOME, **kwargs)
     suite = SensorSuite(dataclasses.replace(NOISY, dropout_probability=0.2, latency_s=0.04))
-    enc = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = encoder(VEHICLE)
     other = mavlink2.MAVLink(None, srcSystem=2, srcComponent=1)
     t_boot = 0.0
     for k in range(4000):

@@ -22,6 +22,7 @@ from autopilot.params.encoding import ParamType, to_float32
 from autopilot.params.files import load_params
 from autopilot.params.service import ParamService
 from autopilot.params.table import ParamTable
+from mavlink_wire import VEHICLE, encoder
 
 PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "ASMC_", "SMC_", "LOS_")
 
@@ -320,7 +321,7 @@ def test_no_change_keeps_identity_and_values_are_decimal():
 def test_round_trip_through_the_table_and_the_service():
     t = build_param_table()
     configs = t.base_configs
-    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav = encoder(VEHICLE)
     svc = ParamService(t, mav)
     ok = svc.handle(mavlink2.MAVLink_param_set_message(1, 1, b"ASMC_GAMMA1", 0.2, 9))
     assert ok.set_result.ok and ok.messages[0].param_value == to_float32(0.2)

@@ -14,9 +14,8 @@ from autopilot.params.files import LoadReport, format_param_file, load_params, s
 from autopilot.params.service import ParamService, ParamServiceConfig
 from autopilot.params.spec import ParamSpec
 from autopilot.params.table import ParamTable
+from mavlink_wire import GCS, VEHICLE, encoder, wire
 
-VEHICLE = (1, 1)
-GCS = (255, 190)
 
 
 def specs():
@@ -39,22 +38,12 @@ def table():
 
 def service(t=None, **cfg):
     t = t if t is not None else table()
-    return ParamService(t, mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1]),
+    return ParamService(t, encoder(VEHICLE),
                         ParamServiceConfig(**cfg))
 
 
-def wire(msgs, src=VEHICLE):
-    """Pack ``msgs`` with an encoder of id ``src`` and parse them with a fresh parser."""
-    enc = mavlink2.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
-    data = b"".join(m.pack(enc) for m in msgs)
-    parser = mavlink2.MAVLink(None)
-    out = parser.parse_buffer(data) or []
-    assert all(m.get_type() != "BAD_DATA" for m in out)
-    return out
-
-
 def gcs_encoder():
-    return mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
+    return encoder(GCS)
 
 
 def request(build):
