@@ -53,6 +53,7 @@ def _write_run(path: Path, tf_s: float, *, process: str = "autopilot", recording
     return {"costs": np.asarray(costs), "stats": stats, "n": n}, buffered
 
 
+@pytest.mark.slow
 def test_roundtrip_600s(tmp_path, capsys):
     path = tmp_path / "ap.rrd"
     out, buffered = _write_run(path, 600.0)
@@ -118,6 +119,7 @@ def test_forced_flush_bounds_buffer_without_time(tmp_path):
     assert len(rec["/loop/period"]) == 1000
 
 
+@pytest.mark.slow
 def test_two_processes_one_recording_merged(tmp_path):
     rid = new_recording_id()
     _write_run(tmp_path / "autopilot.rrd", 60.0, process="autopilot", recording_id=rid)

@@ -40,6 +40,7 @@ def test_the_baseline_really_lacks_the_estimates(logs):
     assert np.any(np.isfinite(logs["asmc"].signals["du_hat_N"]))
 
 
+@pytest.mark.slow
 def test_writes_the_eight_paper_figures(logs, tmp_path):
     out = tmp_path / "figs"  # not yet there: write_figures creates it
     paths = write_figures(logs, out, ForceBox(), published_note="published: MIAC x_e 0.318 m, y_e 17.11 m")
@@ -55,6 +56,7 @@ def test_writes_the_eight_paper_figures(logs, tmp_path):
         assert 0.6 * nominal_h <= h <= 1.05 * nominal_h, (p.name, h)
 
 
+@pytest.mark.slow
 def test_figures_are_not_blank(logs, tmp_path):
     import matplotlib.image as mpimg
 
@@ -68,6 +70,7 @@ def test_figures_are_not_blank(logs, tmp_path):
         assert np.count_nonzero(chroma > 0.3) > 200, p.name
 
 
+@pytest.mark.slow
 def test_a_controller_without_the_signal_still_renders(logs, tmp_path):
     # only the baseline: no disturbance estimates, no NN terms at all
     paths = write_figures({"smc_baseline": logs["smc_baseline"]}, tmp_path, ForceBox())
@@ -76,6 +79,7 @@ def test_a_controller_without_the_signal_still_renders(logs, tmp_path):
         assert p.read_bytes().startswith(PNG_SIGNATURE)
 
 
+@pytest.mark.slow
 def test_any_controller_names_and_a_diverged_run(logs, tmp_path):
     lg = logs["asmc"]
     n = lg.t_s.size // 2

@@ -145,6 +145,7 @@ def test_survey_pattern_and_turning_arithmetic():
 # -- in process: the acceptance -------------------------------------------------------------
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
     """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.22 m,
     survey: 0.47 m in process)."""
@@ -156,6 +157,7 @@ def test_best_controller_stays_within_1m_after_convergence(scenario):
 # -- in process: what the other controllers do -----------------------------------------------
 
 @pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
+@pytest.mark.slow
 def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
     """Within 1 m (0.74 / 0.75 m), but the yaw moment sits at +-74 N m for 58 % / 92 % of the
     steady window (a relay limit cycle of ~3.4 Hz) and the disturbance-bound estimate grows
@@ -168,12 +170,14 @@ def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
     assert dr[-1] > 100.0 and dr[-1] > dr[len(dr) // 2]
 
 
+@pytest.mark.slow
 def test_circle_corrected_variant_chatters_more_than_the_faithful_one():
     """Its coefficient g = alpha_u - (m11/m22) u is about half the faithful alpha_u, so the
     same reaching term asks for about twice the yaw moment: a higher loop gain."""
     assert _steady_sat("otter_circle", "asmc_corrected")[1] > _steady_sat("otter_circle", "asmc")[1]
 
 
+@pytest.mark.slow
 def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
     """In process the force box (eq 2) is a rectangle; the Otter's two propellers realise a
     parallelogram (yaw priority in allocation). 68-90 % of the ASMC steps are outside it."""
@@ -186,6 +190,7 @@ def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
         assert lo <= infeasible <= hi, (controller, infeasible)
 
 
+@pytest.mark.slow
 def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
     """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering: the Otter's
     m23 = 11 kg m puts tau_r straight into the measured v_dot, i.e. into s2 (docs/otter.md)."""
@@ -195,12 +200,14 @@ def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
         assert _steady_max("otter_circle", controller, no_m23=True) < 1.0
 
 
+@pytest.mark.slow
 def test_circle_smc_baseline_within_1m():
     """0.39 m in process with its rule-based switching gains (14.5 N, 30.6 N m m/s)."""
     assert _steady_max("otter_circle", "smc_baseline") < 1.0
     assert _steady_sat("otter_circle", "smc_baseline")[0] < 0.01
 
 
+@pytest.mark.slow
 def test_survey_smc_baseline_loses_the_port_turns():
     """Starboard turns 2.1-2.3 m, port turns 8.8-9.7 m in process: the switching gain
     k_r = 21.6 from its rule covers the wind only (the Otter's quadratic damping is not in the
@@ -221,6 +228,7 @@ def test_survey_smc_baseline_loses_the_port_turns():
 
 
 @pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
+@pytest.mark.slow
 def test_survey_asmc_about_1m_with_bang_bang_yaw(controller):
     """1.02 / 1.01 m over the pattern (worst at the third turn), yaw moment at its limit for
     56 % / 86 % of the steady window."""
@@ -228,6 +236,7 @@ def test_survey_asmc_about_1m_with_bang_bang_yaw(controller):
     assert _steady_sat("otter_survey", controller)[1] > 0.4
 
 
+@pytest.mark.slow
 def test_survey_final_stop():
     """After 297.1 s the reference stops dead at the last waypoint (a 1.5 m/s step). With full
     reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; the sliding-
@@ -252,6 +261,7 @@ def test_survey_final_stop():
 
 @pytest.mark.slow
 @pytest.mark.processes
+@pytest.mark.slow
 def test_two_process_los_pid_on_the_otter_circle(tmp_path):
     """60 s of otter_circle through SITL + autopilot (10 Hz GNSS, thruster lag and deadband,
     allocation): the best controller is within 1 m after convergence there too."""
