@@ -261,7 +261,6 @@ def test_survey_final_stop():
 
 @pytest.mark.slow
 @pytest.mark.processes
-@pytest.mark.slow
 def test_two_process_los_pid_on_the_otter_circle(tmp_path):
     """60 s of otter_circle through SITL + autopilot (10 Hz GNSS, thruster lag and deadband,
     allocation): the best controller is within 1 m after convergence there too."""
