@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
+from numbers import Real
 from typing import Sequence
 
+from core.fields import is_integer
 from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec
 
 
@@ -58,7 +59,7 @@ class EscStatus:
 
 
 def _valid_raw(v: object) -> bool:
-    return isinstance(v, Integral) and not isinstance(v, bool) and -RAW_MAX <= int(v) <= RAW_MAX
+    return is_integer(v) and -RAW_MAX <= int(v) <= RAW_MAX
 
 
 class EscEmulator:

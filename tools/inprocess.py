@@ -16,13 +16,13 @@ from typing import Callable
 import numpy as np
 
 from core.interface import SIGNALS, Controller, Measurement
+from sitl.config import STATE_FIELDS
 from sitl.dynamics import Hull
 from core import metrics
 from core.scenario import Scenario
 from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
-STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
 
 
 @dataclass

@@ -4,7 +4,7 @@ The MAVLink parameter table (the paper scenario's defaults) and one table per sc
 table, all from the field declarations (``core.fields.spec``) and the controller registry.
 The generated text sits between ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->``
 markers; the prose around it is hand-written. ``--check`` exits 1 when the file is stale
-(``tests/test_param_docs.py`` does the same).
+(``tests/tools/test_param_docs.py`` does the same).
 """
 
 from __future__ import annotations

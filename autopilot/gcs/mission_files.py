@@ -46,6 +46,8 @@ import os
 from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
+from core.fields import is_number
+
 from .mission_items import (
     DO_JUMP,
     FRAME_GLOBAL,
@@ -181,7 +183,7 @@ def save_wpl(path: str | os.PathLike, items: Sequence[MissionItem], home: Planne
 def _plan_num(v: Any, where: str, label: str, *, allow_null: bool = False) -> float:
     if v is None and allow_null:
         return math.nan
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if not is_number(v):
         raise MissionFileError(f"{where}: {label} must be a number, got {v!r}")
     return float(v)
 

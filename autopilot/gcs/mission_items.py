@@ -182,10 +182,6 @@ def _bad(code: R, item: MissionItem, text: str) -> Verdict:
     return (False, int(code), f"item {item.seq} ({command_name(item.command)}): {text}")
 
 
-def _finite(v: float) -> bool:
-    return math.isfinite(v)
-
-
 def _is_integer(v: float) -> bool:
     return math.isfinite(v) and float(v).is_integer()
 
@@ -215,27 +211,27 @@ def validate_item(item: MissionItem, count: int, *, max_speed_mps: float = DEFAU
                     f"command (accepted: {', '.join(map(str, sorted(frames)))})")
     p1, p2, p3, p4 = item.param1, item.param2, item.param3, item.param4
     if cmd in POSITION_COMMANDS:
-        if not (_finite(item.x) and abs(item.x) <= 90.0):
+        if not (math.isfinite(item.x) and abs(item.x) <= 90.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM5_X, item, f"latitude {item.x!r} deg is not in [-90, 90]")
-        if not (_finite(item.y) and abs(item.y) <= 180.0):
+        if not (math.isfinite(item.y) and abs(item.y) <= 180.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM6_Y, item, f"longitude {item.y!r} deg is not in [-180, 180]")
         if math.isinf(item.z):
             return _bad(R.MAV_MISSION_INVALID_PARAM7, item, f"altitude {item.z!r} is not finite")
         if math.isinf(p4):
             return _bad(R.MAV_MISSION_INVALID_PARAM4, item, f"param4 {p4!r} must be finite or NaN")
     if cmd == NAV_WAYPOINT:
-        if not (_finite(p1) and p1 >= 0.0):
+        if not (math.isfinite(p1) and p1 >= 0.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM1, item, f"hold time {p1!r} s must be >= 0")
-        if not (_finite(p2) and p2 >= 0.0):
+        if not (math.isfinite(p2) and p2 >= 0.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM2, item, f"acceptance radius {p2!r} m must be >= 0")
-        if not _finite(p3):
+        if not math.isfinite(p3):
             return _bad(R.MAV_MISSION_INVALID_PARAM3, item, f"pass radius {p3!r} must be finite")
     elif cmd in LOITER_COMMANDS:
-        if cmd == NAV_LOITER_TURNS and not (_finite(p1) and p1 >= 0.0):
+        if cmd == NAV_LOITER_TURNS and not (math.isfinite(p1) and p1 >= 0.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM1, item, f"turns {p1!r} must be >= 0")
-        if cmd == NAV_LOITER_TIME and not (_finite(p1) and p1 >= 0.0):
+        if cmd == NAV_LOITER_TIME and not (math.isfinite(p1) and p1 >= 0.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM1, item, f"loiter time {p1!r} s must be >= 0")
-        if not _finite(p3):
+        if not math.isfinite(p3):
             return _bad(R.MAV_MISSION_INVALID_PARAM3, item, f"radius {p3!r} m must be finite")
     elif cmd == DO_JUMP:
         if not (_is_integer(p1) and 0 <= p1 < count):
@@ -248,7 +244,7 @@ def validate_item(item: MissionItem, count: int, *, max_speed_mps: float = DEFAU
     elif cmd == DO_CHANGE_SPEED:
         if p1 not in (0.0, 1.0):
             return _bad(R.MAV_MISSION_INVALID_PARAM1, item, f"speed type {p1!r} must be 0 (air) or 1 (ground)")
-        if not (p2 in (-1.0, -2.0) or (_finite(p2) and 0.0 < p2 <= max_speed_mps)):
+        if not (p2 in (-1.0, -2.0) or (math.isfinite(p2) and 0.0 < p2 <= max_speed_mps)):
             return _bad(R.MAV_MISSION_INVALID_PARAM2, item, f"speed {p2!r} m/s must be in (0, {max_speed_mps}] "
                         "(or -1 no change, -2 default)")
         if not (p4 == 0.0 or math.isnan(p4)):

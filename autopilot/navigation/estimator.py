@@ -45,10 +45,10 @@ clock) and ``GPS_RAW_INT`` (its reported accuracy) are taken as side information
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any, NamedTuple
 
 from core.angles import wrap_pi
+from core.fields import is_number
 from core.interface import Measurement
 from core.geodesy import Home, ned_from_geodetic
 
@@ -98,7 +98,7 @@ def _num(msg: Any, name: str) -> float:
         if _isfinite(val):
             return float(val)
         raise _Reject("nonfinite")
-    if isinstance(val, bool) or not isinstance(val, numbers.Real):
+    if not is_number(val):
         raise _Reject("nonfinite" if val is None or isinstance(val, (str, bytes)) else "malformed")
     x = float(val)
     if not math.isfinite(x):
@@ -162,7 +162,7 @@ class NavEstimator:
         Never raises: whatever ``msg`` is, a rejection only increments a counter.
         """
         try:
-            if type(now_s) is not float and (isinstance(now_s, bool) or not isinstance(now_s, numbers.Real)):
+            if type(now_s) is not float and not is_number(now_s):
                 raise _Reject("bad_time")
             if not _isfinite(now_s):
                 raise _Reject("bad_time")

@@ -154,7 +154,7 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     print(f"\npaper loiter via MAVProxy: MIAC {s['miac_x_m']:.2f} / {s['miac_y_m']:.2f} m, "
           f"max error after 200 s {s['steady_max_error_m']:.2f} m, loop {s['loop']}")
     # on the 300 m circle at 9 m/s; the unpaced lockstep run of the same mission from a
-    # pymavlink ground station tracks within 0.93 m (tests/test_gcs_session.py). When AUTO
+    # pymavlink ground station tracks within 0.93 m (tests/system/test_gcs_session.py). When AUTO
     # starts depends on MAVProxy's wall-clock pace, so the bound has a margin
     assert s["mode"] == "lockstep" and s["speedup"] == 5.0 and s["loop"]["overruns"] == 0, s
     assert s["steady_max_error_m"] < 1.5, s
