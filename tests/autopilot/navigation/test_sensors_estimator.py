@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import random
 import struct
 
@@ -551,7 +552,7 @@ class _ReferenceEstimator(NavEstimator):
             val = getattr(msg, name)
         except Exception as exc:  # noqa: BLE001
             raise est_mod._Reject("malformed") from exc
-        if isinstance(val, bool) or not isinstance(val, est_mod.numbers.Real):
+        if isinstance(val, bool) or not isinstance(val, numbers.Real):
             raise est_mod._Reject("nonfinite" if val is None or isinstance(val, (str, bytes)) else "malformed")
         x = float(val)
         if not math.isfinite(x):
@@ -560,7 +561,7 @@ class _ReferenceEstimator(NavEstimator):
 
     def feed(self, msg, now_s):
         try:
-            if isinstance(now_s, bool) or not isinstance(now_s, est_mod.numbers.Real) or not math.isfinite(now_s):
+            if isinstance(now_s, bool) or not isinstance(now_s, numbers.Real) or not math.isfinite(now_s):
                 raise est_mod._Reject("bad_time")
             try:
                 kind = msg.get_type()
