@@ -8,14 +8,16 @@ over the period with the saturated input held (RK4, ``substeps``).
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from operator import attrgetter
+from itertools import chain
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from core.interface import SIGNALS, Controller, Measurement
+from core.interface import SIGNALS, Controller, Measurement, Reference
 from sitl.config import STATE_FIELDS
 from sitl.dynamics import Hull
 from core import metrics
@@ -23,6 +25,7 @@ from core.scenario import Scenario
 from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
+assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
 
 
 @dataclass
@@ -74,35 +77,57 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     tau_u = tau_r = 0.0
     # rows are kept as tuples and made arrays once at the end (cheaper than per-sample writes)
     states, refs, dists, outs = [], [], [], []
-    ref_row, sig_row = attrgetter(*REF_FIELDS), attrgetter(*SIGNALS)
     forces_body, loads_at, rates, sample, step = env.forces_body, hull.loads, hull.rates, traj.sample, ctrl.step
+    # a controller that knows the vessel's thrusters (asmc_extended) has its command allocated
+    # as the two processes do; the others' forces are applied as commanded
+    realise = getattr(ctrl, "realised_forces", None)
     diverged = None
     every = max(1, n // 100)
     substeps = sim.view.substeps
-    for k in range(n):
-        t = k * dt
-        ref = sample(t)
-        forces = forces_body(t, x)
-        loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
-        out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
-        states.append(x)
-        refs.append(ref_row(ref))
-        dists.append(forces)
-        outs.append(sig_row(out))
-        tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
-        x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
-        x0, x1, x2, x3, x4, x5 = x
-        if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
-                and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
-            diverged = t + dt
-            break
-        if progress is not None and k % every == 0:
-            progress(t)
+    with _gc_paused():  # the loop makes no reference cycles; the collector would rescan the growing log
+        for k in range(n):
+            t = k * dt
+            ref = sample(t)
+            forces = forces_body(t, x)
+            loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
+            out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
+            states.append(x)
+            refs.append(ref)      # a Reference: REF_FIELDS first (the columns kept at the end)
+            dists.append(forces)
+            outs.append(out)      # a ControlOutput: SIGNALS, in order
+            tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
+            if realise is not None:
+                tau_u, tau_r = realise(tau_u, tau_r)
+            x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
+            x0, x1, x2, x3, x4, x5 = x
+            if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
+                    and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
+                diverged = t + dt
+                break
+            if progress is not None and k % every == 0:
+                progress(t)
     m = len(states)
     t_arr = np.arange(n)[:m] * dt
-    sig_cols = np.array(outs, dtype=float).reshape(m, len(SIGNALS)).T.copy()
-    sig = dict(zip(SIGNALS, sig_cols))
+    sig = dict(zip(SIGNALS, _table(outs, len(SIGNALS)).T.copy()))
     if progress is not None:
         progress(t_arr[-1])
-    return RunLog(sim.view.name, ctrl.name, dt, t_arr, np.array(states, dtype=float).reshape(m, 6),
-                  np.array(refs, dtype=float).reshape(m, 6), np.array(dists, dtype=float).reshape(m, 3), sig, diverged)
+    return RunLog(sim.view.name, ctrl.name, dt, t_arr, _table(states, 6), _table(refs, len(Reference._fields))[:, :6].copy(),
+                  _table(dists, 3), sig, diverged)
+
+
+@contextmanager
+def _gc_paused():
+    """The cyclic garbage collector paused (and restored as it was): a few % of a run."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _table(rows: list, width: int) -> np.ndarray:
+    """Rows of ``width`` floats as an ``(len(rows), width)`` array (a flat read: faster than
+    ``np.array`` on a list of named tuples)."""
+    return np.fromiter(chain.from_iterable(rows), float, len(rows) * width).reshape(len(rows), width)

@@ -48,6 +48,7 @@ from typing import Any, Sequence
 
 from core.fields import is_number
 
+from . import identity
 from .mission_items import (
     DO_JUMP,
     FRAME_GLOBAL,
@@ -58,9 +59,9 @@ from .mission_items import (
 )
 
 WPL_HEADER = "QGC WPL 110"
-#: MAV_TYPE_SURFACE_BOAT, MAV_AUTOPILOT_GENERIC: what ``save_plan`` declares
-PLAN_VEHICLE_TYPE = 11
-PLAN_FIRMWARE_TYPE = 0
+#: what ``save_plan`` declares: the vehicle's own identity (MAV_TYPE, MAV_AUTOPILOT)
+PLAN_VEHICLE_TYPE = identity.VEHICLE_TYPE
+PLAN_FIRMWARE_TYPE = identity.AUTOPILOT
 
 
 class MissionFileError(ValueError):

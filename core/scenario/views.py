@@ -64,6 +64,8 @@ class AutopilotView(_Run):
     trajectory_table: dict[str, Any] = field(default_factory=dict, repr=False)
     settings_table: dict[str, Any] = field(default_factory=dict, repr=False)   # [autopilot] without sub-tables
     design: RobustDesign = field(default_factory=RobustDesign)
+    #: the navigation rate the scenario's ``[sensors]`` declare (None: the simulator's default)
+    nav_rate_hz: float | None = None
 
 
 @dataclass(frozen=True)
