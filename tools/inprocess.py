@@ -18,13 +18,13 @@ from typing import Callable
 import numpy as np
 
 from core.interface import SIGNALS, Controller, Measurement, Reference
+from sitl.config import STATE_FIELDS
 from sitl.dynamics import Hull
 from core import metrics
 from core.scenario import Scenario
 from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
-STATE_FIELDS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")
 assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
 
 

@@ -18,7 +18,8 @@ from drivers.mavlink_link import free_udp_port
 
 pexpect = pytest.importorskip("pexpect")
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs,
+              pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")]
 
 HOME = Home(63.4305, 10.3951, 0.0)
 
@@ -161,7 +162,7 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     print(f"\npaper loiter via MAVProxy: MIAC {s['miac_x_m']:.2f} / {s['miac_y_m']:.2f} m, "
           f"max error after 200 s {s['steady_max_error_m']:.2f} m, loop {s['loop']}")
     # on the 300 m circle at 9 m/s; the unpaced lockstep run of the same mission from a
-    # pymavlink ground station tracks within 0.93 m (tests/test_gcs_session.py). When AUTO
+    # pymavlink ground station tracks within 0.93 m (tests/system/test_gcs_session.py). When AUTO
     # starts depends on MAVProxy's wall-clock pace, so the bound has a margin
     assert s["mode"] == "lockstep" and s["speedup"] == 5.0 and s["loop"]["overruns"] == 0, s
     assert s["steady_max_error_m"] < 1.5, s
