@@ -155,7 +155,7 @@ def test_live_guidance_and_manual_parameters_reach_the_pilot(runner, name, value
 
 def test_every_parameter_change_reaches_the_configuration_in_force(runner):
     """Each parameter set to another accepted value is in ``param_configs`` after one step."""
-    from autopilot.gcs.param_table import param_values
+    from autopilot.params.bindings import param_values
     _feed_fix(runner, T_FIX)
     runner.step(T_FIX)
     for spec in runner.param_table.specs:

@@ -14,7 +14,7 @@ from tools.cli import main as usv
 from tools.compose import compose
 from tools.inprocess import run_inprocess
 
-OTTER = (Path(__file__).parents[1] / "core" / "scenarios" / "otter_circle.toml").read_text()
+OTTER = (Path(__file__).resolve().parents[2] / "core" / "scenarios" / "otter_circle.toml").read_text()
 
 
 def scenario(tmp_path: Path, table: str, name: str = "err.toml"):

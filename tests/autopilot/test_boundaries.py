@@ -25,13 +25,13 @@ from autopilot.gcs import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_items import MavMissionResult as R  # noqa: E402
 from autopilot.gcs.mission_items import MissionItem, execution_order, validate_item, validate_mission  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
-from autopilot.gcs.param_table import build_param_table  # noqa: E402
+from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.encoding import to_float32  # noqa: E402
 from autopilot.params.table import ParamTable  # noqa: E402
 from autopilot.navigation import NavEstimator  # noqa: E402
 from core.geodesy import Home  # noqa: E402
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
 
 FROZEN_RANGES = (
     ('CTRL_TYPE', 0, 4),

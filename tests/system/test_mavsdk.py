@@ -17,6 +17,8 @@ from drivers.mavlink_link import free_udp_port
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import Autopilot, ComponentType, Configuration, Mavsdk  # noqa: E402
+
+pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs]
 from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.info import Info  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402

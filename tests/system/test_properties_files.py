@@ -25,7 +25,7 @@ from autopilot.gcs import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_files import (MissionFileError, PlannedHome, load_mission, load_plan,  # noqa: E402
                                          load_wpl, save_plan, save_wpl)
 from autopilot.gcs.mission_items import MissionItem  # noqa: E402
-from autopilot.gcs.param_table import build_param_table  # noqa: E402
+from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.files import LoadReport, format_param_file, load_params, parse_param_file  # noqa: E402
 from core.scenario import SCENARIO_DIR, ScenarioError, scenario_from_data  # noqa: E402
 from core.vessel import VESSEL_DIR, VesselFileError, load_vessel, vessel_from_dict  # noqa: E402

@@ -23,7 +23,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 from autopilot.gcs import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_items import MissionItem, validate_mission  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
-from autopilot.gcs.param_table import build_param_table  # noqa: E402
+from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.service import ParamResponse, ParamService  # noqa: E402
 from drivers.dronecan_codec import (FRAME_DISPOSITIONS, Decoder, DecodedMessage, encode_esc_status,  # noqa: E402
                                     encode_node_status, encode_raw_command)

@@ -24,7 +24,8 @@ from drivers.can_bus import find_free_port
 from tools.browser import HeadlessBrowser, find_chromium
 from tools.cli import main as usv
 
-pytestmark = pytest.mark.skipif(find_chromium() is None, reason="no Chromium (apt-get install chromium)")
+pytestmark = [pytest.mark.skipif(find_chromium() is None, reason="no Chromium (apt-get install chromium)"),
+              pytest.mark.slow, pytest.mark.processes]
 
 #: (name, x0, x1, y0, y1) as fractions of the screenshot of a 1600 x 1000 window.
 VIEWS = (("map", 0.14, 0.39, 0.08, 0.60), ("position errors", 0.42, 0.80, 0.07, 0.15),
