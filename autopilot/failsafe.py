@@ -83,10 +83,18 @@ def failsafe(name: str, priority: int, response: Response) -> Callable[[Check], 
     return register
 
 
+_ORDER: dict[tuple[int, int, Response | None], tuple[Failsafe, ...]] = {}
+
+
 def failsafes(response: Response | None = None) -> tuple[Failsafe, ...]:
-    """The registered failsafes in priority order (of one response, if given)."""
-    return tuple(f for f in sorted(_FAILSAFES.values(), key=lambda f: f.priority)
-                 if response is None or f.response is response)
+    """The registered failsafes in priority order (of one response, if given); sorted once per
+    registry state, not on every control step."""
+    key = (id(_FAILSAFES), len(_FAILSAFES), response)
+    order = _ORDER.get(key)
+    if order is None:
+        order = _ORDER[key] = tuple(f for f in sorted(_FAILSAFES.values(), key=lambda f: f.priority)
+                                    if response is None or f.response is response)
+    return order
 
 
 def active(inputs: FailsafeInputs, limits: FailsafeLimits,

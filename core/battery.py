@@ -10,7 +10,6 @@ interpolated linearly. How the state of charge evolves is simulated in ``sitl/ba
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass
 from typing import Any
 

@@ -18,7 +18,6 @@ from typing import Callable
 import numpy as np
 
 from core.interface import SIGNALS, Controller, Measurement, Reference
-from sitl.config import STATE_FIELDS
 from sitl.dynamics import Hull
 from core import metrics
 from core.scenario import Scenario
@@ -36,7 +35,7 @@ class RunLog:
     controller: str
     dt_s: float
     t_s: np.ndarray
-    state: np.ndarray          # (N, 6) STATE_FIELDS
+    state: np.ndarray          # (N, 6) sitl.config.STATE_FIELDS
     ref: np.ndarray            # (N, 6) REF_FIELDS
     disturbance: np.ndarray    # (N, 3) true body-frame d_u [N], d_v [N], d_r [N m]
     signals: dict[str, np.ndarray] = field(default_factory=dict)  # ControlOutput fields

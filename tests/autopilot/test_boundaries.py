@@ -8,11 +8,8 @@ widened or narrowed range fails here, as does a new parameter without a document
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
-import time
-import uuid
 from pathlib import Path
 
 import numpy as np

@@ -17,7 +17,7 @@ from autopilot.runner import AutopilotRunner
 from autopilot.setup import autopilot_setup
 from core.scenario import load_scenario
 from drivers.can_bus import CanConfig, CanRemoteServer, find_free_port, open_bus
-from drivers.dronecan_codec import (Decoder, EscStatus, RawCommand, encode_esc_status, encode_node_status,
+from drivers.dronecan_codec import (Decoder, RawCommand, encode_esc_status, encode_node_status,
                                     encode_raw_command)
 from sitl.sensors import SensorConfig, SensorSuite
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
 import tempfile
 import tomllib
 from pathlib import Path

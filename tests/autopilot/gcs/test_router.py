@@ -2,7 +2,6 @@
 the signing policy derived from it."""
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as m2
 
 from autopilot.gcs import router, vehicle
 from autopilot.params.service import ParamService
