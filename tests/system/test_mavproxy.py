@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from subprocesses import terminate
+
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import free_udp_port
 
@@ -66,12 +68,7 @@ def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, w
         if child is not None:
             child.sendeof()
             child.close(force=True)
-        if run.poll() is None:
-            run.terminate()
-            try:
-                run.wait(20)
-            except subprocess.TimeoutExpired:
-                run.kill()
+        terminate(run)
 
 
 def test_mavproxy_session(tmp_path):

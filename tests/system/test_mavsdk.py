@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from subprocesses import terminate
+
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import free_udp_port
 
@@ -44,12 +46,7 @@ def vehicle(tmp_path: Path, speedup: float, tf: float):
         yield system
     finally:
         sdk.destroy()
-        if run.poll() is None:
-            run.terminate()
-            try:
-                run.wait(20)
-            except subprocess.TimeoutExpired:
-                run.kill()
+        terminate(run)
 
 
 def wait_for(what, timeout_s: float, poll_s: float = 0.1):
