@@ -11,7 +11,8 @@ c ``rule``        every gain from ``extended_gains.rule_gains`` (else Table 2), 
 d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and yaw-rate damping where
                   ``|g|`` is small (no singularity, no sign jump at ``alpha_u -> 0``)
 e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no measured second
-                  derivative, 10 Hz navigation bridged by the model)
+                  derivative, 10 Hz navigation bridged by the model); its surge and yaw
+                  disturbance estimates cancelled in (21), (33)
 
 Equations, stability reasoning and measurements: docs/controller_extended.md.
 """
@@ -218,6 +219,12 @@ class AsmcExtended:
             gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)
             inv_g, hold = 1.0 / gg, 0.0
         tau_cr = inner * inv_g - m.yaw_rhs(u, vp, r) - hold + gn.ks2 * st.zeta_r
+        if p.observer:
+            # the matched (surge, yaw) disturbances the observer estimates, cancelled: left to
+            # the capped switching term they offset s1, s2 by d / (2 w_i m) (composite law)
+            wh = self.observer.wh
+            tau_cu -= m.m11 * wh[0]
+            tau_cr -= m.m33p * wh[2]
 
         tau_cu, tau_cr = _finite(tau_cu), _finite(tau_cr)
         tau_u, tau_r, lim_u, lim_r = self.sat.apply(tau_cu, tau_cr)
