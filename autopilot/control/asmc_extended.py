@@ -122,6 +122,12 @@ class Saturation:
         return min(hi, f_f), min(-lo, f_r), min(r_hi, -r_lo, n)
 
 
+def ref_turn_rate(ref: Reference) -> float:
+    """The reference's turn rate ``(vx ay - vy ax) / |v|^2`` [rad/s] (0 at rest)."""
+    q = ref.vx_mps * ref.vx_mps + ref.vy_mps * ref.vy_mps
+    return (ref.vx_mps * ref.ay_mps2 - ref.vy_mps * ref.ax_mps2) / q if q > 1e-6 else 0.0
+
+
 def _finite(x: float) -> float:
     if x != x:
         return 0.0
@@ -206,14 +212,21 @@ class AsmcExtended:
         inner = h2 - nn_r - st.dr_hat_Nm * math.tanh(s2 / eps2) - gn.rho2 * s2
         g = m.yaw_coefficient(alpha_u, u, vp, r)
         if p.low_speed:
-            g2, g02 = g * g, gn.g0 * gn.g0
-            inv_g = g / (g2 + g02)
+            # one-sided: with g <= 0 the heading is unstable zero dynamics of s2 = 0
+            # (docs/controller_extended.md, d), so the heading term alone steers there
+            gp = g if g > 0.0 else 0.0
+            g2, g02 = gp * gp, gn.g0 * gn.g0
+            inv_g = gp / (g2 + g02)
             # where |g| is small the sway surface cannot steer: turn the bow towards the
             # desired velocity (a PD on its bearing in the body frame), faded by its speed
             a2 = alpha_u * alpha_u + vl.alpha_v_mps * vl.alpha_v_mps
             fade = a2 / (a2 + gn.u0 * gn.u0)
             w_h = 0.5 * gn.omega_i
             e_psi = math.atan2(vl.alpha_v_mps, alpha_u) if a2 > 0.0 else 0.0
+            # the bow leads the desired velocity by the steady sideslip of the reference turn
+            # (feedforward from the reference: no feedback through the inverse-response sway)
+            e_psi -= m.steady_sideslip_rad(spd, ref_turn_rate(ref))
+            e_psi = math.atan2(math.sin(e_psi), math.cos(e_psi))
             hold = (g02 / (g2 + g02)) * m.m33p * (2.0 * w_h * r - w_h * w_h * fade * e_psi)
         else:
             gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)

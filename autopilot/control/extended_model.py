@@ -16,6 +16,8 @@ part of the nominal model; eq (51)'s ``[unmodeled]`` terms are not.
 
 from __future__ import annotations
 
+import math
+
 from core.interface import NominalModel
 
 
@@ -67,6 +69,19 @@ class PivotModel:
         """``-d Y / d v`` at the operating point (linear plus linearised quadratic) [N s/m]."""
         v = v_p - self.x_p_m * r
         return self.d22 + 2.0 * self.d22_quad * abs(v)
+
+    def steady_sideslip_rad(self, u: float, r: float) -> float:
+        """Sideslip ``atan2(v_p, u)`` of the steady turn ``(u, r)``: ``Y(u, v, r) = 0`` solved
+        for ``v`` (linear plus quadratic sway damping) [rad]; 0 at ``u <= 0``."""
+        if not u > 0.0:
+            return 0.0
+        c = -(self.m11 * u + self.d23) * r
+        d, q = self.d22, self.d22_quad
+        if q > 0.0:
+            v = math.copysign((math.sqrt(d * d + 4.0 * q * abs(c)) - d) / (2.0 * q), c)
+        else:
+            v = c / d if d > 0.0 else 0.0
+        return math.atan2(v + self.x_p_m * r, u)
 
     def yaw_coefficient(self, alpha_u: float, u: float, v_p: float, r: float) -> float:
         """``g``: the coefficient of ``r_dot`` in ``s2_dot`` [m/s] (errata row 9, at the pivot
