@@ -225,9 +225,10 @@ class AsmcExtended:
             e_psi = math.atan2(vl.alpha_v_mps, alpha_u) if a2 > 0.0 else 0.0
             # the bow leads the desired velocity by the steady sideslip of the reference turn
             # (feedforward from the reference: no feedback through the inverse-response sway)
-            e_psi -= m.steady_sideslip_rad(spd, ref_turn_rate(ref))
+            r_ref = ref_turn_rate(ref)
+            e_psi -= m.steady_sideslip_rad(spd, r_ref)
             e_psi = math.atan2(math.sin(e_psi), math.cos(e_psi))
-            hold = (g02 / (g2 + g02)) * m.m33p * (2.0 * w_h * r - w_h * w_h * fade * e_psi)
+            hold = (g02 / (g2 + g02)) * m.m33p * (2.0 * w_h * (r - fade * r_ref) - w_h * w_h * fade * e_psi)
         else:
             gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)
             inv_g, hold = 1.0 / gg, 0.0
