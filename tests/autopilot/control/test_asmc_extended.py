@@ -99,3 +99,40 @@ def test_in_process_runs_allocate_through_the_vessel_allocator():
     assert res.achieved_tau_u_N < 240.0
     no_thrusters = make_asmc_extended(dataclasses.replace(load_vessel("otter"), thrusters=()), 0.02, 1.5)
     assert no_thrusters.realised_forces(300.0, 10.0) == (300.0, 10.0)
+
+
+def test_steady_sideslip_balances_the_sway_equation():
+    """The heading term's feedforward: ``v`` of the steady turn solves ``Y(u, v, r) = 0``."""
+    for name in ("cybership2", "otter"):
+        m = PivotModel(load_vessel(name).nominal_model())
+        u, r = 0.4, 0.08
+        beta = m.steady_sideslip_rad(u, r)
+        vp = u * math.tan(beta)
+        assert m.sway_rhs(u, vp, r) == pytest.approx(0.0, abs=1e-9)
+        assert beta < 0.0 and m.steady_sideslip_rad(0.0, r) == 0.0
+
+
+def test_cybership2_full_model_and_rule():
+    """The third hull: the full model of vessels.md section 2; g < 0 below 0.9 m/s (d23),
+    which is why the heading term alone steers it there (docs/controller_extended.md, d)."""
+    v = load_vessel("cybership2")
+    assert (v.m23, v.d23, v.d32, v.d22_quad, v.yaw_coupling) == (1.0948, 7.25, -0.0313, 36.47287, "uv")
+    ctl = make_asmc_extended(v, 0.02, reference_speed_mps=0.4)
+    assert ctl.gains.U_top == pytest.approx(1.0, abs=0.02)          # 7.95 N of thrust against the drag
+    m = ctl.model
+    assert m.yaw_coefficient(0.4, 0.4, 0.0, 0.0) < 0.0 < m.yaw_coefficient(1.0, 1.0, 0.0, 0.0)
+
+
+def test_cybership2_circle_tracks_from_the_vessel_file_alone():
+    from core.scenario import read_scenario_data
+    from tools.inprocess import run_inprocess
+
+    data, _, _ = read_scenario_data("cybership2_circle")
+    assert "asmc_extended" not in data.get("controller", {})        # no per-vessel gains
+    sc = load_scenario("cybership2_circle")
+    log = run_inprocess(sc, "asmc_extended", t_final_s=140.0)
+    s = log.summary(60.0)
+    assert log.diverged_at_s is None
+    assert s["steady_max_error_m"] < 0.35                          # 0.20 m measured (t_f 200 s)
+    steady = log.t_s > 60.0
+    assert (abs(log.signals["tau_r_Nm"][steady]) > 0.7).mean() < 0.10
