@@ -154,6 +154,10 @@ class AsmcExtended:
         else:
             self.gains = table2_gains(self.dt_s, params.nav_period_s)
         self.observer = VelocityObserver(model, self.gains.omega_o, self.dt_s)
+        #: g at the reference speed on a straight line: <= g0 when the sway damping coupling
+        #: d23 outweighs the speed term (CyberShip II below 0.9 m/s)
+        self.g_ref = model.yaw_coefficient(params.reference_speed_mps, params.reference_speed_mps, 0.0, 0.0)
+        self.one_sided = self.g_ref <= self.gains.g0
         self.reset()
 
     def realised_forces(self, tau_u_N: float, tau_r_Nm: float) -> tuple[float, float]:
@@ -212,9 +216,10 @@ class AsmcExtended:
         inner = h2 - nn_r - st.dr_hat_Nm * math.tanh(s2 / eps2) - gn.rho2 * s2
         g = m.yaw_coefficient(alpha_u, u, vp, r)
         if p.low_speed:
-            # one-sided: with g <= 0 the heading is unstable zero dynamics of s2 = 0
-            # (docs/controller_extended.md, d), so the heading term alone steers there
-            gp = g if g > 0.0 else 0.0
+            # with g <= 0 the heading is an unstable zero dynamics of s2 = 0 (docs/
+            # controller_extended.md, d): on a hull whose reference point has g <= 0 the
+            # heading term alone steers there; elsewhere g < 0 is a transient the law crosses
+            gp = g if (g > 0.0 or not self.one_sided) else 0.0
             g2, g02 = gp * gp, gn.g0 * gn.g0
             inv_g = gp / (g2 + g02)
             # where |g| is small the sway surface cannot steer: turn the bow towards the
