@@ -158,6 +158,8 @@ class AsmcExtended:
         #: d23 outweighs the speed term (CyberShip II below 0.9 m/s)
         self.g_ref = model.yaw_coefficient(params.reference_speed_mps, params.reference_speed_mps, 0.0, 0.0)
         self.one_sided = self.g_ref <= self.gains.g0
+        #: the regularisation of 1/g: g0, or |g_ref| on such a hull (the scale of g there)
+        self.g_reg = max(self.gains.g0, abs(self.g_ref)) if self.one_sided else self.gains.g0
         self.reset()
 
     def realised_forces(self, tau_u_N: float, tau_r_Nm: float) -> tuple[float, float]:
@@ -217,10 +219,10 @@ class AsmcExtended:
         g = m.yaw_coefficient(alpha_u, u, vp, r)
         if p.low_speed:
             # with g <= 0 the heading is an unstable zero dynamics of s2 = 0 (docs/
-            # controller_extended.md, d): on a hull whose reference point has g <= 0 the
-            # heading term alone steers there; elsewhere g < 0 is a transient the law crosses
-            gp = g if (g > 0.0 or not self.one_sided) else 0.0
-            g2, g02 = gp * gp, gn.g0 * gn.g0
+            # controller_extended.md, d): on a hull whose reference point has g <= g0 the
+            # heading term alone steers; elsewhere g < 0 is a transient the law crosses
+            gp = (g if g > 0.0 else 0.0) if self.one_sided else g
+            g2, g02 = gp * gp, self.g_reg * self.g_reg
             inv_g = gp / (g2 + g02)
             # where |g| is small the sway surface cannot steer: turn the bow towards the
             # desired velocity (a PD on its bearing in the body frame), faded by its speed
