@@ -86,7 +86,9 @@ def test_scaled_vessel_keeps_the_plant():
 
 def test_otter_circle_in_process_through_the_allocator():
     res = otter("asmc_extended", "otter_circle", t_final_s=120.0)
-    assert res.steady_max_error_m < 1.0
+    # 0.13 m: below los_pid's 0.23 m once the observer's yaw disturbance is cancelled
+    # (0.52 m without: docs/controller_extended.md, "The Otter circle: the mechanism")
+    assert res.steady_max_error_m < 0.2
     assert res.tau_r_at_limit < 0.10 and res.tau_r_sign_changes_per_s < 1.0
 
 
