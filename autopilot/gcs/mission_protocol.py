@@ -71,9 +71,16 @@ timeout.
 
 Addressing: a message is handled only if ``target_system`` is ours or 0 and
 ``target_component`` is ours or 0 (MAV_COMP_ID_ALL); replies go to the system/component
-that sent the request (for an upload: the one that sent MISSION_COUNT). Only
-MAV_MISSION_TYPE_MISSION (0) is supported; requests for fence or rally plans are answered
-with MISSION_ACK(MAV_MISSION_UNSUPPORTED) carrying their mission type, and change nothing.
+that sent the request (for an upload: the one that sent MISSION_COUNT).
+
+Plan types: MAV_MISSION_TYPE_MISSION (0), FENCE (1) and RALLY (2), each stored separately
+(``mission``, ``plan(mission_type)``) and uploaded, downloaded and cleared by the same
+transfers, which carry the type in every message (the fence and rally items and their
+checks: ``fence_items``); one upload at a time, of any type. MISSION_CLEAR_ALL with
+MAV_MISSION_TYPE_ALL (255) clears all three. Another type (or ALL elsewhere) is answered
+with MISSION_ACK(MAV_MISSION_UNSUPPORTED) carrying it, and changes nothing. ``changed`` and
+``installs`` count the MISSION plan only (what the pilot flies); ``revisions[type]`` counts
+the installs of each type.
 """
 
 from __future__ import annotations
@@ -81,6 +88,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
+from .fence_items import (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, validate_fence, validate_fence_item,
+                          validate_rally, validate_rally_item)
 from .mavlink_enums import Severity, mavlink
 from .mission_items import (
     DEFAULT_MAX_ITEMS,
@@ -97,6 +106,9 @@ from .mission_items import (
 )
 
 R = MavMissionResult
+MISSION_TYPE_ALL = mavlink.MAV_MISSION_TYPE_ALL
+#: the plan types this vehicle stores
+PLAN_TYPES = (MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY)
 
 #: MISSION_STATE (MISSION_CURRENT.mission_state)
 MISSION_STATE_UNKNOWN = mavlink.MISSION_STATE_UNKNOWN
@@ -113,6 +125,7 @@ MISSION_MODE_UNKNOWN, MISSION_MODE_ACTIVE, MISSION_MODE_SUSPENDED = 0, 1, 2
 class _Upload:
     partner: tuple[int, int]
     count: int
+    mission_type: int = MISSION_TYPE_MISSION
     items: list[MissionItem] = field(default_factory=list)
     legacy: bool = False
     deadline_s: float = 0.0
@@ -156,6 +169,19 @@ class MissionService:
         if not ok:
             raise ValueError(f"initial mission: {text}")
         self._mission: tuple[MissionItem, ...] = mission
+        #: the fence and rally plans (MISSION is ``_mission``)
+        self._plans: dict[int, tuple[MissionItem, ...]] = {MISSION_TYPE_FENCE: (), MISSION_TYPE_RALLY: ()}
+        #: per plan type: incremented on every install (upload, clear)
+        self.revisions: dict[int, int] = {t: 0 for t in PLAN_TYPES}
+        limits = self._limits
+        #: per plan type: (one item of ``count``, the whole plan) checks
+        self._checks: dict[int, tuple[Callable, Callable]] = {
+            MISSION_TYPE_MISSION: (lambda it, n: validate_item(it, n, **limits),
+                                   lambda items: validate_mission(items, max_items=max_items, max_steps=max_steps,
+                                                                  **limits)),
+            MISSION_TYPE_FENCE: (validate_fence_item, lambda items: validate_fence(items, max_items=max_items)),
+            MISSION_TYPE_RALLY: (validate_rally_item, lambda items: validate_rally(items, max_items=max_items)),
+        }
         self._current_seq = 0
         #: (MISSION_STATE, mission_mode) for MISSION_CURRENT, kept up to date by the autopilot
         self.progress: tuple[int, int] = (MISSION_STATE_NOT_STARTED, MISSION_MODE_UNKNOWN)
@@ -164,10 +190,10 @@ class MissionService:
         #: incremented whenever a mission is installed (upload, clear)
         self.installs = 0
         self._upload: _Upload | None = None
-        self._last_ack: tuple[tuple[int, int], int, int] | None = None   # (partner, last seq, result)
+        self._last_ack: tuple[tuple[int, int], int, int, int] | None = None   # (partner, last seq, result, type)
         #: counters for logs and tests
         self.stats = {"uploads_accepted": 0, "uploads_failed": 0, "re_requests": 0, "ignored": 0}
-        self._handlers: dict[str, Callable[[Any, float, tuple[int, int]], list]] = {
+        self._handlers: dict[str, Callable[[Any, float, tuple[int, int], int], list]] = {
             "MISSION_COUNT": self._on_count,
             "MISSION_ITEM_INT": self._on_item,
             "MISSION_ITEM": self._on_item,
@@ -193,6 +219,10 @@ class MissionService:
         """The active mission (items numbered 0..n-1)."""
         return self._mission
 
+    def plan(self, mission_type: int) -> tuple[MissionItem, ...]:
+        """The stored plan of ``mission_type`` (MISSION, FENCE or RALLY)."""
+        return self._mission if mission_type == MISSION_TYPE_MISSION else self._plans[mission_type]
+
     @property
     def current_seq(self) -> int:
         return self._current_seq
@@ -213,11 +243,12 @@ class MissionService:
             return []
         src = (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
         mission_type = int(getattr(msg, "mission_type", MISSION_TYPE_MISSION) or 0)
-        if mission_type != MISSION_TYPE_MISSION:
+        if mission_type not in PLAN_TYPES and not (mission_type == MISSION_TYPE_ALL
+                                                   and msg.get_type() == "MISSION_CLEAR_ALL"):
             if msg.get_type() == "MISSION_ACK":
                 return []
             return [self._ack(src, R.MAV_MISSION_UNSUPPORTED, mission_type)]
-        return handler(msg, float(now_s), src)
+        return handler(msg, float(now_s), src, mission_type)
 
     def poll(self, now_s: float) -> list:
         """Timeouts: re-request the expected item, or give up (module doc)."""
@@ -258,28 +289,28 @@ class MissionService:
 
     # --- handlers -----------------------------------------------------------------------
 
-    def _on_count(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_count(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         up = self._upload
         if up is not None and up.partner != src:
-            return [self._ack(src, R.MAV_MISSION_DENIED)]
+            return [self._ack(src, R.MAV_MISSION_DENIED, mt)]
         self._upload = None  # a new count from the uploading GCS restarts the transfer
         count = int(msg.count)
         self._last_ack = None
         if count > self._max_items:
-            return [self._ack(src, R.MAV_MISSION_NO_SPACE)]
+            return [self._ack(src, R.MAV_MISSION_NO_SPACE, mt)]
         if count == 0:
-            self._install(())
-            return [self._ack(src, R.MAV_MISSION_ACCEPTED)]
-        self._upload = _Upload(partner=src, count=count, progress_s=now_s)
+            self._install((), mt)
+            return [self._ack(src, R.MAV_MISSION_ACCEPTED, mt)]
+        self._upload = _Upload(partner=src, count=count, mission_type=mt, progress_s=now_s)
         return [self._request(self._upload, now_s)]
 
-    def _on_item(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_item(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         up = self._upload
         seq = int(msg.seq)
         if up is None or up.partner != src:
             last = self._last_ack
-            if up is None and last is not None and last[0] == src and last[1] == seq:
-                return [self._ack(src, R(last[2]))]   # our final ACK was lost: repeat it
+            if up is None and last is not None and last[0] == src and last[1] == seq and last[3] == mt:
+                return [self._ack(src, R(last[2]), mt)]   # our final ACK was lost: repeat it
             self.stats["ignored"] += 1
             return []
         up.legacy = msg.get_type() == "MISSION_ITEM"
@@ -289,7 +320,8 @@ class MissionService:
             self.stats["re_requests"] += 1
             return [self._request(up, now_s)]
         item = MissionItem.from_message(msg)
-        ok, code, _text = validate_item(item, up.count, **self._limits)
+        check_item, check_plan = self._checks[up.mission_type]
+        ok, code, _text = check_item(item, up.count)
         if not ok:
             return self._fail_upload(R(code), last_seq=seq)
         up.items.append(item)
@@ -299,53 +331,58 @@ class MissionService:
             return [self._request(up, now_s)]
         self._upload = None
         items = tuple(up.items)
-        ok, code, _text = validate_mission(items, max_items=self._max_items, max_steps=self._max_steps,
-                                           **self._limits)
+        ok, code, _text = check_plan(items)
         if not ok:
             self.stats["uploads_failed"] += 1
-            return [self._finish(src, seq, R(code))]
-        self._install(items)
+            return [self._finish(src, seq, R(code), up.mission_type)]
+        self._install(items, up.mission_type)
         self.stats["uploads_accepted"] += 1
-        return [self._finish(src, seq, R.MAV_MISSION_ACCEPTED)]
+        return [self._finish(src, seq, R.MAV_MISSION_ACCEPTED, up.mission_type)]
 
-    def _on_request_list(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_request_list(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         self._abort_from(src)
-        return [self._mav.mission_count_encode(src[0], src[1], len(self._mission), MISSION_TYPE_MISSION)]
+        return [self._mav.mission_count_encode(src[0], src[1], len(self.plan(mt)), mt)]
 
-    def _on_request(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_request(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         seq = int(msg.seq)
-        if not 0 <= seq < len(self._mission):
-            return [self._ack(src, R.MAV_MISSION_INVALID_SEQUENCE)]
-        item = self._mission[seq]
-        current = 1 if seq == self._current_seq else 0
+        plan = self.plan(mt)
+        if not 0 <= seq < len(plan):
+            return [self._ack(src, R.MAV_MISSION_INVALID_SEQUENCE, mt)]
+        item = plan[seq]
+        current = 1 if seq == self._current_seq and mt == MISSION_TYPE_MISSION else 0
         if msg.get_type() == "MISSION_REQUEST" and not self._legacy_reply_int:
             encode, (x, y) = self._mav.mission_item_encode, (item.x, item.y)
         else:
             encode, (x, y) = self._mav.mission_item_int_encode, int_xy(item)
         return [encode(src[0], src[1], seq, item.frame, item.command, current, item.autocontinue, item.param1,
-                       item.param2, item.param3, item.param4, x, y, item.z, MISSION_TYPE_MISSION)]
+                       item.param2, item.param3, item.param4, x, y, item.z, mt)]
 
-    def _on_ack(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_ack(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         up = self._upload
         if up is not None and up.partner == src and int(msg.type) != R.MAV_MISSION_ACCEPTED:
             self._upload = None          # cancelled by the GCS: both sides return to idle
             self.stats["uploads_failed"] += 1
         return []                        # otherwise: the end of a download
 
-    def _on_clear_all(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_clear_all(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         self._abort_from(src)
-        self._install(())
-        return [self._ack(src, R.MAV_MISSION_ACCEPTED)]
+        for t in (PLAN_TYPES if mt == MISSION_TYPE_ALL else (mt,)):
+            self._install((), t)
+        return [self._ack(src, R.MAV_MISSION_ACCEPTED, mt)]
 
-    def _on_set_current(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
+    def _on_set_current(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         return self.set_current(int(msg.seq))
 
-    def _on_partial(self, msg: Any, now_s: float, src: tuple[int, int]) -> list:
-        return [self._ack(src, R.MAV_MISSION_UNSUPPORTED)]
+    def _on_partial(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
+        return [self._ack(src, R.MAV_MISSION_UNSUPPORTED, mt)]
 
     # --- helpers ------------------------------------------------------------------------
 
-    def _install(self, items: tuple[MissionItem, ...]) -> None:
+    def _install(self, items: tuple[MissionItem, ...], mission_type: int = MISSION_TYPE_MISSION) -> None:
+        self.revisions[mission_type] += 1
+        if mission_type != MISSION_TYPE_MISSION:
+            self._plans[mission_type] = items
+            return
         self._mission = items
         self._current_seq = 0
         self.changed += 1
@@ -362,12 +399,12 @@ class MissionService:
         self._upload = None
         self.stats["uploads_failed"] += 1
         if last_seq is None:
-            return [self._ack(up.partner, code)]
-        return [self._finish(up.partner, last_seq, code)]
+            return [self._ack(up.partner, code, up.mission_type)]
+        return [self._finish(up.partner, last_seq, code, up.mission_type)]
 
-    def _finish(self, partner: tuple[int, int], last_seq: int, code: R) -> Any:
-        self._last_ack = (partner, last_seq, int(code))
-        return self._ack(partner, code)
+    def _finish(self, partner: tuple[int, int], last_seq: int, code: R, mission_type: int) -> Any:
+        self._last_ack = (partner, last_seq, int(code), mission_type)
+        return self._ack(partner, code, mission_type)
 
     def _ack(self, partner: tuple[int, int], code: R, mission_type: int = MISSION_TYPE_MISSION) -> Any:
         return self._mav.mission_ack_encode(partner[0], partner[1], int(code), mission_type)
@@ -375,4 +412,4 @@ class MissionService:
     def _request(self, up: _Upload, now_s: float) -> Any:
         up.deadline_s = now_s + self.item_timeout_s
         encode = self._mav.mission_request_encode if up.legacy else self._mav.mission_request_int_encode
-        return encode(up.partner[0], up.partner[1], up.expected, MISSION_TYPE_MISSION)
+        return encode(up.partner[0], up.partner[1], up.expected, up.mission_type)

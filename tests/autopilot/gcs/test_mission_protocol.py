@@ -405,12 +405,15 @@ def test_messages_for_other_targets_are_ignored_broadcast_accepted():
 
 
 def test_other_mission_types_are_unsupported_and_change_nothing():
+    """Fence and rally plans are stored (test_fence_protocol.py); an unknown type, or ALL
+    anywhere but MISSION_CLEAR_ALL, is refused."""
     w = MissionWire()
     w.upload(_mission()[:2])
     before = (w.svc.mission, w.svc.changed)
-    for msg in (w.count(3, mission_type=mavlink2.MAV_MISSION_TYPE_FENCE),
-                w.gcs_mav.mission_request_list_encode(*VEHICLE, mavlink2.MAV_MISSION_TYPE_RALLY),
-                w.gcs_mav.mission_clear_all_encode(*VEHICLE, mavlink2.MAV_MISSION_TYPE_FENCE)):
+    for msg in (w.count(3, mission_type=3),
+                w.count(3, mission_type=mavlink2.MAV_MISSION_TYPE_ALL),
+                w.gcs_mav.mission_request_list_encode(*VEHICLE, mavlink2.MAV_MISSION_TYPE_ALL),
+                w.gcs_mav.mission_clear_all_encode(*VEHICLE, 7)):
         out = w.send(msg)
         assert (out[0].get_type(), out[0].type) == ("MISSION_ACK", R.MAV_MISSION_UNSUPPORTED)
         assert out[0].mission_type == msg.mission_type
