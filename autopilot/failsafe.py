@@ -11,6 +11,7 @@ lowest number first; the first active check of a response wins:
   20  source_silent    STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
   25  can_conflict     MODE      a CAN node-id conflict or a second RawCommand publisher (``can_monitor``)
   30  gcs_lost         MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard
+  45  fence_breach     MODE      outside the geofence, ``FENCE_ENABLE`` on (``autopilot/geofence.py``)
 ====  ===============  ========  ==================================================
 
 STOP: the runner sends zero thrust while it holds (``stop_reason``). MODE: the vehicle
@@ -47,6 +48,7 @@ class FailsafeInputs:
     source_silence_s: float = 0.0        # wall time without any MAVLink input [s]
     gcs_silence_s: float | None = None   # time since the last GCS HEARTBEAT [s]; None: none heard
     can_conflict: str | None = None      # why someone else is on the thruster bus; None: nobody
+    fence_breach: str | None = None      # why the boat is outside the geofence; None: inside or no fence
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,5 +159,10 @@ def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return None
 
 
+@failsafe("fence_breach", 45, Response.MODE)
+def fence_breach(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    return inp.fence_breach      # the geofence's (it knows the fence, FENCE_ENABLE and where the boat is)
+
+
 __all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes", "first",
-           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost"]
+           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost", "fence_breach"]

@@ -27,6 +27,7 @@ or a second RawCommand publisher (``can_monitor``) is an event and the configure
 from __future__ import annotations
 
 import dataclasses
+import functools
 import gc
 import json
 import math
@@ -51,6 +52,7 @@ from core.process_args import clock_name
 
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
+from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
 from .allocation import TwinThrusterAllocator
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
@@ -99,7 +101,8 @@ def _pilot_settings(configs) -> dict:
 def _failsafe_settings(configs) -> dict:
     """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action])
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
+                fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
 
 
 class _NullEncoder:
@@ -127,6 +130,7 @@ def load_mission_file(path: Path) -> tuple:
     ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
         raise ValueError(f"mission {path}: {message}")
+    load_fence_file(path)     # a .plan's fence and rally points: checked here too
     return tuple(items)
 
 
@@ -222,6 +226,7 @@ class AutopilotRunner:
                 self._event(0.0, f"parameters from {param_file}: {report.summary()}")
             self._apply_params(0.0)
         self.pilot = Pilot(self.trajectory, home, **_pilot_settings(self.param_configs))
+        self.geofence = Geofence(home, self.param_configs.fence)
         mission = load_mission_file(mission_file) if mission_file is not None else ()
         # without a link the services still run (modes, failsafes, events); its telemetry
         # streams, which nobody would receive, are off
@@ -231,6 +236,10 @@ class AutopilotRunner:
                                      initial_mode=self.cfg.start_mode, mission=mission,
                                      uid=uid_for(self.scenario.vessel_name),
                                      **_failsafe_settings(self.param_configs))
+        if mission_file is not None:       # a .plan's geoFence and rallyPoints
+            for mission_type, items in zip((1, 2), load_fence_file(mission_file)):
+                self.station.missions.install(items, mission_type)
+            self.geofence.sync(self.station.missions)
         if mission:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
@@ -309,9 +318,19 @@ class AutopilotRunner:
     def _context(self, meas) -> VehicleContext:
         fresh = meas is not None and self.failsafe is None
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
-                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None)
+                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
+                              fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
+                              mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
+                              if fence.active and meas is not None else None)
+
+    def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
+        """Why the mission, planned from ``start_xy``, may not start (the geofence's answer)."""
+        if not self.pilot.mission:
+            return None
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, start_seq))
 
     def _gcs_send(self, msgs) -> None:
         if self.gcs is None:
@@ -331,6 +350,7 @@ class AutopilotRunner:
         vm = self.station.vehicle
         v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
         v.armed, v.mode = vm.armed, vm.mode
+        v.geofence_bits = self.geofence.sys_status_bits(ctx.fence_breach is not None)
         if meas is not None:
             v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
                                                                     meas.v_mps, meas.r_radps)
@@ -366,6 +386,8 @@ class AutopilotRunner:
             self._event(t_ev, text, announce=False)  # the services announced them already
         if ev.mission_changed:
             self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
+        for text in self.geofence.sync(self.station.missions):
+            self._event(now_s, text, announce=False)
         vm = self.station.vehicle
         if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
             self._speed_changes = vm.speed_changes
@@ -386,6 +408,8 @@ class AutopilotRunner:
                                                   switched=res.controller_switched)
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
+            if getattr(self, "geofence", None) is not None:
+                self.geofence.settings = new.fence
             # a parameter file is applied in __init__, before the pilot and the station exist
             # (they are then built from these configs)
             for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
@@ -464,7 +488,7 @@ class AutopilotRunner:
             result, _ = vm.arm(now_s, dataclasses.replace(ctx, escs_reporting=True))
             self._auto_armed = result == 0
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
-                                   hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
+                                   hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                                    manual=vm.manual_demand(now_s))
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))

@@ -9,6 +9,7 @@ each command means and answers: ``docs/vehicle.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING, Callable
 
@@ -74,6 +75,7 @@ class VehicleCommands:
         if not (math.isfinite(first) and first == int(first) and first >= 0):
             return MavResult.DENIED, [f"Mission start: first item {first:g} invalid"]
         first = int(first)
+        ctx = dataclasses.replace(ctx, start_seq=first)     # the geofence checks the mission from there
         if ctx.mission_count is not None and first >= ctx.mission_count:
             return MavResult.DENIED, [f"Mission start: item {first} not in mission of {ctx.mission_count}"]
         refusal = find_mode("AUTO").entry_refusal(ctx)

@@ -24,14 +24,16 @@ VEHICLE_TYPE = mavlink.MAV_TYPE_SURFACE_BOAT
 DISTRIBUTION = "usv-asmc"
 
 #: MAV_PROTOCOL_CAPABILITY bits: legacy MISSION_ITEM and MISSION_ITEM_INT, COMMAND_INT,
-#: C-cast parameters, GUIDED's two setpoint messages, MAVLink 2 (fence and rally: not yet)
+#: C-cast parameters, GUIDED's two setpoint messages, MAVLink 2, fence and rally plans
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 
 
 def package_version() -> str:

@@ -36,6 +36,10 @@ item. A DO_JUMP's param1 names its target by ``doJumpId`` (QGC converts it to a 
 number when uploading); it is converted to the item index here (and back on writing).
 ``ComplexItem`` entries (survey, corridor and structure scans) are refused with an error
 naming their type and index: QGC expands them into simple items only when uploading.
+A ``.plan``'s ``geoFence`` (``polygons`` of ``[lat, lon]`` with ``inclusion``, ``circles``
+with ``center`` and ``radius``, optional ``breachReturn``) and ``rallyPoints.points``
+(``[lat, lon, alt]``) are read as the fence and rally plans QGC uploads (polygons, circles,
+return point; ``fence_items``), in ``MissionFile.fence`` / ``rally``; ``save_plan`` writes them.
 """
 
 from __future__ import annotations
@@ -49,9 +53,13 @@ from typing import Any, Sequence
 from core.fields import is_number
 
 from . import identity
+from .fence_items import (CIRCLE_EXCLUSION, CIRCLE_INCLUSION, FENCE_RETURN_POINT, MISSION_TYPE_FENCE,
+                          MISSION_TYPE_RALLY, POLYGON_EXCLUSION, POLYGON_INCLUSION, RALLY_POINT,
+                          polygons)
 from .mission_items import (
     DO_JUMP,
     FRAME_GLOBAL,
+    FRAME_GLOBAL_RELATIVE_ALT,
     NAV_WAYPOINT,
     POSITION_COMMANDS,
     MissionItem,
@@ -85,6 +93,9 @@ class MissionFile:
     home_is_item0: bool | None = None
     #: .plan ``mission.cruiseSpeed`` [m/s], when present
     cruise_speed_mps: float | None = None
+    #: .plan ``geoFence`` and ``rallyPoints`` as fence and rally plans (items numbered 0..n-1)
+    fence: tuple[MissionItem, ...] = ()
+    rally: tuple[MissionItem, ...] = ()
 
 
 def load_mission(path: str | os.PathLike) -> MissionFile:
@@ -264,7 +275,76 @@ def load_plan(path: str | os.PathLike) -> MissionFile:
         home = PlannedHome(*vals)
     cruise = mission.get("cruiseSpeed")
     cruise = None if cruise is None else _plan_num(cruise, f"{name}: mission", "cruiseSpeed")
-    return MissionFile(tuple(items), home, None, cruise)
+    return MissionFile(tuple(items), home, None, cruise, _plan_fence(doc.get("geoFence"), name),
+                       _plan_rally(doc.get("rallyPoints"), name))
+
+
+def _plan_latlon(v: Any, where: str, n: int = 2) -> list[float]:
+    if not (isinstance(v, list) and len(v) in (2, n)):
+        raise MissionFileError(f"{where}: must be [lat, lon]" + (", alt]" if n == 3 else "]"))
+    return [_plan_num(x, where, f"[{i}]") for i, x in enumerate(v)]
+
+
+def _plan_fence(fence: Any, name: str) -> tuple[MissionItem, ...]:
+    if fence is None:
+        return ()
+    if not isinstance(fence, dict):
+        raise MissionFileError(f"{name}: geoFence must be an object")
+    items: list[MissionItem] = []
+
+    def add(command: int, p1: float, lat: float, lon: float) -> None:
+        items.append(MissionItem(seq=len(items), frame=FRAME_GLOBAL, command=command, param1=p1, x=lat, y=lon,
+                                 mission_type=MISSION_TYPE_FENCE))
+
+    for idx, poly in enumerate(fence.get("polygons") or []):
+        where = f"{name}: geoFence.polygons[{idx}]"
+        if not (isinstance(poly, dict) and isinstance(poly.get("polygon"), list)):
+            raise MissionFileError(f"{where}: must be an object with a polygon list")
+        cmd = POLYGON_INCLUSION if poly.get("inclusion", True) else POLYGON_EXCLUSION
+        verts = [_plan_latlon(v, f"{where}.polygon[{i}]") for i, v in enumerate(poly["polygon"])]
+        for lat, lon in verts:
+            add(cmd, float(len(verts)), lat, lon)
+    for idx, circ in enumerate(fence.get("circles") or []):
+        where = f"{name}: geoFence.circles[{idx}]"
+        c = circ.get("circle") if isinstance(circ, dict) else None
+        if not isinstance(c, dict):
+            raise MissionFileError(f"{where}: must be an object with a circle")
+        lat, lon = _plan_latlon(c.get("center"), f"{where}.circle.center")
+        cmd = CIRCLE_INCLUSION if circ.get("inclusion", True) else CIRCLE_EXCLUSION
+        add(cmd, _plan_num(c.get("radius"), where, "circle.radius"), lat, lon)
+    ret = fence.get("breachReturn")
+    if ret is not None:
+        lat, lon = _plan_latlon(ret, f"{name}: geoFence.breachReturn", 3)[:2]
+        add(FENCE_RETURN_POINT, 0.0, lat, lon)
+    return tuple(items)
+
+
+def _plan_rally(rally: Any, name: str) -> tuple[MissionItem, ...]:
+    if rally is None:
+        return ()
+    if not (isinstance(rally, dict) and isinstance(rally.get("points", []), list)):
+        raise MissionFileError(f"{name}: rallyPoints.points must be a list")
+    out = []
+    for idx, p in enumerate(rally.get("points", [])):
+        v = _plan_latlon(p, f"{name}: rallyPoints.points[{idx}]", 3) + [0.0]
+        out.append(MissionItem(seq=idx, frame=FRAME_GLOBAL_RELATIVE_ALT, command=RALLY_POINT, x=v[0], y=v[1], z=v[2],
+                               mission_type=MISSION_TYPE_RALLY))
+    return tuple(out)
+
+
+def _plan_geofence_doc(fence: Sequence[MissionItem]) -> dict[str, Any]:
+    out: dict[str, Any] = {"circles": [], "polygons": [], "version": 2}
+    for first, n in polygons(fence):
+        out["polygons"].append({"inclusion": fence[first].command == POLYGON_INCLUSION, "version": 1,
+                                "polygon": [[_json_num(v.x), _json_num(v.y)] for v in fence[first:first + n]]})
+    for it in fence:
+        if it.command in (CIRCLE_INCLUSION, CIRCLE_EXCLUSION):
+            out["circles"].append({"circle": {"center": [_json_num(it.x), _json_num(it.y)],
+                                              "radius": _json_num(it.param1)},
+                                   "inclusion": it.command == CIRCLE_INCLUSION, "version": 1})
+        elif it.command == FENCE_RETURN_POINT:
+            out["breachReturn"] = [_json_num(it.x), _json_num(it.y), _json_num(it.z)]
+    return out
 
 
 def _json_num(v: float) -> float | int | None:
@@ -274,7 +354,8 @@ def _json_num(v: float) -> float | int | None:
 
 
 def save_plan(path: str | os.PathLike, items: Sequence[MissionItem], home: PlannedHome | None = None, *,
-              cruise_speed_mps: float | None = None) -> None:
+              cruise_speed_mps: float | None = None, fence: Sequence[MissionItem] = (),
+              rally: Sequence[MissionItem] = ()) -> None:
     """Write ``items`` as a QGroundControl ``.plan`` (``doJumpId`` = index + 1; a DO_JUMP's
     param1 written as its target's doJumpId). ``plannedHomePosition`` is required by QGC:
     without ``home`` the first positional item's position is written (QGC does the same
@@ -297,9 +378,10 @@ def save_plan(path: str | os.PathLike, items: Sequence[MissionItem], home: Plann
     if cruise_speed_mps is not None:
         mission["cruiseSpeed"] = cruise_speed_mps
         mission["hoverSpeed"] = cruise_speed_mps
-    doc = {"fileType": "Plan", "geoFence": {"circles": [], "polygons": [], "version": 2},
-           "groundStation": "usv-asmc", "mission": mission, "rallyPoints": {"points": [], "version": 2},
-           "version": 1}
+    doc = {"fileType": "Plan", "geoFence": _plan_geofence_doc(tuple(fence)),
+           "groundStation": "usv-asmc", "mission": mission,
+           "rallyPoints": {"points": [[_json_num(p.x), _json_num(p.y), _json_num(p.z)] for p in rally],
+                           "version": 2}, "version": 1}
     with open(os.fspath(path), "w", encoding="utf-8") as f:
         json.dump(doc, f, indent=4, allow_nan=False)
         f.write("\n")

@@ -261,6 +261,15 @@ class MissionService:
         self.stats["re_requests"] += 1
         return [self._request(up, now_s)]
 
+    def install(self, items: Sequence[MissionItem], mission_type: int = MISSION_TYPE_MISSION) -> None:
+        """Install a plan from inside the autopilot (a file), checked as an upload would be;
+        ``ValueError`` with the refusal's message otherwise."""
+        items = renumbered(items)
+        ok, _code, text = self._checks[mission_type][1](items)
+        if not ok:
+            raise ValueError(text)
+        self._install(items, mission_type)
+
     def set_current(self, seq: int) -> list:
         """Make ``seq`` the current item (MISSION_SET_CURRENT, MAV_CMD_DO_SET_MISSION_CURRENT):
         a MISSION_CURRENT broadcast on success, a STATUSTEXT broadcast otherwise."""

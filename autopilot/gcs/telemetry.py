@@ -53,6 +53,8 @@ class VehicleState:
     xd_m: float = math.nan
     yd_m: float = math.nan
     raw: tuple[int, ...] = field(default_factory=tuple)
+    #: MAV_SYS_STATUS_GEOFENCE (present, enabled, health) bits (``Geofence.sys_status_bits``)
+    geofence_bits: tuple[int, int, int] = (0, 0, 0)
 
 
 class Telemetry:
@@ -97,7 +99,8 @@ class Telemetry:
                                         ROVER_MODES.get(st.mode, _HOLD), status)
         if name == "SYS_STATUS":
             health = _ONBOARD if not st.failsafe else 0
-            return mav.sys_status_encode(_ONBOARD, _ONBOARD, health, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+            fp, fe, fh = st.geofence_bits
+            return mav.sys_status_encode(_ONBOARD | fp, _ONBOARD | fe, health | fh, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
         if not have_nav and name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD"):
             return None
         c, s = math.cos(st.psi_rad), math.sin(st.psi_rad)

@@ -34,6 +34,8 @@ from autopilot.modes import mode_by_number, mode_names
 from core import geodesy
 from core.geodesy import Home
 
+from autopilot.geofence import FENCE_ACTION_OF_PARAM, fence_response
+
 from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks
 from .commands import COMMANDS, VehicleCommands
@@ -68,6 +70,13 @@ class VehicleContext:
     psi_rad: float = math.nan
     #: items in the active mission, when known (checks MISSION_START's first item)
     mission_count: int | None = None
+    #: the geofence (``autopilot/geofence.py``): why the boat is outside it (None: inside or
+    #: no fence), the rally points (RTL), why the mission from ``start_seq`` (None: the
+    #: current item) may not be flown (None: no check)
+    fence_breach: str | None = None
+    rally_xy: tuple = ()
+    mission_refusal: Callable[[int | None], str | None] | None = None
+    start_seq: int | None = None
 
     @property
     def position(self) -> tuple[float, float] | None:
@@ -125,7 +134,8 @@ class VehicleModes(VehicleCommands):
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]]
                  = geodesy.ned_from_geodetic,
                  rtl_xy: tuple[float, float] = (0.0, 0.0), initial_mode: str = "HOLD",
-                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", manual_timeout_s: float = 1.0,
+                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", fence_action: str = "RTL",
+                 manual_timeout_s: float = 1.0,
                  max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, arming_checks: Iterable[str] = ARMING_CHECKS,
                  deferred_commands: Iterable[int] = DEFERRED_COMMANDS,
                  manual_axes: tuple[str, str] = ("x", "r"), rc_channels: tuple[int, int] = (3, 1)) -> None:
@@ -133,6 +143,9 @@ class VehicleModes(VehicleCommands):
             raise ValueError(f"initial_mode must be one of {sorted(mode_names())}, got {initial_mode!r}")
         if gcs_action not in GCS_ACTIONS:
             raise ValueError(f"gcs_action must be one of {GCS_ACTIONS}, got {gcs_action!r}")
+        if fence_action not in FENCE_ACTION_OF_PARAM.values():
+            raise ValueError(f"fence_action must be one of {tuple(FENCE_ACTION_OF_PARAM.values())}, "
+                             f"got {fence_action!r}")
         for name, val in (("gcs_timeout_s", gcs_timeout_s), ("manual_timeout_s", manual_timeout_s),
                           ("max_speed_mps", max_speed_mps)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
@@ -147,6 +160,9 @@ class VehicleModes(VehicleCommands):
         self.home = home
         self._ned_from_geodetic = ned_from_geodetic
         self.rtl_xy = (float(rtl_xy[0]), float(rtl_xy[1]))
+        #: where RTL goes: chosen on entering RTL (``modes/rtl.py``: the nearest rally point or ``rtl_xy``)
+        self.rtl_goal = self.rtl_xy
+        self.fence_action = fence_action
         self.gcs_timeout_s = float(gcs_timeout_s)
         self.gcs_action = gcs_action
         self.max_speed_mps = float(max_speed_mps)
@@ -169,7 +185,7 @@ class VehicleModes(VehicleCommands):
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
         self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
-            "gcs_lost": self._apply_gcs_failsafe}
+            "gcs_lost": self._apply_gcs_failsafe, "fence_breach": self._apply_fence_failsafe}
         self._tripped: set[str] = set()
         #: per MODE failsafe: entries, total and longest time held (the runner's summary)
         self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
@@ -276,12 +292,16 @@ class VehicleModes(VehicleCommands):
         ctx = context or VehicleContext()
         now_s = float(now_s)
         out: list = []
-        for trip, _reason in fs.active(self._failsafe_inputs(now_s), self._failsafe_limits(), fs.Response.MODE):
+        for trip, _reason in fs.active(self._failsafe_inputs(now_s, ctx), self._failsafe_limits(), fs.Response.MODE):
             respond = self._failsafe_responses.get(trip.name)
             if respond is not None and trip.name not in self._tripped:
                 self._tripped.add(trip.name)       # once per trip; what ends it clears it
                 self.failsafe_counts.enter(trip.name, now_s)
                 out += respond(now_s, ctx)
+        if "fence_breach" in self._tripped and ctx.fence_breach is None:   # back inside: the breach ends
+            self._tripped.discard("fence_breach")
+            held_s = self.failsafe_counts.exit("fence_breach", now_s)
+            out += self._announce(now_s, f"Fence: back inside after {held_s:.1f} s", Severity.INFO)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
         return out
@@ -447,10 +467,19 @@ class VehicleModes(VehicleCommands):
             self._change_mode(new_mode, now_s, ctx, reason="GCS failsafe", force=True)
         return out
 
+    def _apply_fence_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
+        text, severity, new_mode = fence_response(self.fence_action, self._armed, find_mode(self._mode),
+                                                  ctx.fence_breach or "fence breach")
+        out = self._announce(now_s, text, severity)
+        if new_mode is not None:
+            self._change_mode(new_mode, now_s, ctx, reason="fence breach", force=True)
+        return out
+
     # --- helpers ------------------------------------------------------------------------
 
-    def _failsafe_inputs(self, now_s: float) -> fs.FailsafeInputs:
-        return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s))
+    def _failsafe_inputs(self, now_s: float, ctx: VehicleContext | None = None) -> fs.FailsafeInputs:
+        return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s),
+                                 fence_breach=ctx.fence_breach if ctx is not None else None)
 
     def _failsafe_limits(self) -> fs.FailsafeLimits:
         return fs.FailsafeLimits(gcs_timeout_s=self.gcs_timeout_s)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from autopilot.gcs.mission_items import (
     DEFAULT_MAX_STEPS,
@@ -596,6 +596,22 @@ class MissionReference:
 
     def done(self, t_s: float) -> bool:
         return self.complete_time_s is not None and t_s >= self.complete_time_s
+
+    def planned_points(self, step_m: float = 0.5) -> Iterator[tuple[int, float, float]]:
+        """The planned path (what ``sample`` runs along) every ``step_m`` of arc length or
+        less, each point with the seq of the item being executed there: ``(seq, x_m, y_m)``,
+        from the start; an unlimited loiter's circle once round."""
+        if not self._prims:
+            yield (self.steps[0].seq if self.steps else 0), self._start[0], self._start[1]
+            return
+        for p in self._prims:
+            length = p.length_m if math.isfinite(p.length_m) else TAU * p.loop.radius_m
+            n = max(1, int(math.ceil(length / step_m)))
+            for k in range(n + 1):
+                s = p.s0_m + length * k / n
+                g = self._geometry(s)
+                seq = self.item_at(self._profile.time_at(s))
+                yield (seq if seq is not None else 0), g.x_m, g.y_m
 
     @property
     def max_speed_mps(self) -> float:

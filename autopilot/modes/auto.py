@@ -9,6 +9,8 @@ mission ends, with a request for ``when_done`` (HOLD), which the runner makes.
 
 from __future__ import annotations
 
+from autopilot.gcs.mavlink_enums import MavResult
+
 from .base import Demand, Mode, ModeInputs
 
 
@@ -19,17 +21,22 @@ class AutoMode(Mode):
     #: the mode asked for when the mission is complete
     when_done = "HOLD"
 
+    def entry_refusal(self, ctx):
+        """Also refused (DENIED) when the mission's planned reference from here leaves the
+        geofence (``ctx.mission_refusal``: the item whose leg leaves it, ``docs/fence.md``)."""
+        refusal = super().entry_refusal(ctx)
+        check = getattr(ctx, "mission_refusal", None)
+        if refusal is None and check is not None:
+            why = check(ctx.start_seq)
+            if why is not None:
+                return MavResult.DENIED, why
+        return refusal
+
     def update(self, pilot, now_s: float, inputs: ModeInputs) -> Demand:
         if pilot.replan(("AUTO", id(pilot.mission)), now_s):
             pilot.mission_complete = False
             if pilot.mission:
-                from autopilot.guidance.mission import MissionReference
-
-                pilot.mission_ref = MissionReference(
-                    pilot.mission, pilot.home, speed_mps=pilot.cruise_speed_mps, min_turn_radius_m=pilot.turn_radius_m,
-                    accel_mps2=pilot.accel_mps2, default_acceptance_radius_m=pilot.acceptance_radius_m,
-                    default_loiter_radius_m=pilot.loiter_radius_m, start_xy_m=inputs.position,
-                    start_seq=pilot.start_seq, start_speed_mps=pilot.start_speed_mps)
+                pilot.mission_ref = pilot.plan_mission(inputs.position, pilot.start_seq, pilot.start_speed_mps)
                 pilot.start_speed_mps = None
                 pilot.reference = pilot.mission_ref
             else:

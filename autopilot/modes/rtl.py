@@ -1,17 +1,31 @@
-"""RTL: return to launch, a straight path to ``rtl_xy`` (home, the NED origin, by default).
+"""RTL: return to launch, a straight path to the nearest rally point (MAV_MISSION_TYPE_RALLY,
+as ArduPilot Rover), or, without one, to ``rtl_xy`` (home, the NED origin, by default).
 
-Needs navigation; a GCS-loss failsafe in RTL leaves the boat in RTL.
+The goal is chosen once, from where the boat is when RTL is entered (``rtl_target``), and
+kept while in RTL. Needs navigation; a GCS-loss failsafe in RTL leaves the boat in RTL.
 """
 
 from __future__ import annotations
+
+import math
 
 from .base import ModeInputs
 from .goto import GoToMode
 
 
+def rtl_target(position, rally_xy, home_xy) -> tuple[float, float]:
+    """The rally point nearest ``position``; ``home_xy`` without rally points or position."""
+    if not rally_xy or position is None:
+        return tuple(home_xy)
+    return min(rally_xy, key=lambda p: math.hypot(p[0] - position[0], p[1] - position[1]))
+
+
 class RtlMode(GoToMode):
     name = "RTL"
     stays_on_gcs_loss = True
+
+    def enter(self, vehicle, ctx) -> None:
+        vehicle.rtl_goal = rtl_target(ctx.position, getattr(ctx, "rally_xy", ()), vehicle.rtl_xy)
 
     def goal(self, inputs: ModeInputs):
         return inputs.rtl_xy

@@ -44,7 +44,10 @@ GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("guidance", SETTINGS_MEMBERS["guidance"], "NAV", {
         "*": "next mission reference built (upload, mission restart); the one followed is not re-planned"}),
     ParamGroup("manual", SETTINGS_MEMBERS["manual"], "MAN", {"*": "next manual step; nothing reset"}),
-) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items())
+) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items()) + (
+    ParamGroup("fence", SETTINGS_MEMBERS["fence"], "FENCE", {
+        "*": "next step (breach check, next mission check); a breach in progress keeps its action"}),
+)
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,6 +18,7 @@ from core.fields import Param, is_finite_number, spec
 from core.interface import ForceBox, NominalModel
 
 from autopilot.config import AutopilotConfig
+from autopilot.geofence import FenceSettings
 from autopilot.control import registry
 
 from .settings import GcsFailsafe, GuidanceDefaults, ManualLimits, check_box_signs
@@ -37,7 +38,7 @@ CONTROLLER_MEMBERS: Mapping[str, registry.ControllerEntry] = {
 #: the other members: name -> class
 SETTINGS_MEMBERS: Mapping[str, type] = {"box": ForceBox, "autopilot": AutopilotConfig,
                                         "gcs_failsafe": GcsFailsafe, "guidance": GuidanceDefaults,
-                                        "manual": ManualLimits}
+                                        "manual": ManualLimits, "fence": FenceSettings}
 
 
 def _post_init(self: Any) -> None:

@@ -123,6 +123,7 @@ FROZEN_RANGES = (
     ('ASMCX_LOW_SPD', 0, 1),
     ('ASMCX_OBSERVER', 0, 1),
     ('ASMCX_EST_MAX', 1.0, 1000000000.0),
+    ('FENCE_ENABLE', 0, 1), ('FENCE_ACTION', 0, 2), ('FENCE_MARGIN', 0.0, 100.0),
 )
 
 TABLE = build_param_table()
@@ -131,8 +132,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_92_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 92
+def test_95_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 95
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)
@@ -385,12 +386,12 @@ def test_failsafe_reasons_and_priorities():
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=None), lim) is None            # no GCS ever heard
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=6.0), lim) == "GCS link lost"
     everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump",
-                                   can_conflict="node-id conflict")
+                                   can_conflict="node-id conflict", fence_breach="fence breach")
     assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent",
-                                                              "can_conflict", "gcs_lost"]
+                                                              "can_conflict", "gcs_lost", "fence_breach"]
     assert fs.stop_reason(everything, lim) == "jump"
     assert [f.priority for f in fs.failsafes()] == sorted(f.priority for f in fs.failsafes())
-    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost"]
+    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost", "fence_breach"]
     assert fs.stop_reason(fs.FailsafeInputs(), lim) is None and fs.active(fs.FailsafeInputs(), lim) == []
     with pytest.raises(ValueError, match="clashes"):
         fs.failsafe("nav_stale", 99, fs.Response.STOP)(lambda i, l: None)

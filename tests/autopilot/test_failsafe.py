@@ -13,8 +13,8 @@ LIM = FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
 def test_priority_order_and_responses():
     assert [(f.name, f.response) for f in fs.failsafes()] == [
         ("nav_untrusted", Response.STOP), ("nav_stale", Response.STOP), ("source_silent", Response.STOP),
-        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE)]
-    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost"]
+        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE), ("fence_breach", Response.MODE)]
+    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost", "fence_breach"]
 
 
 def test_defaults_are_healthy():
@@ -50,7 +50,7 @@ def test_a_new_failsafe_is_one_registration(monkeypatch):
         return "battery low" if inp.now_s > 100.0 else None
 
     assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "battery_low", "source_silent",
-                                                "can_conflict", "gcs_lost"]
+                                                "can_conflict", "gcs_lost", "fence_breach"]
     assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "battery low"
     with pytest.raises(ValueError):
         fs.failsafe("other", 15, Response.STOP)(battery_low.check)

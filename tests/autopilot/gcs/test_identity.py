@@ -90,9 +90,9 @@ def check_version(msg):
     assert msg.get_type() == "AUTOPILOT_VERSION"
     caps = msg.capabilities
     for bit in ("MISSION_INT", "COMMAND_INT", "PARAM_ENCODE_C_CAST", "MAVLINK2", "SET_POSITION_TARGET_LOCAL_NED",
-                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_FLOAT"):
+                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_FLOAT", "MISSION_FENCE", "MISSION_RALLY"):
         assert caps & getattr(R, "MAV_PROTOCOL_CAPABILITY_" + bit), bit
-    for bit in ("PARAM_ENCODE_BYTEWISE", "MISSION_FENCE", "MISSION_RALLY", "FTP", "SET_ATTITUDE_TARGET", "TERRAIN"):
+    for bit in ("PARAM_ENCODE_BYTEWISE", "FTP", "SET_ATTITUDE_TARGET", "TERRAIN"):
         assert not caps & getattr(R, "MAV_PROTOCOL_CAPABILITY_" + bit), bit
     major, minor, patch = (int(x) for x in metadata.version("usv-asmc").split(".")[:3])
     assert msg.flight_sw_version >> 8 == (major << 16) | (minor << 8) | patch

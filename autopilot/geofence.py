@@ -1,0 +1,153 @@
+"""The vehicle's geofence and rally points: the plans installed, the FENCE_* settings, and
+what the rest of the autopilot asks of them (``docs/fence.md``).
+
+``Geofence`` is a pure core fed the mission service's plans (``sync``: the FENCE and RALLY
+plans, converted to NED at home when they change) and positions; it answers
+
+- ``breach(position)``: why the boat is outside the fence (the ``fence_breach`` failsafe's
+  input, ``autopilot/failsafe.py``), None inside, without a fence or with ``FENCE_ENABLE`` 0;
+- ``mission_refusal(reference)``: the item whose leg of the planned reference
+  (``MissionReference.planned_points``) leaves the fence or comes closer than
+  ``FENCE_MARGIN``; checked when AUTO is entered and at MISSION_START (``modes/auto.py``);
+- ``rally_xy``: the rally points, for RTL (``modes/rtl.py``: the nearest one);
+- ``sys_status_bits(breached)``: SYS_STATUS's MAV_SYS_STATUS_GEOFENCE present / enabled / health.
+
+``fence_response`` is what the vehicle does once per breach (``FENCE_ACTION``, ArduPilot
+Rover's values: 0 report only, 1 RTL, 2 HOLD); a breach ends when the boat is back inside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from core.fields import Param, check_fields, spec
+from core.geodesy import Home
+
+from .gcs.fence_items import (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, fence_from_items, rally_from_items,
+                              validate_fence, validate_rally)
+from .gcs.mavlink_enums import Severity, mavlink
+from .gcs.mission_items import MissionItem, command_name
+from .guidance.fence import Fence
+
+#: FENCE_ACTION values, in wire order (ArduPilot Rover's 0 Report Only, 1 RTL or Hold, 2 Hold)
+FENCE_ACTIONS = ("report", "rtl", "hold")
+#: the FENCE_ACTION parameter's values as the vehicle's actions (``VehicleModes.fence_action``)
+FENCE_ACTION_OF_PARAM = {"report": "report", "rtl": "RTL", "hold": "HOLD"}
+GEOFENCE_BIT = mavlink.MAV_SYS_STATUS_GEOFENCE
+
+
+@dataclass(frozen=True, slots=True)
+class FenceSettings:
+    """``FENCE_ENABLE``, ``FENCE_ACTION``, ``FENCE_MARGIN`` (ArduPilot's names; its defaults:
+    off, RTL, 2 m)."""
+
+    enable: bool = spec(False, "", "Geofence on: a breach takes FENCE_ACTION once, a mission whose planned "
+                        "reference leaves the fence is refused", param=Param("ENABLE", 0, 1))
+    action: str = spec("rtl", "", "Action on a fence breach (once per breach; RTL goes to the nearest rally "
+                       "point, else home)", choices=FENCE_ACTIONS, param=Param("ACTION", 0, 2))
+    margin_m: float = spec(2.0, "m", "A mission's planned reference must keep this far inside the fence; "
+                           "0 to 100 m", ge=0.0, param=Param("MARGIN", 0.0, 100.0))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "fence")
+
+
+def fence_response(action: str, armed: bool, mode, reason: str) -> tuple[str, Severity, str | None]:
+    """(text, severity, mode to change to or None) for a breach in ``mode`` (a ``Mode``)."""
+    if not armed:
+        return f"Fence: {reason} (disarmed): no action", Severity.WARNING, None
+    if action == "report":
+        return f"Fence: {reason}: report only", Severity.CRITICAL, None
+    if mode.name == action:
+        return f"Fence: {reason}: staying in {action}", Severity.CRITICAL, None
+    return f"Fence: {reason}: {action}", Severity.CRITICAL, action
+
+
+class Geofence:
+    def __init__(self, home: Home, settings: FenceSettings | None = None, *, step_m: float = 0.5) -> None:
+        self.home = home
+        self.settings = settings if settings is not None else FenceSettings()
+        self.step_m = float(step_m)
+        self.fence = Fence()
+        self.fence_items: tuple[MissionItem, ...] = ()
+        self.rally_xy: tuple[tuple[float, float], ...] = ()
+        self._revisions: tuple[int, int] | None = None
+
+    @property
+    def active(self) -> bool:
+        """``FENCE_ENABLE`` and a fence with at least one zone."""
+        return bool(self.settings.enable and self.fence)
+
+    def install(self, fence_items=(), rally_items=()) -> None:
+        self.fence_items = tuple(fence_items)
+        self.fence = fence_from_items(self.fence_items, self.home)
+        self.rally_xy = rally_from_items(tuple(rally_items), self.home)
+
+    def sync(self, missions) -> list[str]:
+        """Take the FENCE and RALLY plans of ``missions`` (a ``MissionService``) when they
+        changed; returns the texts to log."""
+        rev = (missions.revisions[MISSION_TYPE_FENCE], missions.revisions[MISSION_TYPE_RALLY])
+        if rev == self._revisions:
+            return []
+        old, self._revisions = self._revisions, rev
+        fence, rally = missions.plan(MISSION_TYPE_FENCE), missions.plan(MISSION_TYPE_RALLY)
+        self.install(fence, rally)
+        if old is None:
+            return []
+        texts = []
+        if old[0] != rev[0]:
+            texts.append(f"fence of {len(fence)} items accepted ({len(self.fence.zones)} zones)")
+        if old[1] != rev[1]:
+            texts.append(f"{len(rally)} rally points accepted")
+        return texts
+
+    def breach(self, x_m: float, y_m: float) -> str | None:
+        if not self.active or x_m != x_m or y_m != y_m:        # NaN: position unknown
+            return None
+        return self.fence.breach(x_m, y_m)
+
+    def mission_refusal(self, reference) -> str | None:
+        """Why the planned ``reference`` (a ``MissionReference``) may not be flown, naming the
+        item whose leg leaves the fence (or comes within ``FENCE_MARGIN``); None when it keeps
+        inside, or the fence is off."""
+        if not self.active:
+            return None
+        margin = self.settings.margin_m
+        hit = self.fence.first_closer(reference.planned_points(self.step_m), margin)
+        why = None
+        if hit is not None:
+            seq, x, y, c = hit
+            name = command_name(reference.items[seq].command) if 0 <= seq < len(reference.items) else "start"
+            where = (f"leaves the fence ({-c:.1f} m outside)" if c < 0.0
+                     else f"passes {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
+            why = f"mission item {seq} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
+        return why
+
+    def sys_status_bits(self, breached: bool) -> tuple[int, int, int]:
+        """(present, enabled, health) of MAV_SYS_STATUS_GEOFENCE: present with a fence,
+        enabled when ``FENCE_ENABLE`` too, healthy unless breached."""
+        present = GEOFENCE_BIT if self.fence else 0
+        enabled = present if self.settings.enable else 0
+        health = present if not (enabled and breached) else 0
+        return present, enabled, health
+
+
+def load_fence_file(path: Path) -> tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]]:
+    """The fence and rally plans of a ``.plan`` file (``geoFence``, ``rallyPoints``), validated
+    as an upload would be; other files have none. A bad one is a ValueError naming the file."""
+    from .gcs.mission_files import MissionFileError, load_mission
+
+    try:
+        f = load_mission(path)
+    except (MissionFileError, OSError) as exc:
+        raise ValueError(f"mission {path}: {exc}") from None
+    for kind, items, check in (("geoFence", f.fence, validate_fence), ("rallyPoints", f.rally, validate_rally)):
+        ok, _code, message = check(items)
+        if not ok:
+            raise ValueError(f"mission {path}: {kind}: {message}")
+    return f.fence, f.rally
+
+
+__all__ = ["FENCE_ACTIONS", "FENCE_ACTION_OF_PARAM", "FenceSettings", "Geofence", "fence_response",
+           "load_fence_file"]
