@@ -52,7 +52,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "its URL is printed; left running); the recording is written anyway")
     p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
     p.add_argument("--mission", type=Path, default=None,
-                   help="a mission (QGC WPL 110 or .plan) for the autopilot to follow in AUTO instead of the scenario's trajectory")
+                   help="a mission (QGC WPL 110 or .plan) for the autopilot to follow in AUTO instead of the scenario's "
+                        "trajectory; a .plan's geoFence and rallyPoints are installed as the fence and rally points")
+    p.add_argument("--params", type=Path, default=None,
+                   help="the autopilot's parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at "
+                        "start, saved on change (e.g. FENCE_ENABLE 1)")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
                    help="the autopilot's ground-station link (MAVLink URL, or 'none'); its traffic goes to DIR/gcs.tlog")
 
@@ -380,6 +384,7 @@ def _supervise(args, both, tf: float, out: Path, rerun_args: list[str], children
                *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
                "--gcs", args.gcs, *rerun_args, "--design-disturbance", *map(repr, both.design_disturbance)]
     ap_argv += ["--mission", str(args.mission)] if args.mission else []
+    ap_argv += ["--params", str(args.params)] if args.params else []
     if args.controller:
         ap_argv += ["--controller", args.controller]
     ap = sup.start("autopilot", ap_argv)
