@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is imported)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
+from autopilot.gcs import fence_items as fi  # noqa: E402
 from autopilot.gcs import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_items import MissionItem, validate_mission  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
@@ -146,7 +147,18 @@ VALID = [
     MissionItem(4, 2, mi.NAV_RETURN_TO_LAUNCH),
 ]
 COMMANDS = st.one_of(st.sampled_from([mi.NAV_WAYPOINT, mi.DO_CHANGE_SPEED, mi.NAV_LOITER_TURNS, mi.NAV_LOITER_TIME,
-                                      mi.DO_JUMP, mi.NAV_RETURN_TO_LAUNCH, mi.NAV_LOITER_UNLIM, 0, 65535]), u16)
+                                      mi.DO_JUMP, mi.NAV_RETURN_TO_LAUNCH, mi.NAV_LOITER_UNLIM, 0, 65535,
+                                      fi.POLYGON_INCLUSION, fi.POLYGON_EXCLUSION, fi.CIRCLE_INCLUSION,
+                                      fi.CIRCLE_EXCLUSION, fi.FENCE_RETURN_POINT, fi.RALLY_POINT]), u16)
+#: mission types a GCS sends: MISSION, FENCE, RALLY, and what the vehicle refuses
+TYPES = st.sampled_from([0, 0, 1, 1, 2, 3, 255])
+#: a fence: an inclusion square, an exclusion circle inside it, an exclusion triangle
+_SQ = [(59.9130, 10.7520), (59.9160, 10.7520), (59.9160, 10.7560), (59.9130, 10.7560)]
+VALID_FENCE = ([MissionItem(i, 6, fi.POLYGON_INCLUSION, param1=4.0, x=la, y=lo, mission_type=1)
+                for i, (la, lo) in enumerate(_SQ)]
+               + [MissionItem(4, 6, fi.CIRCLE_EXCLUSION, param1=30.0, x=59.9145, y=10.7540, mission_type=1)]
+               + [MissionItem(5 + i, 6, fi.POLYGON_EXCLUSION, param1=3.0, x=la, y=lo, mission_type=1)
+                  for i, (la, lo) in enumerate([(59.9132, 10.7522), (59.9134, 10.7522), (59.9134, 10.7525)])])
 
 
 def _wire(msg, packer):
@@ -167,25 +179,24 @@ def _gcs_message(draw, mav):
     kind = draw(st.sampled_from(["count", "item", "item", "item", "request_list", "request", "ack", "clear",
                                  "set_current", "partial", "other_target"]))
     if kind == "count":
-        return mav.mission_count_encode(*VEHICLE, draw(st.one_of(st.integers(0, 8), u16)),
-                                        draw(st.sampled_from([0, 0, 0, 1, 2, 255])))
+        return mav.mission_count_encode(*VEHICLE, draw(st.one_of(st.integers(0, 8), u16)), draw(TYPES))
     if kind == "item":
         as_int = draw(st.booleans())
         xy = i32 if as_int else f32
         return _item_msg(mav, draw(st.one_of(st.integers(0, 8), u16)), draw(st.sampled_from([0, 2, 3, 6, 10, 255])),
                          draw(COMMANDS), draw(u8), draw(u8), [draw(f32) for _ in range(4)], draw(xy), draw(xy),
-                         draw(f32), draw(st.sampled_from([0, 0, 1])), as_int)
+                         draw(f32), draw(st.sampled_from([0, 0, 1, 1, 2])), as_int)
     if kind == "request_list":
-        return mav.mission_request_list_encode(*VEHICLE, 0)
+        return mav.mission_request_list_encode(*VEHICLE, draw(TYPES))
     if kind == "request":
         seq = draw(st.one_of(st.integers(0, 8), u16))
         if draw(st.booleans()):
-            return mav.mission_request_int_encode(*VEHICLE, seq, 0)
-        return mav.mission_request_encode(*VEHICLE, seq, 0)
+            return mav.mission_request_int_encode(*VEHICLE, seq, draw(TYPES))
+        return mav.mission_request_encode(*VEHICLE, seq, draw(TYPES))
     if kind == "ack":
-        return mav.mission_ack_encode(*VEHICLE, draw(u8), draw(st.sampled_from([0, 1])))
+        return mav.mission_ack_encode(*VEHICLE, draw(u8), draw(st.sampled_from([0, 1, 2])))
     if kind == "clear":
-        return mav.mission_clear_all_encode(*VEHICLE, 0)
+        return mav.mission_clear_all_encode(*VEHICLE, draw(TYPES))
     if kind == "set_current":
         return mav.mission_set_current_encode(*VEHICLE, draw(st.one_of(st.integers(0, 8), u16)))
     if kind == "partial":
@@ -196,6 +207,10 @@ def _gcs_message(draw, mav):
 def _session_checks(svc):
     ok, _, text = validate_mission(svc.mission)
     assert ok, text
+    for check, mission_type in ((fi.validate_fence, 1), (fi.validate_rally, 2)):   # each plan stays valid
+        ok, _, text = check(svc.plan(mission_type))
+        assert ok, text
+        assert all(it.mission_type == mission_type for it in svc.plan(mission_type))
     assert svc.current_seq == 0 or 0 <= svc.current_seq < len(svc.mission)
 
 
@@ -214,9 +229,10 @@ def _session(draw):
     return steps
 
 
-def _run_session(steps, mission=VALID):
+def _run_session(steps, mission=VALID, fence=()):
     vehicle_mav = mavlink2.MAVLink(None, srcSystem=VEHICLE[0], srcComponent=VEHICLE[1])
     svc = MissionService(vehicle_mav, mission=mission)
+    svc.install(fence, 1)
     now = 0.0
     for kind, what in steps:
         if kind == "poll":
@@ -238,12 +254,12 @@ def test_mission_service_random_sessions(steps):
 
 
 @st.composite
-def _mutated_upload(draw):
-    """A valid upload of VALID with a few of its items' fields replaced by wrong values."""
+def _mutated_upload(draw, plan=VALID, mission_type=0):
+    """A valid upload of ``plan`` with a few of its items' fields replaced by wrong values."""
     mav = mavlink2.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
-    steps = [("msg", _wire(mav.mission_count_encode(*VEHICLE, len(VALID), 0), mav))]
-    bad = set(draw(st.lists(st.integers(0, len(VALID) - 1), max_size=3)))
-    for it in VALID:
+    steps = [("msg", _wire(mav.mission_count_encode(*VEHICLE, len(plan), mission_type), mav))]
+    bad = set(draw(st.lists(st.integers(0, len(plan) - 1), max_size=3)))
+    for it in plan:
         fields = dict(seq=it.seq, frame=it.frame, command=it.command, current=0, auto=1,
                       p=[it.param1, it.param2, it.param3, it.param4], x=mi.int_xy(it)[0], y=mi.int_xy(it)[1],
                       z=it.z)
@@ -260,7 +276,8 @@ def _mutated_upload(draw):
             else:
                 fields[key] = draw(u16)
         steps.append(("msg", _wire(_item_msg(mav, fields["seq"], fields["frame"], fields["command"], fields["current"],
-                                             fields["auto"], fields["p"], fields["x"], fields["y"], fields["z"]), mav)))
+                                             fields["auto"], fields["p"], fields["x"], fields["y"], fields["z"],
+                                             mission_type), mav)))
     steps.append(("msg", _wire(mav.mission_set_current_encode(*VEHICLE, draw(st.integers(0, 7))), mav)))
     return bad, steps
 
@@ -272,6 +289,20 @@ def test_mission_service_mutated_uploads(case):
     svc = _run_session(steps, mission=())
     if not bad:
         assert len(svc.mission) == len(VALID)
+
+
+@FAST
+@given(_mutated_upload(VALID_FENCE, 1))
+def test_mission_service_mutated_fence_uploads(case):
+    """A fence upload with wrong fields: accepted only if still a valid fence (else the old
+    one stays); the MISSION plan is never touched."""
+    bad, steps = case
+    svc = _run_session(steps, fence=VALID_FENCE[:4])
+    assert len(svc.mission) == len(VALID)
+    if not bad:
+        assert len(svc.plan(1)) == len(VALID_FENCE)
+    else:
+        assert len(svc.plan(1)) in (4, len(VALID_FENCE))
 
 
 # -- parameter service --------------------------------------------------------------------
