@@ -51,6 +51,7 @@ POLYGON_COMMANDS = frozenset({POLYGON_INCLUSION, POLYGON_EXCLUSION})
 CIRCLE_COMMANDS = frozenset({CIRCLE_INCLUSION, CIRCLE_EXCLUSION})
 FENCE_COMMANDS = POLYGON_COMMANDS | CIRCLE_COMMANDS | {FENCE_RETURN_POINT}
 INCLUSION_COMMANDS = frozenset({POLYGON_INCLUSION, CIRCLE_INCLUSION})
+RALLY_COMMANDS = frozenset({RALLY_POINT})
 
 NAMES = {cmd: mavlink.enums["MAV_CMD"][cmd].name.removeprefix("MAV_CMD_")
          for cmd in sorted(FENCE_COMMANDS | {RALLY_POINT})}
@@ -81,15 +82,20 @@ def _seq_and_type(item: MissionItem, count: int, mission_type: int) -> Verdict:
     return _OK
 
 
-def validate_fence_item(item: MissionItem, count: int, **_limits) -> Verdict:
-    """One fence item of a plan of ``count`` items (module doc)."""
-    verdict = _seq_and_type(item, count, MISSION_TYPE_FENCE)
+def _checked_head(item: MissionItem, count: int, mission_type: int, commands: frozenset, plan: str) -> Verdict:
+    """What every item of a fence or rally plan must pass: type, seq, command, frame, position."""
+    verdict = _seq_and_type(item, count, mission_type)
     if not verdict[0]:
         return verdict
-    if item.command not in FENCE_COMMANDS:
-        return _bad(R.MAV_MISSION_UNSUPPORTED, item, "command not supported in a fence (supported: "
-                    + ", ".join(f"{NAMES[c]} {c}" for c in sorted(FENCE_COMMANDS)) + ")")
-    verdict = _position(item)
+    if item.command not in commands:
+        return _bad(R.MAV_MISSION_UNSUPPORTED, item, f"command not supported in {plan} (supported: "
+                    + ", ".join(f"{NAMES[c]} {c}" for c in sorted(commands)) + ")")
+    return _position(item)
+
+
+def validate_fence_item(item: MissionItem, count: int, **_limits) -> Verdict:
+    """One fence item of a plan of ``count`` items (module doc)."""
+    verdict = _checked_head(item, count, MISSION_TYPE_FENCE, FENCE_COMMANDS, "a fence")
     if not verdict[0]:
         return verdict
     p1 = item.param1
@@ -102,13 +108,7 @@ def validate_fence_item(item: MissionItem, count: int, **_limits) -> Verdict:
 
 def validate_rally_item(item: MissionItem, count: int, **_limits) -> Verdict:
     """One rally item of a plan of ``count`` items (module doc)."""
-    verdict = _seq_and_type(item, count, MISSION_TYPE_RALLY)
-    if not verdict[0]:
-        return verdict
-    if item.command != RALLY_POINT:
-        return _bad(R.MAV_MISSION_UNSUPPORTED, item, f"command not supported in a rally plan (only "
-                    f"NAV_RALLY_POINT {RALLY_POINT})")
-    return _position(item)
+    return _checked_head(item, count, MISSION_TYPE_RALLY, RALLY_COMMANDS, "a rally plan")
 
 
 def _each(items: Sequence[MissionItem], check: Callable[..., Verdict], max_items: int) -> Verdict:
