@@ -2,7 +2,6 @@
 (HOLD, RTL to the nearest rally point), a mission whose planned reference leaves the fence
 refused naming the item, SYS_STATUS bits. Real MAVLink 2 wire round trips to VehicleModes."""
 
-import dataclasses
 import math
 
 import pytest
