@@ -53,6 +53,7 @@ from core.process_args import clock_name
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
+from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .allocation import TwinThrusterAllocator
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
@@ -237,7 +238,7 @@ class AutopilotRunner:
                                      uid=uid_for(self.scenario.vessel_name),
                                      **_failsafe_settings(self.param_configs))
         if mission_file is not None:       # a .plan's geoFence and rallyPoints
-            for mission_type, items in zip((1, 2), load_fence_file(mission_file)):
+            for mission_type, items in zip((MISSION_TYPE_FENCE, MISSION_TYPE_RALLY), load_fence_file(mission_file)):
                 self.station.missions.install(items, mission_type)
             self.geofence.sync(self.station.missions)
         if mission:
@@ -327,10 +328,13 @@ class AutopilotRunner:
                               if fence.active and meas is not None else None)
 
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
-        """Why the mission, planned from ``start_xy``, may not start (the geofence's answer)."""
-        if not self.pilot.mission:
+        """Why the active mission (the station's: an upload in this step counts), planned from
+        ``start_xy`` and item ``start_seq`` (None: its current one), may not start."""
+        missions = self.station.missions
+        if not missions.mission:
             return None
-        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, start_seq))
+        seq = missions.current_seq if start_seq is None else start_seq
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission))
 
     def _gcs_send(self, msgs) -> None:
         if self.gcs is None:

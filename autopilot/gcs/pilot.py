@@ -58,13 +58,15 @@ class Pilot:
         self.mission_complete = False
         self._key = None  # rebuild at the next AUTO step
 
-    def plan_mission(self, start_xy, start_seq: int | None = None, start_speed_mps: float | None = None):
-        """The mission as AUTO flies it from ``start_xy`` (item ``start_seq``, default the
-        current one): a ``MissionReference`` with the pilot's guidance settings."""
+    def plan_mission(self, start_xy, start_seq: int | None = None, start_speed_mps: float | None = None,
+                     items=None):
+        """The mission (``items``, default the pilot's) as AUTO flies it from ``start_xy`` (item
+        ``start_seq``, default the current one): a ``MissionReference`` with the pilot's
+        guidance settings."""
         from autopilot.guidance.mission import MissionReference
 
         return MissionReference(
-            self.mission, self.home, speed_mps=self.cruise_speed_mps, min_turn_radius_m=self.turn_radius_m,
+            self.mission if items is None else tuple(items), self.home, speed_mps=self.cruise_speed_mps, min_turn_radius_m=self.turn_radius_m,
             accel_mps2=self.accel_mps2, default_acceptance_radius_m=self.acceptance_radius_m,
             default_loiter_radius_m=self.loiter_radius_m, start_xy_m=tuple(start_xy),
             start_seq=self.start_seq if start_seq is None else int(start_seq), start_speed_mps=start_speed_mps)
