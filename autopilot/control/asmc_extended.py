@@ -8,8 +8,9 @@ b ``realisable``  saturation = the forces the allocator realises (``TwinThruster
                   not the box of eq (2); no integration/adaptation wind-up while limited
 c ``rule``        every gain from ``extended_gains.rule_gains`` (else Table 2), including
                   the slope cap of the switching term (``eps = d_hat/K``)
-d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and yaw-rate damping where
-                  ``|g|`` is small (no singularity, no sign jump at ``alpha_u -> 0``)
+d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and a heading term where
+                  ``|g|`` is small (no singularity, no sign jump at ``alpha_u -> 0``);
+                  one-sided where the reference has ``g <= g0`` (CyberShip II)
 e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no measured second
                   derivative, 10 Hz navigation bridged by the model); its surge and yaw
                   disturbance estimates cancelled in (21), (33)
