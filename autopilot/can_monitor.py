@@ -3,7 +3,9 @@
 ``source_node_id``) and the caller's time; no bus, no clock.
 
 * ESC feedback (``esc.Status``) is used only from the configured ESC node ids
-  (``feed`` returns True); from any other node it is counted in ``foreign_esc_status``.
+  (``feed`` returns True); from any other node it is counted in ``foreign_esc_status``;
+  likewise the power module's ``BatteryInfo``, only from the battery node ids (others:
+  ``foreign_battery_info``).
 * A transfer carrying the autopilot's own node id is a node-id conflict: the autopilot
   never receives what it sends (python-can's socketcan, virtual and can_remote buses do
   not echo a bus's own frames unless ``receive_own_messages``, which the autopilot leaves
@@ -31,16 +33,20 @@ _CONFIRM_ANY = 3
 class CanMonitor:
     """The thruster bus's trust checks (module doc). ``stats`` counts what was seen."""
 
-    def __init__(self, own_node_id: int, esc_node_ids: Iterable[int], hold_s: float = 1.0) -> None:
+    def __init__(self, own_node_id: int, esc_node_ids: Iterable[int], hold_s: float = 1.0,
+                 battery_node_ids: Iterable[int] = ()) -> None:
         if not hold_s > 0.0:
             raise ValueError(f"can monitor: hold_s must be > 0, got {hold_s!r}")
         self.own_node_id = int(own_node_id)
         self.esc_node_ids = frozenset(int(n) for n in esc_node_ids)
         if self.own_node_id in self.esc_node_ids:
             raise ValueError(f"can monitor: node id {self.own_node_id} is both the autopilot's and an ESC's")
+        self.battery_node_ids = frozenset(int(n) for n in battery_node_ids)
+        if self.own_node_id in self.battery_node_ids:
+            raise ValueError(f"can monitor: node id {self.own_node_id} is both the autopilot's and a battery's")
         self.hold_s = float(hold_s)
         self.stats: dict[str, int] = {"esc_status": 0, "foreign_esc_status": 0, "node_id_conflicts": 0,
-                                      "foreign_raw_commands": 0}
+                                      "foreign_raw_commands": 0, "battery_info": 0, "foreign_battery_info": 0}
         #: node ids seen publishing RawCommand (the autopilot's own id when it was a conflict)
         self.publishers: set[int] = set()
         self._seen: dict[tuple[str, int], deque[tuple[float, int]]] = {}  # (kind, node) -> (t, tid)
@@ -48,7 +54,7 @@ class CanMonitor:
         self._new: list[tuple[float, str]] = []
 
     def feed(self, msg: Any, now_s: float) -> bool:
-        """Take one decoded transfer at ``now_s``; True if it is ESC feedback to use."""
+        """Take one decoded transfer at ``now_s``; True if it is ESC or battery feedback to use."""
         kind = getattr(msg, "kind", None)
         src = getattr(msg, "source_node_id", None)
         if src == self.own_node_id:
@@ -68,6 +74,11 @@ class CanMonitor:
                 self.stats["esc_status"] += 1
                 return True
             self.stats["foreign_esc_status"] += 1
+        elif kind == "battery_info":
+            if src in self.battery_node_ids:
+                self.stats["battery_info"] += 1
+                return True
+            self.stats["foreign_battery_info"] += 1
         return False
 
     def _note(self, kind: str, msg: Any, now_s: float, reason: str) -> None:
@@ -97,7 +108,9 @@ class CanMonitor:
         return new
 
     def summary(self) -> dict:
-        return {**self.stats, "publishers": sorted(self.publishers), "esc_node_ids": sorted(self.esc_node_ids)}
+        return {**self.stats, "publishers": sorted(self.publishers), "esc_node_ids": sorted(self.esc_node_ids),
+                "battery_node_ids": sorted(self.battery_node_ids)}
 
 
-_NAMES = {"raw_command": "RawCommand", "esc_status": "esc.Status", "node_status": "NodeStatus"}
+_NAMES = {"raw_command": "RawCommand", "esc_status": "esc.Status", "node_status": "NodeStatus",
+          "battery_info": "BatteryInfo"}

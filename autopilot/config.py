@@ -38,6 +38,8 @@ class AutopilotConfig:
                         not_param="DroneCAN bus identity, fixed at start ([autopilot] table)")
     esc_node_id: int = spec(20, "", "The ESC node it takes status from (others: counted, not used)", ge=1, le=127,
                             not_param="DroneCAN bus identity, fixed at start ([autopilot] table)")
+    battery_node_id: int = spec(21, "", "The power module it takes BatteryInfo from (others: counted, not used)",
+                                ge=1, le=127, not_param="DroneCAN bus identity, fixed at start ([autopilot] table)")
     node_status_rate_hz: float = spec(1.0, "Hz", "DroneCAN NodeStatus rate", gt=0.0,
                                       not_param="DroneCAN NodeStatus rate, fixed at start ([autopilot] table)")
     # trusted navigation (autopilot/navigation/trust.py, docs/trust.md)
@@ -71,6 +73,8 @@ class AutopilotConfig:
             raise ValueError(f"start_mode must be {describe_names()}, got {self.start_mode!r}")
         if self.node_id == self.esc_node_id:
             raise ValueError("node_id and esc_node_id must differ")
+        if self.battery_node_id in (self.node_id, self.esc_node_id):
+            raise ValueError("battery_node_id must differ from node_id and esc_node_id")
         if self.nav_require_signed and not self.signing_passphrase:
             raise ValueError("nav_require_signed needs a signing_passphrase (the key)")
 

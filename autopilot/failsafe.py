@@ -11,6 +11,7 @@ lowest number first; the first active check of a response wins:
   20  source_silent    STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
   25  can_conflict     MODE      a CAN node-id conflict or a second RawCommand publisher (``can_monitor``)
   30  gcs_lost         MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard
+  33  battery_low      MODE      the battery below ``BATT_LOW_VOLT`` for ``BATT_LOW_TIMER``, or ``BATT_LOW_MAH`` (``battery_monitor``)
 ====  ===============  ========  ==================================================
 
 STOP: the runner sends zero thrust while it holds (``stop_reason``). MODE: the vehicle
@@ -47,6 +48,7 @@ class FailsafeInputs:
     source_silence_s: float = 0.0        # wall time without any MAVLink input [s]
     gcs_silence_s: float | None = None   # time since the last GCS HEARTBEAT [s]; None: none heard
     can_conflict: str | None = None      # why someone else is on the thruster bus; None: nobody
+    battery_low: str | None = None       # why the battery is low (``battery_monitor``, latched); None: fine
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,5 +159,11 @@ def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return None
 
 
+@failsafe("battery_low", 33, Response.MODE)
+def battery_low(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    return inp.battery_low       # the monitor's (the timer and the thresholds: BATT_* parameters)
+
+
 __all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes", "first",
-           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost"]
+           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost",
+           "battery_low"]

@@ -41,7 +41,8 @@ from typing import Callable
 import numpy as np
 
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
-                                    Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
+                                    BatteryInfo, Decoder, EscStatus, TransferIdCounter, encode_node_status,
+                                    encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
@@ -52,6 +53,7 @@ from core.process_args import clock_name
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .allocation import TwinThrusterAllocator
+from .battery_monitor import BatteryMonitor
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .params.apply import apply_changes, build_param_table
@@ -59,6 +61,7 @@ from .params.configs import effective_configs
 from .params.files import load_params, save_params
 from .gcs.identity import uid_for
 from .gcs.pilot import Pilot
+from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
@@ -99,7 +102,8 @@ def _pilot_settings(configs) -> dict:
 def _failsafe_settings(configs) -> dict:
     """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action])
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
+                battery_action=configs.battery.action)
 
 
 class _NullEncoder:
@@ -164,7 +168,9 @@ class AutopilotRunner:
         self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
                                       extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
-        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,))
+        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,),
+                                      battery_node_ids=(self.cfg.battery_node_id,))
+        self.battery_monitor = BatteryMonitor()   # BatteryInfo from the battery node; the BATT_* check
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
         self._foreign_reported = 0
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
@@ -311,7 +317,8 @@ class AutopilotRunner:
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
-                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None)
+                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
+                              battery_low=self.battery_monitor.low_reason)
 
     def _gcs_send(self, msgs) -> None:
         if self.gcs is None:
@@ -331,6 +338,8 @@ class AutopilotRunner:
         vm = self.station.vehicle
         v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
         v.armed, v.mode = vm.armed, vm.mode
+        v.prearm_ok, v.escs_ok = vm.armed or not vm.prearm_failures(ctx), ctx.escs_reporting
+        v.battery, v.battery_low = self.battery_monitor.state, self.battery_monitor.low_reason is not None
         if meas is not None:
             v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
                                                                     meas.v_mps, meas.r_radps)
@@ -414,6 +423,8 @@ class AutopilotRunner:
                 self.esc_rpm[dec.esc_index] = dec.rpm
                 self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
+            elif isinstance(dec, BatteryInfo):
+                self.battery_monitor.feed(dec, now_s)
         for t_s, reason in self.can_monitor.take_new():
             self._can_conflict(t_s, reason)
         if self._fs_can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
@@ -456,6 +467,7 @@ class AutopilotRunner:
         for text, severity in self._fs_texts.due(now_s):
             self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
+        self.battery_monitor.update(now_s, self.param_configs.battery)
         ctx = self._context(meas)
         vm = self.station.vehicle
         if not self._auto_armed and self.failsafe is None:
@@ -540,6 +552,8 @@ class AutopilotRunner:
         if used and msg.get_type() == "SYSTEM_TIME":
             self.tick_wall = self.last_input_wall
             self.clock.tick(msg.time_boot_ms / 1000.0)
+        elif used and msg.get_type() == "GPS_RAW_INT":   # the trusted source's: passed on to the GCS
+            self.vehicle.gps = gps_raw_of(msg, now_s)
 
     def run(self) -> int:
         mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
@@ -608,6 +622,7 @@ class AutopilotRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
+            "battery": self.battery_monitor.summary(),
             "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
                       "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }

@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from core.geodesy import Home, geodetic_from_ned
 
 from . import identity
+from . import sensor_status
 from .mavlink_enums import ROVER_MODES, mavlink
 
 _HOLD = ROVER_MODES["HOLD"]          # a mode without a Rover number is reported as HOLD
-_ONBOARD = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,6 +33,8 @@ class TelemetryRates:
     VFR_HUD: float = 4.0
     NAV_CONTROLLER_OUTPUT: float = 4.0
     SERVO_OUTPUT_RAW: float = 4.0
+    BATTERY_STATUS: float = 1.0      # (sensor_status.py: these two, and SYS_STATUS's sensors and battery)
+    GPS_RAW_INT: float = 2.0
 
 
 @dataclass
@@ -53,6 +56,11 @@ class VehicleState:
     xd_m: float = math.nan
     yd_m: float = math.nan
     raw: tuple[int, ...] = field(default_factory=tuple)
+    prearm_ok: bool = False          # armed, or arming would pass (the pre-arm checks)
+    escs_ok: bool = False            # the ESCs report
+    battery: Any = None              # battery_monitor.BatteryState; None: no reading yet
+    battery_low: bool = False        # the low-battery failsafe tripped
+    gps: Any = None                  # sensor_status.GpsRaw of the trusted source; None: none yet
 
 
 class Telemetry:
@@ -96,8 +104,12 @@ class Telemetry:
             return mav.heartbeat_encode(identity.VEHICLE_TYPE, identity.AUTOPILOT, base,
                                         ROVER_MODES.get(st.mode, _HOLD), status)
         if name == "SYS_STATUS":
-            health = _ONBOARD if not st.failsafe else 0
-            return mav.sys_status_encode(_ONBOARD, _ONBOARD, health, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+            return mav.sys_status_encode(*sensor_status.sensor_bits(st, now_s), 0, *sensor_status.battery_fields(st),
+                                         0, 0, 0, 0, 0, 0)
+        if name == "BATTERY_STATUS":
+            return sensor_status.battery_status(mav, st)
+        if name == "GPS_RAW_INT":
+            return sensor_status.gps_raw_int(mav, st, now_s)
         if not have_nav and name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD"):
             return None
         c, s = math.cos(st.psi_rad), math.sin(st.psi_rad)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from autopilot import failsafe as fs
+from autopilot.battery_monitor import BATT_FS_ACTIONS, BATT_FS_MODES
 from autopilot.failsafe_events import FailsafeCounts
 from autopilot.modes import mode as find_mode
 from autopilot.modes import mode_by_number, mode_names
@@ -68,6 +69,8 @@ class VehicleContext:
     psi_rad: float = math.nan
     #: items in the active mission, when known (checks MISSION_START's first item)
     mission_count: int | None = None
+    #: why the battery is low (``autopilot.battery_monitor``, latched); None: fine or not known
+    battery_low: str | None = None
 
     @property
     def position(self) -> tuple[float, float] | None:
@@ -125,7 +128,8 @@ class VehicleModes(VehicleCommands):
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]]
                  = geodesy.ned_from_geodetic,
                  rtl_xy: tuple[float, float] = (0.0, 0.0), initial_mode: str = "HOLD",
-                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", manual_timeout_s: float = 1.0,
+                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", battery_action: str = "hold",
+                 manual_timeout_s: float = 1.0,
                  max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, arming_checks: Iterable[str] = ARMING_CHECKS,
                  deferred_commands: Iterable[int] = DEFERRED_COMMANDS,
                  manual_axes: tuple[str, str] = ("x", "r"), rc_channels: tuple[int, int] = (3, 1)) -> None:
@@ -133,6 +137,8 @@ class VehicleModes(VehicleCommands):
             raise ValueError(f"initial_mode must be one of {sorted(mode_names())}, got {initial_mode!r}")
         if gcs_action not in GCS_ACTIONS:
             raise ValueError(f"gcs_action must be one of {GCS_ACTIONS}, got {gcs_action!r}")
+        if battery_action not in BATT_FS_ACTIONS:
+            raise ValueError(f"battery_action must be one of {BATT_FS_ACTIONS}, got {battery_action!r}")
         for name, val in (("gcs_timeout_s", gcs_timeout_s), ("manual_timeout_s", manual_timeout_s),
                           ("max_speed_mps", max_speed_mps)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
@@ -149,6 +155,7 @@ class VehicleModes(VehicleCommands):
         self.rtl_xy = (float(rtl_xy[0]), float(rtl_xy[1]))
         self.gcs_timeout_s = float(gcs_timeout_s)
         self.gcs_action = gcs_action
+        self.battery_action = battery_action
         self.max_speed_mps = float(max_speed_mps)
         self.arming_checks = checks
         self.deferred_commands = frozenset(int(c) for c in deferred_commands)
@@ -168,8 +175,8 @@ class VehicleModes(VehicleCommands):
         self._mission_start: int | None = None
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
-        self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
-            "gcs_lost": self._apply_gcs_failsafe}
+        self._failsafe_responses: dict[str, Callable[[float, VehicleContext, str], list]] = {
+            "gcs_lost": self._apply_gcs_failsafe, "battery_low": self._apply_battery_failsafe}
         self._tripped: set[str] = set()
         #: per MODE failsafe: entries, total and longest time held (the runner's summary)
         self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
@@ -276,12 +283,12 @@ class VehicleModes(VehicleCommands):
         ctx = context or VehicleContext()
         now_s = float(now_s)
         out: list = []
-        for trip, _reason in fs.active(self._failsafe_inputs(now_s), self._failsafe_limits(), fs.Response.MODE):
+        for trip, reason in fs.active(self._failsafe_inputs(now_s, ctx), self._failsafe_limits(), fs.Response.MODE):
             respond = self._failsafe_responses.get(trip.name)
             if respond is not None and trip.name not in self._tripped:
                 self._tripped.add(trip.name)       # once per trip; what ends it clears it
                 self.failsafe_counts.enter(trip.name, now_s)
-                out += respond(now_s, ctx)
+                out += respond(now_s, ctx, reason)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
         return out
@@ -439,7 +446,7 @@ class VehicleModes(VehicleCommands):
         self._armed = False
         self._event(now_s, f"Disarmed by {who}", Severity.INFO)
 
-    def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
+    def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext, reason: str = "") -> list:
         self.stats["gcs_losses"] += 1
         text, severity, new_mode = gcs_loss_response(self.gcs_action, self._armed, find_mode(self._mode))
         out = self._announce(now_s, text, severity)
@@ -447,10 +454,22 @@ class VehicleModes(VehicleCommands):
             self._change_mode(new_mode, now_s, ctx, reason="GCS failsafe", force=True)
         return out
 
+    def _apply_battery_failsafe(self, now_s: float, ctx: VehicleContext, reason: str) -> list:
+        """BATT_FS_LOW_ACT once (latched: the monitor never clears it): RTL or HOLD past the
+        mode checks unless already there; "none", or disarmed, only reports."""
+        new_mode = BATT_FS_MODES[self.battery_action] if self._armed else None
+        if new_mode is None or new_mode == self._mode:
+            return self._announce(now_s, f"Failsafe: {reason}, " + (f"staying in {self._mode}" if new_mode else
+                                  "no action" + ("" if self._armed else " (disarmed)")), Severity.CRITICAL)
+        out = self._announce(now_s, f"Failsafe: {reason}, {new_mode}", Severity.CRITICAL)
+        self._change_mode(new_mode, now_s, ctx, reason="battery failsafe", force=True)
+        return out
+
     # --- helpers ------------------------------------------------------------------------
 
-    def _failsafe_inputs(self, now_s: float) -> fs.FailsafeInputs:
-        return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s))
+    def _failsafe_inputs(self, now_s: float, ctx: VehicleContext | None = None) -> fs.FailsafeInputs:
+        return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s),
+                                 battery_low=ctx.battery_low if ctx is not None else None)
 
     def _failsafe_limits(self) -> fs.FailsafeLimits:
         return fs.FailsafeLimits(gcs_timeout_s=self.gcs_timeout_s)

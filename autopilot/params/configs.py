@@ -5,7 +5,7 @@ Its members: ``controller`` (a registered name) and ``control_rate_hz``; one mem
 controller parameter class, named by its MAVLink prefix in lower case (``asmc``, ``smc``,
 ``los``: from ``autopilot.control.registry``, so a new controller adds its own); ``box``
 (``ForceBox``), ``autopilot`` (``AutopilotConfig``), ``gcs_failsafe``, ``guidance``,
-``manual`` (``settings``). ``manual`` ``None`` means the box's maxima. When ``controller``
+``manual`` (``settings``), ``battery`` (``battery_monitor``). ``manual`` ``None`` means the box's maxima. When ``controller``
 fixes fields of its class (``asmc_corrected``: ``variant="corrected"``) they are set to match.
 """
 
@@ -17,6 +17,7 @@ from typing import Any, Mapping
 from core.fields import Param, is_finite_number, spec
 from core.interface import ForceBox, NominalModel
 
+from autopilot.battery_monitor import BatteryFailsafe
 from autopilot.config import AutopilotConfig
 from autopilot.control import registry
 
@@ -37,7 +38,7 @@ CONTROLLER_MEMBERS: Mapping[str, registry.ControllerEntry] = {
 #: the other members: name -> class
 SETTINGS_MEMBERS: Mapping[str, type] = {"box": ForceBox, "autopilot": AutopilotConfig,
                                         "gcs_failsafe": GcsFailsafe, "guidance": GuidanceDefaults,
-                                        "manual": ManualLimits}
+                                        "manual": ManualLimits, "battery": BatteryFailsafe}
 
 
 def _post_init(self: Any) -> None:

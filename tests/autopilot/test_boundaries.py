@@ -48,6 +48,11 @@ FROZEN_RANGES = (
     ('NAV_LOITER_R', 0.1, 10000.0),
     ('MAN_THR_MAX', 0.0, 1000000.0),
     ('MAN_YAW_MAX', 0.0, 1000000.0),
+    ('BATT_LOW_VOLT', 0.0, 1000.0),
+    ('BATT_LOW_TIMER', 0.0, 120.0),
+    ('BATT_LOW_MAH', 0.0, 10000000.0),
+    ('BATT_CAPACITY', 0.0, 10000000.0),
+    ('BATT_FS_LOW_ACT', 0, 2),
     ('ASMC_LAMBDA', 0.01, 50.0),
     ('ASMC_M', 0.01, 10000.0),
     ('ASMC_GAMMA1', 0.001, 10.0),
@@ -131,8 +136,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_92_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 92
+def test_97_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 97
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)
@@ -385,12 +390,12 @@ def test_failsafe_reasons_and_priorities():
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=None), lim) is None            # no GCS ever heard
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=6.0), lim) == "GCS link lost"
     everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump",
-                                   can_conflict="node-id conflict")
+                                   can_conflict="node-id conflict", battery_low="battery 20 V")
     assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent",
-                                                              "can_conflict", "gcs_lost"]
+                                                              "can_conflict", "gcs_lost", "battery_low"]
     assert fs.stop_reason(everything, lim) == "jump"
     assert [f.priority for f in fs.failsafes()] == sorted(f.priority for f in fs.failsafes())
-    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost"]
+    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost", "battery_low"]
     assert fs.stop_reason(fs.FailsafeInputs(), lim) is None and fs.active(fs.FailsafeInputs(), lim) == []
     with pytest.raises(ValueError, match="clashes"):
         fs.failsafe("nav_stale", 99, fs.Response.STOP)(lambda i, l: None)

@@ -108,7 +108,8 @@ def test_foreign_frames_on_a_virtual_bus_are_told_apart():
     kinds = [(type(m).__name__, m.source_node_id, used) for m, used in got]
     assert kinds == [("EscStatus", ESC, True), ("EscStatus", 33, False), ("RawCommand", OWN, False),
                      ("RawCommand", ROGUE, False)]
-    assert mon.stats == {"esc_status": 1, "foreign_esc_status": 1, "node_id_conflicts": 1, "foreign_raw_commands": 1}
+    assert mon.stats == {"esc_status": 1, "foreign_esc_status": 1, "node_id_conflicts": 1, "foreign_raw_commands": 1,
+                         "battery_info": 0, "foreign_battery_info": 0}
 
 
 def test_can_remote_does_not_echo_a_clients_own_frames_but_delivers_a_rogues():

@@ -13,8 +13,8 @@ LIM = FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
 def test_priority_order_and_responses():
     assert [(f.name, f.response) for f in fs.failsafes()] == [
         ("nav_untrusted", Response.STOP), ("nav_stale", Response.STOP), ("source_silent", Response.STOP),
-        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE)]
-    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost"]
+        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE), ("battery_low", Response.MODE)]
+    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost", "battery_low"]
 
 
 def test_defaults_are_healthy():
@@ -45,15 +45,15 @@ def test_gcs_loss_only_after_a_gcs_was_heard():
 def test_a_new_failsafe_is_one_registration(monkeypatch):
     monkeypatch.setattr(fs, "_FAILSAFES", dict(fs._FAILSAFES))
 
-    @fs.failsafe("battery_low", 15, Response.STOP)
-    def battery_low(inp, lim):
-        return "battery low" if inp.now_s > 100.0 else None
+    @fs.failsafe("water_ingress", 15, Response.STOP)
+    def water_ingress(inp, lim):
+        return "water in the hull" if inp.now_s > 100.0 else None
 
-    assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "battery_low", "source_silent",
-                                                "can_conflict", "gcs_lost"]
-    assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "battery low"
+    assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "water_ingress", "source_silent",
+                                                "can_conflict", "gcs_lost", "battery_low"]
+    assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "water in the hull"
     with pytest.raises(ValueError):
-        fs.failsafe("other", 15, Response.STOP)(battery_low.check)
+        fs.failsafe("other", 15, Response.STOP)(water_ingress.check)
 
 
 def test_an_untrusted_source_stops_before_staleness_and_names_why():

@@ -1,0 +1,137 @@
+"""The battery as the autopilot knows it, from the power module's DroneCAN BatteryInfo. A
+pure core: fed decoded ``BatteryInfo`` transfers (already accepted from the configured
+battery node by ``can_monitor``) and the caller's time; no bus, no clock.
+
+``BatteryMonitor.feed`` keeps the latest reading (voltage, current, state of charge,
+temperature) and integrates what was drawn, as ArduPilot does for a power module: each
+reading's current (and power) over the time since the previous one (``consumed_mAh``,
+``consumed_Wh``; a gap above ``TIMEOUT_S`` is not integrated). ``healthy(now)``: a reading
+within ``TIMEOUT_S`` (ArduPilot's 5 s).
+
+``update(now, settings)`` is the low-battery check (ArduPilot's ``BATT_LOW_*``, settings
+``BatteryFailsafe``, parameters ``BATT_*``): the voltage below ``BATT_LOW_VOLT`` in every
+reading for more than ``BATT_LOW_TIMER`` (a load sag is shorter; a reading at or above the
+threshold restarts the timer; a timer of 0 turns the voltage check off), or the remaining
+charge ``BATT_CAPACITY - consumed`` below ``BATT_LOW_MAH`` (at once). The first such reason
+latches for the run, as ArduPilot's battery failsafe does (a pack does not recharge on the
+water): it feeds the ``battery_low`` failsafe (``autopilot/failsafe.py``), whose action
+(``BATT_FS_LOW_ACT``) the vehicle takes once. docs/failsafes.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from core.fields import Param, check_fields, spec
+
+#: A reading older than this is stale: the battery is not healthy (ArduPilot's AP_BATT_MONITOR_TIMEOUT).
+TIMEOUT_S = 5.0
+#: BATT_FS_LOW_ACT values in ArduPilot Rover's wire order (0 None, 1 RTL, 2 Hold; append only).
+BATT_FS_ACTIONS = ("none", "rtl", "hold")
+#: ... as the vehicle's modes (None: report only).
+BATT_FS_MODES = {"none": None, "rtl": "RTL", "hold": "HOLD"}
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryFailsafe:
+    """The low-battery failsafe's limits and action (ArduPilot's ``BATT_*`` names). Both checks
+    are off by default: the right voltage depends on the pack, which the autopilot is told
+    by its parameters, not by the vessel file."""
+
+    low_volt_V: float = spec(0.0, "V", "A pack voltage below this for BATT_LOW_TIMER takes BATT_FS_LOW_ACT; "
+                             "0: off", ge=0.0, param=Param("LOW_VOLT", 0.0, 1000.0))
+    low_timer_s: float = spec(10.0, "s", "How long every reading must stay below BATT_LOW_VOLT (a load sag is "
+                              "shorter); 0: the voltage check is off", ge=0.0, param=Param("LOW_TIMER", 0.0, 120.0))
+    low_mAh: float = spec(0.0, "mAh", "Remaining charge (BATT_CAPACITY less the consumed) below this takes "
+                          "BATT_FS_LOW_ACT; 0: off", ge=0.0, param=Param("LOW_MAH", 0.0, 1.0e7))
+    capacity_mAh: float = spec(0.0, "mAh", "The pack's capacity, for BATT_LOW_MAH; 0: unknown (that check off)",
+                               ge=0.0, param=Param("CAPACITY", 0.0, 1.0e7))
+    action: str = spec("hold", "", "Action on a low battery, once (ArduPilot's values)", choices=BATT_FS_ACTIONS,
+                       param=Param("FS_LOW_ACT", 0, 2))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "battery failsafe")
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryState:
+    """The latest reading and what was drawn since the first one."""
+
+    t_s: float                      # when the reading arrived (the caller's clock)
+    voltage_V: float
+    current_A: float
+    remaining_pct: int | None       # the module's state of charge; None: not reported
+    temperature_K: float
+    consumed_mAh: float
+    consumed_Wh: float
+
+
+class BatteryMonitor:
+    """One battery (module doc). ``stats``: readings taken, gaps not integrated."""
+
+    def __init__(self) -> None:
+        self.state: BatteryState | None = None
+        self.low_reason: str | None = None      # latched (module doc)
+        self.low_t_s: float | None = None
+        self._low_since_s: float | None = None  # the first reading of the current run below BATT_LOW_VOLT
+        self.stats = {"readings": 0, "gaps": 0, "nonfinite": 0}
+
+    def feed(self, info: Any, now_s: float) -> None:
+        """Take one accepted ``BatteryInfo`` (``drivers.dronecan_codec``) at ``now_s``."""
+        v, i, temp = float(info.voltage_V), float(info.current_A), float(info.temperature_K)
+        if not (math.isfinite(v) and math.isfinite(i)):
+            self.stats["nonfinite"] += 1
+            return
+        soc = int(info.state_of_charge_pct)
+        prev = self.state
+        mah, wh = (prev.consumed_mAh, prev.consumed_Wh) if prev is not None else (0.0, 0.0)
+        if prev is not None:
+            dt = now_s - prev.t_s
+            if 0.0 <= dt <= TIMEOUT_S:
+                mah += i * dt / 3.6          # A s -> mAh
+                wh += v * i * dt / 3600.0
+            else:
+                self.stats["gaps"] += 1
+        self.state = BatteryState(float(now_s), v, i, soc if 0 <= soc <= 100 else None,
+                                  temp if math.isfinite(temp) and temp > 0.0 else math.nan, mah, wh)
+        self.stats["readings"] += 1
+
+    def age_s(self, now_s: float) -> float:
+        return now_s - self.state.t_s if self.state is not None else math.inf
+
+    def healthy(self, now_s: float) -> bool:
+        """A reading within ``TIMEOUT_S`` and no low battery."""
+        return self.age_s(now_s) <= TIMEOUT_S and self.low_reason is None
+
+    def update(self, now_s: float, settings: BatteryFailsafe) -> str | None:
+        """The low-battery reason at ``now_s`` (latched once found), or None (module doc)."""
+        st = self.state
+        if self.low_reason is not None or st is None:
+            return self.low_reason
+        why = None
+        if settings.low_timer_s > 0.0 and st.voltage_V < settings.low_volt_V:
+            if self._low_since_s is None:
+                self._low_since_s = st.t_s
+            elif now_s - self._low_since_s > settings.low_timer_s:
+                why = (f"battery {st.voltage_V:.2f} V below BATT_LOW_VOLT {settings.low_volt_V:g} V "
+                       f"for {settings.low_timer_s:g} s")
+        else:
+            self._low_since_s = None
+        left_mAh = settings.capacity_mAh - st.consumed_mAh
+        if why is None and settings.low_mAh > 0.0 and settings.capacity_mAh > 0.0 and left_mAh < settings.low_mAh:
+            why = f"battery {left_mAh:.0f} mAh left, below BATT_LOW_MAH {settings.low_mAh:g} mAh"
+        if why is not None:
+            self.low_reason, self.low_t_s = why, float(now_s)
+        return why
+
+    def summary(self) -> dict:
+        st = self.state
+        last = None if st is None else {"t_s": st.t_s, "voltage_V": st.voltage_V, "current_A": st.current_A,
+                                        "remaining_pct": st.remaining_pct, "consumed_mAh": st.consumed_mAh,
+                                        "consumed_Wh": st.consumed_Wh}
+        return {**self.stats, "last": last, "low": self.low_reason, "low_t_s": self.low_t_s}
+
+
+__all__ = ["BATT_FS_ACTIONS", "BATT_FS_MODES", "TIMEOUT_S", "BatteryFailsafe", "BatteryMonitor", "BatteryState"]
