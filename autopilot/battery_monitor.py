@@ -115,13 +115,12 @@ class BatteryMonitor:
             if self._low_since_s is None:
                 self._low_since_s = st.t_s
             elif now_s - self._low_since_s > settings.low_timer_s:
-                why = (f"battery {st.voltage_V:.2f} V below BATT_LOW_VOLT {settings.low_volt_V:g} V "
-                       f"for {settings.low_timer_s:g} s")
+                why = f"battery {st.voltage_V:.2f} V < {settings.low_volt_V:g} V for {settings.low_timer_s:g} s"
         else:
             self._low_since_s = None
         left_mAh = settings.capacity_mAh - st.consumed_mAh
         if why is None and settings.low_mAh > 0.0 and settings.capacity_mAh > 0.0 and left_mAh < settings.low_mAh:
-            why = f"battery {left_mAh:.0f} mAh left, below BATT_LOW_MAH {settings.low_mAh:g} mAh"
+            why = f"battery {left_mAh:.0f} mAh left < {settings.low_mAh:g} mAh"
         if why is not None:
             self.low_reason, self.low_t_s = why, float(now_s)
         return why
