@@ -1,6 +1,7 @@
 """MAVSDK (the Dronecode SDK, C++ core: no pymavlink inside), a second independent ground-station
 library, against the running autopilot and SITL: the identity it sees, modes named and set,
-integer and float parameters, the version, a mission uploaded, started and seen to finish."""
+integer and float parameters, the version, battery and GPS shown (from BATTERY_STATUS, GPS_RAW_INT), the
+vehicle shown armable when it is (SYS_STATUS pre-arm bit), a mission uploaded, started and seen to finish."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.info import Info  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
 from mavsdk.plugins.param import Param  # noqa: E402
-from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
+from mavsdk.plugins.telemetry import FixType, FlightMode, Telemetry  # noqa: E402
 
 HOME = Home(63.4305, 10.3951, 0.0)
 
@@ -95,6 +96,16 @@ def test_mavsdk_session(tmp_path):
         mission.upload_mission(items)
         assert [(i.seq, i.command, i.x, i.y) for i in mission.download_mission()] == \
             [(i.seq, i.command, i.x, i.y) for i in items]
+        # battery and GPS as the client shows them: the SITL's Otter pack (7S, 29.4 V full) and GNSS fix
+        bat = wait_for(lambda: _if(tel.battery(), lambda b: 20.0 < b.voltage_v < 30.0), 20)
+        assert 90.0 <= bat.remaining_percent <= 100.0 and bat.id == 0
+        gps = wait_for(lambda: _if(tel.gps_info(), lambda g: g.num_satellites > 0), 20)
+        assert gps.num_satellites == 12 and gps.fix_type == FixType.FIX_3D
+        raw = tel.raw_gps()
+        assert abs(raw.latitude_deg - HOME.lat0_deg) < 0.01 and raw.hdop == pytest.approx(0.8)
+        # armable once the pre-arm checks pass (the ESCs report), as arming then is
+        assert wait_for(lambda: tel.health().is_armable, 20)
+        assert tel.health().is_global_position_ok
         wait_for(lambda: _arm(action), 20, poll_s=0.5)
         assert wait_for(lambda: tel.armed(), 10)
         seen = []
@@ -104,7 +115,13 @@ def test_mavsdk_session(tmp_path):
         # finished: every item reached, and the boat holds
         assert wait_for(lambda: seen and seen[-1] == (2, 2), 120, poll_s=0.5), seen
         assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 20)
-        print(f"\nMAVSDK {mavsdk.__version__}: mission progress {seen}")
+        print(f"\nMAVSDK {mavsdk.__version__}: mission progress {seen}; battery {bat.voltage_v:.2f} V "
+              f"{bat.remaining_percent:.0f} %, GPS {gps.fix_type} {gps.num_satellites} satellites")
+
+
+def _if(value, ok):
+    """``value`` if ``ok(value)``, else None (for ``wait_for``)."""
+    return value if ok(value) else None
 
 
 def _arm(action) -> bool:
