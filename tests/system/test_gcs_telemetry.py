@@ -45,6 +45,16 @@ def test_run_streams_boat_telemetry_and_writes_a_tlog(tmp_path):
         assert name in got
     lp = got["LOCAL_POSITION_NED"][-1]
     assert math.hypot(lp.x, lp.y) < 400.0
+    # power and GPS: the SITL's 13S pack (54.6 V full) through DroneCAN BatteryInfo, its GNSS fix
+    sys_status, bat, gps = got["SYS_STATUS"][-1], got["BATTERY_STATUS"][-1], got["GPS_RAW_INT"][-1]
+    assert 50_000 < sys_status.voltage_battery == bat.voltages[0] < 54_700 and list(bat.voltages[1:]) == [65535] * 9
+    assert sys_status.current_battery == bat.current_battery > 0 and 95 <= bat.battery_remaining <= 100
+    assert bat.current_consumed > 0 and bat.energy_consumed > 0
+    healthy = sys_status.onboard_control_sensors_health
+    for bit in ("SENSOR_GPS", "SENSOR_3D_GYRO", "SENSOR_BATTERY", "SENSOR_MOTOR_OUTPUTS", "PREARM_CHECK"):
+        assert healthy & getattr(mavutil.mavlink, f"MAV_SYS_STATUS_{bit}"), bit     # armed: the pre-arm bit too
+    assert (gps.fix_type, gps.satellites_visible, gps.eph, gps.epv) == (3, 12, 80, 120)
+    assert abs(gps.lat / 1e7 - gpi.lat / 1e7) < 1e-3 and 30 <= len(got["GPS_RAW_INT"]) <= 50   # 2 Hz
     # the .tlog reads back with pymavlink's log reader: the same packets, in order
     log = mavutil.mavlink_connection(str(tmp_path / "gcs.tlog"))
     kinds = {}
