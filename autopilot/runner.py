@@ -18,9 +18,10 @@ of wall time, gives zero thrust; a ground-station loss is the vehicle's (``gcs/v
 Each failsafe is an event on entry and one on exit (``failsafe_events``: by its registered
 name, STATUSTEXT rate-limited, counted in the summary). A non-finite value never reaches the bus (the allocator maps it to
 zero). Only the configured source's messages count (its ``SYSTEM_TIME`` is the lockstep
-clock). On CAN, ESC feedback comes only from the configured ESC node, and a node-id conflict
-or a second RawCommand publisher (``can_monitor``) is an event and the configured action
-(disarm or HOLD).
+clock). On CAN, ESC feedback comes only from the configured ESC node and BatteryInfo only from
+the battery node (``battery_monitor``: the low-battery failsafe is the vehicle's), and a node-id
+conflict or a second RawCommand publisher (``can_monitor``) is an event and the configured action
+(disarm or HOLD). The source's trusted ``GPS_RAW_INT`` goes on to the ground station.
 """
 
 

@@ -17,7 +17,8 @@ The modes are the registered ``autopilot.modes`` (ArduPilot Rover's numbers); wh
 needs and keeps is its class's. The pieces: ``commands`` (one registration per MAV_CMD),
 ``arming`` (pre-arm checks), ``inputs``
 (sticks, guided targets), ``link_failsafe`` (GCS loss), ``statustext``; the check of a
-failsafe is in ``autopilot/failsafe.py``. Commands, results and their reasons:
+failsafe is in ``autopilot/failsafe.py`` (the low battery's action, ``BATT_FS_LOW_ACT``, is
+``_apply_battery_failsafe`` here). Commands, results and their reasons:
 ``docs/vehicle.md``. ``SIGNED_MESSAGES`` / ``requires_signature``: ``router.INBOUND``.
 """
 
