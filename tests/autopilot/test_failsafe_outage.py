@@ -58,11 +58,14 @@ class Rig:
         self.suite = SensorSuite(SensorConfig(nav_rate_hz=50.0, imu_rate_hz=50.0))
         self.k = 0
 
+    def messages(self, t: float, nav: bool) -> list:
+        """The SITL's messages at ``t`` (without the navigation ones unless ``nav``)."""
+        state, acc = paper_circle(t)
+        return [m for m in self.suite.sample(t, state, acc) if nav or m.get_type() not in NAV]
+
     def step(self, nav: bool = True) -> None:
         r, t = self.runner, self.k * 0.02
-        state, acc = paper_circle(t)
-        msgs = [m for m in self.suite.sample(t, state, acc) if nav or m.get_type() not in NAV]
-        for m in wire(msgs + [ENC.system_time_encode(0, int(round(t * 1000)))], src=(1, 220)):
+        for m in wire(self.messages(t, nav) + [ENC.system_time_encode(0, int(round(t * 1000)))], src=(1, 220)):
             r._feed(m)
         while r.schedule.due(r.clock.now()):
             r.step(r.schedule.next_deadline_s)

@@ -20,7 +20,7 @@ from drivers.dronecan_codec import BATTERY_STATUS_FLAG_IN_USE, encode_battery_in
 from mavlink_wire import GCS, VEHICLE, carry, encoder
 from test_can_trust import ESC, _esc
 from test_failsafe_outage import NAV, FakeGcs, Rig
-from test_nav_trust import ENC, paper_circle, wire
+from test_nav_trust import paper_circle, wire
 
 M = mavlink2
 BATT, FOREIGN = 21, 33
@@ -63,8 +63,15 @@ class PowerRig(Rig):
         self.esc_on = False
         self.fed_gps: list = []
 
+    def messages(self, t: float, nav: bool) -> list:
+        """With the receiver's GPS_RAW_INT after each fix (kept in ``fed_gps``)."""
+        state, acc = paper_circle(t)
+        msgs = [m for m in self.suite.with_gps_raw(self.suite.sample(t, state, acc))
+                if nav or m.get_type() not in NAV + ("GPS_RAW_INT",)]
+        self.fed_gps += [m for m in msgs if m.get_type() == "GPS_RAW_INT"]
+        return msgs
+
     def step(self, nav: bool = True, battery: tuple | None = None) -> None:
-        r, t = self.runner, self.k * 0.02
         if battery is not None:
             for node, volts, amps, soc in battery:
                 for f in encode_battery_info(volts, amps, 293.15, 1600.0, 2000.0, soc, BATTERY_STATUS_FLAG_IN_USE,
@@ -75,17 +82,7 @@ class PowerRig(Rig):
                 self.side.send(f)
         if battery is not None or self.esc_on:
             time.sleep(0.005)                        # on the wire before the drain
-        state, acc = paper_circle(t)
-        msgs = [m for m in self.suite.with_gps_raw(self.suite.sample(t, state, acc))
-                if nav or m.get_type() not in NAV + ("GPS_RAW_INT",)]
-        for m in wire(msgs + [ENC.system_time_encode(0, int(round(t * 1000)))], src=(1, 220)):
-            if m.get_type() == "GPS_RAW_INT":
-                self.fed_gps.append(m)
-            r._feed(m)
-        while r.schedule.due(r.clock.now()):
-            r.step(r.schedule.next_deadline_s)
-        r._drain_can()
-        self.k += 1
+        super().step(nav)
 
 
 @pytest.fixture
