@@ -176,7 +176,7 @@ class VehicleModes(VehicleCommands):
         self._mission_start: int | None = None
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
-        self._failsafe_responses: dict[str, Callable[[float, VehicleContext, str], list]] = {
+        self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
             "gcs_lost": self._apply_gcs_failsafe, "battery_low": self._apply_battery_failsafe}
         self._tripped: set[str] = set()
         #: per MODE failsafe: entries, total and longest time held (the runner's summary)
@@ -284,12 +284,12 @@ class VehicleModes(VehicleCommands):
         ctx = context or VehicleContext()
         now_s = float(now_s)
         out: list = []
-        for trip, reason in fs.active(self._failsafe_inputs(now_s, ctx), self._failsafe_limits(), fs.Response.MODE):
+        for trip, _reason in fs.active(self._failsafe_inputs(now_s, ctx), self._failsafe_limits(), fs.Response.MODE):
             respond = self._failsafe_responses.get(trip.name)
             if respond is not None and trip.name not in self._tripped:
                 self._tripped.add(trip.name)       # once per trip; what ends it clears it
                 self.failsafe_counts.enter(trip.name, now_s)
-                out += respond(now_s, ctx, reason)
+                out += respond(now_s, ctx)
         if self._manual.expire(now_s) and find_mode(self._mode).uses_sticks and self._armed:
             out += self._announce(now_s, "Failsafe: manual input lost, stopping", Severity.WARNING)
         return out
@@ -447,7 +447,7 @@ class VehicleModes(VehicleCommands):
         self._armed = False
         self._event(now_s, f"Disarmed by {who}", Severity.INFO)
 
-    def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext, reason: str = "") -> list:
+    def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
         self.stats["gcs_losses"] += 1
         text, severity, new_mode = gcs_loss_response(self.gcs_action, self._armed, find_mode(self._mode))
         out = self._announce(now_s, text, severity)
@@ -455,9 +455,10 @@ class VehicleModes(VehicleCommands):
             self._change_mode(new_mode, now_s, ctx, reason="GCS failsafe", force=True)
         return out
 
-    def _apply_battery_failsafe(self, now_s: float, ctx: VehicleContext, reason: str) -> list:
+    def _apply_battery_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
         """BATT_FS_LOW_ACT once (latched: the monitor never clears it): RTL or HOLD past the
         mode checks unless already there; "none", or disarmed, only reports."""
+        reason = ctx.battery_low or "battery low"
         new_mode = BATT_FS_MODES[self.battery_action] if self._armed else None
         if new_mode is None or new_mode == self._mode:
             return self._announce(now_s, f"Failsafe: {reason}, " + (f"staying in {self._mode}" if new_mode else

@@ -44,8 +44,9 @@ GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("guidance", SETTINGS_MEMBERS["guidance"], "NAV", {
         "*": "next mission reference built (upload, mission restart); the one followed is not re-planned"}),
     ParamGroup("manual", SETTINGS_MEMBERS["manual"], "MAN", {"*": "next manual step; nothing reset"}),
+) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items()) + (
     ParamGroup("battery", SETTINGS_MEMBERS["battery"], "BATT", {"*": _R_FS}),
-) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items())
+)
 
 
 @dataclass(frozen=True, slots=True)
