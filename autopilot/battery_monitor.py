@@ -5,8 +5,8 @@ battery node by ``can_monitor``) and the caller's time; no bus, no clock.
 ``BatteryMonitor.feed`` keeps the latest reading (voltage, current, state of charge,
 temperature) and integrates what was drawn, as ArduPilot does for a power module: each
 reading's current (and power) over the time since the previous one (``consumed_mAh``,
-``consumed_Wh``; a gap above ``TIMEOUT_S`` is not integrated). ``healthy(now)``: a reading
-within ``TIMEOUT_S`` (ArduPilot's 5 s).
+``consumed_Wh``; a gap above ``TIMEOUT_S``, ArduPilot's 5 s battery timeout, is not
+integrated; ``gcs/sensor_status.py`` reports an older reading as unhealthy).
 
 ``update(now, settings)`` is the low-battery check (ArduPilot's ``BATT_LOW_*``, settings
 ``BatteryFailsafe``, parameters ``BATT_*``): the voltage below ``BATT_LOW_VOLT`` in every
@@ -100,10 +100,6 @@ class BatteryMonitor:
 
     def age_s(self, now_s: float) -> float:
         return now_s - self.state.t_s if self.state is not None else math.inf
-
-    def healthy(self, now_s: float) -> bool:
-        """A reading within ``TIMEOUT_S`` and no low battery."""
-        return self.age_s(now_s) <= TIMEOUT_S and self.low_reason is None
 
     def update(self, now_s: float, settings: BatteryFailsafe) -> str | None:
         """The low-battery reason at ``now_s`` (latched once found), or None (module doc)."""

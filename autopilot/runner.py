@@ -101,7 +101,7 @@ def _pilot_settings(configs) -> dict:
 
 
 def _failsafe_settings(configs) -> dict:
-    """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
+    """The vehicle's ground-station-loss and low-battery failsafes from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
     return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
                 battery_action=configs.battery.action)

@@ -30,7 +30,7 @@ def info(voltage_V=24.0, current_A=10.0, soc_pct=80, node=BATT, tid=0):
 
 def test_the_latest_reading_and_what_was_drawn_since_the_first():
     mon = BatteryMonitor()
-    assert mon.state is None and mon.age_s(1.0) == math.inf and not mon.healthy(1.0)
+    assert mon.state is None and mon.age_s(1.0) == math.inf
     for k in range(3):                                   # 10 A at 24 V for 1 s (two 0.5 s intervals)
         mon.feed(info(24.0, 10.0, 80), 0.5 * k)
     st = mon.state
@@ -38,7 +38,7 @@ def test_the_latest_reading_and_what_was_drawn_since_the_first():
     assert st.temperature_K == 293.25                                   # 293.15 K as float16
     assert st.consumed_mAh == pytest.approx(10.0 * 1.0 / 3.6)         # 2.78 mAh
     assert st.consumed_Wh == pytest.approx(24.0 * 10.0 * 1.0 / 3600.0)
-    assert mon.healthy(1.0 + TIMEOUT_S) and not mon.healthy(1.0 + TIMEOUT_S + 0.01)
+    assert mon.age_s(1.0 + TIMEOUT_S) == TIMEOUT_S
     mon.feed(info(24.0, 10.0, 80), 1.0 + 10.0)           # after a gap of 10 s: not integrated
     assert mon.state.consumed_mAh == pytest.approx(10.0 / 3.6) and mon.stats["gaps"] == 1
     mon.feed(dataclasses.replace(info(), state_of_charge_pct=127), 11.5)   # uint7 above 100 %: not reported
@@ -67,7 +67,6 @@ def test_a_voltage_under_the_threshold_trips_only_after_the_timer():
     t_trip, mon = _run_low([22.5], LOW, 12.0)
     assert t_trip == pytest.approx(10.02)                # the first reading at 0 s; more than 10 s later
     assert mon.low_reason == "battery 22.50 V < 23 V for 10 s" and mon.low_t_s == t_trip
-    assert not mon.healthy(t_trip)
     t_trip, _ = _run_low([22.5], LOW, 10.0)              # at exactly the timer: not yet
     assert t_trip is None
 
