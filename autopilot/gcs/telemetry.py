@@ -61,6 +61,8 @@ class VehicleState:
     battery: Any = None              # battery_monitor.BatteryState; None: no reading yet
     battery_low: bool = False        # the low-battery failsafe tripped
     gps: Any = None                  # sensor_status.GpsRaw of the trusted source; None: none yet
+    #: MAV_SYS_STATUS_GEOFENCE (present, enabled, health) bits (``Geofence.sys_status_bits``)
+    geofence_bits: tuple[int, int, int] = (0, 0, 0)
 
 
 class Telemetry:
@@ -104,7 +106,9 @@ class Telemetry:
             return mav.heartbeat_encode(identity.VEHICLE_TYPE, identity.AUTOPILOT, base,
                                         ROVER_MODES.get(st.mode, _HOLD), status)
         if name == "SYS_STATUS":
-            return mav.sys_status_encode(*sensor_status.sensor_bits(st, now_s), 0, *sensor_status.battery_fields(st),
+            present, enabled, health = sensor_status.sensor_bits(st, now_s)
+            fp, fe, fh = st.geofence_bits
+            return mav.sys_status_encode(present | fp, enabled | fe, health | fh, 0, *sensor_status.battery_fields(st),
                                          0, 0, 0, 0, 0, 0)
         if name == "BATTERY_STATUS":
             return sensor_status.battery_status(mav, st)

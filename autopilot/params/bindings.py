@@ -46,6 +46,8 @@ GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("manual", SETTINGS_MEMBERS["manual"], "MAN", {"*": "next manual step; nothing reset"}),
 ) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items()) + (
     ParamGroup("battery", SETTINGS_MEMBERS["battery"], "BATT", {"*": _R_FS}),
+    ParamGroup("fence", SETTINGS_MEMBERS["fence"], "FENCE", {
+        "*": "next step (breach check, next mission check); a breach in progress keeps its action"}),
 )
 
 
