@@ -17,7 +17,8 @@ The modes are the registered ``autopilot.modes`` (ArduPilot Rover's numbers); wh
 needs and keeps is its class's. The pieces: ``commands`` (one registration per MAV_CMD),
 ``arming`` (pre-arm checks), ``inputs``
 (sticks, guided targets), ``link_failsafe`` (GCS loss), ``statustext``; the check of a
-failsafe is in ``autopilot/failsafe.py``. Commands, results and their reasons:
+failsafe is in ``autopilot/failsafe.py`` (the low battery's action, ``BATT_FS_LOW_ACT``, is
+``_apply_battery_failsafe`` here). Commands, results and their reasons:
 ``docs/vehicle.md``. ``SIGNED_MESSAGES`` / ``requires_signature``: ``router.INBOUND``.
 """
 
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from autopilot import failsafe as fs
+from autopilot.battery_monitor import BATT_FS_ACTIONS, BATT_FS_MODES
 from autopilot.failsafe_events import FailsafeCounts
 from autopilot.modes import mode as find_mode
 from autopilot.modes import mode_by_number, mode_names
@@ -70,6 +72,8 @@ class VehicleContext:
     psi_rad: float = math.nan
     #: items in the active mission, when known (checks MISSION_START's first item)
     mission_count: int | None = None
+    #: why the battery is low (``autopilot.battery_monitor``, latched); None: fine or not known
+    battery_low: str | None = None
     #: the geofence (``autopilot/geofence.py``): why the boat is outside it (None: inside or
     #: no fence), the rally points (RTL), why the mission from ``start_seq`` (None: the
     #: current item) may not be flown (None: no check)
@@ -134,7 +138,8 @@ class VehicleModes(VehicleCommands):
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]]
                  = geodesy.ned_from_geodetic,
                  rtl_xy: tuple[float, float] = (0.0, 0.0), initial_mode: str = "HOLD",
-                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", fence_action: str = "RTL",
+                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", battery_action: str = "hold",
+                 fence_action: str = "RTL",
                  manual_timeout_s: float = 1.0,
                  max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, arming_checks: Iterable[str] = ARMING_CHECKS,
                  deferred_commands: Iterable[int] = DEFERRED_COMMANDS,
@@ -143,6 +148,8 @@ class VehicleModes(VehicleCommands):
             raise ValueError(f"initial_mode must be one of {sorted(mode_names())}, got {initial_mode!r}")
         if gcs_action not in GCS_ACTIONS:
             raise ValueError(f"gcs_action must be one of {GCS_ACTIONS}, got {gcs_action!r}")
+        if battery_action not in BATT_FS_ACTIONS:
+            raise ValueError(f"battery_action must be one of {BATT_FS_ACTIONS}, got {battery_action!r}")
         if fence_action not in FENCE_ACTION_OF_PARAM.values():
             raise ValueError(f"fence_action must be one of {tuple(FENCE_ACTION_OF_PARAM.values())}, "
                              f"got {fence_action!r}")
@@ -165,6 +172,7 @@ class VehicleModes(VehicleCommands):
         self.fence_action = fence_action
         self.gcs_timeout_s = float(gcs_timeout_s)
         self.gcs_action = gcs_action
+        self.battery_action = battery_action
         self.max_speed_mps = float(max_speed_mps)
         self.arming_checks = checks
         self.deferred_commands = frozenset(int(c) for c in deferred_commands)
@@ -185,7 +193,8 @@ class VehicleModes(VehicleCommands):
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
         self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
-            "gcs_lost": self._apply_gcs_failsafe, "fence_breach": self._apply_fence_failsafe}
+            "gcs_lost": self._apply_gcs_failsafe, "battery_low": self._apply_battery_failsafe,
+            "fence_breach": self._apply_fence_failsafe}
         self._tripped: set[str] = set()
         #: per MODE failsafe: entries, total and longest time held (the runner's summary)
         self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
@@ -467,6 +476,18 @@ class VehicleModes(VehicleCommands):
             self._change_mode(new_mode, now_s, ctx, reason="GCS failsafe", force=True)
         return out
 
+    def _apply_battery_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
+        """BATT_FS_LOW_ACT once (latched: the monitor never clears it): RTL or HOLD past the
+        mode checks unless already there; "none", or disarmed, only reports."""
+        reason = ctx.battery_low or "battery low"
+        new_mode = BATT_FS_MODES[self.battery_action] if self._armed else None
+        if new_mode is None or new_mode == self._mode:
+            return self._announce(now_s, f"Failsafe: {reason}, " + (f"staying in {self._mode}" if new_mode else
+                                  "no action" + ("" if self._armed else " (disarmed)")), Severity.CRITICAL)
+        out = self._announce(now_s, f"Failsafe: {reason}, {new_mode}", Severity.CRITICAL)
+        self._change_mode(new_mode, now_s, ctx, reason="battery failsafe", force=True)
+        return out
+
     def _apply_fence_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
         text, severity, new_mode = fence_response(self.fence_action, self._armed, find_mode(self._mode),
                                                   ctx.fence_breach or "fence breach")
@@ -479,6 +500,7 @@ class VehicleModes(VehicleCommands):
 
     def _failsafe_inputs(self, now_s: float, ctx: VehicleContext | None = None) -> fs.FailsafeInputs:
         return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s),
+                                 battery_low=ctx.battery_low if ctx is not None else None,
                                  fence_breach=ctx.fence_breach if ctx is not None else None)
 
     def _failsafe_limits(self) -> fs.FailsafeLimits:
