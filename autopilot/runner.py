@@ -52,6 +52,7 @@ from core.process_args import clock_name
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .allocation import TwinThrusterAllocator
+from .reversal_guard import ReversalGuard
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .params.apply import apply_changes, build_param_table
@@ -161,6 +162,8 @@ class AutopilotRunner:
         self.controller = setup.make_controller(controller)
         self.trajectory = setup.make_trajectory()
         self.allocator = TwinThrusterAllocator(scenario.thrusters)
+        self.reversal_guard = ReversalGuard(len(scenario.thrusters))
+        self._surge_N = 0.0     # the surge force the thrusters were last asked for (HOLD measures it)
         self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
                                       extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
@@ -465,7 +468,9 @@ class AutopilotRunner:
             self._auto_armed = result == 0
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
-                                   manual=vm.manual_demand(now_s))
+                                   manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
+                                   speed_mps=math.hypot(meas.u_mps, meas.v_mps) if meas is not None else 0.0,
+                                   surge_N=self._surge_N)
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))
         for t_ev, text in self.pilot.drain_events():
@@ -477,6 +482,7 @@ class AutopilotRunner:
             out = self.controller.step(meas, ref)
             alloc = self.allocator.allocate(out.tau_u_N, out.tau_r_Nm)
             raw = alloc.raw
+            self._surge_N = alloc.achieved_tau_u_N
             sig = _signals_of(out)
             ref_row = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps)
         elif demand.kind == "manual":
@@ -486,6 +492,9 @@ class AutopilotRunner:
             raw = (0,) * self.n_esc
             key = "failsafe_steps" if self.failsafe is not None else "idle_steps"
             self.counters[key] = self.counters.get(key, 0) + 1
+        if demand.kind != "track":
+            self._surge_N = 0.0
+        raw = self.reversal_guard.apply(raw, now_s, demand.reversal_interval_s)
         self._send_command(raw)
         self._ground_station(now_s, meas, ctx, raw, ref_row)
         wall_end = time.monotonic()

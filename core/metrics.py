@@ -89,3 +89,35 @@ class TrackingMetrics:
             "steady_max_error_m": self.steady_max_error_m,
             "saturated_fraction": self.n_saturated / self.n if self.n else 0.0,
         }
+
+
+def thrust_reversals(t_s: np.ndarray, commands: np.ndarray) -> tuple[int, float]:
+    """``(reversals, shortest interval [s])`` of thruster commands ``(N, n_thrusters)``: a
+    reversal is a change of sign between nonzero commands of one thruster (zeros between
+    them do not end it); the interval is between two reversals of the same thruster
+    (``inf`` with fewer than two)."""
+    t = np.asarray(t_s, dtype=float)
+    cmd = np.asarray(commands, dtype=float).reshape(len(t), -1)
+    count, shortest = 0, math.inf
+    for col in cmd.T:
+        idx = np.nonzero(col)[0]
+        s = np.sign(col[idx])
+        at = t[idx[1:][s[1:] != s[:-1]]]
+        count += len(at)
+        if len(at) > 1:
+            shortest = min(shortest, float(np.min(np.diff(at))))
+    return count, shortest
+
+
+def station_keeping_figures(t_s, x_m, y_m, psi_rad, commands, hold_xy, upstream_rad: float,
+                            after_s: float) -> dict[str, float]:
+    """Issue 10 item 1d's figures of a HOLD run: the largest distance from ``hold_xy`` and
+    heading error from ``upstream_rad`` (the direction the flow comes from) at or after
+    ``after_s``, and the thrust reversals over the whole run (``thrust_reversals``)."""
+    t = np.asarray(t_s, dtype=float)
+    sel = t >= after_s
+    dist = np.hypot(np.asarray(x_m)[sel] - hold_xy[0], np.asarray(y_m)[sel] - hold_xy[1])
+    err = np.abs(np.angle(np.exp(1j * (np.asarray(psi_rad)[sel] - upstream_rad))))
+    n, shortest = thrust_reversals(t, commands)
+    return {"max_distance_m": float(dist.max()), "max_heading_error_deg": float(np.degrees(err.max())),
+            "thrust_reversals": n, "shortest_reversal_interval_s": shortest}

@@ -41,6 +41,9 @@ class Pilot:
         self.t0 = 0.0
         self.mission_ref = None
         self.mission_complete = False
+        #: HOLD's virtual mooring (``guidance/station_keeping.py``) and the time of its last step
+        self.mooring = None
+        self.mooring_t_s = 0.0
         #: MAV_CMD_DO_CHANGE_SPEED in force (None: ``speed_mps``); AUTO's next plan starts at
         #: ``start_speed_mps`` when set (a re-plan while moving)
         self.commanded_speed_mps: float | None = None
@@ -105,14 +108,15 @@ class Pilot:
     # -- every step -------------------------------------------------------------------------
 
     def decide(self, now_s: float, position, mode: str, armed: bool, *, hold_xy=None, guided_xy=None,
-               rtl_xy=(0.0, 0.0), manual=(0.0, 0.0)) -> Demand:
+               rtl_xy=(0.0, 0.0), manual=(0.0, 0.0), psi_rad: float = 0.0, speed_mps: float = 0.0,
+               surge_N: float = 0.0) -> Demand:
         if not armed:
             self._key = None
             return IDLE
         m = find_mode(mode)
         if m is None:
             return IDLE
-        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual)
+        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual, psi_rad, speed_mps, surge_N)
         return m.update(self, now_s, inputs)
 
     def current_item(self, now_s: float) -> int | None:

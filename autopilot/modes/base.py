@@ -32,6 +32,9 @@ class Demand:
     reference: Reference | None = None
     tau_u_N: float = 0.0
     tau_r_Nm: float = 0.0
+    #: > 0: no thruster may reverse within this many seconds of its last reversal
+    #: (``autopilot/reversal_guard.py``; HOLD)
+    reversal_interval_s: float = 0.0
 
 
 IDLE = Demand("idle")
@@ -39,13 +42,18 @@ IDLE = Demand("idle")
 
 @dataclass(frozen=True, slots=True)
 class ModeInputs:
-    """The vehicle's side of a step: where the boat is and what the operator set."""
+    """The vehicle's side of a step: where the boat is and what the operator set, with
+    what station keeping measures (heading, speed over ground, the surge force the
+    thrusters were last asked for)."""
 
     position: tuple[float, float]
     hold_xy: tuple[float, float] | None = None
     guided_xy: tuple[float, float] | None = None
     rtl_xy: tuple[float, float] = (0.0, 0.0)
     manual: tuple[float, float] = (0.0, 0.0)
+    psi_rad: float = 0.0
+    speed_mps: float = 0.0
+    surge_N: float = 0.0
 
 
 class Mode:

@@ -1,15 +1,23 @@
 """HOLD: station keeping at the point where HOLD was entered (refreshed on arming).
 
 Needs navigation. ArduPilot Rover's HOLD stops the motors and lets a boat drift; ours holds
-position (Rover's LOITER). A failsafe HOLD entered without a known position holds where the
-boat is at the first step.
+position (Rover's LOITER) as an underactuated boat can: a virtual mooring
+(``autopilot/guidance/station_keeping.py``, docs/station_keeping.md) whose reference, the
+hold point with the bow pointed at an anchor upstream, the active controller tracks. In a
+current the boat weathervanes, bow into the flow, turning first if it entered bow
+downstream; no thruster reverses within 1 s of its last reversal. A failsafe HOLD entered
+without a known position holds where the boat is at the first step.
 """
 
 from __future__ import annotations
 
+from autopilot.guidance.station_keeping import VirtualMooring
 from autopilot.guidance.trajectory import StraightLine
 
 from .base import Demand, Mode, ModeInputs
+
+#: a propeller changes direction at most once in this many seconds while holding
+REVERSAL_INTERVAL_S = 1.0
 
 
 class HoldMode(Mode):
@@ -25,6 +33,12 @@ class HoldMode(Mode):
 
     def update(self, pilot, now_s: float, inputs: ModeInputs) -> Demand:
         target = tuple(inputs.hold_xy) if inputs.hold_xy is not None else inputs.position
-        if pilot.replan(("HOLD", target), now_s):
-            pilot.reference = StraightLine(target[0], target[1], 0.0, 0.0)
-        return pilot.track(now_s)
+        if pilot.replan(("HOLD", target), now_s) or pilot.mooring is None:
+            pilot.reference = StraightLine(target[0], target[1], 0.0, 0.0)   # the point held
+            pilot.mooring = VirtualMooring(target, inputs.psi_rad)
+            pilot.mooring_t_s = now_s
+        dt_s = max(0.0, now_s - pilot.mooring_t_s)
+        pilot.mooring_t_s = now_s
+        x, y = inputs.position
+        ref = pilot.mooring.step(dt_s, x, y, inputs.psi_rad, inputs.speed_mps, inputs.surge_N)
+        return Demand("track", ref, reversal_interval_s=REVERSAL_INTERVAL_S)

@@ -1,0 +1,127 @@
+"""HOLD as station keeping an underactuated boat can do (issue 10 item 1d): the virtual
+mooring (autopilot/guidance/station_keeping.py), the reversal guard, and the closed loop in
+process through the pilot's HOLD on the Otter hull in a steady 0.5 m/s current."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.allocation import TwinThrusterAllocator
+from autopilot.gcs.pilot import Pilot
+from autopilot.guidance.station_keeping import MooringParams, VirtualMooring
+from autopilot.reversal_guard import ReversalGuard
+from core.interface import Measurement
+from core.metrics import station_keeping_figures, thrust_reversals
+from core.thrusters import generalised_forces
+from sitl.dynamics import Hull
+from sitl.environment.current import GaussMarkovCurrent
+from tools.compose import load_composed
+
+DT = 0.02
+
+
+def test_the_reference_is_the_hold_point_with_the_bow_pointed_at_the_anchor():
+    m = VirtualMooring((10.0, 20.0), 0.0)                  # first guess: the flow comes from ahead
+    assert m.anchor_xy == pytest.approx((13.0, 20.0))
+    ref = m.step(DT, 10.0, 20.0, 0.0)
+    assert (ref.x_m, ref.y_m) == (10.0, 20.0)
+    assert math.atan2(ref.vy_mps, ref.vx_mps) == pytest.approx(0.0)
+    assert math.hypot(ref.vx_mps, ref.vy_mps) == pytest.approx(MooringParams().hint_mps)
+    # pushed 1 m to starboard (east) of the rope: the bow points back at the anchor ...
+    ref = m.step(DT, 10.0, 21.0, 0.0)
+    assert math.atan2(ref.vy_mps, ref.vx_mps) == pytest.approx(math.atan2(-1.0, 3.0), abs=1e-3)
+    # ... and the rope turns away from that side (the flow comes from the west of north)
+    for _ in range(500):
+        m.step(DT, 10.0, 21.0, 0.0)
+    assert math.atan2(m.upstream[1], m.upstream[0]) < -0.1
+
+
+def test_a_steady_astern_force_turns_the_rope_round_once_held_and_not_while_braking():
+    p = MooringParams()
+    m = VirtualMooring((0.0, 0.0), 0.0, p)
+    for _ in range(int(5.0 / DT)):                           # braking from speed: not the flow
+        m.step(DT, 0.0, 0.0, 0.0, speed_mps=1.0, surge_N=-50.0)
+    assert m.flips == 0
+    steps = 0
+    while m.flips == 0:                                     # holding at rest with thrust astern
+        m.step(DT, 0.0, 0.0, 0.0, speed_mps=0.0, surge_N=-50.0)
+        steps += 1
+    # the mean force passes -flip_N after ~0.1 s, then is held flip_hold_s
+    assert p.flip_hold_s <= steps * DT <= p.flip_hold_s + 0.5
+    assert m.upstream == pytest.approx((-1.0, 0.0))
+    for _ in range(int((p.flip_lockout_s - 1.0) / DT)):     # no second turn within the lockout
+        m.step(DT, 0.0, 0.0, math.pi, speed_mps=0.0, surge_N=-50.0)
+    assert m.flips == 1
+
+
+def test_a_large_turn_keeps_its_side_through_dead_astern():
+    m = VirtualMooring((0.0, 0.0), 0.0)
+    m.upstream = (-1.0, 0.0)                                # anchor dead astern
+    first = m.step(DT, 0.0, 0.0, 0.0)
+    side = m.turn_side
+    assert side != 0
+    # the bow is asked 90 degrees to that side, also once past dead astern
+    assert math.atan2(first.vy_mps, first.vx_mps) == pytest.approx(side * math.pi / 2)
+    ref = m.step(DT, 0.0, 0.0, -side * 0.1)                 # the error wrapped to the other sign
+    assert m.turn_side == side
+    assert math.atan2(ref.vy_mps, ref.vx_mps) == pytest.approx(-side * 0.1 + side * math.pi / 2)
+    m.step(DT, 0.0, 0.0, side * 2.0)                        # within 90 degrees: released
+    assert m.turn_side == 0
+
+
+def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
+    g = ReversalGuard(2)
+    seq = [(100, 100), (-100, 100), (100, -100), (100, -100), (-100, 0)]
+    out = [g.apply(c, 0.1 * k, 1.0) for k, c in enumerate(seq)]
+    assert out == [(100, 100), (-100, 100), (0, -100), (0, -100), (-100, 0)]
+    assert g.held == 2
+    assert g.apply((200, 5), 1.2, 1.0) == (200, 5)          # 1.1 s after its reversal: allowed
+    # interval 0: commands pass unchanged (the other modes)
+    assert ReversalGuard(1).apply((-5,), 0.0) == (-5,) and thrust_reversals([0, 1, 2], [[1], [0], [-1]]) == (1, math.inf)
+
+
+# -- the closed loop: the pilot's HOLD, the scenario's controller, allocation, the Otter --------
+
+def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0):
+    """HOLD entered at rest at the origin heading north, a steady 0.5 m/s current flowing
+    ``flow_rel_deg`` clockwise of the bow; the thrust the hull gets is the commands' steady
+    thrust (the ESC lag and navigation sampling are the processes' test)."""
+    both = load_composed("otter_hold_current")
+    ap, sim = both.autopilot, both.sitl
+    ctrl = ap.make_controller(controller)
+    flow_to = math.radians(flow_rel_deg)
+    hull = Hull(sim.view.vessel, GaussMarkovCurrent(mean_speed_mps=0.5, mean_direction_rad=flow_to))
+    specs = ap.view.thrusters
+    alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
+    pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
+    x, tu, tr, surge = [0.0] * 6, 0.0, 0.0, 0.0
+    t_s, states, cmds = [], [], []
+    for k in range(int(round(t_final_s / DT)) + 1):
+        t = k * DT
+        loads = hull.loads(t, x)
+        v_dot = hull.rates(x, loads, tu, tr)[4]
+        d = pilot.decide(t, (x[0], x[1]), "HOLD", True, hold_xy=(0.0, 0.0), psi_rad=x[2],
+                         speed_mps=math.hypot(x[3], x[4]), surge_N=surge)
+        out = ctrl.step(Measurement(*x, v_dot), d.reference)
+        a = alloc.allocate(out.tau_u_N, out.tau_r_Nm)
+        surge = a.achieved_tau_u_N
+        raw = guard.apply(a.raw, t, d.reversal_interval_s)
+        t_s.append(t), states.append(x), cmds.append(raw)
+        tu, tr = generalised_forces([s.steady_thrust_from_raw(c) for s, c in zip(specs, raw)], specs)
+        x = hull.step(t, x, tu, tr, DT, 1, loads)
+    st = np.array(states)
+    return station_keeping_figures(t_s, st[:, 0], st[:, 1], st[:, 2], np.array(cmds), (0.0, 0.0),
+                                   flow_to + math.pi, 60.0)
+
+
+@pytest.mark.parametrize("flow_rel_deg", [0, 90, 180, 270])
+def test_hold_in_a_steady_current_weathervanes_and_stays(flow_rel_deg):
+    """Issue 10 item 1d with los_pid (the Otter scenarios' controller), in process."""
+    f = hold_run(flow_rel_deg)
+    print(f"flow {flow_rel_deg} deg rel. bow: {f}")
+    assert f["max_distance_m"] <= 2.0
+    assert f["max_heading_error_deg"] <= 20.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
