@@ -32,8 +32,9 @@ class HoldMode(Mode):
             vehicle.hold_xy = ctx.position
 
     def update(self, pilot, now_s: float, inputs: ModeInputs) -> Demand:
-        target = tuple(inputs.hold_xy) if inputs.hold_xy is not None else inputs.position
-        if pilot.replan(("HOLD", target), now_s) or pilot.mooring is None:
+        held = tuple(inputs.hold_xy) if inputs.hold_xy is not None else None
+        if pilot.replan(("HOLD", held), now_s) or pilot.mooring is None:
+            target = held if held is not None else inputs.position     # no point given: here
             pilot.reference = StraightLine(target[0], target[1], 0.0, 0.0)   # the point held
             pilot.mooring = VirtualMooring(target, inputs.psi_rad)
             pilot.mooring_t_s = now_s

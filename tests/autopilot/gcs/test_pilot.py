@@ -34,7 +34,9 @@ def test_auto_without_mission_runs_the_scenario_trajectory_from_first_entry():
 def test_hold_guided_rtl_references():
     p = pilot()
     d = p.decide(0.0, (3.0, 4.0), "HOLD", True, hold_xy=(1.0, 2.0))
-    assert (d.reference.x_m, d.reference.y_m, d.reference.vx_mps) == (1.0, 2.0, 0.0)
+    # HOLD: the hold point, at rest but for the mooring's pointing speed (docs/station_keeping.md)
+    assert (d.reference.x_m, d.reference.y_m) == (1.0, 2.0)
+    assert math.hypot(d.reference.vx_mps, d.reference.vy_mps) <= 0.01 + 1e-12
     d0 = p.decide(0.0, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
     assert math.hypot(d0.reference.vx_mps, d0.reference.vy_mps) == pytest.approx(2.0)
     d1 = p.decide(100.0, (9.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))

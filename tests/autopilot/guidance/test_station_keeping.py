@@ -125,3 +125,11 @@ def test_hold_in_a_steady_current_weathervanes_and_stays(flow_rel_deg):
     assert f["max_distance_m"] <= 2.0
     assert f["max_heading_error_deg"] <= 20.0
     assert f["shortest_reversal_interval_s"] >= 1.0
+
+
+def test_a_hold_without_a_point_holds_where_the_boat_was_at_its_first_step():
+    p = Pilot(None, None, speed_mps=1.0, turn_radius_m=5.0)
+    first = p.decide(0.0, (5.0, 6.0), "HOLD", True, psi_rad=0.3)
+    later = p.decide(0.02, (5.5, 6.5), "HOLD", True, psi_rad=0.3)
+    assert (first.reference.x_m, first.reference.y_m) == (later.reference.x_m, later.reference.y_m) == (5.0, 6.0)
+    assert first.reversal_interval_s == 1.0
