@@ -74,11 +74,14 @@ def test_a_large_turn_keeps_its_side_through_dead_astern():
 
 def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
     g = ReversalGuard(2)
-    seq = [(100, 100), (-100, 100), (100, -100), (100, -100), (-100, 0)]
+    seq = [(3000, 3000), (-3000, 3000), (3000, -3000), (3000, -3000), (-3000, 0)]
     out = [g.apply(c, 0.1 * k, 1.0) for k, c in enumerate(seq)]
-    assert out == [(100, 100), (-100, 100), (0, -100), (0, -100), (-100, 0)]
+    assert out == [(3000, 3000), (-3000, 3000), (0, -3000), (0, -3000), (-3000, 0)]
     assert g.held == 2
-    assert g.apply((200, 5), 1.2, 1.0) == (200, 5)          # 1.1 s after its reversal: allowed
+    assert g.apply((4000, 2000), 1.2, 1.0) == (4000, 2000)  # 1.1 s after its reversal: allowed
+    # the deadband: within 15 % of full scale is 0, and does not count as a sign
+    assert g.apply((-1228, 1228), 1.3, 1.0) == (0, 0)
+    assert ReversalGuard(1).apply((-1228,), 0.0, 0.0) == (-1228,)
     # interval 0: commands pass unchanged (the other modes)
     assert ReversalGuard(1).apply((-5,), 0.0) == (-5,) and thrust_reversals([0, 1, 2], [[1], [0], [-1]]) == (1, math.inf)
 
