@@ -88,15 +88,16 @@ def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
 
 # -- the closed loop: the pilot's HOLD, the scenario's controller, allocation, the Otter --------
 
-def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0):
-    """HOLD entered at rest at the origin heading north, a steady 0.5 m/s current flowing
+def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0,
+             current_mps: float = 0.5):
+    """HOLD entered at rest at the origin heading north, a steady current (0.5 m/s) flowing
     ``flow_rel_deg`` clockwise of the bow; the thrust the hull gets is the commands' steady
     thrust (the ESC lag and navigation sampling are the processes' test)."""
     both = load_composed("otter_hold_current")
     ap, sim = both.autopilot, both.sitl
     ctrl = ap.make_controller(controller)
     flow_to = math.radians(flow_rel_deg)
-    hull = Hull(sim.view.vessel, GaussMarkovCurrent(mean_speed_mps=0.5, mean_direction_rad=flow_to))
+    hull = Hull(sim.view.vessel, GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to))
     specs = ap.view.thrusters
     alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
     pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
@@ -136,3 +137,9 @@ def test_a_hold_without_a_point_holds_where_the_boat_was_at_its_first_step():
     later = p.decide(0.02, (5.5, 6.5), "HOLD", True, psi_rad=0.3)
     assert (first.reference.x_m, first.reference.y_m) == (later.reference.x_m, later.reference.y_m) == (5.0, 6.0)
     assert first.reversal_interval_s == 1.0
+
+
+def test_hold_in_calm_water_stays_without_reversing_a_thruster():
+    """No current: the heading is free; the deadband keeps the propellers from flickering."""
+    f = hold_run(0, current_mps=0.0, t_final_s=60.0)
+    assert f["max_distance_m"] <= 0.1 and f["thrust_reversals"] == 0
