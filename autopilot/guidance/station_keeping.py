@@ -1,13 +1,12 @@
 """Station keeping an underactuated boat can do: a virtual mooring (HOLD).
 
-The boat is held like a buoy on a rope of length ``rope_m`` from a virtual anchor ``A``: the
-reference the controller tracks is the point of the rope's circle on the line from the boat
-to ``A`` (its error is along the rope only) and points at ``A`` (a small reference velocity
-towards it), so the bow follows the rope and the sway the boat cannot control is left free.
-A current then swings the boat downstream of ``A`` like a pendulum, bow upstream; the
-anchor is moved until the boat hangs at the hold point ``H`` (``dA/dt = -k (p - H)``).
-Nothing here knows the current. A rope that stays compressed (the flow pushes the boat
-towards ``A``: the anchor is downstream) re-anchors behind the boat, which turns first.
+The reference is the hold point ``H`` with the bow pointed at a virtual anchor ``A`` one
+rope (``rope_m``) upstream of it (a small reference velocity towards ``A``), so the thrust,
+the one force along the bow, meets the flow head on and the sway the boat cannot command
+is left to the flow. The upstream direction is estimated, never given: the rope turns away
+from the side the flow pushes the boat to (the drift while weathervaning), and a mean
+surge force astern while holding (the steady thrust it needs) means the flow comes from
+astern: the anchor goes behind the boat, which turns first. A large turn keeps one side.
 Pure numbers: no clock, no I/O. The law and why it converges: docs/station_keeping.md.
 """
 
@@ -44,8 +43,9 @@ class MooringParams:
 
 class VirtualMooring:
     """One hold at ``hold_xy`` entered with heading ``psi_rad``: ``step(dt_s, x_m, y_m,
-    surge_N)`` (``surge_N``: the surge force the thrusters were last asked for) gives the
-    reference of the next control step."""
+    psi_rad, speed_mps, surge_N)`` (the measured position and heading, the speed over
+    ground, the surge force the thrusters were last asked for) gives the reference of the
+    next control step."""
 
     def __init__(self, hold_xy: tuple[float, float], psi_rad: float, params: MooringParams = MooringParams()) -> None:
         self.params = params
