@@ -18,9 +18,10 @@ of wall time, gives zero thrust; a ground-station loss is the vehicle's (``gcs/v
 Each failsafe is an event on entry and one on exit (``failsafe_events``: by its registered
 name, STATUSTEXT rate-limited, counted in the summary). A non-finite value never reaches the bus (the allocator maps it to
 zero). Only the configured source's messages count (its ``SYSTEM_TIME`` is the lockstep
-clock). On CAN, ESC feedback comes only from the configured ESC node, and a node-id conflict
-or a second RawCommand publisher (``can_monitor``) is an event and the configured action
-(disarm or HOLD).
+clock). On CAN, ESC feedback comes only from the configured ESC node and BatteryInfo only from
+the battery node (``battery_monitor``: the low-battery failsafe is the vehicle's), and a node-id
+conflict or a second RawCommand publisher (``can_monitor``) is an event and the configured action
+(disarm or HOLD). The source's trusted ``GPS_RAW_INT`` goes on to the ground station.
 """
 
 
@@ -42,7 +43,8 @@ from typing import Callable
 import numpy as np
 
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
-                                    Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
+                                    BatteryInfo, Decoder, EscStatus, TransferIdCounter, encode_node_status,
+                                    encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
@@ -55,6 +57,8 @@ from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .allocation import TwinThrusterAllocator
+from .battery_monitor import BatteryMonitor
+from .reversal_guard import ReversalGuard
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .params.apply import apply_changes, build_param_table
@@ -62,6 +66,7 @@ from .params.configs import effective_configs
 from .params.files import load_params, save_params
 from .gcs.identity import uid_for
 from .gcs.pilot import Pilot
+from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
@@ -100,10 +105,10 @@ def _pilot_settings(configs) -> dict:
 
 
 def _failsafe_settings(configs) -> dict:
-    """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
+    """The vehicle's ground-station-loss and low-battery failsafes from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
     return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
-                fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
+                battery_action=configs.battery.action, fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
 
 
 class _NullEncoder:
@@ -166,10 +171,14 @@ class AutopilotRunner:
         self.controller = setup.make_controller(controller)
         self.trajectory = setup.make_trajectory()
         self.allocator = TwinThrusterAllocator(scenario.thrusters)
+        self.reversal_guard = ReversalGuard(len(scenario.thrusters))
+        self._surge_N = 0.0     # the surge force the thrusters were last asked for (HOLD measures it)
         self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
                                       extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
-        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,))
+        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,),
+                                      battery_node_ids=(self.cfg.battery_node_id,))
+        self.battery_monitor = BatteryMonitor()   # BatteryInfo from the battery node; the BATT_* check
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
         self._foreign_reported = 0
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
@@ -323,6 +332,7 @@ class AutopilotRunner:
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
                               x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
+                              battery_low=self.battery_monitor.low_reason,
                               fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
                               if fence.active and meas is not None else None)
@@ -354,6 +364,8 @@ class AutopilotRunner:
         vm = self.station.vehicle
         v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
         v.armed, v.mode = vm.armed, vm.mode
+        v.prearm_ok, v.escs_ok = vm.armed or not vm.prearm_failures(ctx), ctx.escs_reporting
+        v.battery, v.battery_low = self.battery_monitor.state, self.battery_monitor.low_reason is not None
         v.geofence_bits = self.geofence.sys_status_bits(ctx.fence_breach is not None)
         if meas is not None:
             v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
@@ -442,6 +454,8 @@ class AutopilotRunner:
                 self.esc_rpm[dec.esc_index] = dec.rpm
                 self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
+            elif isinstance(dec, BatteryInfo):
+                self.battery_monitor.feed(dec, now_s)
         for t_s, reason in self.can_monitor.take_new():
             self._can_conflict(t_s, reason)
         if self._fs_can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
@@ -484,6 +498,7 @@ class AutopilotRunner:
         for text, severity in self._fs_texts.due(now_s):
             self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
+        self.battery_monitor.update(now_s, self.param_configs.battery)
         ctx = self._context(meas)
         vm = self.station.vehicle
         if not self._auto_armed and self.failsafe is None:
@@ -493,7 +508,9 @@ class AutopilotRunner:
             self._auto_armed = result == 0
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
-                                   manual=vm.manual_demand(now_s))
+                                   manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
+                                   speed_mps=math.hypot(meas.u_mps, meas.v_mps) if meas is not None else 0.0,
+                                   surge_N=self._surge_N)
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))
         for t_ev, text in self.pilot.drain_events():
@@ -505,6 +522,7 @@ class AutopilotRunner:
             out = self.controller.step(meas, ref)
             alloc = self.allocator.allocate(out.tau_u_N, out.tau_r_Nm)
             raw = alloc.raw
+            self._surge_N = alloc.achieved_tau_u_N
             sig = _signals_of(out)
             ref_row = (ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps)
         elif demand.kind == "manual":
@@ -514,6 +532,9 @@ class AutopilotRunner:
             raw = (0,) * self.n_esc
             key = "failsafe_steps" if self.failsafe is not None else "idle_steps"
             self.counters[key] = self.counters.get(key, 0) + 1
+        if demand.kind != "track":
+            self._surge_N = 0.0
+        raw = self.reversal_guard.apply(raw, now_s, demand.reversal_interval_s)
         self._send_command(raw)
         self._ground_station(now_s, meas, ctx, raw, ref_row)
         wall_end = time.monotonic()
@@ -568,6 +589,8 @@ class AutopilotRunner:
         if used and msg.get_type() == "SYSTEM_TIME":
             self.tick_wall = self.last_input_wall
             self.clock.tick(msg.time_boot_ms / 1000.0)
+        elif used and msg.get_type() == "GPS_RAW_INT":   # the trusted source's: passed on to the GCS
+            self.vehicle.gps = gps_raw_of(msg, now_s)
 
     def run(self) -> int:
         mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
@@ -636,6 +659,7 @@ class AutopilotRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
+            "battery": self.battery_monitor.summary(),
             "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
                       "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }

@@ -45,6 +45,7 @@ GROUPS: tuple[ParamGroup, ...] = (
         "*": "next mission reference built (upload, mission restart); the one followed is not re-planned"}),
     ParamGroup("manual", SETTINGS_MEMBERS["manual"], "MAN", {"*": "next manual step; nothing reset"}),
 ) + tuple(ParamGroup(m, e.params_type, e.param_prefix, e.param_resets) for m, e in CONTROLLER_MEMBERS.items()) + (
+    ParamGroup("battery", SETTINGS_MEMBERS["battery"], "BATT", {"*": _R_FS}),
     ParamGroup("fence", SETTINGS_MEMBERS["fence"], "FENCE", {
         "*": "next step (breach check, next mission check); a breach in progress keeps its action"}),
 )
