@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 from core.fields import Param, check_fields, spec
+from core.native import python_class
 
 NAN = math.nan
 
@@ -62,6 +63,7 @@ def _capped(x: float) -> float:
     return COMMAND_CAP if x > COMMAND_CAP else (-COMMAND_CAP if x < -COMMAND_CAP else x)
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class ForceBox:
     """The saturation box of eq (2) on the generalised forces (Table 2 defaults)."""
@@ -100,6 +102,7 @@ class ForceBox:
 YAW_COUPLINGS = ("ur", "uv", "none")
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class NominalModel:
     """The controller's nominal model of the hull: eq (4) without the uncertain terms.

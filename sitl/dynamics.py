@@ -17,11 +17,14 @@ is solved exactly.
 from __future__ import annotations
 
 from math import cos, sin
-from typing import Sequence
+from typing import Callable, Optional, Sequence
 
 from .environment import Calm, Environment
 from .integrator import rk4_hold
 from core.vessel import VesselModel
+
+#: what :meth:`Hull.loads` returns: ``c, s, uc, vc, a_u, du, rhs_v, a_r, dr``
+Loads = tuple[float, float, float, float, float, float, float, float, float]
 
 
 class Hull:
@@ -40,8 +43,10 @@ class Hull:
         vs = vessel
         self._det = vs.m22 * vs.m33 - vs.m23 * vs.m32
         self._coupling = vs.yaw_coupling
-        self._current = getattr(self.environment, "current_ned", None)
-        self._forces = self.environment.forces_body
+        # typed for the compiled build (docs/performance.md): every value below is a float
+        self._current: Optional[Callable[[float], tuple[float, float]]] = getattr(
+            self.environment, "current_ned", None)
+        self._forces: Callable[[float, Sequence[float]], tuple[float, float, float]] = self.environment.forces_body
         q, k = vs.quadratic, vs.cubic
         # eq (51) coefficients -q_i d_ii and k_i d_ii, products formed as the expressions do
         self._unm = (-q[0] * vs.d11, k[0] * vs.d11, -q[1] * vs.d22, k[1] * vs.d22, -q[2] * vs.d33, k[2] * vs.d33)
@@ -54,7 +59,8 @@ class Hull:
         qu, ku, qv, kv, qr, kr = self._unm
         return (qu * u * u - ku * u * u * u, qv * v * v - kv * v * v * v, qr * r * r - kr * r * r * r)
 
-    def loads(self, t_s: float, x: Sequence[float], forces=None) -> tuple:
+    def loads(self, t_s: float, x: Sequence[float],
+              forces: Optional[tuple[float, float, float]] = None) -> Loads:
         """The input-free part of the right-hand side at ``(t_s, x)`` (for :meth:`rates`)."""
         _, _, psi, u, v, r = x
         c = cos(psi)
@@ -79,7 +85,7 @@ class Hull:
                + (qr * r * r - kr * r * r * r))
         return c, s, uc, vc, a_u, du, rhs_v, a_r, dr
 
-    def rates(self, x: Sequence[float], loads: tuple, tau_u_N: float, tau_r_Nm: float) -> list[float]:
+    def rates(self, x: Sequence[float], loads: Loads, tau_u_N: float, tau_r_Nm: float) -> list[float]:
         """``x_dot`` from :meth:`loads` at the same ``x`` and the input ``(tau_u, tau_r)``."""
         c, s, uc, vc, a_u, du, rhs_v, a_r, dr = loads
         _, _, _, u, v, r = x
@@ -90,12 +96,12 @@ class Hull:
                 (m22 * rhs_r - m32 * rhs_v) / det]
 
     def derivative(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
-                   forces=None) -> list[float]:
+                   forces: Optional[tuple[float, float, float]] = None) -> list[float]:
         """``x_dot``; ``forces`` = ``environment.forces_body(t_s, x)`` when the caller has it."""
         return self.rates(x, self.loads(t_s, x, forces), tau_u_N, tau_r_Nm)
 
     def step(self, t_s: float, x: Sequence[float], tau_u_N: float, tau_r_Nm: float,
-             period_s: float, substeps: int = 1, loads: tuple | None = None) -> list[float]:
+             period_s: float, substeps: int = 1, loads: Optional[Loads] = None) -> list[float]:
         """Advance one control period with ``(tau_u, tau_r)`` held (RK4, ``substeps``);
         ``loads`` = ``self.loads(t_s, x)`` when the caller has it (saves one evaluation)."""
         rates, loads_at = self.rates, self.loads

@@ -13,20 +13,23 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
 from core.interface import SIGNALS, Controller, Measurement, Reference
 from sitl.dynamics import Hull
 from core import metrics
+from core.native import python_class
 from core.scenario import Scenario
+from core.vessel import VesselModel
 from tools.compose import Composed, compose
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
 assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
 
 
+@python_class
 @dataclass
 class RunLog:
     """Every sample of one run, as arrays (one row per control step)."""
@@ -47,9 +50,11 @@ class RunLog:
                                s["tau_cr_Nm"], s["tau_r_Nm"], steady_after_s)
 
     def save(self, path: str | Path) -> None:
-        np.savez_compressed(path, scenario=self.scenario, controller=self.controller, dt_s=self.dt_s,
-                            t_s=self.t_s, state=self.state, ref=self.ref, disturbance=self.disturbance,
-                            **{f"sig_{k}": v for k, v in self.signals.items()})
+        arrays: dict[str, Any] = {"scenario": self.scenario, "controller": self.controller, "dt_s": self.dt_s,
+                                  "t_s": self.t_s, "state": self.state, "ref": self.ref,
+                                  "disturbance": self.disturbance}
+        arrays.update({f"sig_{k}": v for k, v in self.signals.items()})
+        np.savez_compressed(path, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> "RunLog":
@@ -68,7 +73,7 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     ap, sim = both.autopilot, both.sitl
     ctrl = controller if (controller is not None and not isinstance(controller, str)) else ap.make_controller(controller)
     env = sim.make_environment()
-    hull = Hull(sim.view.vessel, env)
+    hull = Hull(cast(VesselModel, sim.view.vessel), env)
     traj = ap.make_trajectory()
     dt = sim.view.dt_s
     n = int(round((t_final_s if t_final_s is not None else sim.view.t_final_s) / dt)) + 1

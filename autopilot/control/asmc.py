@@ -31,6 +31,7 @@ from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, R
 from .rbf import GaussianGrid
 from .sliding_params import SlidingParams
 from core.fields import Param, spec
+from core.native import python_class
 from .shunting import shunting_rate, shunting_step
 from .surge_law import surge_command, surge_surface
 from .virtual_law import tracking_errors
@@ -42,6 +43,7 @@ V_DOT_SOURCES = ("measured", "model")
 DEAD_ZONE_RULES = ("leak", "paper")
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class AsmcParams(SlidingParams):
     """Controller parameters. Table 2 of the paper unless the doc names an errata row; the
@@ -101,6 +103,7 @@ class AsmcParams(SlidingParams):
                                "reached in shipped scenarios)", gt=0.0, param=Param("EST_MAX", 1.0, 1.0e9))
 
 
+@python_class
 @dataclass(slots=True)
 class AsmcState:
     """Every internal state of the controller, explicit."""

@@ -14,12 +14,14 @@ exactly, so a grid of ``n_u * n_v * n_r`` nodes costs ``n_u + n_v + n_r`` expone
 from __future__ import annotations
 
 import math
+from math import exp
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from core.fields import Param, check_fields, spec
+from core.native import python_class
 
 
 def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
@@ -28,6 +30,7 @@ def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
     return tuple(lo + (hi - lo) * i / (n - 1) for i in range(n))
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class GaussianGrid:
     """Centres per input and widths per input; defaults cover the paper circle's range
@@ -61,28 +64,9 @@ class GaussianGrid:
     def sq_norm_function(self) -> Callable[[float, float, float], float]:
         """``sq_norm`` with this grid's width constants ``-2/b^2`` formed once (the same
         values, so the same results): for a controller calling it every step."""
-        exp = math.exp
-        ku = -2.0 / (self.width_u * self.width_u)
-        kv = -2.0 / (self.width_v * self.width_v)
-        kr = -2.0 / (self.width_r * self.width_r)
-        centres_u, centres_v, centres_r = self.centres_u, self.centres_v, self.centres_r
-
-        def sq_norm(u: float, v: float, r: float) -> float:
-            su = 0.0
-            for c in centres_u:
-                du = u - c
-                su += exp(ku * du * du)
-            sv = 0.0
-            for c in centres_v:
-                dv = v - c
-                sv += exp(kv * dv * dv)
-            sr = 0.0
-            for c in centres_r:
-                dr = r - c
-                sr += exp(kr * dr * dr)
-            return su * sv * sr
-
-        return sq_norm
+        return _sq_norm_function(-2.0 / (self.width_u * self.width_u), -2.0 / (self.width_v * self.width_v),
+                                 -2.0 / (self.width_r * self.width_r), self.centres_u, self.centres_v,
+                                 self.centres_r)
 
     def features(self, u: float, v: float, r: float) -> np.ndarray:
         """The full hidden-layer vector ``Theta(z)`` (for inspection and tests)."""
@@ -91,3 +75,26 @@ class GaussianGrid:
         gv = np.exp(-((v - cv) ** 2) / self.width_v**2)
         gr = np.exp(-((r - cr) ** 2) / self.width_r**2)
         return np.einsum("i,j,k->ijk", gu, gv, gr).ravel()
+
+
+def _sq_norm_function(ku: float, kv: float, kr: float, centres_u: tuple[float, ...], centres_v: tuple[float, ...],
+                      centres_r: tuple[float, ...]) -> Callable[[float, float, float], float]:
+    """``GaussianGrid.sq_norm_function``'s closure (a module-level factory: the compiled
+    build makes closures of plain functions only)."""
+
+    def sq_norm(u: float, v: float, r: float) -> float:
+        su = 0.0
+        for c in centres_u:
+            du = u - c
+            su += exp(ku * du * du)
+        sv = 0.0
+        for c in centres_v:
+            dv = v - c
+            sv += exp(kv * dv * dv)
+        sr = 0.0
+        for c in centres_r:
+            dr = r - c
+            sr += exp(kr * dr * dr)
+        return su * sv * sr
+
+    return sq_norm

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from core.interface import Measurement, Reference
+
 
 class VirtualLaw(NamedTuple):
     x_e_m: float
@@ -71,7 +73,7 @@ class TrackingErrors(NamedTuple):
     alpha_v_dot_mps2: float
 
 
-def tracking_errors(meas, ref, lam_mps: float, big_m_m2: float) -> TrackingErrors:
+def tracking_errors(meas: Measurement, ref: Reference, lam_mps: float, big_m_m2: float) -> TrackingErrors:
     """Eq (8) velocity errors and ``alpha_v_dot = chi - r alpha_u`` for a measurement and a
     reference (``interface.Measurement``, ``interface.Reference``)."""
     vl = virtual_law(meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, ref.x_m, ref.y_m,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from core.interface import Reference
+from core.native import python_class
 
 
 class Trajectory(Protocol):
@@ -18,6 +19,7 @@ class Trajectory(Protocol):
         ...
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class Circle:
     """``p(t) = c + R (cos phi, sin phi)``, ``phi = phi0 + omega t`` (NED; ``omega > 0``
@@ -65,6 +67,7 @@ def paper_circle() -> Circle:
     return Circle(radius_m=300.0, omega_radps=-0.03, phase_rad=math.pi / 2.0)
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class StraightLine:
     """Constant-velocity reference ``p(t) = p0 + v t``."""

@@ -6,7 +6,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
+from core.native import python_class
 
+
+@python_class
 @dataclass(frozen=True, slots=True)
 class PaperDisturbance:
     """``d_u = 1 + 1.5 sin(0.2t) + 0.5 cos(0.5t)``, ``d_v = 1 + 1.2 sin(0.1t) + 0.1 cos(0.4t)``,
