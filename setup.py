@@ -16,7 +16,9 @@ if os.environ.get("USV_COMPILE", "") == "1":
     except ImportError:
         print("USV_COMPILE=1 but mypyc is not importable: installing the pure-Python modules", file=sys.stderr)
     else:
-        ext_modules = mypycify([m.replace(".", "/") + ".py" for m in modules], opt_level="3",
+        # types are read from the whole tree, errors reported for the compiled modules only
+        flags = ["--follow-imports=silent", "--ignore-missing-imports"]
+        ext_modules = mypycify(flags + [m.replace(".", "/") + ".py" for m in modules], opt_level="3",
                                group_name="usv_cores")
         for ext in ext_modules:
             ext.optional = True  # a failed compile leaves that module pure Python
