@@ -17,16 +17,24 @@
   again with ``--no-rerun``, and the relative slowdown Rerun logging costs (target < 0.2);
 - ``realtime_memory_mb``: the autopilot's resident memory every 10 simulated seconds of a
   x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length);
+- ``compiled_cores``: whether the hot-path modules (``core.native.COMPILED_MODULES``) are
+  the compiled extensions of an opted-in build (``USV_COMPILE=1``, docs/performance.md),
+  and any extension older than its ``.py`` (stale: rebuild or delete it);
 - ``sweep``: ``usv sweep``'s local engine on ``--sweep-cases`` cases of ``--sweep-tf`` s
   (asmc, the initial position varied), workers started and warmed first:
   ``case_overhead_fraction`` (wall time beyond the cases' own run time, scheduling,
   pickling and writing the row, per case run time; target <= 0.05) with one worker, and
-  ``speedup_2_workers`` (one worker's wall time over two workers'; target >= 1.8 on 2 cores).
+  ``speedup_2_workers`` (one worker's wall time over two workers'; target >= 1.8 on 2 cores);
+  ``monte_carlo_1000_projected_s``: 1000 cases of ``--tf`` seconds on two workers, projected
+  from this run's in-process case time, the one-worker overhead and the two-worker speed-up
+  (target <= 300 s: the issue 9 Monte Carlo).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.machinery
 import json
 import os
 import platform
@@ -36,6 +44,7 @@ import statistics
 import time
 
 from core.interface import Measurement
+from core.native import COMPILED_MODULES
 from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO
@@ -43,7 +52,25 @@ from tools.compose import Composed, load_composed
 
 TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 1000.0, "lockstep_realtime_factor": 30.0,
            "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2,
-           "sweep.case_overhead_fraction": 0.05, "sweep.speedup_2_workers": 1.8}
+           "sweep.case_overhead_fraction": 0.05, "sweep.speedup_2_workers": 1.8,
+           "sweep.monte_carlo_1000_projected_s": 300.0}
+
+
+def compiled_cores() -> dict:
+    """Which hot-path modules are imported as compiled extensions, and the stale ones (an
+    extension whose ``.py`` was modified after it was built: Python still imports the
+    extension, so the edit is not running)."""
+    suffixes = tuple(importlib.machinery.EXTENSION_SUFFIXES)
+    compiled, stale = [], []
+    for name in COMPILED_MODULES:
+        path = Path(getattr(importlib.import_module(name), "__file__", None) or "")
+        if path.name.endswith(suffixes):
+            compiled.append(name)
+            source = path.with_name(name.rsplit(".", 1)[-1] + ".py")
+            if source.exists() and source.stat().st_mtime > path.stat().st_mtime + 1.0:
+                stale.append(name)
+    return {"in_use": len(compiled) == len(COMPILED_MODULES), "compiled": len(compiled),
+            "of": len(COMPILED_MODULES), "stale": stale}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -82,7 +109,8 @@ def controller_step_us(scenario: Composed, name: str, steps: int) -> float:
 
 
 def sweep_figures(scenario: str, n_cases: int, tf_s: float) -> dict:
-    """The local engine's per-case overhead (one worker) and two workers' speed-up."""
+    """The local engine's per-case overhead (one worker) and two workers' speed-up (the
+    workers use no BLAS: a case is scalar Python, numpy only builds its log)."""
     from tools.campaign.cases import build_cases, read_scenario_data
     from tools.campaign.engines import LocalEngine, run_cases
     from tools.campaign.grid import Axis
@@ -208,10 +236,14 @@ def main(args: argparse.Namespace) -> int:
         "controller_step_us": step,
         "inprocess_realtime_factor": round(args.tf / wall, 1),
         "inprocess_realtime_factor_cpu": round(args.tf / cpu, 1),
+        "compiled_cores": compiled_cores(),
         "targets": TARGETS,
     }
     if args.sweep_cases > 0:
-        doc["sweep"] = sweep_figures(args.scenario, args.sweep_cases, args.sweep_tf)
+        sw = doc["sweep"] = sweep_figures(args.scenario, args.sweep_cases, args.sweep_tf)
+        # 1000 cases of --tf s on 2 workers: this process's case time, the engine's overhead
+        sw["monte_carlo_1000_projected_s"] = round(
+            1000 * wall * (1.0 + max(sw["case_overhead_fraction"], 0.0)) / sw["speedup_2_workers"], 1)
     if not args.inprocess_only:
         doc["machine_timer_floor"] = machine_timer_floor()
         doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
