@@ -18,15 +18,17 @@ of wall time, gives zero thrust; a ground-station loss is the vehicle's (``gcs/v
 Each failsafe is an event on entry and one on exit (``failsafe_events``: by its registered
 name, STATUSTEXT rate-limited, counted in the summary). A non-finite value never reaches the bus (the allocator maps it to
 zero). Only the configured source's messages count (its ``SYSTEM_TIME`` is the lockstep
-clock). On CAN, ESC feedback comes only from the configured ESC node, and a node-id conflict
-or a second RawCommand publisher (``can_monitor``) is an event and the configured action
-(disarm or HOLD).
+clock). On CAN, ESC feedback comes only from the configured ESC node and BatteryInfo only from
+the battery node (``battery_monitor``: the low-battery failsafe is the vehicle's), and a node-id
+conflict or a second RawCommand publisher (``can_monitor``) is an event and the configured action
+(disarm or HOLD). The source's trusted ``GPS_RAW_INT`` goes on to the ground station.
 """
 
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import gc
 import json
 import math
@@ -41,7 +43,8 @@ from typing import Callable
 import numpy as np
 
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, RAW_COMMAND_DTID,
-                                    Decoder, EscStatus, TransferIdCounter, encode_node_status, encode_raw_command)
+                                    BatteryInfo, Decoder, EscStatus, TransferIdCounter, encode_node_status,
+                                    encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
@@ -51,7 +54,10 @@ from core.process_args import clock_name
 
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
+from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
+from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .allocation import TwinThrusterAllocator
+from .battery_monitor import BatteryMonitor
 from .can_monitor import CanMonitor
 from core.interface import SIGNALS
 from .params.apply import apply_changes, build_param_table
@@ -59,6 +65,7 @@ from .params.configs import effective_configs
 from .params.files import load_params, save_params
 from .gcs.identity import uid_for
 from .gcs.pilot import Pilot
+from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
 from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
@@ -97,9 +104,10 @@ def _pilot_settings(configs) -> dict:
 
 
 def _failsafe_settings(configs) -> dict:
-    """The vehicle's ground-station-loss failsafe from the parameters (its attribute names)."""
+    """The vehicle's ground-station-loss and low-battery failsafes from the parameters (its attribute names)."""
     gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action])
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
+                battery_action=configs.battery.action, fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
 
 
 class _NullEncoder:
@@ -127,6 +135,7 @@ def load_mission_file(path: Path) -> tuple:
     ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
         raise ValueError(f"mission {path}: {message}")
+    load_fence_file(path)     # a .plan's fence and rally points: checked here too
     return tuple(items)
 
 
@@ -164,7 +173,9 @@ class AutopilotRunner:
         self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
                                       extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
-        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,))
+        self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,),
+                                      battery_node_ids=(self.cfg.battery_node_id,))
+        self.battery_monitor = BatteryMonitor()   # BatteryInfo from the battery node; the BATT_* check
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
         self._foreign_reported = 0
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
@@ -222,6 +233,7 @@ class AutopilotRunner:
                 self._event(0.0, f"parameters from {param_file}: {report.summary()}")
             self._apply_params(0.0)
         self.pilot = Pilot(self.trajectory, home, **_pilot_settings(self.param_configs))
+        self.geofence = Geofence(home, self.param_configs.fence)
         mission = load_mission_file(mission_file) if mission_file is not None else ()
         # without a link the services still run (modes, failsafes, events); its telemetry
         # streams, which nobody would receive, are off
@@ -231,6 +243,10 @@ class AutopilotRunner:
                                      initial_mode=self.cfg.start_mode, mission=mission,
                                      uid=uid_for(self.scenario.vessel_name),
                                      **_failsafe_settings(self.param_configs))
+        if mission_file is not None:       # a .plan's geoFence and rallyPoints
+            for mission_type, items in zip((MISSION_TYPE_FENCE, MISSION_TYPE_RALLY), load_fence_file(mission_file)):
+                self.station.missions.install(items, mission_type)
+            self.geofence.sync(self.station.missions)
         if mission:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
@@ -309,9 +325,23 @@ class AutopilotRunner:
     def _context(self, meas) -> VehicleContext:
         fresh = meas is not None and self.failsafe is None
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
-                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None)
+                              x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
+                              battery_low=self.battery_monitor.low_reason,
+                              fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
+                              mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
+                              if fence.active and meas is not None else None)
+
+    def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
+        """Why the active mission (the station's: an upload in this step counts), planned from
+        ``start_xy`` and item ``start_seq`` (None: its current one), may not start."""
+        missions = self.station.missions
+        if not missions.mission:
+            return None
+        seq = missions.current_seq if start_seq is None else start_seq
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission))
 
     def _gcs_send(self, msgs) -> None:
         if self.gcs is None:
@@ -331,6 +361,9 @@ class AutopilotRunner:
         vm = self.station.vehicle
         v.t_s, v.raw, v.failsafe = now_s, raw, self.failsafe is not None
         v.armed, v.mode = vm.armed, vm.mode
+        v.prearm_ok, v.escs_ok = vm.armed or not vm.prearm_failures(ctx), ctx.escs_reporting
+        v.battery, v.battery_low = self.battery_monitor.state, self.battery_monitor.low_reason is not None
+        v.geofence_bits = self.geofence.sys_status_bits(ctx.fence_breach is not None)
         if meas is not None:
             v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
                                                                     meas.v_mps, meas.r_radps)
@@ -366,6 +399,8 @@ class AutopilotRunner:
             self._event(t_ev, text, announce=False)  # the services announced them already
         if ev.mission_changed:
             self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
+        for text in self.geofence.sync(self.station.missions):
+            self._event(now_s, text, announce=False)
         vm = self.station.vehicle
         if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
             self._speed_changes = vm.speed_changes
@@ -386,6 +421,8 @@ class AutopilotRunner:
                                                   switched=res.controller_switched)
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
+            if getattr(self, "geofence", None) is not None:
+                self.geofence.settings = new.fence
             # a parameter file is applied in __init__, before the pilot and the station exist
             # (they are then built from these configs)
             for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
@@ -414,6 +451,8 @@ class AutopilotRunner:
                 self.esc_rpm[dec.esc_index] = dec.rpm
                 self._esc_status_wall = time.monotonic()
                 self.counters["esc_status"] += 1
+            elif isinstance(dec, BatteryInfo):
+                self.battery_monitor.feed(dec, now_s)
         for t_s, reason in self.can_monitor.take_new():
             self._can_conflict(t_s, reason)
         if self._fs_can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
@@ -456,6 +495,7 @@ class AutopilotRunner:
         for text, severity in self._fs_texts.due(now_s):
             self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
+        self.battery_monitor.update(now_s, self.param_configs.battery)
         ctx = self._context(meas)
         vm = self.station.vehicle
         if not self._auto_armed and self.failsafe is None:
@@ -464,7 +504,7 @@ class AutopilotRunner:
             result, _ = vm.arm(now_s, dataclasses.replace(ctx, escs_reporting=True))
             self._auto_armed = result == 0
         demand = self.pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and self.failsafe is None,
-                                   hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_xy,
+                                   hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                                    manual=vm.manual_demand(now_s))
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))
@@ -540,6 +580,8 @@ class AutopilotRunner:
         if used and msg.get_type() == "SYSTEM_TIME":
             self.tick_wall = self.last_input_wall
             self.clock.tick(msg.time_boot_ms / 1000.0)
+        elif used and msg.get_type() == "GPS_RAW_INT":   # the trusted source's: passed on to the GCS
+            self.vehicle.gps = gps_raw_of(msg, now_s)
 
     def run(self) -> int:
         mode = clock_name(self.clock.lockstep, getattr(self.clock, "speedup", None))
@@ -608,6 +650,7 @@ class AutopilotRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
+            "battery": self.battery_monitor.summary(),
             "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
                       "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }
