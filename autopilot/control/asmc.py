@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
@@ -49,7 +48,9 @@ class AsmcParams(SlidingParams):
     """Controller parameters. Table 2 of the paper unless the doc names an errata row; the
     gains shared with the baseline are ``SlidingParams``'."""
 
-    OWNER: ClassVar[str] = "asmc"
+    # a class attribute, not a field: unannotated (SlidingParams declares it ClassVar), because
+    # a compiled module's class loses the ClassVar annotation dataclasses reads (performance.md)
+    OWNER = "asmc"
 
     # disturbance-bound laws (17), (29)
     Gamma1: float = spec(2.8, "N/m", "Adaptation gain Gamma1 (capital) of the surge disturbance bound "

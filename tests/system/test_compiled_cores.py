@@ -1,8 +1,9 @@
 """The compiled cores (``USV_COMPILE=1``, mypyc) give the pure-Python modules' numbers bit
 for bit: both trees run the same probe in a fresh interpreter and print the same text.
 
-The probe covers the paper loop (both asmc variants, every logged array hashed) and the
-laws at their edges (NaN, saturation, the dead zone, absurd inputs), exceptions included.
+The probe covers the paper loop (both asmc variants, every logged array hashed), the laws
+at their edges (NaN, saturation, the dead zone, absurd inputs), exceptions included, and
+the fields of the dataclasses those modules keep as plain classes.
 Built in a temporary copy of the tree (never beside the sources): ~1-3 min, so ``slow``.
 """
 
@@ -26,6 +27,18 @@ from core.native import COMPILED_MODULES
 
 suffixes = tuple(importlib.machinery.EXTENSION_SUFFIXES)
 print("compiled", sum(importlib.import_module(m).__file__.endswith(suffixes) for m in COMPILED_MODULES))
+
+import dataclasses
+from autopilot.control.asmc import AsmcParams, AsmcState
+from autopilot.control.rbf import GaussianGrid
+from autopilot.guidance.trajectory import Circle, StraightLine
+from core.interface import ForceBox, NominalModel
+from sitl.environment.paper_disturbance import PaperDisturbance
+from tools.inprocess import RunLog
+for cls in (AsmcParams, AsmcState, GaussianGrid, Circle, StraightLine, ForceBox, NominalModel, PaperDisturbance,
+            RunLog):  # the plain classes of compiled modules: the same fields, slots, class attributes
+    print(cls.__name__, [f.name for f in dataclasses.fields(cls)], getattr(cls, "__slots__", None),
+          getattr(cls, "OWNER", None))
 
 from tools.compose import load_composed
 from tools.inprocess import run_inprocess
