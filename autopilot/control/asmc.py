@@ -48,10 +48,6 @@ class AsmcParams(SlidingParams):
     """Controller parameters. Table 2 of the paper unless the doc names an errata row; the
     gains shared with the baseline are ``SlidingParams``'."""
 
-    # a class attribute, not a field: unannotated (SlidingParams declares it ClassVar), because
-    # a compiled module's class loses the ClassVar annotation dataclasses reads (performance.md)
-    OWNER = "asmc"
-
     # disturbance-bound laws (17), (29)
     Gamma1: float = spec(2.8, "N/m", "Adaptation gain Gamma1 (capital) of the surge disturbance bound "
                          "du_hat (17); 0 freezes it", ge=0.0, param=Param("BGAMMA1", 0.0, 1.0e5))
@@ -102,6 +98,11 @@ class AsmcParams(SlidingParams):
     # upper bound of the adaptive estimates' projection (never reached in shipped scenarios)
     estimate_max: float = spec(1.0e6, "", "Upper bound of the adaptive estimates' projection (never "
                                "reached in shipped scenarios)", gt=0.0, param=Param("EST_MAX", 1.0, 1.0e9))
+
+
+# a class attribute, not a field, so set after the class: in a compiled module, mypyc records
+# every class-body attribute in the class's annotations, and dataclass would make it a field
+AsmcParams.OWNER = "asmc"
 
 
 @python_class
