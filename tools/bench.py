@@ -27,7 +27,9 @@
   ``speedup_2_workers`` (one worker's wall time over two workers'; target >= 1.8 on 2 cores);
   ``monte_carlo_1000_projected_s``: 1000 cases of ``--tf`` seconds on two workers, projected
   from this run's in-process case time, the one-worker overhead and the two-worker speed-up
-  (target <= 300 s: the issue 9 Monte Carlo).
+  (target <= 300 s: the issue 9 Monte Carlo), and ``monte_carlo_1000_projected_idle_s`` the
+  same from the case's CPU time on two idle cores (perfect scaling assumed: on a shared
+  machine wall time and the speed-up measure the other jobs).
 """
 
 from __future__ import annotations
@@ -242,8 +244,11 @@ def main(args: argparse.Namespace) -> int:
     if args.sweep_cases > 0:
         sw = doc["sweep"] = sweep_figures(args.scenario, args.sweep_cases, args.sweep_tf)
         # 1000 cases of --tf s on 2 workers: this process's case time, the engine's overhead
-        sw["monte_carlo_1000_projected_s"] = round(
-            1000 * wall * (1.0 + max(sw["case_overhead_fraction"], 0.0)) / sw["speedup_2_workers"], 1)
+        overhead = 1.0 + max(sw["case_overhead_fraction"], 0.0)
+        sw["monte_carlo_1000_projected_s"] = round(1000 * wall * overhead / sw["speedup_2_workers"], 1)
+        # the same from CPU time, on two otherwise idle cores scaling perfectly (a loaded
+        # machine's wall time and speed-up measure its load, not the sweep)
+        sw["monte_carlo_1000_projected_idle_s"] = round(1000 * cpu * overhead / 2.0, 1)
     if not args.inprocess_only:
         doc["machine_timer_floor"] = machine_timer_floor()
         doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
