@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
@@ -31,6 +30,7 @@ from core.interface import ControlOutput, ForceBox, Measurement, NominalModel, R
 from .rbf import GaussianGrid
 from .sliding_params import SlidingParams
 from core.fields import Param, spec
+from core.native import python_class
 from .shunting import shunting_rate, shunting_step
 from .surge_law import surge_command, surge_surface
 from .virtual_law import tracking_errors
@@ -42,12 +42,11 @@ V_DOT_SOURCES = ("measured", "model")
 DEAD_ZONE_RULES = ("leak", "paper")
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class AsmcParams(SlidingParams):
     """Controller parameters. Table 2 of the paper unless the doc names an errata row; the
     gains shared with the baseline are ``SlidingParams``'."""
-
-    OWNER: ClassVar[str] = "asmc"
 
     # disturbance-bound laws (17), (29)
     Gamma1: float = spec(2.8, "N/m", "Adaptation gain Gamma1 (capital) of the surge disturbance bound "
@@ -101,6 +100,12 @@ class AsmcParams(SlidingParams):
                                "reached in shipped scenarios)", gt=0.0, param=Param("EST_MAX", 1.0, 1.0e9))
 
 
+# a class attribute, not a field, so set after the class: in a compiled module, mypyc records
+# every class-body attribute in the class's annotations, and dataclass would make it a field
+AsmcParams.OWNER = "asmc"
+
+
+@python_class
 @dataclass(slots=True)
 class AsmcState:
     """Every internal state of the controller, explicit."""
