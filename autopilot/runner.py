@@ -197,6 +197,10 @@ class AutopilotRunner:
         # the full per-step log (autopilot.npz) only for runs with an end (lockstep); the
         # recording and the running metrics keep memory flat in long real-time runs
         self.keep_rows = clock.lockstep
+        # real time: (t_s, monotonic wall s, xd_m, yd_m) per step, 32 bytes (1.6 kB/s at 50 Hz), so
+        # that the run's report can pair the reference with the simulator's truth on wall time
+        # without a recording (autopilot.npz ``reference_wall``)
+        self.reference_wall = array("d")
         self.sink = sink if sink is not None else RecordingSink(RecordingConfig(mode="off"))
         self._rr_table = self.sink.series(
             [SIGNAL_PATHS[name] for name in SIGNALS]
@@ -502,6 +506,8 @@ class AutopilotRunner:
                 row = (now_s, meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps, meas.v_dot_mps2,
                        *ref_row, *sig, *raw, *self.esc_rpm, age)
                 self.rows.extend(row)
+            else:
+                self.reference_wall.extend((now_s, wall_now, ref_row[0], ref_row[1]))
             sink = self.sink
             if sink.enabled:
                 sink.set_time(now_s)
@@ -621,6 +627,7 @@ class AutopilotRunner:
                 + [f"raw_{i}" for i in range(self.n_esc)] + [f"esc_rpm_{i}" for i in range(self.n_esc)] + ["nav_age_s"])
         data = np.frombuffer(self.rows, dtype=float).reshape(-1, len(cols)) if self.rows else np.zeros((0, len(cols)))
         np.savez_compressed(self.out_dir / "autopilot.npz", columns=np.array(cols), data=data,
+                            reference_wall=np.frombuffer(self.reference_wall, dtype=float).reshape(-1, 4),
                             loop_period_s=np.asarray(self.schedule.periods_s),
                             loop_step_s=np.asarray(self.schedule.durations_s))
         (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")

@@ -238,6 +238,7 @@ class SitlRunner:
         log_dist = np.zeros((n + 1, 3))
         log_timeout = np.zeros(n + 1, dtype=bool)
         log_last_cmd = np.full(n + 1, np.nan)
+        log_wall = np.full(n + 1, np.nan)   # monotonic wall time each state was sent (the run's truth report)
         mav = self.mav.mav
         hb_every = steps_per_period(1.0 / self.cfg.heartbeat_rate_hz, dt)
         tau_u = tau_r = 0.0
@@ -257,6 +258,7 @@ class SitlRunner:
             burst = self.sensors.with_gps_raw(list(self.sensors.sample(t, x, (d[3], d[4]))))
             burst.append(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
             self._send_mav(burst)  # the step's sensor messages and its tick, one datagram
+            log_wall[k] = time.monotonic()
             # off the critical path: the autopilot is computing this step's command now
             if k % hb_every == 0:
                 self._send_mav(mav.heartbeat_encode(_MAV.MAV_TYPE_GPS, _MAV.MAV_AUTOPILOT_INVALID, 0, 0,
@@ -300,9 +302,10 @@ class SitlRunner:
             k_done = k
             if not all(math.isfinite(v) for v in x):
                 self.log(f"t={t:.2f} s: the simulation diverged (non-finite state)")
-                self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k, wall0)
+                self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, log_wall, k,
+                            wall0)
                 return 3
-        self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, k_done, wall0)
+        self._write(log_t, log_x, log_tau, log_thrust, log_dist, log_timeout, log_last_cmd, log_wall, k_done, wall0)
         self.sink.close()
         return 0
 
@@ -327,7 +330,7 @@ class SitlRunner:
         bat.step(propulsion_power_W(thrusts, self.scenario.vessel.thrusters) + bat.spec.hotel_power_W, dt)
         self._rr_battery.append((bat.voltage_V, bat.current_A, 100.0 * bat.soc))
 
-    def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, k_last: int, wall0: float) -> None:
+    def _write(self, t, x, tau, thrust, dist, timeout, last_cmd, sent_wall, k_last: int, wall0: float) -> None:
         wall = time.monotonic() - wall0
         m = max(0, k_last + 1)
         summary = {
@@ -355,6 +358,7 @@ class SitlRunner:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(self.out_dir / "sitl.npz", t_s=t[:m], state=x[:m], tau=tau[:m], thrust_N=thrust[:m],
-                            disturbance=dist[:m], esc_timed_out=timeout[:m], last_command_s=last_cmd[:m])
+                            disturbance=dist[:m], esc_timed_out=timeout[:m], last_command_s=last_cmd[:m],
+                            wall_s=sent_wall[:m])
         (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
 

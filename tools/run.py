@@ -219,7 +219,8 @@ def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
 
 def _truth(out: Path, recording: str | None) -> dict | None:
     """The tracking figures from the SITL's truth (reporting only): from the per-step logs of
-    a lockstep run, else from the recording (a real-time run, or a process that was killed)."""
+    a lockstep run or the wall-stamped ones of a real-time run, else from the recording (a
+    process that was killed before it wrote its log)."""
     import warnings
 
     from core.metrics import steady_start
@@ -227,9 +228,13 @@ def _truth(out: Path, recording: str | None) -> dict | None:
 
     ap = _read_json(out / "autopilot.json")
     try:
-        if ap is not None and ap["mode"] == "lockstep" and ap.get("t_start_s") is not None \
+        if ap is not None and ap.get("t_start_s") is not None \
                 and (out / "autopilot.npz").exists() and (out / "sitl.npz").exists():
-            return truth.from_logs(out / "autopilot.npz", out / "sitl.npz", ap["t_start_s"], ap["steady_after_s"])
+            logs = (out / "autopilot.npz", out / "sitl.npz", ap["t_start_s"], ap["steady_after_s"])
+            if ap["mode"] == "lockstep":
+                return truth.from_logs(*logs)
+            if (found := truth.from_wall_logs(*logs)) is not None:
+                return found
         if recording is None:
             return None
         from tools.review_data import load_recording

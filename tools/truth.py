@@ -9,7 +9,8 @@ ever seen by the autopilot.
 
 Steps are paired on simulated time in lockstep runs (both processes step on the SITL's
 ticks: exact) and on wall time in real-time runs (the truth interpolated at the instant the
-autopilot stepped).
+autopilot stepped), from the per-process logs (``autopilot.npz`` ``reference_wall``,
+``sitl.npz`` ``wall_s``: no recording needed) or from the recording.
 """
 
 from __future__ import annotations
@@ -63,6 +64,35 @@ def from_logs(autopilot_npz, sitl_npz, t_start_s: float, steady_after_s: float) 
                          data[ia, cols.index("yd_m")], steady_after_s)
 
 
+def on_wall_time(t_s, wall_s, xd_m, yd_m, true_wall_s, x_m, y_m, steady_after_s: float,
+                 t_origin_s: float = 0.0) -> dict | None:
+    """Real time: each autopilot step (its time ``t_s`` and wall instant ``wall_s``, its reference
+    ``xd_m, yd_m``) against the truth interpolated at that wall instant; only the steps inside
+    the truth's span count."""
+    t, wall = np.asarray(t_s, dtype=float), np.asarray(wall_s, dtype=float)
+    tw, tx, ty = (np.asarray(a, dtype=float) for a in (true_wall_s, x_m, y_m))
+    if not tw.size:
+        return None
+    sel = (wall >= tw[0]) & (wall <= tw[-1])
+    x = np.interp(wall[sel], tw, tx)
+    y = np.interp(wall[sel], tw, ty)
+    return truth_figures(t[sel] - t_origin_s, x, y, np.asarray(xd_m, dtype=float)[sel],
+                         np.asarray(yd_m, dtype=float)[sel], steady_after_s)
+
+
+def from_wall_logs(autopilot_npz, sitl_npz, t_start_s: float, steady_after_s: float) -> dict | None:
+    """Real time without a recording: the autopilot's ``reference_wall`` rows (t_s, monotonic
+    wall s, xd_m, yd_m) against the SITL's state at the monotonic instant it was sent
+    (``sitl.npz`` ``wall_s``; one machine, one monotonic clock); None when either is missing."""
+    ap, sitl = np.load(autopilot_npz), np.load(sitl_npz)
+    if "reference_wall" not in ap.files or "wall_s" not in sitl.files:
+        return None
+    ref, wall, state = ap["reference_wall"], sitl["wall_s"], sitl["state"]
+    ok = np.isfinite(wall)
+    return on_wall_time(ref[:, 0], ref[:, 1], ref[:, 2], ref[:, 3], wall[ok], state[ok, 0], state[ok, 1],
+                        steady_after_s, t_start_s)
+
+
 def from_recording(rec, steady_after_s: float, t_origin_s: float = 0.0) -> dict | None:
     """The same from a run's recording: the autopilot's ``/position/reference/*`` and the
     SITL's ``/position/true/*``; None when the recording holds no truth."""
@@ -75,10 +105,8 @@ def from_recording(rec, steady_after_s: float, t_origin_s: float = 0.0) -> dict 
     if rec.meta.get("autopilot", {}).get("mode") == "realtime":
         if rx.wall is None or tx.wall is None:
             return None
-        sel = (rx.wall >= tx.wall[0]) & (rx.wall <= tx.wall[-1])
-        x = np.interp(rx.wall[sel], tx.wall, tx.values)
-        y = np.interp(rx.wall[sel], ty.wall, ty.values)
-        return truth_figures(rx.t[sel] - t_origin_s, x, y, rx.values[sel], ry.values[sel], steady_after_s)
+        return on_wall_time(rx.t, rx.wall, rx.values, ry.values, tx.wall, tx.values, ty.values, steady_after_s,
+                            t_origin_s)
     ia, ib = pair_times(rx.t, tx.t)
     return truth_figures(rx.t[ia] - t_origin_s, tx.values[ib], ty.values[ib], rx.values[ia], ry.values[ia],
                          steady_after_s)

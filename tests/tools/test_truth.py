@@ -93,6 +93,45 @@ def test_real_time_runs_pair_the_truth_on_wall_time(tmp_path):
     assert f["steady_max_error_m"] == pytest.approx(0.5, abs=1e-6)
 
 
+def test_real_time_logs_give_the_truth_without_a_recording(tmp_path):
+    """``--realtime --no-rerun``: the autopilot's wall-stamped reference (``reference_wall``)
+    against the SITL's state at the monotonic instant it was sent (``sitl.npz`` ``wall_s``);
+    the two processes' clocks start 1.3 s apart, the SITL's last row never sent (NaN)."""
+    n = 400
+    t = 5.0 + np.arange(n) * DT
+    wall = 1000.0 + np.arange(n) * DT
+    ref = np.column_stack([t, wall, 2.0 * (t - 5.0), np.zeros(n)])
+    np.savez(tmp_path / "autopilot.npz", columns=np.array(["t_s"]), data=np.zeros((0, 1)), reference_wall=ref)
+    tk = np.arange(n + 1) * DT
+    state = np.zeros((n + 1, 6))
+    state[:, 0], state[:, 1] = 2.0 * tk - 0.3, 0.4
+    sent = 1000.0 + tk
+    sent[-1] = np.nan
+    np.savez(tmp_path / "sitl.npz", t_s=tk, state=state, wall_s=sent)
+    f = truth.from_wall_logs(tmp_path / "autopilot.npz", tmp_path / "sitl.npz", t_start_s=5.0, steady_after_s=1.0)
+    assert f["samples"] == n
+    assert f["miac_x_m"] == pytest.approx(0.3, abs=1e-9) and f["miac_y_m"] == pytest.approx(0.4, abs=1e-9)
+    assert f["steady_max_error_m"] == pytest.approx(0.5, abs=1e-9)
+    # an older SITL log without the wall stamps: no figures from the logs (the recording decides)
+    np.savez(tmp_path / "sitl.npz", t_s=tk, state=state)
+    assert truth.from_wall_logs(tmp_path / "autopilot.npz", tmp_path / "sitl.npz", 5.0, 1.0) is None
+
+
+@pytest.mark.slow
+@pytest.mark.processes
+def test_a_real_time_run_without_rerun_reports_the_truth(tmp_path):
+    out = tmp_path / "rt"
+    assert usv(["run", "--realtime", "--tf", "6", "--no-rerun", "--gcs", "none", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["mode"] == "realtime" and s.get("recording") is None and not (out / "run.rrd").exists()
+    tr = s["truth"]
+    assert set(tr) == {"miac_x_m", "miac_y_m", "steady_max_error_m", "samples"}
+    # the steps inside the SITL's 6 s (301 states at 50 Hz; a loaded host misses some)
+    assert 100 <= tr["samples"] <= 301
+    # the estimate tracks the truth to the sensors' noise
+    assert abs(tr["miac_x_m"] - s["miac_x_m"]) < 1.0 and abs(tr["miac_y_m"] - s["miac_y_m"]) < 1.0
+
+
 def test_the_autopilot_never_sees_the_truth():
     """Reporting only: no autopilot module reads the SITL's truth."""
     for path in (ROOT / "autopilot").rglob("*.py"):
