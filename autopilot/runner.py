@@ -615,6 +615,7 @@ class AutopilotRunner:
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),
             "trust": {"navigation_foreign_senders": sorted(self.trust.foreign_senders)[:64],
+                      "navigation_resumed": self.trust.resumed, "navigation_backlog": self.trust.backlog,
                       "can": self.can_monitor.summary(), "can_conflicts": self.can_conflicts},
         }
 

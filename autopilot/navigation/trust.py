@@ -10,7 +10,11 @@ other senders are counted as ``foreign`` and listed in ``foreign_senders``);
 
 * ``future`` / ``stale_stamp``: its time stamp is more than ``max_ahead_s`` ahead of, or
   ``max_behind_s`` behind, the source's clock (its latest ``SYSTEM_TIME`` carried to
-  ``now_s``; without one, the offset of its last accepted fix);
+  ``now_s``; without one, the offset of its last accepted fix). A source heard again after
+  a silence longer than ``max_behind_s`` (a stalled SITL, a queue let go) is *resuming*:
+  its clock may have stood still, so until its next ``SYSTEM_TIME`` (without one: its next
+  accepted fix) stamps behind by up to the silence more are its backlog, taken and counted
+  in ``backlog`` (``resumed`` counts the resumptions), not refused;
 * ``jump``: the position moved farther since the last accepted fix than the boat can:
   ``max_speed_mps * dt + 8.5 * accuracy + quantum`` (``dt`` the larger of the stamps' and
   the receive times' difference; ``accuracy`` the 1-sigma position error, the source's
@@ -85,7 +89,11 @@ class NavTrust:
         self._last_fix_rx_s: float | None = None
         self._imu: tuple[float, float] | None = None  # (rx, zgyro) of the last IMU sample
         self._h_acc_m: float | None = None
+        self._heard_s: float | None = None    # our time of the source's last message
+        self._resume_s = 0.0                   # while resuming: how long the source was silent
         self.foreign_senders: set[tuple[int, int]] = set()
+        self.resumed = 0
+        self.backlog = 0
 
     # -- who sent it -------------------------------------------------------------------
 
@@ -104,9 +112,19 @@ class NavTrust:
 
     # -- the source's clock and side information ----------------------------------------
 
+    def _heard(self, now_s: float) -> None:
+        """A message of the source at ``now_s``; after a silence of more than ``max_behind_s``
+        the source is resuming (module doc)."""
+        last, self._heard_s = self._heard_s, now_s
+        if last is not None and now_s - last > self.limits.max_behind_s:
+            self._resume_s = now_s - last
+            self.resumed += 1
+
     def note_clock(self, stamp_s: float, now_s: float) -> None:
         """The source's ``SYSTEM_TIME`` (its ``time_boot_ms`` in s) received at ``now_s``."""
+        self._heard(now_s)
         self._clock = (stamp_s, now_s)
+        self._resume_s = 0.0
 
     def note_accuracy(self, h_acc_m: float) -> None:
         """The source's reported horizontal accuracy (``GPS_RAW_INT.h_acc``; 0: unknown)."""
@@ -124,6 +142,7 @@ class NavTrust:
 
     def stamp_problem(self, stamp_s: float, now_s: float, usec: bool = False) -> str | None:
         """``future`` or ``stale_stamp`` for a time stamp far from the source's clock."""
+        self._heard(now_s)
         if usec and stamp_s * 1e6 > _EPOCH_USEC:
             return None
         lim = self.limits
@@ -136,7 +155,9 @@ class NavTrust:
         if ahead > lim.max_ahead_s:
             return "future"
         if ahead < -lim.max_behind_s:
-            return "stale_stamp"
+            if ahead < -(lim.max_behind_s + self._resume_s):
+                return "stale_stamp"
+            self.backlog += 1
         return None
 
     def position_problem(self, stamp_s: float, now_s: float, n_m: float, e_m: float, lat_e7: int, lon_e7: int,
@@ -177,6 +198,8 @@ class NavTrust:
         """The fix was used: it is the next one's reference."""
         self._fix = (stamp_s, now_s, n_m, e_m)
         self._fix_offset_s = stamp_s - now_s
+        if self._clock is None:
+            self._resume_s = 0.0   # the offset is the source's clock: re-based
 
     # -- the failsafe ------------------------------------------------------------------
 

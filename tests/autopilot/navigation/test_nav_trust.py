@@ -238,3 +238,68 @@ def test_velocity_and_gyro_noise_at_rest_never_make_a_frozen_fix():
         t = 0.1 * k
         trust.note_imu(rng.gauss(0.0, 0.005), t)
         assert trust.position_problem(t, t, 0.0, 0.0, 7, 7, rng.gauss(0.0, 0.1), rng.gauss(0.0, 0.1)) is None
+
+
+def _resume(est, pause_s: float, catch_up_rx_s: float = 0.002):
+    """The paper circle's source at 50 Hz for 10 s, then silent for ``pause_s`` of the
+    autopilot's time (a stalled SITL: its simulated time stands still), then resuming where
+    it stopped and catching up (a burst every ``catch_up_rx_s``) until it is back on the
+    wall clock, then 5 s more. Returns the link and, per step after the pause, (now_s, the
+    failsafe's trust condition, whether a measurement is available)."""
+    suite, link = SensorSuite(SensorConfig(home=HOME)), Link(est)
+    after = []
+    t = now = 0.0
+    paused = False
+    while t < 15.0 + 1e-9:
+        if t > 10.0 and not paused:
+            now, paused = now + pause_s, True      # the silence
+        state, acc = paper_circle(t)
+        msgs = list(suite.sample(t, state, acc)) + [ENC.system_time_encode(0, int(round(t * 1000)))]
+        for m in wire(msgs, src=SOURCE):
+            link.refused += not est.feed(m, now)
+        if paused:
+            after.append((now, est.trust.condition(now), est.measurement(now) is not None))
+        t = round(t + 0.02, 10)
+        # catching up: bursts back to back until the simulated time is on the wall clock again
+        now = now + catch_up_rx_s if now > t else t
+    return link, after
+
+
+def test_a_resumed_source_backlog_is_taken_not_refused():
+    """After a 3 s SITL stall the first burst is stamped 3 s behind the source's clock as
+    carried on: it is the source's backlog (counted), not a refusal; no trust failsafe, and
+    navigation is back with the first fix."""
+    est = trusted()
+    link, after = _resume(est, pause_s=3.0)
+    assert link.refused == 0 and all(est.stats[k] == 0 for k in REFUSALS), est.stats
+    assert est.trust.resumed == 1
+    assert 1 <= est.trust.backlog <= 3       # the first burst: its fix, attitude, IMU sample (those due)
+    assert all(cond is None for _, cond, _ in after)
+    # navigation is back with the first position fix (10 Hz: within 5 catch-up bursts, 10 ms)
+    # and stays
+    first = next(i for i, (_, _, ok) in enumerate(after) if ok)
+    assert after[first][0] - after[0][0] <= 0.01 and all(ok for _, _, ok in after[first:])
+
+
+def test_a_stall_shorter_than_the_latency_allowance_is_no_resumption():
+    est = trusted()
+    link, after = _resume(est, pause_s=1.5)
+    assert est.trust.resumed == 0 and est.trust.backlog == 0 and link.refused == 0
+
+
+def test_stamps_behind_by_more_than_the_silence_are_still_refused():
+    trust = NavTrust(TrustLimits(max_ahead_s=0.25, max_behind_s=2.0))
+    trust.note_clock(100.0, 10.0)
+    # silent 3 s, then a stamp 3 s + 2 s behind the carried clock: the most a resumed source may be
+    assert trust.stamp_problem(100.0 - 2.0, 13.0) is None and trust.resumed == 1 and trust.backlog == 1
+    assert trust.stamp_problem(100.0 - 2.01, 13.0) == "stale_stamp"
+    trust.note_clock(100.02, 13.0)                     # the source's clock again: resumed
+    assert trust.stamp_problem(100.02 - 0.5, 13.0) is None and trust.backlog == 1
+    assert trust.stamp_problem(100.02 - 2.01, 13.0) == "stale_stamp"
+    # without a SYSTEM_TIME: the offset of the last accepted fix, re-based by the next one
+    trust = NavTrust(TrustLimits(max_ahead_s=0.25, max_behind_s=2.0))
+    assert trust.stamp_problem(50.0, 10.0) is None       # as the estimator: checked, then accepted
+    trust.accept_fix(50.0, 10.0, 0.0, 0.0)
+    assert trust.stamp_problem(50.02, 14.0) is None and trust.backlog == 1   # silent 4 s: 3.98 s behind
+    trust.accept_fix(50.02, 14.0, 0.0, 0.0)
+    assert trust.stamp_problem(50.04 - 2.5, 14.02) == "stale_stamp"
