@@ -102,3 +102,71 @@ def test_texts_are_limited_per_key_and_the_latest_held_one_goes_out():
     assert lim.offer(5.0, "stop", "entry") and lim.offer(7.5, "stop", "exit")   # an outage: both sent
     with pytest.raises(ValueError):
         TextLimiter(burst=0)
+
+
+# -- boundaries and exact figures (issue 12 item 7: the mutation run's survivors) ----------
+
+def test_counts_of_a_failsafe_not_named_at_start_begin_at_zero():
+    counts = FailsafeCounts([])
+    counts.enter("can_conflict", 1.0)
+    assert counts.summary(1.25)["can_conflict"] == {"entries": 1, "total_s": 0.25, "longest_s": 0.25,
+                                                    "active": True}
+    assert counts.exit("can_conflict", 1.5) == 0.5
+    assert counts.summary(9.0)["can_conflict"] == {"entries": 1, "total_s": 0.5, "longest_s": 0.5, "active": False}
+    assert counts.exit("can_conflict", 2.0) is None        # not held: no duration, counts unchanged
+    assert counts.exit("never_entered", 2.0) is None
+    assert counts.summary(9.0)["can_conflict"]["total_s"] == 0.5
+
+
+def test_an_open_failsafe_counts_up_to_now_from_zero():
+    counts = FailsafeCounts(["nav_stale"])
+    counts.enter("nav_stale", 10.0)
+    assert counts.summary(10.0)["nav_stale"]["total_s"] == 0.0
+    assert counts.summary(10.3)["nav_stale"]["total_s"] == pytest.approx(0.3)
+    assert counts.summary(9.0)["nav_stale"]["total_s"] == 0.0     # a clock behind the entry: never negative
+
+
+def test_the_start_up_wait_ends_with_its_own_reason():
+    slot = FailsafeSlot(FailsafeCounts(["nav_stale"]), initial=("nav_stale", "waiting for navigation"))
+    assert slot.reason == "waiting for navigation"
+    ev = slot.update(0.0, None)                                   # the first fix at once
+    assert (ev.kind, ev.name, ev.reason, ev.counted) == (EXIT, "nav_stale", "waiting for navigation", False)
+
+
+def test_a_change_event_carries_its_time_and_the_new_reason():
+    slot = FailsafeSlot(FailsafeCounts(["nav_untrusted", "nav_stale"]))
+    slot.update(1.0, "nav_untrusted", "navigation source rejected: frozen")
+    ev = slot.update(2.5, "nav_stale", "navigation stale (age 1.00 s > 0.5 s)")
+    assert (ev.kind, ev.t_s, ev.reason, ev.duration_s) == (CHANGE, 2.5, "navigation stale (age 1.00 s > 0.5 s)", 1.5)
+
+
+def test_active_lists_only_the_failsafes_of_the_response_asked_for():
+    inp = fs.FailsafeInputs(10.0, nav_age_s=9.0, source_silence_s=9.0, gcs_silence_s=99.0)
+    lim = fs.FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
+    assert [f.name for f, _ in fs.active(inp, lim)] == ["nav_stale", "source_silent", "gcs_lost"]
+    assert [f.name for f, _ in fs.active(inp, lim, fs.Response.STOP)] == ["nav_stale", "source_silent"]
+    assert [f.name for f, _ in fs.active(inp, lim, fs.Response.MODE)] == ["gcs_lost"]
+
+
+def test_the_runner_text_limit_is_3_at_once_then_one_per_second():
+    lim = TextLimiter()                                           # the runner's (docs/failsafes.md)
+    assert [lim.offer(0.0, "stop", f"t{k}") for k in range(4)] == [True, True, True, False]
+    assert lim.due(0.99) == [] and lim.due(1.0) == [("t3", 0)]    # one held text: no "more not sent"
+    assert not lim.offer(1.0, "stop", "a") and not lim.offer(1.1, "stop", "b")
+    assert lim.due(2.0) == [("b (1 more not sent)", 0)]
+
+
+def test_the_refill_is_one_text_per_interval():
+    lim = TextLimiter(burst=1, interval_s=2.0)
+    assert lim.offer(10.0, "k", "a") and not lim.offer(10.5, "k", "b")
+    assert lim.due(11.0) == [] and lim.due(11.99) == [] and lim.due(12.0) == [("b", 0)]
+
+
+@pytest.mark.parametrize("burst,interval_s,ok", [(1, 1.0, True), (0, 1.0, False), (1, 1e-9, True),
+                                                 (1, 0.0, False), (1, -1.0, False)])
+def test_text_limiter_settings_at_their_bounds(burst, interval_s, ok):
+    if ok:
+        assert TextLimiter(burst=burst, interval_s=interval_s).burst == burst
+    else:
+        with pytest.raises(ValueError, match=r"text limiter: burst >= 1 and interval_s > 0, got"):
+            TextLimiter(burst=burst, interval_s=interval_s)
