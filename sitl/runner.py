@@ -259,6 +259,7 @@ class SitlRunner:
             burst.append(mav.system_time_encode(0, int(round(t * 1000.0)) & 0xFFFFFFFF))
             self._send_mav(burst)  # the step's sensor messages and its tick, one datagram
             log_wall[k] = time.monotonic()
+            sent_epoch_s = time.time() if self.sink.enabled else None   # the recording's wall time of x_k
             # off the critical path: the autopilot is computing this step's command now
             if k % hb_every == 0:
                 self._send_mav(mav.heartbeat_encode(_MAV.MAV_TYPE_GPS, _MAV.MAV_AUTOPILOT_INVALID, 0, 0,
@@ -271,7 +272,7 @@ class SitlRunner:
                 log_timeout[k] = self.esc.timed_out
                 log_last_cmd[k] = log_last_cmd[k - 1] if k else np.nan
                 if self.sink.enabled:
-                    self._record(k, t, x, dist, log_thrust[k])
+                    self._record(k, t, x, dist, log_thrust[k], sent_epoch_s)
                 break
             if self.lockstep and self.autopilot_present:
                 w0 = time.monotonic()
@@ -293,7 +294,7 @@ class SitlRunner:
             log_dist[k] = dist
             log_timeout[k] = self.esc.timed_out
             if self.sink.enabled:
-                self._record(k, t, x, log_dist[k], thrusts)
+                self._record(k, t, x, log_dist[k], thrusts, sent_epoch_s)
             if self.battery is not None:
                 self._draw_power(thrusts, dt)
             last = self.esc.last_command_s
@@ -309,10 +310,11 @@ class SitlRunner:
         self.sink.close()
         return 0
 
-    def _record(self, k: int, t: float, x, dist, thrusts) -> None:
-        """The truth the autopilot cannot see: disturbance forces, thrusts, position, current, wind."""
+    def _record(self, k: int, t: float, x, dist, thrusts, wall_s: float | None = None) -> None:
+        """The truth the autopilot cannot see: disturbance forces, thrusts, position, current, wind
+        (on the wall clock at ``wall_s``, when the state was sent: real-time truth pairs on it)."""
         sink = self.sink
-        sink.set_time(t)
+        sink.set_time(t, wall_s=wall_s)
         self._rr_table.append((*dist, *thrusts, x[0], x[1]))
         if k % self._rr_map_every:
             return
