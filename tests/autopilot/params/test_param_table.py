@@ -365,3 +365,17 @@ def test_markdown_table_has_a_row_per_parameter(table):
     assert "0 (asmc)" in ctrl and "3 los_pid" in ctrl
     full = markdown_table(table, with_exclusions=True)
     assert "centres_u" in full and "AsmcParams.variant" in full
+
+
+def test_revert_refused_lists_only_the_values_it_changed():
+    from autopilot.params.apply import ApplyResult, Refusal
+    t = ParamTable(build_param_table().specs)
+    assert t.set("FRC_U_MAX", 0.0).ok
+    res = ApplyResult(ParamConfigs(), refused=(
+        Refusal("NO_SUCH", 1.0, None, "unknown"),            # unknown: nothing to put back
+        Refusal("NO_SUCH_EITHER", 1.0, 2.0, "unknown"),      # not in the table
+        Refusal("ASMC_LAMBDA", 99.0, 4.5, "out of range"),   # the table already holds 4.5
+        Refusal("FRC_U_MAX", 0.0, 250.0, "sign"),            # put back: listed
+    ))
+    assert revert_refused(t, res) == ("FRC_U_MAX",)
+    assert t.get("FRC_U_MAX") == 250.0 and t.get("ASMC_LAMBDA") == 4.5

@@ -474,3 +474,137 @@ def test_format_value():
     assert format_value(4.5) == "4.5" and format_value(20.0) == "20.0"
     assert format_value(to_float32(0.1)) == "0.1" and format_value(1e-7) == "1e-07"
     assert format_param_file(ParamTable([])) == ""
+
+
+# -- boundaries, exact reports and counters (issue 12 item 7: the mutation run's survivors) --
+
+def test_by_index_and_spec_at_their_bounds():
+    t = table()
+    assert t.by_index(0).name == "ASMC_LAMBDA" and t.by_index(5).name == "ASMC_ADAPT_GAMMA"
+    assert t.by_index(6) is None and t.by_index(-1) is None
+    assert t.spec("NO_SUCH") is None and t.spec(["ASMC_LAMBDA"]) is None and t.spec(None) is None
+
+
+def test_read_at_index_zero_and_by_id_when_the_index_is_negative():
+    svc = service()
+    (m,) = values_on_wire(svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"CTRL_TYPE", 0))).messages)
+    assert (m.param_id, m.param_index) == ("ASMC_LAMBDA", 0)               # index 0 wins over the id
+    (m,) = values_on_wire(svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"CTRL_TYPE", -2))).messages)
+    assert (m.param_id, m.param_index) == ("CTRL_TYPE", 3)                 # any negative index: by id
+    assert svc.stats["reads"] == 2 and svc.stats["reads_unknown"] == 0
+
+
+class _Msg:
+    """A parameter request as a hand-rolled sender may leave it: only some fields."""
+
+    def __init__(self, kind, **fields):
+        self._kind = kind
+        self.target_system, self.target_component = 1, 1
+        self.__dict__.update(fields)
+
+    def get_type(self):
+        return self._kind
+
+
+def test_a_read_or_set_without_the_fields_is_answered_with_a_notice():
+    svc = service()
+    r = svc.handle(_Msg("PARAM_REQUEST_READ", param_id=b"NAV_TIMEOUT"))       # no param_index: by id
+    (m,) = values_on_wire(r.messages)
+    assert m.param_id == "NAV_TIMEOUT"
+    r = svc.handle(_Msg("PARAM_REQUEST_READ"))                                # neither field
+    assert (r.handled, r.messages, r.notice) == (True, (), "unknown parameter (not text)")
+    r = svc.handle(_Msg("PARAM_SET"))                                         # no id
+    assert (r.handled, r.messages, r.notice) == (True, (), "unknown parameter (id not text)")
+    assert (r.set_result.ok, r.set_result.reason) == (False, "unknown parameter (id not text)")
+    r = svc.handle(_Msg("PARAM_SET", param_id=b"ASMC_LAMBDA"))                # no value: refused
+    assert r.handled and not r.set_result.ok and r.messages
+    assert svc.stats == {"list_requests": 0, "streamed": 0, "reads": 2, "reads_unknown": 1, "sets_accepted": 0,
+                         "sets_refused": 1, "sets_unknown": 1, "not_ours": 0}
+
+
+def test_service_counters_count_each_request_once():
+    svc = service()
+    for _ in range(2):
+        svc.handle(request(lambda g: g.param_request_list_encode(1, 1)))
+        svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"NAV_TIMEOUT", -1)))
+        svc.handle(request(lambda g: g.param_request_read_encode(1, 1, b"NO_SUCH", -1)))
+        r = svc.handle(request(lambda g: g.param_set_encode(1, 1, b"NO_SUCH", 1.0, mavlink2.MAV_PARAM_TYPE_REAL32)))
+        assert (r.handled, r.messages) == (True, ()) and r.set_result is not None and not r.set_result.ok
+        assert r.notice == r.set_result.reason != ""
+        r = svc.handle(request(lambda g: g.param_set_encode(1, 1, b"ASMC_LAMBDA", 99.0,
+                                                            mavlink2.MAV_PARAM_TYPE_REAL32)))
+        assert r.handled and len(r.messages) == 1 and not r.set_result.ok
+        r = svc.handle(request(lambda g: g.param_set_encode(1, 1, b"ASMC_LAMBDA", 5.0,
+                                                            mavlink2.MAV_PARAM_TYPE_REAL32)))
+        assert r.handled and r.set_result.ok
+    assert svc.stats == {"list_requests": 2, "streamed": 0, "reads": 4, "reads_unknown": 2, "sets_accepted": 2,
+                         "sets_refused": 2, "sets_unknown": 2, "not_ours": 0}
+
+
+def test_load_report_summaries_word_for_word():
+    p = "/x/usv.parm"
+    one = LoadReport(p, True, errors=("line 1: bad",))
+    assert one.summary() == "parameter file /x/usv.parm not loaded (line 1: bad): table unchanged"
+    two = LoadReport(p, True, errors=("line 1: bad", "line 2: bad"))
+    assert two.summary() == "parameter file /x/usv.parm not loaded (line 1: bad; ...): table unchanged"
+    many = LoadReport(p, True, applied=("A",), unknown=tuple("UVWXYZ"),
+                      refused=tuple((n, f"{n} refused") for n in "PQRS"))
+    assert many.summary() == ("parameter file /x/usv.parm: 1 applied, 6 unknown (U, V, W, X, Y), "
+                              "4 refused (P refused; Q refused; R refused)")
+
+
+def test_parse_errors_clip_long_lines_names_and_values_exactly():
+    from autopilot.params.files import parse_param_file
+    line40, line41 = "A B C " + "x" * 34, "A B C " + "x" * 35
+    assert parse_param_file(line40)[1] == [f"line 1: expected 'NAME VALUE', got {line40!r}"]
+    assert parse_param_file(line41)[1] == [f"line 1: expected 'NAME VALUE', got {line41[:40] + '...'!r}"]
+    name, value = "N" * 21, "v" * 21
+    assert parse_param_file(f"{name} {value}")[1] == [f"line 1: {'N' * 20} value {'v' * 20 + '...'!r} is not a number"]
+    assert parse_param_file(f"N {'v' * 20}")[1] == [f"line 1: N value {'v' * 20!r} is not a number"]
+
+
+def test_parse_reads_every_line_comments_and_hex():
+    from autopilot.params.files import parse_param_file
+    entries, errors = parse_param_file("# header\n\nA 1 # note # more\nB bad\nC 0x1F\nD 0X10\n")
+    assert entries == [("A", 1.0), ("C", 31), ("D", 16)]
+    assert errors == ["line 4: B value 'bad' is not a number"]
+
+
+def test_load_reports_name_the_file_and_the_size_limit_is_inclusive(tmp_path):
+    from autopilot.params.files import MAX_FILE_BYTES
+    t = table()
+    exact = tmp_path / "exact.parm"
+    exact.write_bytes(b"ASMC_LAMBDA 6\n" + b"#" * (MAX_FILE_BYTES - 15) + b"\n")
+    assert exact.stat().st_size == MAX_FILE_BYTES
+    rep = load_params(exact, t)
+    assert rep.ok and rep.path == str(exact) and rep.applied == ("ASMC_LAMBDA",)
+    over = tmp_path / "over.parm"
+    over.write_bytes(exact.read_bytes() + b"\n")
+    rep = load_params(over, t)
+    assert (rep.path, rep.file_found, rep.errors) == (str(over), True, (
+        f"larger than {MAX_FILE_BYTES} bytes: not a parameter file",))
+    rep = load_params(tmp_path, t)
+    assert (rep.path, rep.errors) == (str(tmp_path), (f"cannot read {tmp_path}: Is a directory",))
+    for content, error in ((b"A 1\n\xff\n", "not a text file (byte 0xff at offset 4 is not UTF-8)"),
+                           (b"A 1\x00\x00 2\n", "not a text file (NUL byte at offset 3)"),
+                           (b"A\n", "line 1: expected 'NAME VALUE', got 'A'")):
+        bad = tmp_path / "bad.parm"
+        bad.write_bytes(content)
+        assert load_params(bad, t) == LoadReport(str(bad), True, errors=(error,))
+    ok = tmp_path / "ok.parm"
+    ok.write_text("OLD 1\nASMC_LAMBDA 7\n")
+    assert load_params(ok, t).path == str(ok)
+
+
+def test_save_reports_and_file_modes(tmp_path):
+    t = table()
+    new = tmp_path / "new.parm"
+    rep = save_params(new, t)
+    assert rep == save_params(new, t) and (rep.ok, rep.path, rep.count, rep.error) == (True, str(new), 6, "")
+    assert new.stat().st_mode & 0o7777 == 0o644                   # a new file: rw-r--r--
+    os.chmod(new, 0o600)
+    assert save_params(new, t).ok and new.stat().st_mode & 0o7777 == 0o600   # an existing file keeps its mode
+    missing = tmp_path / "no" / "usv.parm"
+    rep = save_params(missing, t)
+    assert (rep.ok, rep.path, rep.count) == (False, str(missing), 0)
+    assert rep.error == f"cannot save parameters to {missing}: No such file or directory"
