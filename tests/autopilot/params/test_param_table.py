@@ -379,3 +379,30 @@ def test_revert_refused_lists_only_the_values_it_changed():
     ))
     assert revert_refused(t, res) == ("FRC_U_MAX",)
     assert t.get("FRC_U_MAX") == 250.0 and t.get("ASMC_LAMBDA") == 4.5
+
+
+def test_apply_changes_takes_pairs_and_the_last_value_of_a_name_wins():
+    configs = ParamConfigs()
+    res = apply_changes(configs, [("ASMC_LAMBDA", 3.0), ("ASMC_RBF_W_V", 2.5), ("ASMC_LAMBDA", 3.5)])
+    assert res.ok and res.applied == ("ASMC_RBF_W_V", "ASMC_LAMBDA") and res.configs.asmc.lam == 3.5
+    res = apply_changes(configs, [("NO_SUCH", 7.0), ("ASMC_LAMBDA", 999.0)])
+    assert [(r.name, r.value, r.value_in_force) for r in res.refused] == [("NO_SUCH", 7.0, None),
+                                                                          ("ASMC_LAMBDA", 999.0, 4.5)]
+    with pytest.raises(TypeError, match=r"^apply_changes needs a ParamConfigs, got dict$"):
+        apply_changes({}, {})
+
+
+def test_guidance_defaults_from_a_trajectory_keep_the_base_otherwise():
+    base = dataclasses.replace(GuidanceDefaults(), speed_mps=1.5, turn_radius_m=7.0)
+
+    class Circle:
+        speed_mps = 2.5
+
+    class Path:
+        speed_mps, turn_radius_m = 3.0, 12.0
+
+    g = GuidanceDefaults.from_trajectory(Circle(), base)
+    assert (g.speed_mps, g.turn_radius_m) == (2.5, 7.0)
+    g = GuidanceDefaults.from_trajectory(Path(), base)
+    assert (g.speed_mps, g.turn_radius_m) == (3.0, 12.0)
+    assert GuidanceDefaults.from_trajectory(object()) == GuidanceDefaults()

@@ -608,3 +608,37 @@ def test_save_reports_and_file_modes(tmp_path):
     rep = save_params(missing, t)
     assert (rep.ok, rep.path, rep.count) == (False, str(missing), 0)
     assert rep.error == f"cannot save parameters to {missing}: No such file or directory"
+
+
+def test_service_refuses_bad_construction_with_its_reason():
+    with pytest.raises(TypeError, match=r"^ParamService needs a ParamTable, got dict$"):
+        ParamService({}, encoder(VEHICLE))
+    with pytest.raises(TypeError, match=r"^ParamService needs a MAVLink encoder with param_value_encode$"):
+        ParamService(table(), object())
+    with pytest.raises(TypeError, match=r"^ParamService config must be a ParamServiceConfig$"):
+        ParamService(table(), encoder(VEHICLE), {"system_id": 1})
+    with pytest.raises(ValueError, match=r"^param service: stream_burst_max must be"):
+        ParamServiceConfig(stream_burst_max=0)
+
+
+def test_requests_for_others_and_without_a_target_are_counted_not_ours():
+    svc = service()
+    other = request(lambda g: g.param_request_list_encode(2, 1))
+    assert svc.handle(other) == svc.handle(other)
+    no_component = _Msg("PARAM_REQUEST_LIST")
+    del no_component.target_component
+    assert not svc.handle(no_component).handled
+    assert svc.stats["not_ours"] == 3 and svc.stats["list_requests"] == 0
+
+
+def test_the_list_stream_counts_what_it_streamed():
+    svc = service(stream_rate_per_s=100.0, stream_burst_max=10)
+    svc.handle(request(lambda g: g.param_request_list_encode(1, 1)))
+    assert len(svc.poll(0.0)) == 6 and svc.stats["streamed"] == 6
+    svc.handle(request(lambda g: g.param_request_list_encode(1, 1)))
+    assert len(svc.poll(1.0)) == 6 and svc.stats["streamed"] == 12
+
+
+def test_param_id_is_cut_at_the_first_nul():
+    assert decode_param_id(b"NAV_TIMEOUT\x00XY\x00Z") == "NAV_TIMEOUT"
+    assert decode_param_id(bytearray(b"A\x00B")) == "A"
