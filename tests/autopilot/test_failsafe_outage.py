@@ -58,11 +58,14 @@ class Rig:
         self.suite = SensorSuite(SensorConfig(nav_rate_hz=50.0, imu_rate_hz=50.0))
         self.k = 0
 
+    def messages(self, t: float, nav: bool) -> list:
+        """The SITL's messages at ``t`` (without the navigation ones unless ``nav``)."""
+        state, acc = paper_circle(t)
+        return [m for m in self.suite.sample(t, state, acc) if nav or m.get_type() not in NAV]
+
     def step(self, nav: bool = True) -> None:
         r, t = self.runner, self.k * 0.02
-        state, acc = paper_circle(t)
-        msgs = [m for m in self.suite.sample(t, state, acc) if nav or m.get_type() not in NAV]
-        for m in wire(msgs + [ENC.system_time_encode(0, int(round(t * 1000)))], src=(1, 220)):
+        for m in wire(self.messages(t, nav) + [ENC.system_time_encode(0, int(round(t * 1000)))], src=(1, 220)):
             r._feed(m)
         while r.schedule.due(r.clock.now()):
             r.step(r.schedule.next_deadline_s)
@@ -103,7 +106,8 @@ def test_a_navigation_outage_of_2_5_s_is_one_entry_and_one_exit(rig):
     s = run.summary()
     assert s["failsafes"]["nav_stale"] == {"entries": 1, "total_s": pytest.approx(2.02),
                                            "longest_s": pytest.approx(2.02), "active": False}
-    assert list(s["failsafes"]) == ["nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost"]
+    assert list(s["failsafes"]) == ["nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost",
+                                    "battery_low", "fence_breach"]
     assert all(v["entries"] == 0 for k, v in s["failsafes"].items() if k != "nav_stale")
     assert s["counters"]["failsafe_steps"] == 101 and run.failsafe is None
     assert s["failsafe_texts_not_sent"] == 0
