@@ -388,6 +388,8 @@ def test_apply_changes_takes_pairs_and_the_last_value_of_a_name_wins():
     res = apply_changes(configs, [("NO_SUCH", 7.0), ("ASMC_LAMBDA", 999.0)])
     assert [(r.name, r.value, r.value_in_force) for r in res.refused] == [("NO_SUCH", 7.0, None),
                                                                           ("ASMC_LAMBDA", 999.0, 4.5)]
+    res = apply_changes(configs, [(["ASMC_LAMBDA"], 1.0), (7, 1.0)])   # names that are not text
+    assert [r.name for r in res.refused] == ["['ASMC_LAMBDA']", "7"] and res.configs is configs
     with pytest.raises(TypeError, match=r"^apply_changes needs a ParamConfigs, got dict$"):
         apply_changes({}, {})
 
