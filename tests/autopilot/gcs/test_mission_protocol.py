@@ -436,3 +436,18 @@ def test_initial_mission_is_validated():
     assert all(_same(_fields(a), _fields(b)) for a, b in zip(got, _mission())) and len(got) == len(_mission())
     with pytest.raises(ValueError, match="item 1"):
         MissionService(mav, mission=[_wp(0, 0, 0), _bad(command=21)])
+
+
+def test_download_carries_each_items_altitude():
+    w = MissionWire()
+    items = [_wp(0, 0.001, 0.0, z=5.0), _wp(1, 0.002, 0.0, z=-2.5)]
+    assert w.upload(items).type == R.MAV_MISSION_ACCEPTED
+    assert [(m.z, m.mission_type) for m in w.download()] == [(5.0, 0), (-2.5, 0)]
+
+
+def test_an_upload_started_late_in_the_run_times_out_from_its_start():
+    w = MissionWire()
+    w.now = 1000.0
+    assert w.send(w.count(2))[0].seq == 0
+    assert [(m.get_type(), m.seq) for m in w.poll(1000.25)] == [("MISSION_REQUEST_INT", 0)]   # a retry, not a cancel
+    assert w.svc.uploading

@@ -642,3 +642,23 @@ def test_the_list_stream_counts_what_it_streamed():
 def test_param_id_is_cut_at_the_first_nul():
     assert decode_param_id(b"NAV_TIMEOUT\x00XY\x00Z") == "NAV_TIMEOUT"
     assert decode_param_id(bytearray(b"A\x00B")) == "A"
+
+
+def test_refusal_reasons_word_for_word():
+    t = ParamTable([ParamSpec("A", 4.5, 0.1, 20.0, "m/s", "a"), ParamSpec("I", 0, 0, 3, "", "i", ParamType.INT32)])
+    assert t.check(5, 1.0) == (None, "parameter name must be a string, got int")
+    assert t.check("X" * 41, 1.0) == (None, f"unknown parameter {'X' * 40!r}")
+    assert t.check("A", "7") == (None, "A: value must be a number, got str")
+    # a real shows the value sent (not its float32), an integer the integer, a huge one as sent
+    assert t.check("A", 20.000001) == (None, "A: 20.000001 not in [0.1, 20.0] m/s")
+    assert t.check("I", 4.0) == (None, "I: 4 not in [0, 3]")
+    assert t.check("I", 999_999_999.0) == (None, "I: 999999999 not in [0, 3]")
+    assert t.check("I", 1e9) == (None, "I: 1000000000.0 not in [0, 3]")
+    r = t.set("I", 4.0)
+    assert (r.ok, r.value_in_force, r.reason) == (False, 0, "I: 4 not in [0, 3]") and r.ok is False
+
+
+def test_param_id_bytes_are_cut_before_decoding_and_text_at_the_first_nul():
+    assert decode_param_id(b"NAV_TIMEOUT\x00\xff\x00") == "NAV_TIMEOUT"   # garbage after the NUL
+    assert decode_param_id(b"NAV TIMEOUT\x00") == "NAV TIMEOUT"
+    assert decode_param_id("A\x00B\x00C") == "A"
