@@ -662,3 +662,11 @@ def test_param_id_bytes_are_cut_before_decoding_and_text_at_the_first_nul():
     assert decode_param_id(b"NAV_TIMEOUT\x00\xff\x00") == "NAV_TIMEOUT"   # garbage after the NUL
     assert decode_param_id(b"NAV TIMEOUT\x00") == "NAV TIMEOUT"
     assert decode_param_id("A\x00B\x00C") == "A"
+
+
+def test_every_malformed_line_is_reported():
+    from autopilot.params.files import parse_param_file
+    entries, errors = parse_param_file("A\nB 1 2\nC x\nD 4\n")
+    assert entries == [("D", 4.0)]
+    assert errors == ["line 1: expected 'NAME VALUE', got 'A'", "line 2: expected 'NAME VALUE', got 'B 1 2'",
+                      "line 3: C value 'x' is not a number"]
