@@ -516,10 +516,11 @@ def test_a_read_or_set_without_the_fields_is_answered_with_a_notice():
     r = svc.handle(_Msg("PARAM_SET"))                                         # no id
     assert (r.handled, r.messages, r.notice) == (True, (), "unknown parameter (id not text)")
     assert (r.set_result.ok, r.set_result.reason) == (False, "unknown parameter (id not text)")
+    assert svc.handle(_Msg("PARAM_SET", param_id=b"\xff")).notice == "unknown parameter (id not text)"
     r = svc.handle(_Msg("PARAM_SET", param_id=b"ASMC_LAMBDA"))                # no value: refused
     assert r.handled and not r.set_result.ok and r.messages
     assert svc.stats == {"list_requests": 0, "streamed": 0, "reads": 2, "reads_unknown": 1, "sets_accepted": 0,
-                         "sets_refused": 1, "sets_unknown": 1, "not_ours": 0}
+                         "sets_refused": 1, "sets_unknown": 2, "not_ours": 0}
 
 
 def test_service_counters_count_each_request_once():
@@ -628,7 +629,10 @@ def test_requests_for_others_and_without_a_target_are_counted_not_ours():
     no_component = _Msg("PARAM_REQUEST_LIST")
     del no_component.target_component
     assert not svc.handle(no_component).handled
-    assert svc.stats["not_ours"] == 3 and svc.stats["list_requests"] == 0
+    no_system = _Msg("PARAM_REQUEST_LIST")
+    del no_system.target_system
+    assert not svc.handle(no_system).handled
+    assert svc.stats["not_ours"] == 4 and svc.stats["list_requests"] == 0
 
 
 def test_the_list_stream_counts_what_it_streamed():
