@@ -451,3 +451,41 @@ def test_an_upload_started_late_in_the_run_times_out_from_its_start():
     assert w.send(w.count(2))[0].seq == 0
     assert [(m.get_type(), m.seq) for m in w.poll(1000.25)] == [("MISSION_REQUEST_INT", 0)]   # a retry, not a cancel
     assert w.svc.uploading
+
+
+@pytest.mark.parametrize("kw,ok", [
+    (dict(item_timeout_s=1e-3), True), (dict(item_timeout_s=0.0), False),
+    (dict(default_timeout_s=1e-3), True), (dict(default_timeout_s=0.0), False),
+    (dict(max_retries=0), True), (dict(max_retries=-1), False),
+    (dict(max_items=0), True), (dict(max_items=-1), False),
+])
+def test_service_settings_at_their_bounds(kw, ok):
+    if ok:
+        MissionWire(**kw)
+    else:
+        with pytest.raises(ValueError, match=r"^timeouts must be > 0, max_retries and max_items >= 0$"):
+            MissionWire(**kw)
+
+
+def test_legacy_reply_setting_is_checked_and_ids_can_be_given():
+    with pytest.raises(ValueError, match=r"^legacy_request_reply must be 'item' or 'item_int'$"):
+        MissionWire(legacy_request_reply="int")
+    w = MissionWire(system_id=7, component_id=9)
+    assert (w.svc.system_id, w.svc.component_id) == (7, 9)
+
+
+def test_the_default_is_five_retries():
+    w = MissionWire(default_timeout_s=100.0)
+    w.send(w.count(2))
+    replies = [w.poll(0.25 * k) for k in range(1, 7)]
+    assert [len(r) for r in replies[:5]] == [1] * 5 and all(r[0].get_type() == "MISSION_REQUEST_INT"
+                                                            for r in replies[:5])
+    assert replies[5][0].type == R.MAV_MISSION_OPERATION_CANCELLED
+
+
+def test_the_item_limit_reaches_the_initial_mission_and_uploads():
+    with pytest.raises(ValueError, match=r"^initial mission: "):
+        MissionWire(max_items=1, mission=_mission()[:2])
+    w = MissionWire(max_items=2)
+    assert w.upload(_mission()[:2]).type == R.MAV_MISSION_ACCEPTED
+    assert w.send(w.count(3))[0].type == R.MAV_MISSION_NO_SPACE
