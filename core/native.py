@@ -31,6 +31,8 @@ COMPILED_MODULES = (
     "core.interface",
     "sitl.dynamics",
     "sitl.environment.paper_disturbance",
+    "sitl.integrator",
+    "sitl.rk4_6",
     "tools.inprocess",
 )
 

@@ -104,12 +104,10 @@ class Hull:
              period_s: float, substeps: int = 1, loads: Optional[Loads] = None) -> list[float]:
         """Advance one control period with ``(tau_u, tau_r)`` held (RK4, ``substeps``);
         ``loads`` = ``self.loads(t_s, x)`` when the caller has it (saves one evaluation)."""
-        rates, loads_at = self.rates, self.loads
+        def f(t: float, y: list[float]) -> list[float]:  # self's methods: C calls when compiled
+            return self.rates(y, self.loads(t, y), tau_u_N, tau_r_Nm)
 
-        def f(t: float, y: Sequence[float]) -> list[float]:
-            return rates(y, loads_at(t, y), tau_u_N, tau_r_Nm)
-
-        k1 = None if loads is None else rates(x, loads, tau_u_N, tau_r_Nm)
+        k1 = None if loads is None else self.rates(x, loads, tau_u_N, tau_r_Nm)
         nxt = rk4_hold(f, t_s, x, period_s, substeps, k1)
         self.environment.advance(t_s, period_s)
         return nxt
