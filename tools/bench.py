@@ -21,7 +21,9 @@
   the compiled extensions of an opted-in build (``USV_COMPILE=1``, docs/performance.md),
   and any extension older than its ``.py`` (stale: rebuild or delete it);
 - ``sweep``: ``usv sweep``'s local engine on ``--sweep-cases`` cases of ``--sweep-tf`` s
-  (asmc, the initial position varied), workers started and warmed first:
+  (default 16 of 600 s: the Monte Carlo's cases; short cases measure start-up and the last
+  case's tail, not the engine) (asmc, the initial position varied), workers started and
+  warmed first:
   ``case_overhead_fraction`` (wall time beyond the cases' own run time, scheduling,
   pickling and writing the row, per case run time; target <= 0.05) with one worker, and
   ``speedup_2_workers`` (one worker's wall time over two workers'; target >= 1.8 on 2 cores);
@@ -84,8 +86,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--memory-tf", type=float, default=600.0,
                    help="simulated seconds of a x10 real-time run sampling the autopilot's memory (0 skips it)")
     p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
-    p.add_argument("--sweep-cases", type=int, default=8, help="cases of the sweep figures (0 skips them)")
-    p.add_argument("--sweep-tf", type=float, default=60.0, help="simulated seconds of each sweep case")
+    p.add_argument("--sweep-cases", type=int, default=16, help="cases of the sweep figures (0 skips them)")
+    p.add_argument("--sweep-tf", type=float, default=600.0,
+                   help="simulated seconds of each sweep case (600: the issue 9 Monte Carlo's)")
 
 
 def controller_step_us(scenario: Composed, name: str, steps: int) -> float:
