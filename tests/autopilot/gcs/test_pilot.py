@@ -39,8 +39,19 @@ def test_hold_guided_rtl_references():
     assert math.hypot(d.reference.vx_mps, d.reference.vy_mps) <= 0.01 + 1e-12
     d0 = p.decide(0.0, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
     assert math.hypot(d0.reference.vx_mps, d0.reference.vy_mps) == pytest.approx(2.0)
-    d1 = p.decide(100.0, (9.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
-    assert (d1.reference.x_m, d1.reference.y_m, d1.reference.vx_mps) == pytest.approx((10.0, 0.0, 0.0))
+    assert d0.reversal_interval_s == 0.0
+    # at the goal (the path at rest, the boat within the acceptance radius): station keeping
+    # there as HOLD does, the bow's first guess of upstream the heading on arrival (east)
+    d1 = p.decide(100.0, (9.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0), psi_rad=math.pi / 2)
+    assert (d1.reference.x_m, d1.reference.y_m) == (10.0, 0.0) and d1.reversal_interval_s == 1.0
+    assert math.hypot(d1.reference.vx_mps, d1.reference.vy_mps) == pytest.approx(0.01)
+    assert p.mooring is not None and p.mooring.hold_xy == (10.0, 0.0)
+    # a new target leaves the mooring for the path to it
+    d2 = p.decide(101.0, (9.0, 0.0), "GUIDED", True, guided_xy=(30.0, 0.0))
+    assert p.mooring is None and d2.reference.vx_mps == pytest.approx(2.0) and d2.reversal_interval_s == 0.0
+    # not there yet (3 m off when the path is at rest): still tracking the path's end point
+    d3 = p.decide(200.0, (27.0, 0.0), "GUIDED", True, guided_xy=(30.0, 0.0))
+    assert p.mooring is None and (d3.reference.x_m, d3.reference.vx_mps) == (30.0, 0.0)
     d = p.decide(200.0, (10.0, 0.0), "RTL", True)
     assert d.reference.vx_mps == pytest.approx(-2.0)                          # heading home
 

@@ -89,10 +89,12 @@ def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
 # -- the closed loop: the pilot's HOLD, the scenario's controller, allocation, the Otter --------
 
 def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0,
-             current_mps: float = 0.5):
-    """HOLD entered at rest at the origin heading north, a steady current (0.5 m/s) flowing
-    ``flow_rel_deg`` clockwise of the bow; the thrust the hull gets is the commands' steady
-    thrust (the ESC lag and navigation sampling are the processes' test)."""
+             current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0)):
+    """``mode`` (HOLD, or RTL home to the origin) entered at rest at ``start_xy`` heading
+    north, a steady current (0.5 m/s) flowing ``flow_rel_deg`` clockwise of the bow; the
+    thrust the hull gets is the commands' steady thrust (the ESC lag and navigation sampling
+    are the processes' test). The figures are those of the station keeping at the origin:
+    from the step it began (HOLD: the first), position and heading from 60 s after it."""
     both = load_composed("otter_hold_current")
     ap, sim = both.autopilot, both.sitl
     ctrl = ap.make_controller(controller)
@@ -101,14 +103,16 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     specs = ap.view.thrusters
     alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
     pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
-    x, tu, tr, surge = [0.0] * 6, 0.0, 0.0, 0.0
-    t_s, states, cmds = [], [], []
+    x, tu, tr, surge = [start_xy[0], start_xy[1], 0.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
+    t_s, states, cmds, moored_at = [], [], [], None
     for k in range(int(round(t_final_s / DT)) + 1):
         t = k * DT
         loads = hull.loads(t, x)
         v_dot = hull.rates(x, loads, tu, tr)[4]
-        d = pilot.decide(t, (x[0], x[1]), "HOLD", True, hold_xy=(0.0, 0.0), psi_rad=x[2],
+        d = pilot.decide(t, (x[0], x[1]), mode, True, hold_xy=(0.0, 0.0), rtl_xy=(0.0, 0.0), psi_rad=x[2],
                          speed_mps=math.hypot(x[3], x[4]), surge_N=surge)
+        if moored_at is None and pilot.mooring is not None:
+            moored_at = t
         out = ctrl.step(Measurement(*x, v_dot), d.reference)
         a = alloc.allocate(out.tau_u_N, out.tau_r_Nm)
         surge = a.achieved_tau_u_N
@@ -116,9 +120,12 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
         t_s.append(t), states.append(x), cmds.append(raw)
         tu, tr = generalised_forces([s.steady_thrust_from_raw(c) for s, c in zip(specs, raw)], specs)
         x = hull.step(t, x, tu, tr, DT, 1, loads)
-    st = np.array(states)
-    return station_keeping_figures(t_s, st[:, 0], st[:, 1], st[:, 2], np.array(cmds), (0.0, 0.0),
-                                   flow_to + math.pi, 60.0)
+    assert moored_at is not None, f"{mode} never began keeping station"
+    t_arr, st, cm = np.array(t_s), np.array(states), np.array(cmds)
+    sel = t_arr >= moored_at
+    f = station_keeping_figures(t_arr[sel], st[sel, 0], st[sel, 1], st[sel, 2], cm[sel], (0.0, 0.0),
+                                flow_to + math.pi, moored_at + 60.0)
+    return {**f, "moored_at_s": moored_at}
 
 
 @pytest.mark.parametrize("flow_rel_deg", [0, 90, 180, 270])
@@ -143,3 +150,17 @@ def test_hold_in_calm_water_stays_without_reversing_a_thruster():
     """No current: the heading is free; the deadband keeps the propellers from flickering."""
     f = hold_run(0, current_mps=0.0, t_final_s=60.0)
     assert f["max_distance_m"] <= 0.1 and f["thrust_reversals"] == 0
+
+
+@pytest.mark.parametrize("flow_rel_deg", [0, 90, 180])
+def test_rtl_keeps_station_at_home_as_hold_does(flow_rel_deg):
+    """RTL (and GUIDED: the same ``GoToMode``) ends in the mooring, not on a point at rest
+    that the boat hunts round in a current: 40 m out, home in a 0.5 m/s current flowing
+    towards the bow at entry (0: head on all the way home), across the path (90) or along
+    it (180: the boat arrives bow downstream and turns first)."""
+    f = hold_run(flow_rel_deg, t_final_s=170.0, mode="RTL", start_xy=(40.0, 0.0))
+    print(f"RTL, flow {flow_rel_deg} deg rel. the bow at entry: {f}")
+    assert f["moored_at_s"] < 100.0
+    assert f["max_distance_m"] <= 2.0
+    assert f["max_heading_error_deg"] <= 20.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
