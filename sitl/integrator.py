@@ -11,7 +11,6 @@ current); other lengths are generated at first use.
 
 from __future__ import annotations
 
-import sys
 from functools import cache
 from typing import Callable, Optional, Sequence
 
@@ -66,14 +65,17 @@ def module_source() -> str:
     return _HEADER + "\n" + source(6)
 
 
-@cache
-def _unrolled(n: int) -> Callable:
-    """The RK4 step for ``n`` states: ``rk4_6.step`` for 6, else generated from ``_TEMPLATE``."""
-    if n == 6:
-        return rk4_6.step
+def generated(n: int) -> Callable:
+    """The RK4 step for ``n`` states, compiled from ``source(n)`` now."""
     scope: dict = {"Derivative": Derivative, "Optional": Optional}
     exec(compile(source(n), f"<rk4 step, {n} states>", "exec"), scope)
     return scope["step"]
+
+
+@cache
+def _unrolled(n: int) -> Callable:
+    """The RK4 step for ``n`` states: ``rk4_6.step`` for 6, else ``generated(n)``."""
+    return rk4_6.step if n == 6 else generated(n)
 
 
 def rk4_step(f: Derivative, t: float, x: Sequence[float], h: float,
@@ -91,7 +93,7 @@ def rk4_hold(f: Derivative, t: float, x: Sequence[float], period: float, substep
         raise ValueError("substeps must be >= 1")
     h = period / substeps
     y = list(x)
-    if len(y) == 6:  # the hull: a direct call (a C call in the compiled build)
+    if len(y) == 6:  # the hull's: a direct (C, when compiled) call; 4-5 % of a compiled run
         for i in range(substeps):
             y = rk4_6.step(f, t + i * h, y, h, k1 if i == 0 else None)
         return y
@@ -105,4 +107,3 @@ if __name__ == "__main__":  # rewrite sitl/rk4_6.py from the template
     from pathlib import Path
 
     Path(__file__).with_name("rk4_6.py").write_text(module_source())
-    sys.exit(0)

@@ -131,9 +131,7 @@ def test_the_hulls_rk4_step_module_is_the_template_written_out():
     from sitl import integrator, rk4_6
 
     assert (Path(__file__).resolve().parents[2] / "sitl" / "rk4_6.py").read_text() == integrator.module_source()
-    scope: dict = {"Derivative": integrator.Derivative, "Optional": integrator.Optional}
-    exec(compile(integrator.source(6), "<rk4 step, 6 states>", "exec"), scope)
     f = lambda t, y: [y[1], -y[0], math.sin(t) * y[2], y[3] * y[4], -y[5], y[0] - y[3]]  # noqa: E731
     x = [1.0, 0.5, -0.25, 2.0, 0.125, -1.5]
-    assert rk4_6.step(f, 0.3, x, 0.02) == scope["step"](f, 0.3, x, 0.02)
+    assert rk4_6.step(f, 0.3, x, 0.02) == integrator.generated(6)(f, 0.3, x, 0.02)
     assert rk4_hold(f, 0.3, x, 0.02, substeps=3) == rk4_hold(f, 0.3, tuple(x), 0.02, substeps=3)
