@@ -12,13 +12,12 @@ import math
 from pathlib import Path
 
 
-from drivers.can_bus import open_bus
-from drivers.mavlink_link import MavlinkLink, passphrase_key
+from drivers.mavlink_link import MavlinkLink, check_url, passphrase_key
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
-from core.process_args import add_process_arguments, can_config, check_speedup
+from core.process_args import add_process_arguments, check_speedup, instance_of, mavlink_url, open_can
 
 from .gcs.router import requires_signature
 
@@ -27,7 +26,7 @@ from .runner import AutopilotRunner
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_process_arguments(p, "udpin:127.0.0.1:14560",
+    add_process_arguments(p, True,
                           "MAVLink URL of the navigation source (udpin:/udpout:/tcp:/serial device)",
                           "run on the SITL's simulated time (default)", "run on the monotonic clock")
     p.add_argument("--controller", default=None, help="override the scenario's controller")
@@ -37,8 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a mission to start with (QGC WPL 110 or QGroundControl .plan); AUTO follows it")
     p.add_argument("--params", type=Path, default=None,
                    help="parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at start, saved on change")
-    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
-                   help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none'")
+    p.add_argument("--gcs", default=None,
+                   help="MAVLink URL of the ground-station link (udpout:/udpin:/tcpin:), or 'none' (default: "
+                        "udpout:127.0.0.1:14550, + 10 N with --instance N)")
     p.add_argument("--design-disturbance", type=float, nargs=2, default=None, metavar=("D_U_N", "D_R_NM"),
                    help="the disturbance bound the robust design (smc_baseline) assumes, if the scenario's "
                         "[autopilot.design] gives none (usv run passes the simulated environment's; default 0 0)")
@@ -56,6 +56,10 @@ def main(args: argparse.Namespace) -> int:
     sc = autopilot_setup(load_scenario(args.scenario).autopilot_view(bound))
     view = sc.view
     speedup = check_speedup(args.speedup)
+    nav_url = mavlink_url(args)
+    gcs_url = instance_of(args).gcs_url if args.gcs is None else args.gcs
+    if gcs_url != "none":
+        check_url(gcs_url, "--gcs")
     stop = StopFlag().install()
     # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
     clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)
@@ -67,16 +71,16 @@ def main(args: argparse.Namespace) -> int:
                                           "control_rate_hz": view.control_rate_hz,
                                           "mode": "lockstep" if args.lockstep else "realtime"})
     with contextlib.ExitStack() as stack:
-        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
+        mav = stack.enter_context(MavlinkLink(nav_url, source_system=1, source_component=1))
         if sc.config.nav_require_signed:
             # pymavlink checks the signatures (a wrong one is dropped); unsigned messages are let
             # through to the estimator, which refuses and counts them (docs/trust.md)
             mav.enable_signing(passphrase_key(sc.config.signing_passphrase), lambda _name: False)
-        bus = stack.enter_context(open_bus(can_config(args)))
+        bus = stack.enter_context(open_can(args))
         sink = stack.enter_context(RecordingSink(rr_cfg))
         gcs = tlog = None
-        if args.gcs and args.gcs != "none":
-            gcs = stack.enter_context(MavlinkLink(args.gcs, source_system=1, source_component=1))
+        if gcs_url != "none":
+            gcs = stack.enter_context(MavlinkLink(gcs_url, source_system=1, source_component=1))
             if sc.config.signing_passphrase:
                 gcs.enable_signing(passphrase_key(sc.config.signing_passphrase), requires_signature)
             if args.out is not None:

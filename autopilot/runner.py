@@ -30,7 +30,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import gc
-import json
 import math
 import operator
 import os
@@ -46,6 +45,7 @@ from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL,
                                     BatteryInfo, Decoder, EscStatus, TransferIdCounter, encode_node_status,
                                     encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
+from drivers import json_files
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.tlog import TlogWriter
@@ -65,6 +65,7 @@ from .params.apply import apply_changes, build_param_table
 from .params.configs import effective_configs
 from .params.files import load_params, save_params
 from .gcs.identity import uid_for
+from .modes import mode as find_mode
 from .gcs.pilot import Pilot
 from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
@@ -75,6 +76,7 @@ from .gcs.router import requires_signature
 from .gcs.vehicle import VehicleContext
 from .navigation.estimator import NavEstimator
 from .navigation.trust import NavTrust
+from .outside import GcsSeen, OutsideChanges, VehicleMark
 from .setup import AutopilotSetup
 from core.scheduler import FixedRateSchedule, steps_per_period
 
@@ -258,6 +260,9 @@ class AutopilotRunner:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
         self._auto_armed = not self.cfg.start_armed
+        #: who was heard on the ground-station link, and what outside inputs changed (summary.json)
+        self.gcs_seen = GcsSeen()
+        self.outside = OutsideChanges()
         self._speed_changes = 0
         self._esc_status_wall = -math.inf
         self._log_static()
@@ -341,6 +346,14 @@ class AutopilotRunner:
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
                               if fence.active and meas is not None else None)
 
+    def _mark(self) -> VehicleMark:
+        """What an outside input can change, now (``autopilot.outside``)."""
+        vm, st = self.station.vehicle, self.station
+        return VehicleMark(vm.mode, vm.armed, st.missions.changed, st.param_service.stats["sets_accepted"],
+                           vm.guided_seq, vm.speed_changes, self.gcs is not None and self.gcs.signing,
+                           vm.stats["manual_inputs"] if find_mode(vm.mode).uses_sticks else None,
+                           vm.stats["gcs_losses"])
+
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
         """Why the active mission (the station's: an upload in this step counts), planned from
         ``start_xy`` and item ``start_seq`` (None: its current one), may not start."""
@@ -382,25 +395,19 @@ class AutopilotRunner:
                 if (msg := self.gcs.recv(0.0)) is None:
                     break
                 self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
+                self.gcs_seen.heard(msg, now_s)
                 if self.tlog is not None:
                     self.tlog.write(msg)
-                if msg.get_type() == "SETUP_SIGNING":
-                    # it reached us: signing was off, or it was signed with the key in force
-                    if getattr(msg, "target_system", 1) in (0, 1):
-                        self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
-                        self._event(now_s, "MAVLink signing enabled by the ground station")
-                    continue
-                try:
-                    replies = self.station.handle(msg, now_s, ctx, v)
-                except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
-                    n = self.counters["gcs_handler_errors"] = self.counters.get("gcs_handler_errors", 0) + 1
-                    if n == 1:
-                        self._event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
-                    continue
-                self._gcs_send(replies)
+                before = self._mark()
+                self._gcs_message(msg, now_s, ctx, v)
+                self.outside.compare(before, self._mark(), now_s,
+                                     f"system {msg.get_srcSystem()} ({msg.get_type()})")
         # the same services run without a link (modes, failsafes, events); _gcs_send drops
-        # what they would send
+        # what they would send. A link failsafe can only trip once a ground station was heard.
+        before = self._mark() if self.station.vehicle.gcs_seen else None
         self._gcs_send(self.station.poll(now_s, ctx, v))
+        if before is not None and (after := self._mark()).link_failsafes != before.link_failsafes:
+            self.outside.compare(before, after, now_s, "ground-station link failsafe")
         ev = self.station.drain_events()
         for t_ev, text in ev.texts:
             self._event(t_ev, text, announce=False)  # the services announced them already
@@ -412,6 +419,23 @@ class AutopilotRunner:
         if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
             self._speed_changes = vm.speed_changes
             self.pilot.command_speed(vm.speed_mps, now_s)
+
+    def _gcs_message(self, msg, now_s: float, ctx, v) -> None:
+        """One message of the ground-station link: handled, its replies sent."""
+        if msg.get_type() == "SETUP_SIGNING":
+            # it reached us: signing was off, or it was signed with the key in force
+            if getattr(msg, "target_system", 1) in (0, 1):
+                self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
+                self._event(now_s, "MAVLink signing enabled by the ground station")
+            return
+        try:
+            replies = self.station.handle(msg, now_s, ctx, v)
+        except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
+            n = self.counters["gcs_handler_errors"] = self.counters.get("gcs_handler_errors", 0) + 1
+            if n == 1:
+                self._event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
+            return
+        self._gcs_send(replies)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""
@@ -472,6 +496,7 @@ class AutopilotRunner:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
         vm = self.station.vehicle
         action = self.cfg.can_conflict_action
+        before = self._mark()
         if action == "hold":
             result, _ = vm.set_mode("HOLD", now_s, self._context(self.estimator.measurement(now_s)),
                                     reason=reason, force=True)
@@ -480,6 +505,7 @@ class AutopilotRunner:
             done = "disarmed" if vm.armed else "already disarmed"
             vm.disarm(now_s, reason)
         self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
+        self.outside.compare(before, self._mark(), now_s, f"CAN ({reason})")
         # a second kind of conflict while one holds is the same failsafe: an event, not an entry
         self._fs_can.update(now_s, failsafe.can_conflict.name, reason)
         self._failsafe_event(now_s, failsafe.can_conflict.name, f"FAILSAFE: {reason}: {done}")
@@ -661,6 +687,10 @@ class AutopilotRunner:
             "events": self.events,
             "mavlink": dict(self.mav.stats),
             "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
+            "gcs_url": self.gcs.url if self.gcs is not None else None,
+            "gcs_local_address": self.gcs.local_address if self.gcs is not None else None,
+            "gcs_seen": self.gcs_seen.summary(),
+            "outside_inputs": self.outside.summary(),
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
@@ -683,5 +713,5 @@ class AutopilotRunner:
                             reference_wall=np.frombuffer(self.reference_wall, dtype=float).reshape(-1, 4),
                             loop_period_s=np.asarray(self.schedule.periods_s),
                             loop_step_s=np.asarray(self.schedule.durations_s))
-        (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
+        json_files.write(self.out_dir / "autopilot.json", self.summary())
 

@@ -1,5 +1,9 @@
 """The command-line face of the wires every process has: which scenario, which clock,
 where MAVLink and the CAN bus go. Shared by ``python -m sitl`` and ``python -m autopilot``.
+
+The links' defaults are those of ``--instance N`` (``core.instance``: every port + 10 N), so
+an autopilot and a SITL started with the same instance find each other and nothing else;
+an explicit ``--mavlink`` / ``--can-channel`` / ``--gcs`` is taken as given.
 """
 
 from __future__ import annotations
@@ -10,28 +14,51 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from drivers.can_bus import CanConfig
+from drivers.can_bus import CanConfig, CanOpenError, open_bus
+from drivers.mavlink_link import check_url
 
+from .instance import MAX_INSTANCE, Instance, check_instance
 from .scenario import DEFAULT_SCENARIO
 
 DEFAULT_CAN_INTERFACE = "remote"
-DEFAULT_CAN_CHANNEL = "ws://127.0.0.1:54701/"
 
 
-def add_process_arguments(p: argparse.ArgumentParser, mavlink_default: str, mavlink_help: str,
+def add_process_arguments(p: argparse.ArgumentParser, listening: bool, mavlink_help: str,
                           lockstep_help: str, realtime_help: str) -> None:
+    """The arguments of both processes; ``listening``: this end of the navigation link
+    binds (``udpin``, the autopilot) rather than sends (``udpout``, the SITL)."""
+    p.set_defaults(navigation_listening=listening)
     p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help=lockstep_help)
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help=realtime_help)
     p.add_argument("--speedup", type=float, default=None,
                    help="real time: speed-up factor (default 1); lockstep: run at most N times real time (default: unpaced)")
-    p.add_argument("--mavlink", default=mavlink_default, help=mavlink_help)
+    p.add_argument("--instance", type=int, default=0, metavar="N",
+                   help=f"the run's ports, each + 10 N as ArduPilot's SITL (0 to {MAX_INSTANCE}, default 0): the "
+                        f"defaults of --mavlink, --can-channel and --gcs")
+    p.add_argument("--mavlink", default=None,
+                   help=f"{mavlink_help} (default: {Instance().navigation_url(listening)}, + 10 N with --instance N)")
     p.add_argument("--can-interface", default=DEFAULT_CAN_INTERFACE,
-                   help="python-can interface: remote (SITL), socketcan (a boat), virtual, ...")
-    p.add_argument("--can-channel", default=DEFAULT_CAN_CHANNEL,
-                   help="python-can channel: ws://127.0.0.1:PORT/ (SITL), can0 (a boat)")
+                   help="python-can interface: remote (the relay, default), udp_multicast (no relay, loopback only), "
+                        "socketcan (a boat, or vcan), virtual, ...")
+    p.add_argument("--can-channel", default=None,
+                   help=f"python-can channel: {Instance().can_relay_url} (remote), "
+                        f"{Instance().can_multicast_channel} (udp_multicast; both the instance's by default), "
+                        f"can0 or vcan0 (socketcan)")
     p.add_argument("--out", type=Path, default=None, help="folder for this process's logs")
+
+
+def instance_of(args: argparse.Namespace) -> Instance:
+    """The ``--instance`` of a process's arguments (a ``ValueError`` naming the flag if bad)."""
+    return Instance(check_instance(args.instance))
+
+
+def mavlink_url(args: argparse.Namespace) -> str:
+    """``--mavlink`` as given (checked), else the instance's navigation link."""
+    if args.mavlink is None:
+        return instance_of(args).navigation_url(args.navigation_listening)
+    return check_url(args.mavlink, "--mavlink")
 
 
 def check_speedup(speedup: float | None) -> float | None:
@@ -50,7 +77,17 @@ def clock_name(lockstep: bool, speedup: float | None) -> str:
 
 
 def can_config(args: argparse.Namespace) -> CanConfig:
-    return CanConfig(args.can_interface, args.can_channel)
+    """The bus of ``--can-interface`` / ``--can-channel`` (the instance's channel by default)."""
+    channel = args.can_channel if args.can_channel is not None else instance_of(args).can_channel(args.can_interface)
+    if channel is None:
+        raise ValueError(f"--can-interface {args.can_interface} needs --can-channel (e.g. can0 or vcan0 for socketcan)")
+    return CanConfig(args.can_interface, channel)
+
+
+def open_can(args: argparse.Namespace):
+    """The process's CAN bus; a bus that cannot be opened is a ``CanOpenError`` (an
+    ``OSError``: one line, exit 2) saying how to get one."""
+    return open_bus(can_config(args))
 
 
 def run_process(prog: str, description: str, add_arguments: Callable, main: Callable, argv=None) -> int:

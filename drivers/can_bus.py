@@ -1,10 +1,23 @@
 """The CAN wire: bus configuration, opening a python-can bus, and a local can_remote server.
 
-On a boat the thruster bus is SocketCAN (``interface="socketcan", channel="can0"``). Where
-there is no SocketCAN (this development machine has no AF_CAN), two processes share a bus
-through python-can-remote: :class:`CanRemoteServer` runs ``python -m can_remote`` serving one
-virtual bus on 127.0.0.1, and each process opens ``CanConfig("remote", server.url)``. In one
-process, ``interface="virtual"`` buses with the same channel share frames.
+On a boat the thruster bus is SocketCAN (``interface="socketcan", channel="can0"``); a Linux
+host with the ``vcan`` module gives two processes the same bus without hardware
+(``ip link add dev vcan0 type vcan && ip link set up vcan0``, then ``socketcan``/``vcan0``).
+Where there is no SocketCAN (this development machine has no AF_CAN), two processes share a
+bus in one of two ways:
+
+- ``CanConfig("udp_multicast", "GROUP:PORT")``: :class:`LoopbackMulticastBus`, python-can's
+  ``udp_multicast`` bus (its wire format, msgpack frames on an IPv4 multicast group) with
+  three fixes: a bus drops the frames it sent itself (python-can's delivers them back, so an
+  autopilot saw its own node id), its sockets stay on the loopback interface (python-can's
+  joins the group on the default interface and its frames leave the host: here the group
+  is joined on 127.0.0.1, sent through 127.0.0.1 with a TTL of 0), and the group and port
+  are the run's own (``core.instance``). No relay process: a frame is one datagram;
+- ``CanConfig("remote", server.url)``: python-can-remote, the fallback:
+  :class:`CanRemoteServer` runs ``python -m can_remote`` serving one virtual bus on
+  127.0.0.1 over TCP (WebSocket), and each process is a client.
+
+In one process, ``interface="virtual"`` buses with the same channel share frames.
 
 Logging: :func:`open_logger` is ``can.Logger(path)`` (.asc/.blf/.log/.csv by suffix, a listener
 of a ``can.Notifier``) except for .asc, where :class:`AscWriter` writes a correct header:
@@ -15,6 +28,7 @@ holds it truncated to the millisecond, so readers placed frames up to 0.9 s off.
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import math
 import os
@@ -30,9 +44,14 @@ from dataclasses import asdict, dataclass, fields
 from typing import IO, Any, Mapping
 
 import can
+from can.interfaces.udp_multicast.bus import GeneralPurposeUdpMulticastBus, UdpMulticastBus
 
 DEFAULT_REMOTE_PORT = 54701
 """python-can-remote's default port."""
+
+MULTICAST_DEFAULT_PORT = 43113
+"""python-can's udp_multicast default port (a ``udp_multicast`` channel without ``:PORT``)."""
+LOOPBACK = "127.0.0.1"
 
 CLASSIC_CAN_MAX_BITRATE = 1_000_000
 
@@ -41,12 +60,40 @@ class CanConfigError(ValueError):
     """A CAN configuration that cannot be used; the message names the field(s)."""
 
 
+class CanOpenError(can.CanInitializationError, OSError):
+    """A configured bus that cannot be opened here (no relay answering, no such SocketCAN
+    interface, no SocketCAN at all): one line naming the bus and how to get one. An
+    ``OSError`` too, so a command line reports it as bad input (exit 2)."""
+
+
+def _open_hint(cfg: "CanConfig", exc: BaseException) -> str:
+    """What to do about a bus that did not open (the end of :class:`CanOpenError`'s line)."""
+    if cfg.interface == "remote":
+        url = cfg.channel if "://" in cfg.channel else f"ws://{cfg.channel}"
+        host, _, port = url.split("://", 1)[1].rstrip("/").rpartition(":")
+        return (f"no CAN relay answers at {cfg.channel}: start one with 'python -m can_remote --interface=virtual "
+                f"--channel=0 -H {host or LOOPBACK} -p {port or DEFAULT_REMOTE_PORT}' (usv run starts its own), or "
+                f"use --can-interface udp_multicast (no relay)")
+    if cfg.interface == "socketcan":
+        text = str(exc)
+        if "Address family not supported" in text or "AF_CAN" in text:
+            return ("this host has no SocketCAN; on Linux load it and add a virtual bus ('modprobe vcan; ip link add "
+                    "dev vcan0 type vcan; ip link set up vcan0'), or use --can-interface udp_multicast")
+        return (f"no SocketCAN interface {cfg.channel!r} here (see 'ip link'; a virtual one: 'ip link add dev "
+                f"vcan0 type vcan; ip link set up vcan0')")
+    if cfg.interface == "udp_multicast":
+        return "the loopback interface refused the multicast group (is 'lo' up?); --can-interface remote uses the relay"
+    return "check --can-interface and --can-channel"
+
+
 @dataclass(frozen=True)
 class CanConfig:
     """Which CAN bus to open.
 
-    ``interface``: a python-can interface name ("socketcan", "virtual", "remote", ...);
-    ``channel``: its channel ("can0", a virtual bus name, "ws://127.0.0.1:54701/");
+    ``interface``: a python-can interface name ("socketcan", "virtual", "remote",
+    "udp_multicast" (opened as :class:`LoopbackMulticastBus`), ...);
+    ``channel``: its channel ("can0", a virtual bus name, "ws://127.0.0.1:54701/",
+    "239.255.76.1:54702": an IPv4 multicast group and port);
     ``bitrate``: bit/s of the classic CAN bus (ignored by virtual/socketcan, where the link
     sets it); ``receive_own_messages``: whether this bus also receives what it sends.
     """
@@ -101,6 +148,11 @@ def _config_problems(values: Mapping[str, Any]) -> list[str]:
         channel = values["channel"]
         if not isinstance(channel, str) or not channel:
             problems.append(f"channel: must be a non-empty string, got {channel!r}")
+        elif values.get("interface") == "udp_multicast":
+            try:
+                multicast_address(channel)
+            except ValueError as exc:
+                problems.append(f"channel: {exc}")
     if "bitrate" in values:
         bitrate = values["bitrate"]
         if isinstance(bitrate, bool) or not isinstance(bitrate, int):
@@ -114,21 +166,177 @@ def _config_problems(values: Mapping[str, Any]) -> list[str]:
     return problems
 
 
+def multicast_address(channel: str) -> tuple[str, int]:
+    """``"GROUP[:PORT]"`` -> ``(group, port)``: an IPv4 multicast group (224.0.0.0/4) and a
+    port (default :data:`MULTICAST_DEFAULT_PORT`); anything else is a ``ValueError``."""
+    group, sep, port_text = channel.rpartition(":") if ":" in channel else (channel, "", "")
+    try:
+        ok = ipaddress.ip_address(group).version == 4 and ipaddress.ip_address(group).is_multicast
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ValueError(f"udp_multicast channel {channel!r} is not GROUP:PORT with an IPv4 multicast GROUP "
+                         f"(224.0.0.0 to 239.255.255.255), e.g. 239.255.76.1:54702")
+    if not sep:
+        return group, MULTICAST_DEFAULT_PORT
+    if not (port_text.isdigit() and 0 < int(port_text) < 65536):
+        raise ValueError(f"udp_multicast channel {channel!r}: port {port_text!r} is not in [1, 65535]")
+    return group, int(port_text)
+
+
 def open_bus(cfg: CanConfig) -> can.BusABC:
     """Open the bus ``cfg`` names (use it as a context manager, or call ``shutdown()``).
 
     python-can's configuration files and CAN_* environment variables are ignored: the bus is
-    exactly the one configured. Raises ``can.CanInitializationError`` (or the interface's
-    own error) with the config in the message when the bus cannot be opened.
+    exactly the one configured; ``udp_multicast`` is :class:`LoopbackMulticastBus` (never
+    python-can's own, whose frames leave the host). A bus that cannot be opened raises
+    :class:`CanOpenError` (a ``can.CanInitializationError`` and an ``OSError``): one line
+    naming the bus, the reason and what to do.
     """
     kwargs: dict[str, Any] = asdict(cfg)
     try:
+        if cfg.interface == "udp_multicast":
+            group, port = multicast_address(cfg.channel)
+            return LoopbackMulticastBus(group, port, receive_own_messages=cfg.receive_own_messages)
         with warnings.catch_warnings():
             # Interfaces built on older python-can APIs may pass the deprecated 'bustype'.
             warnings.filterwarnings("ignore", message=r".*'bustype'.*", category=DeprecationWarning)
             return can.Bus(ignore_config=True, **kwargs)
     except (OSError, can.CanError) as exc:
-        raise can.CanInitializationError(f"cannot open CAN bus {cfg}: {exc}") from exc
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise CanOpenError(f"cannot open CAN bus {cfg.interface} {cfg.channel}: {reason}; "
+                           f"{_open_hint(cfg, exc)}") from exc
+
+
+# ---------------------------------------------------------------------------------------------
+# A relay-free bus between processes: multicast on the loopback interface
+
+
+class _LoopbackMulticast(GeneralPurposeUdpMulticastBus):
+    """python-can's multicast socket pair, kept on ``lo``: the receiving socket is bound to
+    the group and port and joins the group on 127.0.0.1 only (``IP_MULTICAST_ALL`` off: no
+    other group's datagrams); frames go out of a second socket bound to 127.0.0.1 with
+    ``IP_MULTICAST_IF`` 127.0.0.1, ``IP_MULTICAST_TTL`` 0 (never past this host) and
+    ``IP_MULTICAST_LOOP`` on (to the other processes here). That socket's address names
+    this bus's own frames, which :meth:`recv` drops unless ``receive_own``."""
+
+    def __init__(self, group: str, port: int, receive_own: bool) -> None:
+        self.receive_own = receive_own
+        self.dropped_own = 0
+        super().__init__(group, port, hop_limit=0)
+        send = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            send.bind((LOOPBACK, 0))
+            send.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton(LOOPBACK))
+            send.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+            send.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+        except OSError as exc:
+            send.close()
+            self._socket.close()
+            raise can.CanInitializationError(f"could not configure the sending socket: {exc}") from exc
+        self.send_socket = send
+        self.own_address = send.getsockname()
+
+    def _create_socket(self, address_family: socket.AddressFamily) -> socket.socket:
+        if address_family != socket.AF_INET:
+            raise OSError("loopback multicast is IPv4 only")
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if hasattr(socket, "SO_REUSEPORT"):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+            # a receiver that falls behind keeps up to this much (the kernel caps it at net.core.rmem_max;
+            # the default 208 kB held 256 frames): what overflows is lost, as on a real bus
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+            ip_multicast_all = getattr(socket, "IP_MULTICAST_ALL", 49)   # Linux
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.IPPROTO_IP, ip_multicast_all, 0)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                self.timestamp_nanosecond = True
+            except OSError:
+                self.timestamp_nanosecond = False
+            sock.bind((self.group, self.port))
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                            socket.inet_aton(self.group) + socket.inet_aton(LOOPBACK))
+            return sock
+        except OSError:
+            sock.close()
+            raise
+
+    def send(self, data: bytes, timeout: float | None = None) -> None:
+        if timeout != self._last_send_timeout:
+            self._last_send_timeout = timeout
+            self.send_socket.settimeout(timeout)
+        try:
+            if self.send_socket.sendto(data, self._send_destination) < len(data):
+                raise TimeoutError()
+        except TimeoutError:
+            raise can.CanTimeoutError() from None
+        except OSError as error:
+            raise can.CanOperationError("failed to send via socket") from error
+
+    def recv(self, timeout: float | None = None):
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            got = super().recv(None if deadline is None else max(0.0, deadline - time.monotonic()))
+            if got is None:
+                return None
+            if self.receive_own or tuple(got[1][:2]) != self.own_address:
+                return got
+            self.dropped_own += 1
+            if deadline is not None and time.monotonic() >= deadline:
+                return None
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        with contextlib.suppress(OSError):
+            self.send_socket.close()
+
+
+_SO_TIMESTAMPNS = 35   # as python-can's udp_multicast (Linux)
+#: SO_RCVBUF asked for by a multicast bus's receiving socket
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
+
+
+class LoopbackMulticastBus(UdpMulticastBus):
+    """A CAN bus shared by the processes of one host, without a relay: python-can's
+    ``udp_multicast`` bus (its wire format) on ``group:port``, with the fixes of
+    :class:`_LoopbackMulticast` (own frames dropped, loopback only). Classic CAN frames
+    (``fd=False``); a datagram that is not a frame is counted in ``undecodable`` and skipped.
+    """
+
+    def __init__(self, group: str, port: int, receive_own_messages: bool = False, fd: bool = False,
+                 **kwargs: Any) -> None:
+        # not UdpMulticastBus.__init__: it would open python-can's socket, joined on the default interface
+        can.BusABC.__init__(self, f"{group}:{port}", **kwargs)
+        self._multicast = _LoopbackMulticast(group, port, receive_own_messages)
+        self._can_protocol = can.CanProtocol.CAN_FD if fd else can.CanProtocol.CAN_20
+        self.channel_info = f"loopback multicast {group}:{port}"
+        self.undecodable = 0
+
+    @property
+    def own_address(self) -> tuple[str, int]:
+        """Where this bus's frames come from (the sending socket's address)."""
+        return self._multicast.own_address
+
+    @property
+    def sockets(self) -> tuple[socket.socket, socket.socket]:
+        """(receiving, sending) socket, for inspection."""
+        return self._multicast._socket, self._multicast.send_socket
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            try:
+                return super()._recv_internal(None if deadline is None else max(0.0, deadline - time.monotonic()))
+            except can.CanOperationError as exc:
+                if not isinstance(exc.__cause__, Exception) or "unpack" not in str(exc):
+                    raise
+                self.undecodable += 1
+                if deadline is not None and time.monotonic() >= deadline:
+                    return None, False
 
 
 # ---------------------------------------------------------------------------------------------

@@ -133,6 +133,15 @@ class MavlinkLink:
     def closed(self) -> bool:
         return self._closed
 
+    @property
+    def local_address(self) -> tuple[str, int] | None:
+        """The (host, port) this end of a network link sends from (None: serial, closed)."""
+        sock = getattr(self._conn, "port", None)
+        try:
+            return tuple(sock.getsockname()[:2]) if hasattr(sock, "getsockname") else None
+        except OSError:
+            return None
+
     # -- sending ------------------------------------------------------------------------
 
     def enable_signing(self, secret_key: bytes, needs_signature: Callable[[str], bool] | None = None) -> None:

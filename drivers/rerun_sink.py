@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import math
 import os
 import shutil
@@ -36,6 +35,8 @@ from typing import Any, Literal, Mapping, Sequence
 from urllib.parse import urlsplit
 
 import numpy as np
+
+from . import json_files
 
 DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
 
@@ -291,7 +292,7 @@ class RerunSink:
             rec.send_recording_name(cfg.recording_name)
         meta = self.meta_document() if cfg.meta_prefix is not None else None
         if meta is not None:
-            rec.log(self.meta_path, rr.TextDocument(json.dumps(meta, indent=1), media_type="text/plain"),
+            rec.log(self.meta_path, rr.TextDocument(json_files.dumps(meta, indent=1), media_type="text/plain"),
                     static=True)
             # rec.log rows wait in the SDK's batcher while send_record_batch chunks go straight out:
             # push the meta document to the head of the file, so that a file cut short (process
@@ -588,7 +589,7 @@ class RerunSink:
                    "closed_utc": utc_now()}
             if self.meta_path is not None:
                 rec.log(self.meta_path + "/end",
-                        self._rr.TextDocument(json.dumps(end), media_type="text/plain"), static=True)
+                        self._rr.TextDocument(json_files.dumps(end, indent=None), media_type="text/plain"), static=True)
             try:
                 rec.flush(timeout_sec=self.config.close_timeout_s)
             except Exception as e:  # noqa: BLE001 - a gone viewer must not lose the file

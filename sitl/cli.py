@@ -6,12 +6,11 @@ from __future__ import annotations
 import argparse
 
 
-from drivers.can_bus import open_bus
 from drivers.mavlink_link import MavlinkLink
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
-from core.process_args import add_process_arguments, can_config
+from core.process_args import add_process_arguments, mavlink_url, open_can
 
 
 from pymavlink import mavutil
@@ -20,7 +19,7 @@ from .runner import SitlRunner
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_process_arguments(p, "udpout:127.0.0.1:14560", "MAVLink URL the sensor messages go to",
+    add_process_arguments(p, False, "MAVLink URL the sensor messages go to",
                           "step when the autopilot's command has arrived (default)", "step on the wall clock")
     p.add_argument("--tf", type=float, default=None, help="override the scenario's t_final_s")
     add_rerun_arguments(p)
@@ -36,8 +35,9 @@ def main(args: argparse.Namespace) -> int:
     rr_cfg = config_from_args(args, process="sitl",
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.view.vessel.thrusters))
-    with MavlinkLink(args.mavlink, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
-            open_bus(can_config(args)) as bus, RecordingSink(rr_cfg) as sink:
+    nav_url = mavlink_url(args)
+    with MavlinkLink(nav_url, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
+            open_can(args) as bus, RecordingSink(rr_cfg) as sink:
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf, sink=sink)
         return runner.run()

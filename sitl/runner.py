@@ -27,7 +27,6 @@ Then the ESCs and the hull advance over ``[t_k, t_k + T]`` with the commands hel
 from __future__ import annotations
 
 import gc
-import json
 import math
 import sys
 import time
@@ -44,6 +43,7 @@ from drivers.dronecan_codec import (BATTERY_INFO_DTID, BATTERY_STATUS_FLAG_IN_US
                                     RawCommand, TransferIdCounter, encode_battery_info, encode_esc_status,
                                     encode_node_status)
 from drivers.mavlink_link import MavlinkLink
+from drivers import json_files
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.signals import StopFlag
@@ -362,5 +362,5 @@ class SitlRunner:
         np.savez_compressed(self.out_dir / "sitl.npz", t_s=t[:m], state=x[:m], tau=tau[:m], thrust_N=thrust[:m],
                             disturbance=dist[:m], esc_timed_out=timeout[:m], last_command_s=last_cmd[:m],
                             wall_s=sent_wall[:m])
-        (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
+        json_files.write(self.out_dir / "sitl.json", summary)
 

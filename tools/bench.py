@@ -49,6 +49,7 @@ import time
 
 from core.interface import Measurement
 from core.native import COMPILED_MODULES
+from drivers import json_files
 from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO
@@ -255,5 +256,5 @@ def main(args: argparse.Namespace) -> int:
     if not args.inprocess_only:
         doc["machine_timer_floor"] = machine_timer_floor()
         doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
-    print(json.dumps(doc, indent=2))
+    print(json_files.dumps(doc))
     return 0

@@ -17,6 +17,7 @@ SUBCOMMANDS = {
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
     "sweep": ("tools.campaign.cli", "a grid or Monte Carlo campaign of a scenario, on all cores or a Dask cluster"),
     "bench": ("tools.bench", "print speed figures as JSON"),
+    "baselines": ("tools.baselines", "check (or --write) the published figures checked in as tests/baselines/*.json"),
     "sitl": ("sitl.cli", "the SITL process alone (python -m sitl)"),
     "autopilot": ("autopilot.cli", "the autopilot process alone (python -m autopilot)"),
 }

@@ -10,7 +10,6 @@ writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``. Progress 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 from autopilot.control import registry
 from autopilot.control.registry import CONTROLLERS
 from core import metrics
+from drivers import json_files
 from tools.inprocess import RunLog, run_inprocess
 from tools.progress import RunProgress, WatchedController
 from core.scenario import DEFAULT_SCENARIO
@@ -76,24 +76,24 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
     return "\n".join(lines) + "\n"
 
 
-def main(args: argparse.Namespace) -> int:
-    both = load_composed(args.scenario)
+def table(both, tf: float, progress: bool = True) -> tuple[dict, dict[str, RunLog]]:
+    """``table3.json``'s document and each controller's log: the scenario ``both`` (composed)
+    run in process for ``t_f = tf`` by every registered controller (a progress line each on
+    stderr unless ``progress`` is False)."""
     sc = both.scenario
-    tf = sc.run_length_s(args.tf)
     steady = metrics.steady_start(sc.steady_after_s, tf)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)
     logs: dict[str, RunLog] = {}
     results: dict[str, dict[str, float]] = {}
     diverged: dict[str, float | None] = {}
     for name in NAMES:
         ctrl = WatchedController(both.autopilot.make_controller(name))
-        bar = RunProgress(tf, f"  {name:<15}")
+        bar = RunProgress(tf, f"  {name:<15}") if progress else None
         try:
-            log = run_inprocess(both, ctrl, t_final_s=tf, progress=lambda t: bar.update(t, ctrl.error_m))
+            log = run_inprocess(both, ctrl, t_final_s=tf,
+                                progress=(lambda t: bar.update(t, ctrl.error_m)) if bar is not None else None)
         finally:
-            bar.close()
+            if bar is not None:
+                bar.close()
         logs[name] = log
         results[name] = log.summary(steady)
         diverged[name] = log.diverged_at_s
@@ -106,8 +106,20 @@ def main(args: argparse.Namespace) -> int:
         "ratios_asmc_to_smc_baseline": ratios(results),
         "published": PUBLISHED,
     }
-    (out / "table3.json").write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
-    md = table_markdown(tf, results, diverged)
+    return doc, logs
+
+
+def main(args: argparse.Namespace) -> int:
+    both = load_composed(args.scenario)
+    sc = both.scenario
+    tf = sc.run_length_s(args.tf)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)
+    doc, logs = table(both, tf)
+    json_files.write(out / "table3.json", doc)
+    md = table_markdown(tf, {n: r for n, r in doc["controllers"].items()},
+                        {n: r["diverged_at_s"] for n, r in doc["controllers"].items()})
     (out / "table3.md").write_text(md)
     print(md)
     if not args.no_figures:

@@ -20,7 +20,6 @@ minus the autopilot's reference, ``tools.truth``), and ``/meta/run`` how the run
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import subprocess
 import sys
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from core.recording import PATHS
+from drivers import json_files
 from core import metrics
 from tools import truth
 from tools.review_data import Recording, RecordingError, load_recording
@@ -225,7 +225,7 @@ def main(args: argparse.Namespace) -> int:
     print_summary(s)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(s, indent=2) + "\n")
+        json_files.write(args.json, s)
     if args.plots is not None:
         paths = write_plots(rec, args.plots)
         print(f"plots: {', '.join(str(p) for p in paths)}", file=sys.stderr)

@@ -1,12 +1,18 @@
-"""``usv run [SCENARIO] [--lockstep | --realtime] [--speedup N] [--out DIR]``: the main job.
+"""``usv run [SCENARIO] [--lockstep | --realtime] [--speedup N] [--instance N] [--out DIR]``: the main job.
 
-Starts the CAN transport (a python-can-remote server on 127.0.0.1), the autopilot and the
+Takes an instance (``--instance N``, else the first free one: ``tools.instances``; every port
+of the run is the instance's, + 10 N, ``core.instance``) and prints its ground-station
+address; starts the CAN transport (``--can relay``: a python-can-remote server on
+127.0.0.1; ``--can multicast``: none, a loopback multicast group), the autopilot and the
 SITL as separate processes, runs headless to the end of the scenario and writes into ``DIR``:
 
 - ``summary.json``: ``scenario, controller, t_final_s, miac_x_m, miac_y_m,
   steady_max_error_m, saturated_fraction, truth {the same from the SITL's truth}, loop
   {rate_hz, overruns, period_p99_s, ...}, status, failed_process, failure, signal,
-  exit_code, t_reached_s, processes {name: exit code}`` plus latency and counters;
+  exit_code, t_reached_s, processes {name: exit code}, links {instance, gcs, navigation,
+  can, can_transport}, gcs {url, seen [{system_id, first_seen_s, last_seen_s, ...}], link},
+  outside_inputs {changed_run, counts, changes}`` plus latency and counters (strict JSON:
+  a figure without a value is ``null``);
 - ``run.rrd``: the processes' recordings merged, ``/meta/run`` saying how the run ended;
 - ``can.asc``: every frame of the thruster bus (``drivers.can_bus.AscWriter``);
 - ``autopilot.npz/.json``, ``sitl.npz/.json`` and each process's log.
@@ -28,9 +34,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.instance import MAX_INSTANCE, Instance
 from core.recording import PATHS
+from drivers import json_files
 from core.scenario import DEFAULT_SCENARIO
 from tools.compose import load_composed
+
+#: ``--can``: how the two processes share the thruster bus
+CAN_TRANSPORTS = ("relay", "multicast")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,8 +68,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, default=None,
                    help="the autopilot's parameter file (NAME VALUE lines, as MAVProxy's param save): loaded at "
                         "start, saved on change (e.g. FENCE_ENABLE 1)")
-    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
-                   help="the autopilot's ground-station link (MAVLink URL, or 'none'); its traffic goes to DIR/gcs.tlog")
+    p.add_argument("--gcs", default=None,
+                   help="the autopilot's ground-station link (MAVLink URL, or 'none'; default: the instance's, "
+                        "udpout:127.0.0.1:14550 + 10 N); its traffic goes to DIR/gcs.tlog")
+    p.add_argument("--instance", type=int, default=None, metavar="N",
+                   help=f"the run's ports, each + 10 N as ArduPilot's SITL (0 to {MAX_INSTANCE}; default: the first "
+                        f"instance whose ports are free, printed)")
+    p.add_argument("--can", choices=CAN_TRANSPORTS, default="relay",
+                   help="the thruster bus between the processes: 'relay' (python-can-remote, a TCP relay process; "
+                        "default) or 'multicast' (UDP multicast on the loopback interface, no relay)")
 
 
 #: exit codes of ``usv run``: 0 completed, 1 failed (a process failed or the run could not be
@@ -135,6 +153,10 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
     if ap is not None:
+        # who was heard on the ground-station link, and every change an outside input made
+        doc["gcs"] = {"url": ap.get("gcs_url"), "local_address": ap.get("gcs_local_address"),
+                      "seen": ap.get("gcs_seen", []), "link": ap.get("gcs")}
+        doc["outside_inputs"] = ap.get("outside_inputs")
         doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
                             "navigation": ap.get("navigation"), "trust": ap.get("trust")}
     return doc
@@ -155,8 +177,9 @@ def _lockstep_check(out: Path) -> str | None:
     return None
 
 
-def _rerun_arguments(args: argparse.Namespace) -> list[str]:
-    """The processes' Rerun options: one recording id for the run, the live view if asked."""
+def _rerun_arguments(args: argparse.Namespace, inst: Instance) -> list[str]:
+    """The processes' Rerun options: one recording id for the run, the live view if asked
+    (a spawned viewer or the web viewer on the instance's ports)."""
     if args.no_rerun:
         if args.viewer:
             raise ValueError("--viewer and --no-rerun exclude each other")
@@ -167,31 +190,32 @@ def _rerun_arguments(args: argparse.Namespace) -> list[str]:
     if args.viewer:
         kind = args.viewer[0]
         if kind == "spawn" and len(args.viewer) == 1:
-            url = _spawn_viewer()
+            url = _spawn_viewer(inst.grpc_port)
         elif kind == "connect" and len(args.viewer) == 2:
             url = args.viewer[1]
         elif kind == "web":
             from tools.web_viewer import serve
 
-            url = serve((), args.viewer[1:], "usv run", detach=True).grpc_url   # left running, as spawn's viewer
+            url = serve((), args.viewer[1:], "usv run", detach=True,    # left running, as spawn's viewer
+                        default_ports=(inst.web_port, inst.grpc_port)).grpc_url
         else:
             raise ValueError("--viewer takes 'spawn', 'connect URL' or 'web [WEB_PORT [GRPC_PORT]]'")
         extra += ["--rerun-connect", url]
     return extra
 
 
-def _spawn_viewer() -> str:
-    """Start a Rerun viewer (left running for the user) and return its gRPC URL."""
+def _spawn_viewer(port: int) -> str:
+    """Start a Rerun viewer listening on gRPC ``port`` (left running for the user) and return its URL."""
     import subprocess
 
-    from drivers.rerun_sink import DEFAULT_GRPC_URL, rerun_cli
+    from drivers.rerun_sink import rerun_cli
 
     exe = rerun_cli()
     if exe is None:
         raise ValueError("--viewer spawn needs the 'rerun' viewer next to this Python (pip install rerun-sdk)")
-    subprocess.Popen([str(exe)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                     start_new_session=True)
-    return DEFAULT_GRPC_URL
+    subprocess.Popen([str(exe), "--port", str(port)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL, start_new_session=True)
+    return f"rerun+http://127.0.0.1:{port}/proxy"
 
 
 def _merge(out: Path, extra: tuple[Path, ...] = (), salvage: bool = False) -> Path:
@@ -264,10 +288,12 @@ class _Children:
     """The CAN server, its frame log and the two processes of one run, stopped in order
     whatever happens: autopilot, SITL, the CAN log (``can.asc`` closed), the CAN server."""
 
-    def __init__(self, out: Path, ending: Ending) -> None:
+    def __init__(self, out: Path, ending: Ending, inst: Instance, transport: str = "relay") -> None:
         from tools.supervise import Supervisor
 
         self.out = out
+        self.instance = inst
+        self.transport = transport
         self.ending = ending
         self.sup = Supervisor(out)
         self.server = None
@@ -275,15 +301,21 @@ class _Children:
         self.codes: dict = {}
 
     def start_bus(self) -> list[str]:
+        """The run's thruster bus (the instance's relay or multicast group), its frame log;
+        the processes' CAN arguments."""
         import can
 
-        from drivers.can_bus import CanRemoteServer, find_free_port, open_bus, open_logger
+        from drivers.can_bus import CanConfig, CanRemoteServer, open_bus, open_logger
 
-        self.server = CanRemoteServer(port=find_free_port()).start()
-        bus = open_bus(self.server.client_config())
+        if self.transport == "multicast":
+            cfg = CanConfig("udp_multicast", self.instance.can_multicast_channel)
+        else:
+            self.server = CanRemoteServer(port=self.instance.can_relay_port).start()
+            cfg = self.server.client_config()
+        bus = open_bus(cfg)
         logger = open_logger(self.out / "can.asc")
         self._log = (bus, can.Notifier(bus, [logger], timeout=0.1), logger)
-        return ["--can-interface", "remote", "--can-channel", self.server.url]
+        return ["--can-interface", cfg.interface, "--can-channel", cfg.channel]
 
     def close(self) -> dict:
         """Stop everything in order; every exit code (None: never started)."""
@@ -316,14 +348,18 @@ def _one_line(text: str) -> str:
 def main(args: argparse.Namespace) -> int:
     from drivers.mavlink_link import check_url
     from drivers.signals import StopFlag
+    from core.instance import check_instance
     from core.process_args import check_speedup, clock_name
+    from tools.instances import claim
 
     both = load_composed(args.scenario)      # every table of both parts checked now
     sc = both.scenario
     tf = sc.run_length_s(args.tf)
     check_speedup(args.speedup)
-    if args.gcs and args.gcs != "none":
+    if args.gcs is not None and args.gcs != "none":
         check_url(args.gcs, "--gcs")
+    if args.instance is not None:
+        check_instance(args.instance)
     if not (args.wall_timeout > 0 and math.isfinite(args.wall_timeout)):
         raise ValueError(f"--wall-timeout must be a positive number of seconds, got {args.wall_timeout:g}")
     if args.controller is not None:
@@ -332,62 +368,77 @@ def main(args: argparse.Namespace) -> int:
         from autopilot.runner import load_mission_file
 
         load_mission_file(args.mission)      # a bad mission file -> clear error now
-    rerun_args = _rerun_arguments(args)
-    out: Path = args.out or Path("out") / "run" / sc.name
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd", "sitl.rrd",
-                  "usv_run.rrd", "gcs.tlog", "autopilot.npz", "sitl.npz"):
-        (out / stale).unlink(missing_ok=True)
-    print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
-          f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
-    wall0 = time.monotonic()
-    ending = Ending()
-    # SIGINT (Ctrl-C), SIGTERM, SIGHUP: the run stops and its record is kept
-    with StopFlag().install() as stop:
-        children = _Children(out, ending)
-        try:
-            _supervise(args, both, tf, out, rerun_args, children, stop, ending, wall0)
-        finally:
-            codes = children.close()
-        if stop.signum is not None:
-            ending.interrupt(stop.signum)
-        if ending.status == "completed" and codes.get("autopilot") not in (0, None):
-            ending.fail("autopilot", f"autopilot exited with code {codes['autopilot']} when stopped",
-                        children.sup.children["autopilot"].stderr_tail())
-        if ending.status == "completed" and not (out / "autopilot.json").exists():
-            ending.fail("autopilot", "the autopilot wrote no autopilot.json")
-        if ending.status == "completed" and args.lockstep:
-            if (problem := _lockstep_check(out)) is not None:
-                ending.fail(None, problem)
-        return _keep_record(args, sc, tf, out, rerun_args, codes, ending, wall0)
+    if args.params is not None and args.params.is_dir():
+        raise ValueError(f"--params {args.params} is a folder, not a parameter file")
+    needs = ("navigation",) + (("can_relay",) if args.can == "relay" else ()) \
+        + (("web", "grpc") if args.viewer and args.viewer[0] == "web" and len(args.viewer) == 1 else ()) \
+        + (("grpc",) if args.viewer == ["spawn"] else ())
+    with claim(args.instance, needs) as held:          # the run's ports, until its record is written
+        inst = held.instance
+        gcs_url = inst.gcs_url if args.gcs is None else args.gcs
+        rerun_args = _rerun_arguments(args, inst)
+        out: Path = args.out or Path("out") / "run" / sc.name
+        out.mkdir(parents=True, exist_ok=True)
+        for stale in ("autopilot.ready", "summary.json", "sitl.json", "autopilot.json", "run.rrd", "autopilot.rrd",
+                      "sitl.rrd", "usv_run.rrd", "gcs.tlog", "autopilot.npz", "sitl.npz"):
+            (out / stale).unlink(missing_ok=True)
+        taken = f" (instance{'s' if len(held.skipped) > 1 else ''} {', '.join(map(str, held.skipped))} in use)" \
+            if held.skipped else ""
+        print(f"usv run: {sc.description or sc.name} ({clock_name(args.lockstep, args.speedup)}, "
+              f"t_f = {tf:g} s) -> {out}", file=sys.stderr)
+        print(f"usv run: instance {inst.n}{taken}: ground station {gcs_url}"
+              + (f" (mavproxy.py --master=udpin:127.0.0.1:{inst.gcs_port}; QGroundControl: UDP port {inst.gcs_port})"
+                 if args.gcs is None else ""), file=sys.stderr)
+        links = {"instance": inst.n, "gcs": gcs_url, "navigation": inst.navigation_url(True),
+                 "can": inst.can_multicast_channel if args.can == "multicast" else inst.can_relay_url,
+                 "can_transport": args.can}
+        wall0 = time.monotonic()
+        ending = Ending()
+        # SIGINT (Ctrl-C), SIGTERM, SIGHUP: the run stops and its record is kept
+        with StopFlag().install() as stop:
+            children = _Children(out, ending, inst, args.can)
+            try:
+                _supervise(args, both, tf, out, rerun_args, children, stop, ending, wall0, links)
+            finally:
+                codes = children.close()
+            if stop.signum is not None:
+                ending.interrupt(stop.signum)
+            if ending.status == "completed" and codes.get("autopilot") not in (0, None):
+                ending.fail("autopilot", f"autopilot exited with code {codes['autopilot']} when stopped",
+                            children.sup.children["autopilot"].stderr_tail())
+            if ending.status == "completed" and not (out / "autopilot.json").exists():
+                ending.fail("autopilot", "the autopilot wrote no autopilot.json")
+            if ending.status == "completed" and args.lockstep:
+                if (problem := _lockstep_check(out)) is not None:
+                    ending.fail(None, problem)
+            return _keep_record(args, sc, tf, out, rerun_args, codes, ending, wall0, links)
 
 
 def _supervise(args, both, tf: float, out: Path, rerun_args: list[str], children: _Children, stop, ending: Ending,
-               wall0: float) -> None:
+               wall0: float, links: dict) -> None:
     """Start the CAN server, the autopilot and the SITL; watch them until the SITL ends, one
     fails, the wall timeout passes or a signal comes (``ending`` says which)."""
-    from drivers.can_bus import CanRemoteServerError
-    from drivers.mavlink_link import free_udp_port
+    from drivers.can_bus import CanOpenError, CanRemoteServerError
     from tools.supervise import ChildError, wait_for_file
 
     sc = both.scenario
     scenario_arg = sc.source if sc.source.endswith(".toml") else sc.name
-    mav_port = free_udp_port()
+    inst = children.instance
     mode = ["--lockstep"] if args.lockstep else ["--realtime"]
     if args.speedup is not None:
         mode += ["--speedup", repr(args.speedup)]
     py = sys.executable
     try:
         wires = children.start_bus()
-    except CanRemoteServerError as exc:
-        ending.fail("can_server", _one_line(str(exc))[:300])
+    except (CanRemoteServerError, CanOpenError) as exc:
+        ending.fail("can_server" if args.can == "relay" else "can_bus", _one_line(str(exc))[:300])
         return
     if stop.stop:
         return
     sup = children.sup
-    ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--mavlink", f"udpin:127.0.0.1:{mav_port}",
+    ap_argv = [py, "-m", "autopilot", scenario_arg, *mode, "--instance", str(inst.n), "--mavlink", links["navigation"],
                *wires, "--out", str(out), "--ready-file", str(out / "autopilot.ready"), "--tf", repr(tf),
-               "--gcs", args.gcs, *rerun_args, "--design-disturbance", *map(repr, both.design_disturbance)]
+               "--gcs", links["gcs"], *rerun_args, "--design-disturbance", *map(repr, both.design_disturbance)]
     ap_argv += ["--mission", str(args.mission)] if args.mission else []
     ap_argv += ["--params", str(args.params)] if args.params else []
     if args.controller:
@@ -404,8 +455,8 @@ def _supervise(args, both, tf: float, out: Path, rerun_args: list[str], children
         else:
             ending.fail("autopilot", f"autopilot {exc.what}", tail)
         return
-    sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--mavlink", f"udpout:127.0.0.1:{mav_port}",
-                              *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
+    sitl = sup.start("sitl", [py, "-m", "sitl", scenario_arg, *mode, "--instance", str(inst.n),
+                              "--mavlink", inst.navigation_url(False), *wires, "--out", str(out), "--tf", repr(tf), *rerun_args])
     from tools.progress import TlogRunProgress
 
     progress = TlogRunProgress(out / "gcs.tlog", tf)   # sim time, real-time factor, error: from the GCS log
@@ -428,7 +479,7 @@ def _watch(args, sitl, ap, children: _Children, stop, ending: Ending, wall0: flo
         if ap.poll() is not None:
             ending.fail("autopilot", f"autopilot exited with code {ap.returncode} during the run", ap.stderr_tail())
             return
-        if not children.server.running:
+        if children.server is not None and not children.server.running:
             ending.fail("can_server", f"the CAN server exited with code {children.server.returncode} during the run",
                         children.server.stderr_text()[-2000:])
             return
@@ -439,11 +490,12 @@ def _watch(args, sitl, ap, children: _Children, stop, ending: Ending, wall0: flo
 
 
 def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: dict, ending: Ending,
-                 wall0: float) -> int:
+                 wall0: float, links: dict) -> int:
     """summary.json and run.rrd for every ending; one line (or the figures) to the user."""
     from core.process_args import clock_name
 
     doc = summarize(out, sc, codes, tf, ending)
+    doc["links"] = links
     if not args.no_rerun:
         recording_id = rerun_args[rerun_args.index("--rerun-recording-id") + 1]
         try:
@@ -458,7 +510,7 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
     doc["truth"] = _truth(out, doc.get("recording"))
     doc["wall_s"] = time.monotonic() - wall0
     doc["speedup"] = args.speedup
-    (out / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
+    json_files.write(out / "summary.json", doc)
     where = f"record in {out} (summary.json{', run.rrd' if doc.get('recording') else ''})"
     t_reached = doc["t_reached_s"]
     at = f" at t = {t_reached:.2f} s" if t_reached is not None else ""
@@ -474,6 +526,6 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
         print(f"usv run: warning: the host did not keep up with {clock_name(False, args.speedup)}: {missed} control "
               f"steps missed (the boat ran on held commands meanwhile); --lockstep --speedup N keeps the pace "
               f"without losing steps", file=sys.stderr)
-    print(json.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
-                                          "steady_max_error_m", "saturated_fraction")}, indent=2))
+    print(json_files.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
+                                                "steady_max_error_m", "saturated_fraction")}))
     return 0

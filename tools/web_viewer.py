@@ -17,19 +17,24 @@ from typing import Sequence
 from drivers.rerun_sink import DEFAULT_SERVE_GRPC_PORT, DEFAULT_WEB_PORT, WebViewerServer
 
 
-def ports(values: Sequence[str], what: str) -> tuple[int, int]:
-    """``[]``, ``[WEB_PORT]`` or ``[WEB_PORT, GRPC_PORT]`` -> the two ports (defaults 9090, 9876)."""
+def ports(values: Sequence[str], what: str,
+          defaults: tuple[int, int] = (DEFAULT_WEB_PORT, DEFAULT_SERVE_GRPC_PORT)) -> tuple[int, int]:
+    """``[]``, ``[WEB_PORT]`` or ``[WEB_PORT, GRPC_PORT]`` -> the two ports (``defaults``:
+    9090, 9876; ``usv run`` gives its instance's, + 10 N)."""
     if len(values) > 2:
         raise ValueError(f"{what} takes at most WEB_PORT GRPC_PORT, got {' '.join(values)}")
     out = []
-    for v, default in zip((*values, None, None), (DEFAULT_WEB_PORT, DEFAULT_SERVE_GRPC_PORT)):
+    for v, default in zip((*values, None, None), defaults):
         if v is None:
             out.append(default)
             continue
         try:
-            out.append(int(v))
+            port = int(v)
         except ValueError:
             raise ValueError(f"{what}: a port is a number, got {v!r}") from None
+        if not 1 <= port <= 65535:
+            raise ValueError(f"{what}: a port is in 1..65535, got {v!r}")
+        out.append(port)
     return out[0], out[1]
 
 
@@ -45,9 +50,10 @@ def announce(server: WebViewerServer, prog: str) -> None:
 
 
 def serve(paths: Sequence[Path], web_values: Sequence[str], prog: str, *, detach: bool = False,
-          log: Path | None = None) -> WebViewerServer:
+          log: Path | None = None,
+          default_ports: tuple[int, int] = (DEFAULT_WEB_PORT, DEFAULT_SERVE_GRPC_PORT)) -> WebViewerServer:
     """Start the server (files, or none for a live run) and print its URLs."""
-    web, grpc = ports(web_values, "--web" if prog.endswith("review") else "--viewer web")
+    web, grpc = ports(web_values, "--web" if prog.endswith("review") else "--viewer web", default_ports)
     server = WebViewerServer(paths, web_port=web, grpc_port=grpc, detach=detach, log=log)
     announce(server, prog)
     return server

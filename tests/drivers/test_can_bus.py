@@ -22,7 +22,9 @@ from drivers.can_bus import (
     DEFAULT_REMOTE_PORT,
     CanConfig,
     CanConfigError,
+    CanOpenError,
     CanRemoteServer,
+    LoopbackMulticastBus,
     CanRemoteServerError,
     find_free_port,
     open_bus,
@@ -138,6 +140,141 @@ def test_open_bus_error_names_the_config():
     cfg = CanConfig("remote", f"ws://127.0.0.1:{find_free_port()}/")
     with pytest.raises(can.CanInitializationError, match="remote"):
         open_bus(cfg)
+
+
+def test_open_bus_errors_are_one_line_naming_the_bus_and_what_to_do():
+    port = find_free_port()
+    with pytest.raises(CanOpenError) as info:
+        open_bus(CanConfig("remote", f"ws://127.0.0.1:{port}/"))
+    text = str(info.value)
+    assert isinstance(info.value, OSError) and "\n" not in text
+    assert f"no CAN relay answers at ws://127.0.0.1:{port}/" in text and f"-p {port}" in text
+    with pytest.raises(CanOpenError, match="SocketCAN"):
+        open_bus(CanConfig("socketcan", "can0"))       # no AF_CAN on this host, or no can0
+
+
+# --- udp_multicast on the loopback interface: no relay -----------------------------------------
+
+
+def multicast_config(**kw) -> CanConfig:
+    from drivers.mavlink_link import free_udp_port
+
+    return CanConfig("udp_multicast", f"239.255.76.1:{free_udp_port()}", **kw)
+
+
+def test_multicast_bus_carries_frames_between_buses_and_drops_its_own():
+    """Without the fix the autopilot heard its own RawCommand and disarmed on a node-id conflict."""
+    cfg = multicast_config()
+    with open_bus(cfg) as a, open_bus(cfg) as b, open_bus(cfg) as c:
+        assert isinstance(a, LoopbackMulticastBus)
+        frames = encode_raw_command([-8191, 0, 8191, 5], source_node_id=10, transfer_id=3)
+        for f in frames:
+            a.send(f)
+        for rx in (b, c):
+            (got,) = recv_decoded(rx, Decoder(), 1)
+            assert got.cmd == (-8191, 0, 8191, 5) and got.source_node_id == 10
+        assert a.recv(timeout=0.2) is None and a._multicast.dropped_own == len(frames)
+
+
+def test_multicast_receive_own_messages_when_asked():
+    with open_bus(multicast_config(receive_own_messages=True)) as bus:
+        (frame,) = encode_raw_command([1], 1, 0)
+        bus.send(frame)
+        echo = bus.recv(timeout=1.0)
+        assert echo is not None and bytes(echo.data) == bytes(frame.data)
+
+
+def test_multicast_runs_on_their_own_ports_never_hear_each_other():
+    from core.instance import Instance
+
+    one, two = (CanConfig("udp_multicast", Instance(n).can_multicast_channel) for n in (7, 8))
+    assert one.channel != two.channel
+    with open_bus(one) as a, open_bus(one) as a2, open_bus(two) as b:
+        (frame,) = encode_raw_command([7], 1, 0)
+        a.send(frame)
+        assert a2.recv(timeout=1.0) is not None
+        assert b.recv(timeout=0.3) is None
+
+
+def test_multicast_sockets_stay_on_the_loopback_interface():
+    """The socket options that keep frames on ``lo``: the receiving socket bound to the group
+    (only its datagrams), joined on 127.0.0.1 only, no other group's traffic; the sending
+    socket bound to 127.0.0.1, multicast out of 127.0.0.1 with a TTL of 0."""
+    cfg = multicast_config()
+    group, port = cfg.channel.split(":")
+    with open_bus(cfg) as bus:
+        rx, tx = bus.sockets
+        assert rx.getsockname() == (group, int(port))
+        assert rx.getsockopt(socket.IPPROTO_IP, getattr(socket, "IP_MULTICAST_ALL", 49)) == 0
+        assert tx.getsockname()[0] == "127.0.0.1" and bus.own_address == tx.getsockname()
+        assert socket.inet_ntoa(tx.getsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, 4)) == "127.0.0.1"
+        assert tx.getsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL) == 0
+        # the kernel's table of joined groups: this group on lo, on no other interface
+        hex_group = socket.inet_aton(group)[::-1].hex().upper()
+        joined, device = [], None
+        for line in Path("/proc/net/igmp").read_text().splitlines()[1:]:
+            if not line.startswith("\t"):
+                device = line.split()[1]
+            elif line.split()[0] == hex_group:
+                joined.append(device)
+        assert joined == ["lo"], joined
+
+
+def test_no_multicast_frame_leaves_the_loopback_interface():
+    """Every interface but lo watched with a packet socket (root only) while 300 frames go
+    out: none of them carries a datagram to the group."""
+    interfaces = [i for i in socket.if_nameindex() if i[1] != "lo"
+                  and Path(f"/sys/class/net/{i[1]}/operstate").read_text().strip() in ("up", "unknown")]
+    try:
+        sniffers = []
+        for _, name in interfaces:
+            s = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.htons(3))   # ETH_P_ALL
+            s.bind((name, 0))
+            s.setblocking(False)
+            sniffers.append(s)
+    except (PermissionError, AttributeError, OSError) as exc:
+        pytest.skip(f"no packet socket here ({exc}): needs root on Linux")
+    cfg = multicast_config()
+    group = socket.inet_aton(cfg.channel.split(":")[0])
+    try:
+        with open_bus(cfg) as a, open_bus(cfg) as b:
+            for i in range(300):
+                a.send(can.Message(arbitration_id=i, data=bytes(8), is_extended_id=True))
+            assert len([m for m in iter(lambda: b.recv(timeout=1.0), None)]) == 300   # all arrived on lo
+        time.sleep(0.2)
+        leaked = 0
+        for s in sniffers:
+            while True:
+                try:
+                    pkt = s.recv(65535)
+                except BlockingIOError:
+                    break
+                leaked += len(pkt) >= 34 and pkt[12:14] == b"\x08\x00" and pkt[30:34] == group   # IPv4 to the group
+        assert leaked == 0
+    finally:
+        for s in sniffers:
+            s.close()
+
+
+def test_multicast_skips_a_datagram_that_is_not_a_frame():
+    cfg = multicast_config()
+    group, port = cfg.channel.split(":")
+    with open_bus(cfg) as bus, socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as junk:
+        junk.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
+        junk.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+        junk.sendto(b"\xc1 not msgpack", (group, int(port)))
+        (frame,) = encode_raw_command([2], 1, 0)
+        with open_bus(cfg) as tx:
+            tx.send(frame)
+            got = bus.recv(timeout=1.0)
+        assert got is not None and bytes(got.data) == bytes(frame.data) and bus.undecodable == 1
+
+
+@pytest.mark.parametrize("channel", ["10.0.0.1:5000", "239.255.76.1:0", "239.255.76.1:70000", "ff15::1",
+                                     "canal"])
+def test_multicast_channel_must_be_an_ipv4_group_and_port(channel):
+    with pytest.raises(CanConfigError, match="udp_multicast channel"):
+        CanConfig("udp_multicast", channel)
 
 
 # --- frame logging: python-can's Logger / LogReader ---------------------------------------------

@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from drivers import json_files
+
 from .cases import DEFAULT_SCENARIO, build_cases, check_cases, read_scenario_data, scenario_from_data
 from .engines import default_workers, make_engine, run_cases
 from .grid import Axis, Distribution, SweepError, Threshold
@@ -129,7 +131,7 @@ def main(args: argparse.Namespace) -> int:
     def write_doc(state: str) -> None:
         d = dict(doc, state=state, counts=counts(store.rows, len(cases)), wall_s=round(time.monotonic() - t0, 3),
                  controllers=per_controller(store.rows, controllers, threshold))
-        (out / "sweep.json").write_text(json.dumps(d, indent=2, allow_nan=False) + "\n")
+        json_files.write(out / "sweep.json", d)
 
     store.open(existing)
     write_doc("running")
