@@ -17,7 +17,7 @@ from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
 from drivers.tlog import TlogWriter
-from core.process_args import add_process_arguments, check_speedup, instance_of, mavlink_url, open_can
+from core.process_args import add_process_arguments, check_common, instance_of, mavlink_url, open_can
 
 from .gcs.router import requires_signature
 
@@ -55,11 +55,23 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--design-disturbance must be two finite numbers >= 0, got {' '.join(map(str, bound))}")
     sc = autopilot_setup(load_scenario(args.scenario).autopilot_view(bound))
     view = sc.view
-    speedup = check_speedup(args.speedup)
+    # every input checked before a link is opened (each one line, exit 2)
+    check_common(args)
+    speedup = args.speedup
     nav_url = mavlink_url(args)
     gcs_url = instance_of(args).gcs_url if args.gcs is None else args.gcs
     if gcs_url != "none":
         check_url(gcs_url, "--gcs")
+    if args.controller is not None:
+        sc.make_controller(args.controller)            # an unknown name: its list of the known ones
+    if args.mission is not None:
+        from .runner import load_mission_file
+
+        load_mission_file(args.mission)
+    if args.params is not None and args.params.is_dir():
+        raise ValueError(f"--params {args.params} is a folder, not a parameter file")
+    if args.ready_file is not None and not args.ready_file.parent.is_dir():
+        raise ValueError(f"--ready-file {args.ready_file}: no folder {args.ready_file.parent}")
     stop = StopFlag().install()
     # lockstep: the SITL's ticks are the clock (a paced lockstep is paced by the SITL)
     clock = LockstepClock() if args.lockstep else WallClock(speedup if speedup is not None else 1.0)

@@ -9,7 +9,10 @@ plans, converted to NED at home when they change) and positions; it answers
 - ``mission_refusal(reference)``: the item whose leg of the planned reference
   (``MissionReference.planned_points``) leaves the fence or comes closer than
   ``FENCE_MARGIN``; checked when AUTO is entered and at MISSION_START (``modes/auto.py``);
-- ``rally_xy``: the rally points, for RTL (``modes/rtl.py``: the nearest one);
+- ``rally_xy``: the rally points; ``rtl_candidates``: what RTL chooses from (``modes/rtl.py``:
+  the nearest one), home first when ``RALLY_INCL_HOME`` (ArduPilot Rover's default, 1) and
+  there are rally points, so that home wins a tie as in ArduPilot's
+  ``AP_Rally::calc_best_rally_or_home_location``;
 - ``sys_status_bits(breached)``: SYS_STATUS's MAV_SYS_STATUS_GEOFENCE present / enabled / health.
 
 ``fence_response`` is what the vehicle does once per breach (``FENCE_ACTION``, ArduPilot
@@ -45,12 +48,24 @@ class FenceSettings:
     enable: bool = spec(False, "", "Geofence on: a breach takes FENCE_ACTION once, a mission whose planned "
                         "reference leaves the fence is refused", param=Param("ENABLE", 0, 1))
     action: str = spec("rtl", "", "Action on a fence breach (once per breach; RTL goes to the nearest rally "
-                       "point, else home)", choices=FENCE_ACTIONS, param=Param("ACTION", 0, 2))
+                       "point or home, RALLY_INCL_HOME)", choices=FENCE_ACTIONS, param=Param("ACTION", 0, 2))
     margin_m: float = spec(2.0, "m", "A mission's planned reference must keep this far inside the fence; "
                            "0 to 100 m", ge=0.0, param=Param("MARGIN", 0.0, 100.0))
 
     def __post_init__(self) -> None:
         check_fields(self, "fence")
+
+
+@dataclass(frozen=True, slots=True)
+class RallySettings:
+    """``RALLY_INCL_HOME`` (ArduPilot's name and Rover's default: 1)."""
+
+    include_home: bool = spec(True, "", "Home is a rally point too: RTL goes home when it is nearer than the "
+                              "nearest rally point (0: to the nearest rally point however far)",
+                              param=Param("INCL_HOME", 0, 1))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "rally")
 
 
 def fence_response(action: str, armed: bool, mode, reason: str) -> tuple[str, Severity, str | None]:
@@ -65,9 +80,11 @@ def fence_response(action: str, armed: bool, mode, reason: str) -> tuple[str, Se
 
 
 class Geofence:
-    def __init__(self, home: Home, settings: FenceSettings | None = None, *, step_m: float = 0.5) -> None:
+    def __init__(self, home: Home, settings: FenceSettings | None = None, *, step_m: float = 0.5,
+                 rally: RallySettings | None = None) -> None:
         self.home = home
         self.settings = settings if settings is not None else FenceSettings()
+        self.rally = rally if rally is not None else RallySettings()
         self.step_m = float(step_m)
         self.fence = Fence()
         self.fence_items: tuple[MissionItem, ...] = ()
@@ -102,6 +119,14 @@ class Geofence:
             texts.append(f"{len(rally)} rally points accepted")
         return texts
 
+    @property
+    def rtl_candidates(self) -> tuple[tuple[float, float], ...]:
+        """The goals RTL chooses the nearest of: the rally points, with home (the NED origin)
+        first when ``RALLY_INCL_HOME``; empty without rally points (RTL then goes home)."""
+        if not self.rally_xy:
+            return ()
+        return (((0.0, 0.0),) if self.rally.include_home else ()) + self.rally_xy
+
     def breach(self, x_m: float, y_m: float) -> str | None:
         if not self.active or x_m != x_m or y_m != y_m:        # NaN: position unknown
             return None
@@ -123,6 +148,23 @@ class Geofence:
                      else f"passes {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
             why = f"mission item {seq} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
         return why
+
+    def trajectory_refusal(self, trajectory, t_final_s: float, step_s: float = 0.1) -> str | None:
+        """Why the scenario's ``trajectory`` (AUTO without a mission) may not be flown over
+        ``[0, t_final_s]``: where it first leaves the fence or comes within ``FENCE_MARGIN``
+        (sampled every ``step_s``, at most 100 000 times); None inside, or with the fence off."""
+        if not self.active:
+            return None
+        n = min(int(t_final_s / step_s) + 1, 100_000)
+        dt = t_final_s / max(n - 1, 1)
+        points = ((k, r.x_m, r.y_m) for k, r in ((k, trajectory.sample(k * dt)) for k in range(n)))
+        hit = self.fence.first_closer(points, self.settings.margin_m)
+        if hit is None:
+            return None
+        k, x, y, c = hit
+        where = (f"leaves the fence ({-c:.1f} m outside)" if c < 0.0
+                 else f"passes {c:.1f} m from the fence (FENCE_MARGIN {self.settings.margin_m:g} m)")
+        return f"the scenario's trajectory {where} at t = {k * dt:.1f} s, N {x:.1f} E {y:.1f} m"
 
     def sys_status_bits(self, breached: bool) -> tuple[int, int, int]:
         """(present, enabled, health) of MAV_SYS_STATUS_GEOFENCE: present with a fence,
@@ -149,5 +191,5 @@ def load_fence_file(path: Path) -> tuple[tuple[MissionItem, ...], tuple[MissionI
     return f.fence, f.rally
 
 
-__all__ = ["FENCE_ACTIONS", "FENCE_ACTION_OF_PARAM", "FenceSettings", "Geofence", "fence_response",
+__all__ = ["FENCE_ACTIONS", "FENCE_ACTION_OF_PARAM", "FenceSettings", "Geofence", "RallySettings", "fence_response",
            "load_fence_file"]

@@ -56,6 +56,7 @@ from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
+from .gcs.mission_items import MISSION_TYPE_MISSION
 from .allocation import TwinThrusterAllocator
 from .battery_monitor import BatteryMonitor
 from .reversal_guard import ReversalGuard
@@ -133,11 +134,11 @@ def load_mission_file(path: Path) -> tuple:
     try:
         items = load_mission(path).items
     except (MissionFileError, OSError) as exc:
-        raise ValueError(f"mission {path}: {exc}") from None
+        raise ValueError(f"--mission {exc}") from None      # the file's own message names it (and the line)
     # the limits the ground-station link enforces, so a file that loads here is installed there
     ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
-        raise ValueError(f"mission {path}: {message}")
+        raise ValueError(f"--mission {path}: {message}")
     load_fence_file(path)     # a .plan's fence and rally points: checked here too
     return tuple(items)
 
@@ -242,7 +243,7 @@ class AutopilotRunner:
                 self._event(0.0, f"parameters from {param_file}: {report.summary()}")
             self._apply_params(0.0)
         self.pilot = Pilot(self.trajectory, home, **_pilot_settings(self.param_configs))
-        self.geofence = Geofence(home, self.param_configs.fence)
+        self.geofence = Geofence(home, self.param_configs.fence, rally=self.param_configs.rally)
         mission = load_mission_file(mission_file) if mission_file is not None else ()
         # without a link the services still run (modes, failsafes, events); its telemetry
         # streams, which nobody would receive, are off
@@ -260,6 +261,9 @@ class AutopilotRunner:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
         self._auto_armed = not self.cfg.start_armed
+        self._xy: tuple[float, float] | None = None      # the boat's last estimated position (NED)
+        self._start_checked = True                         # False from the first fix to its AUTO check
+        self.station.missions.acceptance = self._upload_refusal
         #: who was heard on the ground-station link, and what outside inputs changed (summary.json)
         self.gcs_seen = GcsSeen()
         self.outside = OutsideChanges()
@@ -337,20 +341,47 @@ class AutopilotRunner:
     def _context(self, meas) -> VehicleContext:
         fresh = meas is not None and self.failsafe is None
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        if meas is not None:
+            self._xy = (x, y)
         fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
                               x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
                               battery_low=self.battery_monitor.low_reason,
-                              fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
+                              fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rtl_candidates,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
                               if fence.active and meas is not None else None)
+
+    def _check_start_in_auto(self, now_s: float, meas) -> None:
+        """A scenario that starts in AUTO flies what AUTO's entry would have checked: with the
+        fence on, a mission (or the scenario's trajectory) that leaves it is not flown: HOLD."""
+        vm = self.station.vehicle
+        for text in self.geofence.sync(self.station.missions):
+            self._event(now_s, text, announce=False)
+        if vm.mode != "AUTO" or not self.geofence.active or meas is None:
+            return
+        if self.pilot.mission:
+            why = self._mission_fence_refusal((meas.x_m, meas.y_m), None)
+        else:
+            why = self.geofence.trajectory_refusal(self.trajectory, self.t_final_s)
+        if why is not None:
+            vm.set_mode("HOLD", now_s, self._context(meas), reason=f"AUTO refused at the start: {why}", force=True)
+            self._event(now_s, f"Fence: AUTO refused at the start: {why}")
+
+    def _upload_refusal(self, items, mission_type: int) -> str | None:
+        """A mission uploaded while AUTO flies would replace the one flown at once: refused
+        (MAV_MISSION_DENIED) when its planned reference from where the boat is leaves the fence."""
+        if mission_type != MISSION_TYPE_MISSION or not items or self.station.vehicle.mode != "AUTO" or not self.geofence.active \
+                or self._xy is None:
+            return None
+        why = self.geofence.mission_refusal(self.pilot.plan_mission(self._xy, 0, items=items))
+        return None if why is None else f"Mission refused in AUTO: {why}"
 
     def _mark(self) -> VehicleMark:
         """What an outside input can change, now (``autopilot.outside``)."""
         vm, st = self.station.vehicle, self.station
         return VehicleMark(vm.mode, vm.armed, st.missions.changed, st.param_service.stats["sets_accepted"],
-                           vm.guided_seq, vm.speed_changes, self.gcs is not None and self.gcs.signing,
+                           vm.guided_seq, vm.speed_changes, bool(getattr(self.gcs, "signing", False)),
                            vm.stats["manual_inputs"] if find_mode(vm.mode).uses_sticks else None,
                            vm.stats["gcs_losses"])
 
@@ -453,7 +484,7 @@ class AutopilotRunner:
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
             if getattr(self, "geofence", None) is not None:
-                self.geofence.settings = new.fence
+                self.geofence.settings, self.geofence.rally = new.fence, new.rally
             # a parameter file is applied in __init__, before the pilot and the station exist
             # (they are then built from these configs)
             for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
@@ -524,10 +555,14 @@ class AutopilotRunner:
         if hit is None and self.t_start is None:
             self.t_start = now_s
             self._event(now_s, "first navigation fix: reference starts")
+            self._start_checked = False
         self._set_failsafe(now_s, hit)
         for text, severity in self._fs_texts.due(now_s):
             self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
+        if not self._start_checked:
+            self._start_checked = True
+            self._check_start_in_auto(now_s, meas)
         self.battery_monitor.update(now_s, self.param_configs.battery)
         ctx = self._context(meas)
         vm = self.station.vehicle
@@ -687,8 +722,8 @@ class AutopilotRunner:
             "events": self.events,
             "mavlink": dict(self.mav.stats),
             "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
-            "gcs_url": self.gcs.url if self.gcs is not None else None,
-            "gcs_local_address": self.gcs.local_address if self.gcs is not None else None,
+            "gcs_url": getattr(self.gcs, "url", None),
+            "gcs_local_address": getattr(self.gcs, "local_address", None),
             "gcs_seen": self.gcs_seen.summary(),
             "outside_inputs": self.outside.summary(),
             "tlog": str(self.tlog.path) if self.tlog is not None else None,

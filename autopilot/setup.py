@@ -27,6 +27,10 @@ from .control.smc_baseline import switching_gains
 from .guidance.config import build_trajectory
 from .guidance.trajectory import Trajectory
 
+#: the reference speed bound of a run samples at most this many times (a month-long run starts at once)
+SPEED_SAMPLES = 100_001
+
+
 @dataclass(frozen=True)
 class AutopilotSetup:
     view: AutopilotView
@@ -36,10 +40,13 @@ class AutopilotSetup:
         return build_trajectory(self.view.trajectory_table)
 
     def reference_speed_bound_mps(self) -> float:
-        """The largest reference speed over the run (sampled each second)."""
+        """The largest reference speed over the run (sampled each second; a run longer than
+        :data:`SPEED_SAMPLES` s at that many evenly spaced times)."""
         traj = self.make_trajectory()
         n = int(self.view.t_final_s) + 1
-        return max(math.hypot(r.vx_mps, r.vy_mps) for r in (traj.sample(float(t)) for t in range(n)))
+        step = 1.0 if n <= SPEED_SAMPLES else self.view.t_final_s / (SPEED_SAMPLES - 1)
+        return max(math.hypot(r.vx_mps, r.vy_mps)
+                   for r in (traj.sample(float(k) * step) for k in range(min(n, SPEED_SAMPLES))))
 
     def smc_gains(self) -> tuple[float, float]:
         """The sliding-mode baseline's switching gains ``(k_u_N, k_r_Nm)`` (module docstring)."""

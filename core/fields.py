@@ -206,9 +206,11 @@ _MISSING = object()
 
 
 def number_field(table: dict[str, Any], key: str, where: str, default: Any = _MISSING,
-                 error: type[ValueError] | None = None) -> float:
+                 error: type[ValueError] | None = None, *, gt: float | None = None, ge: float | None = None,
+                 nonzero: bool = False, unit: str = "", hint: str = "") -> float:
     """``table[key]`` as a finite float (``default`` when absent); otherwise an error
-    (``ConfigError`` or ``error``) naming ``[where].key``."""
+    (``ConfigError`` or ``error``) naming ``[where].key`` and the value. ``gt`` / ``ge`` /
+    ``nonzero``: the bound it must keep (``unit`` and ``hint`` in the message)."""
     exc = error or ConfigError
     if key not in table:
         if default is _MISSING:
@@ -217,6 +219,11 @@ def number_field(table: dict[str, Any], key: str, where: str, default: Any = _MI
     val = table[key]
     if not is_finite_number(val):
         raise exc(f"[{where}].{key} must be a finite number, got {val!r}")
+    rule = (f"> {gt:g}" if gt is not None and not val > gt else f">= {ge:g}" if ge is not None and not val >= ge
+            else "non-zero" if nonzero and val == 0 else None)
+    if rule is not None:
+        raise exc(f"[{where}].{key} must be {rule}{' ' + unit if unit and rule != 'non-zero' else ''}, got {val!r}"
+                  + (f" ({hint})" if hint else ""))
     return float(val)
 
 

@@ -61,6 +61,33 @@ def mavlink_url(args: argparse.Namespace) -> str:
     return check_url(args.mavlink, "--mavlink")
 
 
+def check_out_folder(path: Path | None, flag: str = "--out") -> Path | None:
+    """``path`` if it can be an output folder (absent, or a folder); a ``ValueError`` naming
+    ``flag`` for a file in the way."""
+    if path is not None and path.exists() and not path.is_dir():
+        raise ValueError(f"{flag} {path} is a file, not a folder")
+    return path
+
+
+def check_common(args: argparse.Namespace) -> None:
+    """What both processes check before they open anything: each bad value one line naming
+    its flag (exit 2): ``--speedup``, ``--tf``, ``--out``, ``--rerun``, ``--rerun-connect``,
+    the CAN bus's configuration and the navigation link's URL."""
+    check_speedup(args.speedup)
+    if args.tf is not None and not (math.isfinite(args.tf) and args.tf > 0):
+        raise ValueError(f"--tf must be a positive number of seconds, got {args.tf:g}")
+    check_out_folder(args.out)
+    rr = getattr(args, "rerun_path", None)
+    if rr is not None and rr.is_dir():
+        raise ValueError(f"--rerun {rr} is a folder, not a .rrd file")
+    url = getattr(args, "rerun_connect", None)
+    if url is not None and not (url.split("://", 1)[0] in ("rerun+http", "rerun+https", "http", "https")
+                                and "://" in url and url.split("://", 1)[1].strip("/")):
+        raise ValueError(f"--rerun-connect {url!r} is not a viewer's URL (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    can_config(args)
+    mavlink_url(args)
+
+
 def check_speedup(speedup: float | None) -> float | None:
     """``--speedup`` as given (``None``: not given); anything but a positive finite number is
     a ``ValueError`` naming the flag."""
@@ -78,6 +105,11 @@ def clock_name(lockstep: bool, speedup: float | None) -> str:
 
 def can_config(args: argparse.Namespace) -> CanConfig:
     """The bus of ``--can-interface`` / ``--can-channel`` (the instance's channel by default)."""
+    import can
+
+    if args.can_interface not in can.VALID_INTERFACES:
+        raise ValueError(f"--can-interface {args.can_interface!r} is not a python-can interface (known: "
+                         f"{', '.join(sorted(can.VALID_INTERFACES))})")
     channel = args.can_channel if args.can_channel is not None else instance_of(args).can_channel(args.can_interface)
     if channel is None:
         raise ValueError(f"--can-interface {args.can_interface} needs --can-channel (e.g. can0 or vcan0 for socketcan)")
@@ -90,11 +122,24 @@ def open_can(args: argparse.Namespace):
     return open_bus(can_config(args))
 
 
+def unrecognized(parser: argparse.ArgumentParser, extra: list[str]) -> str:
+    """argparse's "unrecognized arguments" message, with the option meant when one is close
+    (``--controler``: did you mean ``--controller``?)."""
+    import difflib
+
+    options = [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+    close = [m for arg in extra if arg.startswith("--")
+             for m in difflib.get_close_matches(arg.split("=", 1)[0], options, n=1, cutoff=0.75)]
+    return f"unrecognized arguments: {' '.join(extra)}" + (f" (did you mean {', '.join(close)}?)" if close else "")
+
+
 def run_process(prog: str, description: str, add_arguments: Callable, main: Callable, argv=None) -> int:
     """``python -m PROG``: parse, run ``main(args)``; a user error is one line, exit 2."""
     parser = argparse.ArgumentParser(prog=f"python -m {prog}", description=description)
     add_arguments(parser)
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.error(unrecognized(parser, extra))
     try:
         return main(args)
     except (ValueError, OSError) as exc:

@@ -10,7 +10,7 @@ from drivers.mavlink_link import MavlinkLink
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
 from drivers.signals import StopFlag
-from core.process_args import add_process_arguments, mavlink_url, open_can
+from core.process_args import add_process_arguments, check_common, mavlink_url, open_can
 
 
 from pymavlink import mavutil
@@ -31,6 +31,7 @@ def main(args: argparse.Namespace) -> int:
     from .setup import sitl_setup
 
     sc = sitl_setup(load_scenario(args.scenario).sitl_view())
+    check_common(args)            # every input checked before a link is opened (each one line, exit 2)
     stop = StopFlag().install()
     rr_cfg = config_from_args(args, process="sitl",
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,

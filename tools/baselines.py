@@ -204,6 +204,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.dir.exists() and not args.dir.is_dir():
+        raise ValueError(f"--dir {args.dir} is a file, not a folder")
     chosen = [baseline(n) for n in args.only] if args.only else [b for b in BASELINES if not (args.quick and b.slow)]
     differ = 0
     for b in chosen:

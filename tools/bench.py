@@ -92,6 +92,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulated seconds of each sweep case (600: the issue 9 Monte Carlo's)")
 
 
+def check_arguments(args: argparse.Namespace) -> None:
+    """Each bad figure size one line naming its flag (exit 2), before anything runs."""
+    import math
+
+    if args.steps < 100:
+        raise ValueError(f"--steps must be >= 100, got {args.steps}")
+    if args.sweep_cases < 0:
+        raise ValueError(f"--sweep-cases must be >= 0 (0 skips the sweep figures), got {args.sweep_cases}")
+    for flag, value, zero_ok in (("--tf", args.tf, False), ("--sweep-tf", args.sweep_tf, False),
+                                 ("--lockstep-tf", args.lockstep_tf, False), ("--realtime-tf", args.realtime_tf, True),
+                                 ("--memory-tf", args.memory_tf, True)):
+        if not (math.isfinite(value) and (value > 0 or (zero_ok and value == 0))):
+            raise ValueError(f"{flag} must be a number of seconds {'>= 0 (0 skips it)' if zero_ok else '> 0'}, "
+                             f"got {value:g}")
+
+
 def controller_step_us(scenario: Composed, name: str, steps: int) -> float:
     """Median wall time of ``step`` in microseconds along a real closed-loop trajectory."""
     ctrl = scenario.autopilot.make_controller(name)
@@ -225,8 +241,7 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.steps < 100 or not args.tf > 0 or not args.sweep_tf > 0:
-        raise ValueError("--steps must be >= 100, --tf and --sweep-tf > 0")
+    check_arguments(args)
     both = load_composed(args.scenario)
     sc = both.scenario
     from autopilot.control.registry import CONTROLLERS

@@ -114,16 +114,30 @@ class HeadlessBrowser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """A screenshot of a page; a bad argument, no Chromium or a browser that fails is one
+    line and exit 2."""
     p = argparse.ArgumentParser(prog="python -m tools.browser", description=__doc__.split("\n\n")[0])
     p.add_argument("url")
     p.add_argument("out", type=Path)
     p.add_argument("--wait", type=float, default=60.0, help="seconds to let the page load before the screenshot")
     p.add_argument("--size", default="1600x1000", help="window WIDTHxHEIGHT")
     args = p.parse_args(argv)
-    width, height = (int(v) for v in args.size.split("x"))
-    with HeadlessBrowser(args.url, width=width, height=height) as browser:
-        time.sleep(args.wait)
-        args.out.write_bytes(browser.screenshot())
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+        if not (0 < width <= 16384 and 0 < height <= 16384):
+            raise ValueError
+    except ValueError:
+        p.error(f"--size must be WIDTHxHEIGHT in pixels (e.g. 1600x1000), got {args.size!r}")
+    if not (args.wait >= 0 and args.wait < float("inf")):
+        p.error(f"--wait must be a number of seconds >= 0, got {args.wait:g}")
+    try:
+        with HeadlessBrowser(args.url, width=width, height=height) as browser:
+            time.sleep(args.wait)
+            png = browser.screenshot()
+        args.out.write_bytes(png)
+    except (OSError, RuntimeError, ValueError) as exc:
+        print(f"python -m tools.browser: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     print(args.out, file=sys.stderr)
     return 0
 

@@ -30,15 +30,29 @@ class UsageError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="usv", description="USV autopilot: adaptive sliding-mode tracking (Qiu et al. 2019)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.set_defaults(subparsers={})
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         importlib.import_module(module).add_arguments(p)
+        parser.get_default("subparsers")[name] = p
     return parser
+
+
+def parse(parser: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namespace:
+    """The arguments; a misspelt or unknown option is reported by the subcommand's own parser
+    (its usage, exit 2), not the top level's."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        sub = parser.get_default("subparsers").get(args.command) if args.command else None
+        from core.process_args import unrecognized
+
+        (sub or parser).error(unrecognized(sub or parser, extra))
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse(parser, argv)
     if not args.command:
         parser.print_help()
         return 2

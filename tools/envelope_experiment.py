@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -36,6 +35,7 @@ from sitl.dynamics import Hull
 from sitl.thrusters import Thruster
 from core.scenario import Scenario, load_scenario
 from tools.compose import compose
+from drivers import json_files
 
 RADII_M = (50.0, 100.0, 300.0, 500.0)
 SPEEDS_MPS = (1.0, 2.0, 5.0, 9.0)
@@ -220,9 +220,9 @@ def main(argv: list[str] | None = None) -> int:
             for scn in ("otter_circle", "otter_survey"):
                 res = otter(a.controller, scn, ms, ds, off, nav_hz=a.nav_hz or None, t_final_s=a.tf)
                 report[f"{key}/{scn}"] = res.as_dict()
-                print(f"{a.controller} off={off} {key} {scn}: {json.dumps(res.as_dict())}", flush=True)
+                print(f"{a.controller} off={off} {key} {scn}: {json_files.dumps(res.as_dict(), indent=None)}", flush=True)
     if a.json:
-        print(json.dumps(report, indent=1))
+        print(json_files.dumps(report, indent=1))
     print(f"({time.time() - t0:.0f} s)", file=sys.stderr)
     return 0
 

@@ -18,6 +18,7 @@ from autopilot.control import registry
 from autopilot.control.registry import CONTROLLERS
 from core import metrics
 from drivers import json_files
+from core.process_args import check_out_folder
 from tools.inprocess import RunLog, run_inprocess
 from tools.progress import RunProgress, WatchedController
 from core.scenario import DEFAULT_SCENARIO
@@ -113,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
     both = load_composed(args.scenario)
     sc = both.scenario
     tf = sc.run_length_s(args.tf)
-    out: Path = args.out
+    out: Path = check_out_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)
     doc, logs = table(both, tf)

@@ -349,7 +349,7 @@ def main(args: argparse.Namespace) -> int:
     from drivers.mavlink_link import check_url
     from drivers.signals import StopFlag
     from core.instance import check_instance
-    from core.process_args import check_speedup, clock_name
+    from core.process_args import check_out_folder, check_speedup, clock_name
     from tools.instances import claim
 
     both = load_composed(args.scenario)      # every table of both parts checked now
@@ -370,6 +370,7 @@ def main(args: argparse.Namespace) -> int:
         load_mission_file(args.mission)      # a bad mission file -> clear error now
     if args.params is not None and args.params.is_dir():
         raise ValueError(f"--params {args.params} is a folder, not a parameter file")
+    check_out_folder(args.out)
     needs = ("navigation",) + (("can_relay",) if args.can == "relay" else ()) \
         + (("web", "grpc") if args.viewer and args.viewer[0] == "web" and len(args.viewer) == 1 else ()) \
         + (("grpc",) if args.viewer == ["spawn"] else ())

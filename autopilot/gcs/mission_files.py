@@ -124,7 +124,7 @@ def load_wpl(path: str | os.PathLike, home_is_item0: bool | None = None) -> Miss
         with open(name, encoding="utf-8") as f:
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError) as exc:
-        raise MissionFileError(f"{name}: cannot read: {exc}") from exc
+        raise MissionFileError(f"{name}: cannot read: {getattr(exc, 'strerror', None) or exc}") from exc
     if not lines or lines[0].strip() != WPL_HEADER:
         got = lines[0].strip() if lines else ""
         raise MissionFileError(f"{name}:1: not a QGC WPL 110 file (first line {got!r}, expected {WPL_HEADER!r})")
@@ -216,7 +216,7 @@ def load_plan(path: str | os.PathLike) -> MissionFile:
     except json.JSONDecodeError as exc:
         raise MissionFileError(f"{name}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from exc
     except (OSError, UnicodeDecodeError) as exc:
-        raise MissionFileError(f"{name}: cannot read: {exc}") from exc
+        raise MissionFileError(f"{name}: cannot read: {getattr(exc, 'strerror', None) or exc}") from exc
     if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
         raise MissionFileError(f"{name}: not a QGroundControl plan (fileType must be \"Plan\")")
     mission = doc.get("mission")

@@ -193,6 +193,11 @@ class MissionService:
         self._last_ack: tuple[tuple[int, int], int, int, int] | None = None   # (partner, last seq, result, type)
         #: counters for logs and tests
         self.stats = {"uploads_accepted": 0, "uploads_failed": 0, "re_requests": 0, "ignored": 0}
+        #: the vehicle's own check of a complete, valid upload (items, mission type) -> why it is
+        #: refused now or None (the autopilot's: a mission that leaves the fence while AUTO flies);
+        #: a refusal is MAV_MISSION_DENIED and its text in ``notices``
+        self.acceptance: Callable[[tuple[MissionItem, ...], int], str | None] | None = None
+        self.notices: list[str] = []
         self._handlers: dict[str, Callable[[Any, float, tuple[int, int], int], list]] = {
             "MISSION_COUNT": self._on_count,
             "MISSION_ITEM_INT": self._on_item,
@@ -344,6 +349,10 @@ class MissionService:
         if not ok:
             self.stats["uploads_failed"] += 1
             return [self._finish(src, seq, R(code), up.mission_type)]
+        if self.acceptance is not None and (why := self.acceptance(items, up.mission_type)) is not None:
+            self.stats["uploads_failed"] += 1
+            self.notices.append(why)
+            return [self._finish(src, seq, R.MAV_MISSION_DENIED, up.mission_type)]
         self._install(items, up.mission_type)
         self.stats["uploads_accepted"] += 1
         return [self._finish(src, seq, R.MAV_MISSION_ACCEPTED, up.mission_type)]

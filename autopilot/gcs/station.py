@@ -114,6 +114,10 @@ class GroundStation:
 
     def _on_missions(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         out = self.missions.handle(msg, now_s)
+        for text in self.missions.notices:        # an upload the vehicle refused: why, to the operator
+            out += self.vehicle.statustext(text, Severity.WARNING)
+            self.events.texts.append((now_s, text))
+        self.missions.notices.clear()
         self._count(True)
         return out
 
@@ -143,6 +147,8 @@ class GroundStation:
             interval_us = d.params[1]
             if name is None:
                 return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED)]
+            if not (math.isfinite(interval_us) and (interval_us >= 0 or interval_us == -1)):
+                return [self.vehicle.command_ack(d, MavResult.DENIED)]   # only -1 (stop), 0 (default), > 0 us
             if interval_us == -1:
                 rate = 0.0                                    # -1: stop the stream
             elif interval_us > 0:

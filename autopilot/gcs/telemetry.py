@@ -74,9 +74,12 @@ class Telemetry:
         self.boot_s: float | None = None
 
     def set_rate(self, name: str, rate_hz: float) -> bool:
-        """Change one stream's rate (0 stops it); False for a stream this vehicle has not."""
+        """Change one stream's rate (0 stops it); False for a stream this vehicle has not. The
+        new rate applies at once (the next message is due now), not after the old period."""
         if name not in self.rates or not (rate_hz >= 0.0 and math.isfinite(rate_hz)):
             return False
+        if rate_hz != self.rates[name]:
+            self._next[name] = 0.0
         self.rates[name] = rate_hz
         return True
 

@@ -48,6 +48,7 @@ GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("battery", SETTINGS_MEMBERS["battery"], "BATT", {"*": _R_FS}),
     ParamGroup("fence", SETTINGS_MEMBERS["fence"], "FENCE", {
         "*": "next step (breach check, next mission check); a breach in progress keeps its action"}),
+    ParamGroup("rally", SETTINGS_MEMBERS["rally"], "RALLY", {"*": "next RTL entry; an RTL in progress keeps its goal"}),
 )
 
 

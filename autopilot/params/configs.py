@@ -19,7 +19,7 @@ from core.interface import ForceBox, NominalModel
 
 from autopilot.battery_monitor import BatteryFailsafe
 from autopilot.config import AutopilotConfig
-from autopilot.geofence import FenceSettings
+from autopilot.geofence import FenceSettings, RallySettings
 from autopilot.control import registry
 
 from .settings import GcsFailsafe, GuidanceDefaults, ManualLimits, check_box_signs
@@ -39,7 +39,8 @@ CONTROLLER_MEMBERS: Mapping[str, registry.ControllerEntry] = {
 #: the other members: name -> class
 SETTINGS_MEMBERS: Mapping[str, type] = {"box": ForceBox, "autopilot": AutopilotConfig,
                                         "gcs_failsafe": GcsFailsafe, "guidance": GuidanceDefaults,
-                                        "manual": ManualLimits, "battery": BatteryFailsafe, "fence": FenceSettings}
+                                        "manual": ManualLimits, "battery": BatteryFailsafe, "fence": FenceSettings,
+                                        "rally": RallySettings}
 
 
 def _post_init(self: Any) -> None:

@@ -157,9 +157,10 @@ class RunFields:
     name: str = spec("", "", "Scenario name (default: the file's stem)")
     description: str = spec("", "", "One line for listings and reports")
     t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0)
-    control_rate_hz: float = spec(50.0, "Hz", "Control loop rate (the autopilot's CTRL_RATE_HZ default)", gt=0.0)
+    control_rate_hz: float = spec(50.0, "Hz", "Control loop rate (the autopilot's CTRL_RATE_HZ default: 1 to 200 Hz)",
+                                  ge=1.0, le=200.0)
     substeps: int = spec(1, "", "Integrator steps per control period", ge=1)
-    steady_after_s: float = spec(200.0, "s", "Start of the steady window of the metrics")
+    steady_after_s: float = spec(200.0, "s", "Start of the steady window of the metrics", ge=0.0)
     seed: int = spec(0, "", "Seed of the simulator's random streams")
 
 
@@ -240,11 +241,11 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
         if not isinstance(data.get(key, {}), dict):
             raise ScenarioError(f"{src}: [{key}] must be a table")
     vessel_tab = data.get("vessel", {})
-    if not isinstance(vessel_tab, dict) or "model" not in vessel_tab or not isinstance(vessel_tab["model"], str):
-        raise ScenarioError(f"{src}: field [vessel].model must name a vessel (or a .toml path)")
-    for key in vessel_tab:
+    for key in vessel_tab if isinstance(vessel_tab, dict) else ():
         if key != "model":
             raise ScenarioError(f"{src}: unknown field [vessel].{key} (known: model)")
+    if not isinstance(vessel_tab, dict) or "model" not in vessel_tab or not isinstance(vessel_tab["model"], str):
+        raise ScenarioError(f"{src}: field [vessel].model must name a vessel (or a .toml path)")
     model_ref = vessel_tab["model"]
     if model_ref.endswith(".toml") and base_dir is not None and not Path(model_ref).is_absolute():
         model_ref = str(Path(base_dir) / model_ref)
@@ -257,8 +258,10 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
     sub = {k: autopilot.pop(k) for k in _AUTOPILOT_SUBTABLES if k in autopilot}
     run = RunFields(**{"name": Path(src).stem,
                        **_fields(src, RunFields, {k: data[k] for k in _SCALARS if k in data})})
-    with scenario_errors(src):
+    try:
         vessel = load_vessel(model_ref)
+    except VesselFileError as exc:
+        raise ScenarioError(f"{src}: [vessel].model {vessel_tab['model']!r}: {exc}") from None
     return Scenario(
         name=run.name,
         description=run.description,

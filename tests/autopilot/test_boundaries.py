@@ -129,6 +129,7 @@ FROZEN_RANGES = (
     ('ASMCX_OBSERVER', 0, 1),
     ('ASMCX_EST_MAX', 1.0, 1000000000.0),
     ('FENCE_ENABLE', 0, 1), ('FENCE_ACTION', 0, 2), ('FENCE_MARGIN', 0.0, 100.0),
+    ('RALLY_INCL_HOME', 0, 1),
 )
 
 TABLE = build_param_table()
@@ -137,8 +138,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_100_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 100
+def test_101_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 101
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)

@@ -82,6 +82,28 @@ def test_sync_follows_the_plans_and_reports_changes():
     assert g.rally_xy == (pytest.approx((10.0, 0.0), abs=1e-6), pytest.approx((0.0, 20.0), abs=1e-6))
 
 
+def test_rtl_candidates_put_home_first_with_rally_incl_home():
+    """ArduPilot's calc_best_rally_or_home_location: the rally point only when strictly nearer
+    than home (home first: ``min`` keeps the first of equals); no rally points: RTL goes home."""
+    from autopilot.geofence import RallySettings
+    from autopilot.modes.rtl import rtl_target
+
+    svc = MissionService(mavlink2.MAVLink(None, 1, 1))
+    g = Geofence(HOME, ON)
+    g.sync(svc)
+    assert g.rtl_candidates == ()
+    svc.install(rally((10.0, 0.0)), RALLY)
+    g.sync(svc)
+    home = (0.0, 0.0)
+    assert g.rtl_candidates[0] == home and len(g.rtl_candidates) == 2
+    assert rtl_target((5.0, 0.0), g.rtl_candidates, home) == home               # a tie: home
+    assert rtl_target((5.1, 0.0), g.rtl_candidates, home) == pytest.approx((10.0, 0.0), abs=1e-6)
+    g.rally = RallySettings(include_home=False)
+    assert rtl_target((1.0, 0.0), g.rtl_candidates, home) == pytest.approx((10.0, 0.0), abs=1e-6)
+    with pytest.raises(ValueError, match="include_home"):
+        RallySettings(include_home=2)
+
+
 def test_sys_status_geofence_bits():
     bit = mavlink.MAV_SYS_STATUS_GEOFENCE
     assert geofence().sys_status_bits(False) == (bit, bit, bit)

@@ -57,10 +57,38 @@ def _square(rig, half_m):
     return _items(rig, fi.MISSION_TYPE_FENCE, fi.POLYGON_INCLUSION, corners, 4.0)
 
 
+def _breach_rtl_goal(include_home: int | None) -> tuple:
+    """The paper scenario breaching a 30 m square at (30.1, 1.5) with rally points at
+    (-10, 0) and (60, 60): where RTL goes (``include_home`` None: RALLY_INCL_HOME's default)."""
+    rig = _rig()
+    r = rig.runner
+    assert r.param_table.set("FENCE_ENABLE", 1).ok
+    if include_home is not None:
+        assert r.param_table.set("RALLY_INCL_HOME", include_home).ok
+    r.station.missions.install(_square(rig, 30.0), fi.MISSION_TYPE_FENCE)
+    r.station.missions.install(_items(rig, fi.MISSION_TYPE_RALLY, fi.RALLY_POINT, [(-10.0, 0.0), (60.0, 60.0)]),
+                               fi.MISSION_TYPE_RALLY)
+    for _ in range(250):
+        rig.step()
+    vm = r.station.vehicle
+    assert vm.mode == "RTL"
+    rig.bus.shutdown()
+    return vm.rtl_goal
+
+
+def test_rally_incl_home_rtl_goes_home_when_home_is_nearer_than_every_rally_point():
+    """ArduPilot Rover's RALLY_INCL_HOME 1 (the default): home, 30.1 m away, is nearer than
+    the rally point at 40.1 m; with 0 the nearest rally point however far."""
+    assert _breach_rtl_goal(None) == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert _breach_rtl_goal(1) == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert _breach_rtl_goal(0) == pytest.approx((-10.0, 0.0), abs=1e-6)
+
+
 def test_the_runner_finds_the_breach_and_returns_to_the_rally_point():
     rig = _rig()                                  # the paper scenario: AUTO, armed at the first fix
     r = rig.runner
     assert r.param_table.set("FENCE_ENABLE", 1).ok
+    assert r.param_table.set("RALLY_INCL_HOME", 0).ok    # the rally point, not home (nearer here)
     r.station.missions.install(_square(rig, 30.0), fi.MISSION_TYPE_FENCE)
     r.station.missions.install(_items(rig, fi.MISSION_TYPE_RALLY, fi.RALLY_POINT, [(-10.0, 0.0), (60.0, 60.0)]),
                                fi.MISSION_TYPE_RALLY)
@@ -104,3 +132,83 @@ def test_mission_start_and_auto_refused_when_the_mission_leaves_the_fence():
     assert "Mission start: mission item 1 (NAV_WAYPOINT): its leg passes" in texts
     assert "Mode AUTO: mission item 1 (NAV_WAYPOINT)" in texts
     assert r.station.vehicle.mode == "AUTO"
+
+
+def _upload(rig, items) -> None:
+    """MISSION_COUNT and every MISSION_ITEM_INT queued in order (the service asks for them one by one)."""
+    enc = rig.gcs.enc
+    msgs = [enc.mission_count_encode(1, 1, len(items), 0)]
+    msgs += [enc.mission_item_int_encode(1, 1, it.seq, it.frame, it.command, 0, 1, it.param1, it.param2, it.param3,
+                                         it.param4, int(round(it.x * 1e7)), int(round(it.y * 1e7)), it.z, 0)
+             for it in items]
+    rig.gcs.inbox += wire(msgs, src=GCS)
+
+
+def test_a_mission_uploaded_during_auto_that_leaves_the_fence_is_refused_and_the_flown_one_kept():
+    """In AUTO an accepted upload replaces what is flown at once: one that leaves the fence is
+    MAV_MISSION_DENIED naming the item (the boat goes on as it was); one inside is accepted."""
+    rig = _rig()                                  # the paper scenario: AUTO, armed at the first fix
+    r = rig.runner
+    assert r.param_table.set("FENCE_ENABLE", 1).ok
+    r.station.missions.install(_square(rig, 1000.0), fi.MISSION_TYPE_FENCE)
+    for _ in range(10):
+        rig.step()
+    assert r.station.vehicle.mode == "AUTO" and not r.station.missions.mission
+    _upload(rig, _items(rig, 0, mi.NAV_WAYPOINT, [(200.0, 0.0), (1200.0, 0.0), (0.0, 0.0)]))
+    for _ in range(3):
+        rig.step()
+    acks = [m.type for m in rig.gcs.sent if m.get_type() == "MISSION_ACK"]
+    assert acks == [mavlink2.MAV_MISSION_DENIED] and not r.station.missions.mission
+    texts = "".join(rig.gcs.texts())
+    assert "Mission refused in AUTO: mission item 1 (NAV_WAYPOINT): its leg passes" in texts
+    assert r.station.vehicle.mode == "AUTO" and r.pilot.mission == ()
+    _upload(rig, _items(rig, 0, mi.NAV_WAYPOINT, [(200.0, 0.0), (0.0, 0.0)]))
+    for _ in range(3):
+        rig.step()
+    assert [m.type for m in rig.gcs.sent if m.get_type() == "MISSION_ACK"][-1] == mavlink2.MAV_MISSION_ACCEPTED
+    assert len(r.pilot.mission) == 2
+
+
+def test_the_same_upload_outside_auto_is_accepted_and_auto_then_refused():
+    rig = _rig(start_mode="HOLD")
+    r = rig.runner
+    assert r.param_table.set("FENCE_ENABLE", 1).ok
+    r.station.missions.install(_square(rig, 1000.0), fi.MISSION_TYPE_FENCE)
+    for _ in range(10):
+        rig.step()
+    _upload(rig, _items(rig, 0, mi.NAV_WAYPOINT, [(200.0, 0.0), (1200.0, 0.0), (0.0, 0.0)]))
+    for _ in range(3):
+        rig.step()
+    assert [m.type for m in rig.gcs.sent if m.get_type() == "MISSION_ACK"] == [mavlink2.MAV_MISSION_ACCEPTED]
+
+
+@pytest.mark.parametrize("with_mission", [True, False])
+def test_a_scenario_that_starts_in_auto_does_not_fly_out_of_the_fence(with_mission):
+    """The paper scenario starts in AUTO: with the fence on, a mission (or, without one, the
+    scenario's 300 m circle) that leaves a 100 m square is not flown: HOLD at the first fix."""
+    rig = _rig()
+    r = rig.runner
+    assert r.param_table.set("FENCE_ENABLE", 1).ok
+    r.station.missions.install(_square(rig, 100.0), fi.MISSION_TYPE_FENCE)
+    if with_mission:
+        items = _items(rig, 0, mi.NAV_WAYPOINT, [(50.0, 0.0), (400.0, 0.0)])
+        r.station.missions.install(items, 0)
+        r.pilot.set_mission(r.station.missions.mission)
+    for _ in range(5):
+        rig.step()
+    vm = r.station.vehicle
+    events = [text for _, text in r.events]
+    refused = [t for t in events if t.startswith("Fence: AUTO refused at the start")]
+    assert vm.mode == "HOLD" and len(refused) == 1, events
+    assert ("mission item 1 (NAV_WAYPOINT): its leg" if with_mission else "the scenario's trajectory leaves the fence") \
+        in refused[0]
+
+
+def test_a_scenario_that_starts_in_auto_inside_the_fence_flies():
+    rig = _rig()
+    r = rig.runner
+    assert r.param_table.set("FENCE_ENABLE", 1).ok
+    r.station.missions.install(_square(rig, 1000.0), fi.MISSION_TYPE_FENCE)
+    for _ in range(5):
+        rig.step()
+    assert r.station.vehicle.mode == "AUTO" and r.station.vehicle.armed

@@ -215,3 +215,33 @@ def test_the_low_battery_failsafe_trips_after_the_timer_and_acts_once(rig, actio
     b, s = r.gcs.last("BATTERY_STATUS"), r.gcs.last("SYS_STATUS")
     assert b.charge_state == M.MAV_BATTERY_CHARGE_STATE_LOW and not s.onboard_control_sensors_health & BATTERY_BIT
     assert r.gcs.last("HEARTBEAT").custom_mode == ROVER_MODES[mode]
+
+
+def test_battery_status_and_gps_raw_int_requested_before_the_first_reading(rig):
+    """A ground station asks as soon as it connects: before the first battery reading and
+    the first GPS_RAW_INT both are TEMPORARILY_REJECTED (true: retry later; never a 0 V pack
+    or an empty fix), a stream asked for then is ACCEPTED and starts with the first reading;
+    once there is one, a request is ACCEPTED with it."""
+    r = rig()
+    req, interval = M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_SET_MESSAGE_INTERVAL
+    for _ in range(5):
+        r.step(nav=False)                                  # nothing from the source, no battery yet
+    for msg_id in (M.MAVLINK_MSG_ID_BATTERY_STATUS, M.MAVLINK_MSG_ID_GPS_RAW_INT):
+        r.gcs.command(req, float(msg_id))
+        r.gcs.command(interval, float(msg_id), 100_000.0)  # 10 Hz
+    r.step(nav=False)
+    assert r.gcs.acks(req) == [M.MAV_RESULT_TEMPORARILY_REJECTED] * 2
+    assert r.gcs.acks(interval) == [M.MAV_RESULT_ACCEPTED] * 2
+    for _ in range(10):
+        r.step(nav=False)
+    assert r.gcs.last("BATTERY_STATUS") is None and r.gcs.last("GPS_RAW_INT") is None
+    r.step(battery=((BATT, 24.0, 12.5, 80),))              # the first readings: the streams start
+    for _ in range(10):
+        r.step()
+    assert r.gcs.last("BATTERY_STATUS").voltages[0] == 24000 and r.gcs.last("GPS_RAW_INT").fix_type == 3
+    n_bat = sum(m.get_type() == "BATTERY_STATUS" for m in r.gcs.sent)
+    assert 1 <= n_bat <= 3                                 # 10 Hz over 0.2 s
+    for msg_id in (M.MAVLINK_MSG_ID_BATTERY_STATUS, M.MAVLINK_MSG_ID_GPS_RAW_INT):
+        r.gcs.command(req, float(msg_id))
+    r.step()
+    assert r.gcs.acks(req)[2:] == [M.MAV_RESULT_ACCEPTED] * 2

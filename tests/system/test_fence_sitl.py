@@ -77,7 +77,7 @@ def test_a_current_pushes_the_boat_out_of_the_fence_and_rtl_brings_it_to_the_ral
     plan = tmp_path / "fence.plan"
     save_plan(plan, [], fence=fence, rally=rally)
     params = tmp_path / "fence.parm"
-    params.write_text("FENCE_ENABLE 1\nFENCE_ACTION 1\n")
+    params.write_text("FENCE_ENABLE 1\nFENCE_ACTION 1\nRALLY_INCL_HOME 0\n")   # the rally point, not home
     out = tmp_path / "o"
     assert usv(["run", str(scenario), "--mission", str(plan), "--params", str(params), "--no-rerun",
                 "--gcs", "none", "--out", str(out)]) == 0

@@ -153,9 +153,8 @@ def main(args: argparse.Namespace) -> int:
         write_doc(state)
     paths = figures(out, store.rows, grid["axes"], controllers, bool(args.samples), threshold)
     summary = json.loads((out / "sweep.json").read_text())
-    print(json.dumps({"counts": summary["counts"], "threshold": str(threshold),
-                      "threshold_fraction": {c: v["threshold_fraction"] for c, v in summary["controllers"].items()}},
-                     indent=2))
+    print(json_files.dumps({"counts": summary["counts"], "threshold": str(threshold),
+                            "threshold_fraction": {c: v["threshold_fraction"] for c, v in summary["controllers"].items()}}))
     print(f"usv sweep: results.csv, results.parquet, sweep.json{', ' if paths else ''}"
           f"{', '.join(p.name for p in paths[:4])}{' ...' if len(paths) > 4 else ''} in {out}", file=sys.stderr)
     return 0

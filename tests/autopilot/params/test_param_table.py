@@ -24,7 +24,7 @@ from autopilot.params.service import ParamService
 from autopilot.params.table import ParamTable
 from mavlink_wire import VEHICLE, encoder
 
-PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "BATT_", "ASMC_", "SMC_", "LOS_", "ASMCX_", "FENCE_")
+PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "BATT_", "ASMC_", "SMC_", "LOS_", "ASMCX_", "FENCE_", "RALLY_")
 
 TABLE2 = {  # Qiu et al. 2019, Table 2 (errata row 4: zeta_1, zeta_2 are varsigma_1, varsigma_2)
     "ASMC_LAMBDA": 4.5, "ASMC_M": 2.0, "ASMC_GAMMA1": 0.1, "ASMC_GAMMA2": 0.1, "ASMC_EPS1": 1.0,
