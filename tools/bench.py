@@ -12,7 +12,14 @@
   (``SYSTEM_TIME``, sent right after the step's sensor messages) to its ``RawCommand``
   handed to the CAN bus, median and p99;
 - ``realtime_loop``: a ``--realtime`` run of ``--realtime-tf`` seconds: the autopilot's
-  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns;
+  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns, missed
+  steps, and ``pace_error`` (the SITL's wall time over ``tf``, minus 1: how closely real
+  time was kept);
+- ``gcs_flood``: the same real-time run with ``--flood-frames`` random and mutated MAVLink
+  frames (~3300 a second) sent to the autopilot's ground-station port: ``steps_fraction``
+  (control steps run over those due, run or missed: the loop keeps its rate; target >= 0.9),
+  overruns, missed, frames sent and the link's ``bad_data`` (what the autopilot read and
+  refused);
 - ``lockstep_realtime_factor_no_rerun`` and ``rerun_logging_slowdown``: the lockstep run
   again with ``--no-rerun``, and the relative slowdown Rerun logging costs (target < 0.2);
 - ``realtime_memory_mb``: the autopilot's resident memory every 10 simulated seconds of a
@@ -57,6 +64,7 @@ from tools.compose import Composed, load_composed
 
 TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 1000.0, "lockstep_realtime_factor": 30.0,
            "latency_tick_to_can_s.p50": 0.001, "realtime_loop.jitter_p99_s": 0.002, "rerun_logging_slowdown": 0.2,
+           "gcs_flood.steps_fraction": 0.9,
            "sweep.case_overhead_fraction": 0.05, "sweep.speedup_2_workers": 1.8,
            "sweep.monte_carlo_1000_projected_s": 300.0}
 
@@ -86,6 +94,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--realtime-tf", type=float, default=20.0, help="seconds of the real-time run (0 skips it)")
     p.add_argument("--memory-tf", type=float, default=600.0,
                    help="simulated seconds of a x10 real-time run sampling the autopilot's memory (0 skips it)")
+    p.add_argument("--flood-frames", type=int, default=20000,
+                   help="frames of the gcs_flood figure's hostile ground station (0 skips it)")
+    p.add_argument("--floor-s", type=float, default=10.0, help="seconds of the machine_timer_floor loop")
     p.add_argument("--inprocess-only", action="store_true", help="skip the two-process figures")
     p.add_argument("--sweep-cases", type=int, default=16, help="cases of the sweep figures (0 skips them)")
     p.add_argument("--sweep-tf", type=float, default=600.0,
@@ -100,6 +111,10 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--steps must be >= 100, got {args.steps}")
     if args.sweep_cases < 0:
         raise ValueError(f"--sweep-cases must be >= 0 (0 skips the sweep figures), got {args.sweep_cases}")
+    if args.flood_frames < 0:
+        raise ValueError(f"--flood-frames must be >= 0 (0 skips the flood figure), got {args.flood_frames}")
+    if not (math.isfinite(args.floor_s) and args.floor_s > 0):
+        raise ValueError(f"--floor-s must be a number of seconds > 0, got {args.floor_s:g}")
     for flag, value, zero_ok in (("--tf", args.tf, False), ("--sweep-tf", args.sweep_tf, False),
                                  ("--lockstep-tf", args.lockstep_tf, False), ("--realtime-tf", args.realtime_tf, True),
                                  ("--memory-tf", args.memory_tf, True)):
@@ -198,7 +213,78 @@ def machine_timer_floor(seconds: float = 10.0, rate_hz: float = 50.0) -> dict:
             "spin_gaps_over_2ms_per_s": gaps / min(seconds, 5.0), "spin_worst_gap_s": worst}
 
 
-def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, speedup_long_tf: float = 0.0) -> dict:
+def hostile_datagrams(n: int, seed: int = 42):
+    """``n`` datagrams a hostile ground station sends: half random bytes (1-64), half valid
+    frames of system 255 (PARAM_SET, MISSION_COUNT, MISSION_CLEAR_ALL, a forced arm) with 1-3
+    distinct bit errors past the start marker; the same ones for the same ``seed``."""
+    import random
+
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    templates = [mav.param_set_encode(1, 1, b"LOS_K_ALONG", 5.0, 9).pack(mav),
+                 mav.mission_count_encode(1, 1, 7, 0).pack(mav), mav.mission_clear_all_encode(1, 1, 0).pack(mav),
+                 mav.command_long_encode(1, 1, 400, 0, 1, 21196, 0, 0, 0, 0, 0).pack(mav)]
+    rng = random.Random(seed)
+    for i in range(n):
+        if i % 2:
+            yield bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 64)))
+        else:
+            buf = bytearray(rng.choice(templates))
+            for bit in rng.sample(range(8, 8 * len(buf)), rng.randint(1, 3)):
+                buf[bit // 8] ^= 1 << (bit % 8)
+            yield bytes(buf)
+
+
+def gcs_flood_figures(frames: int, tf_s: float) -> dict:
+    """``usv run otter_gcs --realtime`` for ``tf_s`` with a hostile ground station: from the
+    vehicle's first HEARTBEAT, ``frames`` datagrams at about 3300 a second, half random bytes,
+    half valid frames (parameter set, mission count and clear, arm) with 1-3 bit errors."""
+    import contextlib
+    import socket
+    import sys
+    import threading
+
+    from tools.cli import main as cli
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(60.0)
+    port = sock.getsockname()[1]
+    sent = {"frames": 0, "s": 0.0}
+
+    def flood() -> None:
+        try:
+            _, target = sock.recvfrom(4096)           # the vehicle's first datagram: where it listens
+        except OSError:
+            return
+        t0 = time.monotonic()
+        for i, data in enumerate(hostile_datagrams(frames)):
+            sock.sendto(data, target)
+            sent["frames"] += 1
+            if i % 100 == 99:
+                time.sleep(0.03)
+        sent["s"] = time.monotonic() - t0
+
+    thread = threading.Thread(target=flood, daemon=True)
+    thread.start()
+    with tempfile.TemporaryDirectory(prefix="usv-bench-flood-") as tmp:
+        with contextlib.redirect_stdout(sys.stderr):
+            code = cli(["run", "otter_gcs", "--realtime", "--tf", repr(tf_s), "--no-rerun",
+                        "--gcs", f"udpout:127.0.0.1:{port}", "--out", tmp])
+        thread.join(5.0)
+        sock.close()
+        if code != 0:
+            raise RuntimeError(f"the flooded real-time run failed (exit {code})")
+        ap = json.loads((Path(tmp) / "autopilot.json").read_text())
+    loop = ap["loop"]
+    return {"frames_sent": sent["frames"], "flood_s": round(sent["s"], 2), "bad_data": ap["gcs"]["bad_data"],
+            "steps_fraction": round(loop["steps"] / max(1, loop["steps"] + loop["missed"]), 4),
+            "steps": loop["steps"], "overruns": loop["overruns"], "missed": loop["missed"]}
+
+
+def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, speedup_long_tf: float = 0.0,
+                        flood_frames: int = 0) -> dict:
     """Run ``usv run`` in lockstep (and in real time) and read the figures it wrote."""
     import contextlib
     import sys
@@ -227,9 +313,11 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
             rt = Path(tmp) / "realtime"
             if usv(["run", scenario, "--realtime", "--tf", repr(realtime_tf), "--out", str(rt)]) != 0:
                 raise RuntimeError(f"the real-time run failed: see {rt}")
-            loop = json.loads((rt / "summary.json").read_text())["loop"]
+            summary = json.loads((rt / "summary.json").read_text())
+            loop = summary["loop"]
             out["realtime_loop"] = {k: loop[k] for k in ("rate_hz", "steps", "overruns", "missed", "period_p50_s",
                                                          "period_p99_s", "jitter_p99_s")}
+            out["realtime_loop"]["pace_error"] = round(summary["sitl"]["wall_s"] / realtime_tf - 1.0, 4)
             if speedup_long_tf > 0:
                 long = Path(tmp) / "realtime-long"
                 if usv(["run", scenario, "--realtime", "--speedup", "10", "--tf", repr(speedup_long_tf),
@@ -237,6 +325,8 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
                     raise RuntimeError(f"the long real-time run failed: see {long}")
                 rss = json.loads((long / "autopilot.json").read_text())["rss_mb"]
                 out["realtime_memory_mb"] = {"t_s": [round(t, 1) for t, _ in rss], "rss_mb": [round(m, 1) for _, m in rss]}
+    if realtime_tf > 0 and flood_frames > 0:
+        out["gcs_flood"] = gcs_flood_figures(flood_frames, max(realtime_tf, flood_frames / 3000.0 + 5.0))
     return out
 
 
@@ -269,7 +359,8 @@ def main(args: argparse.Namespace) -> int:
         # machine's wall time and speed-up measure its load, not the sweep)
         sw["monte_carlo_1000_projected_idle_s"] = round(1000 * cpu * overhead / 2.0, 1)
     if not args.inprocess_only:
-        doc["machine_timer_floor"] = machine_timer_floor()
-        doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf))
+        doc["machine_timer_floor"] = machine_timer_floor(args.floor_s)
+        doc.update(two_process_figures(args.scenario, args.lockstep_tf, args.realtime_tf, args.memory_tf,
+                                       args.flood_frames))
     print(json_files.dumps(doc))
     return 0

@@ -38,8 +38,8 @@ class GroundStation(threading.Thread):
         raise AssertionError(f"no {kind} within {timeout_s} s (texts: {self.log})")
 
     def beat(self, gs) -> None:
-        """A GCS heartbeat every 20 ms of wall time: lockstep runs ~20x faster than real
-        time, and the vehicle's GCS-loss failsafe counts simulated seconds."""
+        """A GCS heartbeat every 20 ms of wall time (the vehicle sees a ground station; its
+        loss failsafe is set longer than the run, so the pace of this thread does not matter)."""
         now = time.monotonic()
         if now - getattr(self, "_last_beat", 0.0) > 0.02:
             gs.send(gs.mav.heartbeat_encode(6, 8, 0, 0, 4))
@@ -92,8 +92,13 @@ def test_parameters_mission_arm_auto_complete_hold(tmp_path):
     port = free_udp_port()
     gcs = GroundStation(port)
     gcs.start()
+    # the GCS-loss failsafe counts simulated seconds and this ground station beats on the wall
+    # clock: with the loss timeout at its longest (600 s, longer than the run) no host stall of
+    # the test's thread can trip it, whatever the speed of the lockstep run
+    params = tmp_path / "gcs.parm"
+    params.write_text("FS_GCS_TIMEOUT 600\n")
     rc = usv(["run", "otter_gcs", "--tf", "400", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",
-              "--out", str(tmp_path / "o")])
+              "--params", str(params), "--out", str(tmp_path / "o")])
     gcs.join(10)
     if gcs.error is not None:
         raise gcs.error

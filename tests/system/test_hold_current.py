@@ -1,8 +1,10 @@
 """HOLD on the Otter in a steady 0.5 m/s current through both processes (issue 10 item 1d):
 ``usv run otter_hold_current`` (lockstep) with the current flowing 0, 90, 180 and 270 deg
-clockwise of the bow at entry. Within 2 m of the hold point and the heading within 20 deg
-of upstream from 60 s on (the SITL's truth), no thruster command reversing within 1 s of
-its last reversal (the CAN commands the autopilot sent)."""
+clockwise of the bow at entry. From 60 s on (the SITL's truth) the distance from the hold
+point and the heading error from upstream stay within the figures measured (MEASURED, a
+lockstep run gives them to the last digit) plus 10 % (at least 0.05 m and 0.5 deg: a
+figure of 0 has no 10 %), and no thruster command reverses within 1 s of its last reversal
+(the CAN commands the autopilot sent)."""
 
 from __future__ import annotations
 
@@ -19,6 +21,15 @@ from tools.cli import main as usv
 pytestmark = [pytest.mark.slow, pytest.mark.processes]
 
 SHIPPED_LINE = "mean_direction_rad = 0.0"
+#: flow direction clockwise of the bow [deg] -> (max distance [m], max heading error [deg]) from 60 s,
+#: measured (branch isolation, 22 December 2026; a change to the Otter's hull moves them: measure again)
+MEASURED = {0: (0.1829415598376852, 2.7686511679383545), 90: (0.6793890425986775, 4.265557964473935),
+            180: (0.04741455120424564, 0.0), 270: (0.6793890425982145, 4.265557964473963)}
+MARGIN = 0.10
+
+
+def _bound(measured: float, floor: float) -> float:
+    return max(measured * (1.0 + MARGIN), measured + floor)
 
 
 def _figures(out: Path, flow_to_rad: float) -> dict:
@@ -51,7 +62,8 @@ def test_hold_in_a_steady_current_through_both_processes(tmp_path, capsys):
                   f"distance {f['max_distance_m']:.2f} m, heading error {f['max_heading_error_deg']:.1f} deg "
                   f"(from 60 s), {f['thrust_reversals']} reversals, shortest interval "
                   f"{f['shortest_reversal_interval_s']:.2f} s")
-        if not (f["max_distance_m"] <= 2.0 and f["max_heading_error_deg"] <= 20.0
+        dist, head = MEASURED[rel_deg]
+        if not (f["max_distance_m"] <= _bound(dist, 0.05) and f["max_heading_error_deg"] <= _bound(head, 0.5)
                 and f["shortest_reversal_interval_s"] >= 1.0):
             failures.append((rel_deg, f))
     assert not failures

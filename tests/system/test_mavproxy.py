@@ -46,14 +46,20 @@ def _rows(path: Path) -> list[tuple]:
 
 @contextlib.contextmanager
 def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, wait_for_run_s: float = 0.0,
-                     clock: str = "--realtime"):
-    """``usv run`` at ``speedup`` (real time, or a paced lockstep with ``clock="--lockstep"``)
+                     clock: str = "--lockstep"):
+    """``usv run`` at ``speedup`` (a paced lockstep: a busy machine slows the run down and takes
+    no control step away; ``clock="--realtime"`` for real time)
     and MAVProxy connected to its ground-station port (its own HOME, so no ~/.mavinit.scr);
     both stopped afterwards, whatever happens."""
     port = free_udp_port()
     out = tmp_path / "out"
+    # MAVProxy beats at 1 Hz of wall time, the GCS-loss failsafe counts simulated seconds: its
+    # timeout at 60 s, so that no stall of MAVProxy on a busy machine trips it
+    params = tmp_path / "mavproxy.parm"
+    params.write_text("FS_GCS_TIMEOUT 60\n")
     run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", scenario, clock, "--speedup", str(speedup),
-                            "--tf", str(tf), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(out)],
+                            "--tf", str(tf), "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}", "--params", str(params),
+                            "--out", str(out)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     child = None
     try:
@@ -74,7 +80,7 @@ def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, w
 def test_mavproxy_session(tmp_path):
     wpl = tmp_path / "mission.txt"
     write_wpl(wpl)
-    with mavproxy_session(tmp_path, "otter_gcs", 2, 400) as (child, _out):
+    with mavproxy_session(tmp_path, "otter_gcs", 2, 400) as (child, _out):   # paced lockstep, at most x2
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
         assert int(child.match.group(1)) >= 80
@@ -143,12 +149,10 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
                    f"0\t1\t0\t16\t0\t0\t0\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n"
                    f"1\t0\t3\t17\t0\t0\t-300\t0\t{HOME.lat0_deg:.8f}\t{HOME.lon0_deg:.8f}\t0.000000\t1\n")
     # a lockstep paced at x5: the ground station has wall time to act, and no host stall can
-    # take a control step away (the first test above covers MAVProxy against real time)
-    with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120, clock="--lockstep") as (child, out):
+    # take a control step away
+    with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120) as (child, out):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
-        # x5: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
-        child.sendline("param set FS_GCS_TIMEOUT 60")
         child.sendline(f"wp load {wpl}")
         child.expect(r"Sent all (\d+) waypoints", timeout=30)
         child.sendline("arm throttle")

@@ -144,14 +144,22 @@ def test_survey_pattern_and_turning_arithmetic():
 
 # -- in process: the acceptance -------------------------------------------------------------
 
+#: in process, los_pid, from steady_after_s to the end of the pattern: (steady max error [m],
+#: saturated fraction), measured (deterministic: the run gives them to the last digit; a change to
+#: the Otter's hull or the runner moves them, measure again); bounded at the figure + MARGIN
+LOS_PID_MEASURED = {"otter_circle": (0.21790040725108153, 0.0), "otter_survey": (0.4734188168473191, 0.010356403114063282)}
+MARGIN = 0.10
+
+
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
-    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.22 m,
-    survey: 0.47 m in process)."""
-    assert _steady_max(scenario, "los_pid") < 1.0
+    """Acceptance: within 1 m (circle 0.218 m, survey 0.473 m, each bounded at + 10 %; the
+    saturated fraction at + 10 % or 0.001)."""
+    err, sat_measured = LOS_PID_MEASURED[scenario]
+    assert _steady_max(scenario, "los_pid") <= err * (1.0 + MARGIN) < 1.0
     sat, _ = _steady_sat(scenario, "los_pid")
-    assert sat < 0.05
+    assert sat <= max(sat_measured * (1.0 + MARGIN), sat_measured + 0.001)
 
 
 # -- in process: what the other controllers do -----------------------------------------------
@@ -162,7 +170,8 @@ def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
     """Within 1 m (0.74 / 0.75 m), but the yaw moment sits at +-74 N m for 58 % / 92 % of the
     steady window (a relay limit cycle of ~3.4 Hz) and the disturbance-bound estimate grows
     without bound (to ~280 at 300 s). smc_baseline and los_pid: never at the limit."""
-    assert _steady_max("otter_circle", controller) < 1.2
+    measured = {"asmc": 0.7390686440550587, "asmc_corrected": 0.7513802330116436}[controller]
+    assert _steady_max("otter_circle", controller) <= measured * (1.0 + MARGIN)
     sat, at_limit = _steady_sat("otter_circle", controller)
     assert sat > 0.4 and at_limit > 0.4
     _, log = _run("otter_circle", controller)

@@ -6,7 +6,8 @@ A view "draws data" when its region of the screenshot holds pixels of the series
 the page before the viewer has loaded is the blank reference. Regions are fractions of a
 1600-pixel-wide page with the viewer's side panels open (Rerun 0.41 and
 ``core/recording_blueprint.py``): the map, the position errors, the d_u estimate.
-Needs Debian's ``chromium`` (``.ci/run`` installs it); skipped without one.
+The browser test needs Debian's ``chromium`` (``.ci/run`` installs it) and is skipped
+without one; the port checks and the live run's server need no browser and always run.
 """
 
 from __future__ import annotations
@@ -24,8 +25,7 @@ from drivers.can_bus import find_free_port
 from tools.browser import HeadlessBrowser, find_chromium
 from tools.cli import main as usv
 
-pytestmark = [pytest.mark.skipif(find_chromium() is None, reason="no Chromium (apt-get install chromium)"),
-              pytest.mark.slow, pytest.mark.processes]
+needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="no Chromium (apt-get install chromium)")
 
 #: (name, x0, x1, y0, y1) as fractions of the screenshot of a 1600 x 1000 window.
 VIEWS = (("map", 0.14, 0.39, 0.08, 0.60), ("position errors", 0.42, 0.80, 0.07, 0.15),
@@ -61,6 +61,9 @@ def _served_url(proc: subprocess.Popen, timeout_s: float = 60.0) -> str:
     raise AssertionError(f"usv review --web ended with {proc.wait()} before serving")
 
 
+@needs_chromium
+@pytest.mark.slow
+@pytest.mark.processes
 def test_review_web_serves_the_recording_and_the_blueprint_draws_data(recording, tmp_path):
     web, grpc = find_free_port(), find_free_port()
     proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "review", str(recording), "--web", str(web), str(grpc)],
@@ -90,6 +93,9 @@ def test_web_ports_are_checked():
     from tools.web_viewer import ports
 
     assert ports([], "--web") == (9090, 9876) and ports(["8000"], "--web") == (8000, 9876)
+    assert ports([], "--viewer web", (9110, 9896)) == (9110, 9896)          # instance 2's
+    with pytest.raises(ValueError, match="1..65535"):
+        ports(["70000"], "--web")
     with pytest.raises(ValueError, match="at most"):
         ports(["1", "2", "3"], "--web")
     from drivers.rerun_sink import WebViewerServer
@@ -98,6 +104,8 @@ def test_web_ports_are_checked():
         WebViewerServer(web_port=9000, grpc_port=9000)
 
 
+@pytest.mark.slow
+@pytest.mark.processes
 def test_run_viewer_web_serves_the_live_run_and_leaves_the_server_running(tmp_path):
     import os
     import signal

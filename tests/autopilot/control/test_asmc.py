@@ -89,14 +89,24 @@ def paper(paper_runs):
     return sc, {name: paper_runs[name] for name in ("asmc", "asmc_corrected")}
 
 
+#: the paper scenario in process, 600 s (tests/baselines/reproduce.json holds them to the last
+#: digit): what the bounds below allow is the figure + 10 %
+MEASURED = {"asmc": {"miac_x_m": 1.2524916814489755, "miac_y_m": 15.05325089178009,
+                     "steady_max_error_m": 0.9506859028791655},
+            "asmc_corrected": {"steady_max_error_m": 0.14136304184346637}}
+MARGIN = 0.10
+
+
 @pytest.mark.slow
 def test_paper_faithful_reproduces_table3(paper):
-    """Acceptance: MIAC_y within 25 % of 17.11 m, MIAC_x below the baseline's 2.259 m."""
+    """Acceptance: MIAC within 10 % of the measured 1.252 / 15.053 m (published 0.318 / 17.11 m:
+    MIAC_y 12 % below, MIAC_x above, docs/controller.md says why), MIAC_x below the baseline's
+    published 2.259 m, the steady error within 10 % of 0.951 m."""
     sc, logs = paper
     s = logs["asmc"].summary(200.0)
-    assert abs(s["miac_y_m"] - 17.11) / 17.11 < 0.25
-    assert s["miac_x_m"] < 2.259
-    assert s["steady_max_error_m"] < 1.0
+    for key, measured in MEASURED["asmc"].items():
+        assert abs(s[key] - measured) <= MARGIN * measured, (key, s[key], measured)
+    assert s["miac_x_m"] < 2.259 and abs(s["miac_y_m"] - 17.11) / 17.11 < 0.15
     assert logs["asmc"].diverged_at_s is None
 
 
@@ -129,7 +139,11 @@ def test_corrected_variant_tracks_tighter_in_steady_state(paper):
     _, logs = paper
     faithful = logs["asmc"].summary(200.0)
     corrected = logs["asmc_corrected"].summary(200.0)
-    assert corrected["steady_max_error_m"] < 0.5 * faithful["steady_max_error_m"]
+    # 0.141 m against 0.951 m: a seventh (was bounded at "less than half")
+    measured = MEASURED["asmc_corrected"]["steady_max_error_m"]
+    assert corrected["steady_max_error_m"] <= measured * (1.0 + MARGIN)
+    assert corrected["steady_max_error_m"] / faithful["steady_max_error_m"] <= \
+        measured / MEASURED["asmc"]["steady_max_error_m"] * (1.0 + MARGIN)
 
 
 @pytest.mark.slow
