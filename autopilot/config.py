@@ -13,6 +13,7 @@ from .navigation.trust import TrustLimits
 #: what the autopilot does on a CAN node-id conflict or a second RawCommand publisher
 CAN_CONFLICT_ACTIONS = ("disarm", "hold")
 
+_R_IMU = "next IMU sample; nothing reset"
 _TRUST = "navigation trust, fixed at start ([autopilot] table; docs/trust.md)"
 
 
@@ -61,6 +62,16 @@ class AutopilotConfig:
     nav_reject_count: int = spec(3, "", "This many rejections ...", ge=1, not_param=_TRUST)
     nav_reject_window_s: float = spec(1.0, "s", "... within this window trip the navigation failsafe",
                                       gt=0.0, not_param=_TRUST)
+    # the accelerometer's calibration (ArduPilot's INS_ACCOFFS_*: subtracted from the IMU's readings)
+    accel_offset_x_mps2: float = spec(0.0, "m/s^2", "Accelerometer calibration, x (forward): subtracted from "
+                                      "HIGHRES_IMU.xacc (an axis the autopilot does not use)", ge=-3.5, le=3.5,
+                                      param=Param("ACCOFFS_X", -3.5, 3.5, reset=_R_IMU, name="INS_ACCOFFS_X"))
+    accel_offset_y_mps2: float = spec(0.0, "m/s^2", "Accelerometer calibration, y (starboard): subtracted from "
+                                      "HIGHRES_IMU.yacc before v_dot = a_y - u r", ge=-3.5, le=3.5,
+                                      param=Param("ACCOFFS_Y", -3.5, 3.5, reset=_R_IMU, name="INS_ACCOFFS_Y"))
+    accel_offset_z_mps2: float = spec(0.0, "m/s^2", "Accelerometer calibration, z (down): subtracted from "
+                                      "HIGHRES_IMU.zacc (an axis the autopilot does not use)", ge=-3.5, le=3.5,
+                                      param=Param("ACCOFFS_Z", -3.5, 3.5, reset=_R_IMU, name="INS_ACCOFFS_Z"))
     # trusted CAN (autopilot/can_monitor.py)
     can_conflict_action: str = spec("disarm", "", "Action on a CAN node-id conflict or a second RawCommand "
                                     "publisher", choices=CAN_CONFLICT_ACTIONS,
@@ -77,6 +88,11 @@ class AutopilotConfig:
             raise ValueError("battery_node_id must differ from node_id and esc_node_id")
         if self.nav_require_signed and not self.signing_passphrase:
             raise ValueError("nav_require_signed needs a signing_passphrase (the key)")
+
+    @property
+    def accel_offsets_mps2(self) -> tuple[float, float, float]:
+        """The accelerometer calibration (x, y, z) for ``NavEstimator``."""
+        return (self.accel_offset_x_mps2, self.accel_offset_y_mps2, self.accel_offset_z_mps2)
 
     def trust_limits(self) -> TrustLimits:
         """The navigation source's trust limits from these settings."""

@@ -5,18 +5,19 @@ A check is fed the time and the state (``FailsafeInputs``) and the limits in for
 (``FailsafeLimits``) and returns a reason (the log line's text) or None. Priority order,
 lowest number first; the first active check of a response wins:
 
-====  ===============  ========  ==================================================
-   5  nav_untrusted    STOP      the navigation source keeps being refused (``navigation.trust``)
-  10  nav_stale        STOP      navigation older than ``nav_timeout_s`` (or none yet)
-  20  source_silent    STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
-  25  can_conflict     MODE      a CAN node-id conflict or a second RawCommand publisher (``can_monitor``)
-  30  gcs_lost         MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard
-  33  battery_low      MODE      the battery below ``BATT_LOW_VOLT`` for ``BATT_LOW_TIMER``, or ``BATT_LOW_MAH`` (``battery_monitor``)
-  45  fence_breach     MODE      outside the geofence, ``FENCE_ENABLE`` on (``autopilot/geofence.py``)
-====  ===============  ========  ==================================================
+====  ================  ========  ==================================================
+   5  nav_untrusted     STOP      the navigation source keeps being refused (``navigation.trust``)
+  10  nav_stale         STOP      navigation older than ``nav_timeout_s`` (or none yet)
+  20  source_silent     STOP      no MAVLink input at all for ``source_timeout_s`` (wall)
+  25  can_conflict      MODE      a CAN node-id conflict or a second RawCommand publisher (``can_monitor``)
+  30  gcs_lost          MODE      no GCS HEARTBEAT for ``gcs_timeout_s`` after one was heard (``FS_GCS_ENABLE`` on)
+  32  battery_critical  MODE      the battery below ``BATT_CRT_VOLT`` for ``BATT_LOW_TIMER``, or ``BATT_CRT_MAH`` (``battery_monitor``)
+  33  battery_low       MODE      the battery below ``BATT_LOW_VOLT`` for ``BATT_LOW_TIMER``, or ``BATT_LOW_MAH`` (``battery_monitor``)
+  45  fence_breach      MODE      outside the geofence, ``FENCE_ENABLE`` on (``autopilot/geofence.py``)
+====  ================  ========  ==================================================
 
 STOP: the runner sends zero thrust while it holds (``stop_reason``). MODE: the vehicle
-acts once per loss (``VehicleModes.poll``: the ``FS_GCS`` action, RTL or HOLD); the runner
+acts once per loss (``VehicleModes.poll``: ``FS_ACTION``, RTL or HOLD); the runner
 acts once per CAN conflict (disarm or HOLD). The identity of a failsafe in its events and
 counts (``failsafe_events``) is its ``name``, never its reason text. The ESCs' own command
 timeout is emulated hardware behaviour and lives in ``sitl/thrusters.py``.
@@ -49,6 +50,7 @@ class FailsafeInputs:
     source_silence_s: float = 0.0        # wall time without any MAVLink input [s]
     gcs_silence_s: float | None = None   # time since the last GCS HEARTBEAT [s]; None: none heard
     can_conflict: str | None = None      # why someone else is on the thruster bus; None: nobody
+    battery_critical: str | None = None  # why the battery is critical (``battery_monitor``, latched); None: fine
     battery_low: str | None = None       # why the battery is low (``battery_monitor``, latched); None: fine
     fence_breach: str | None = None      # why the boat is outside the geofence; None: inside or no fence
 
@@ -161,6 +163,11 @@ def gcs_lost(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return None
 
 
+@failsafe("battery_critical", 32, Response.MODE)
+def battery_critical(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
+    return inp.battery_critical  # the monitor's (BATT_CRT_VOLT for BATT_LOW_TIMER, BATT_CRT_MAH)
+
+
 @failsafe("battery_low", 33, Response.MODE)
 def battery_low(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
     return inp.battery_low       # the monitor's (the timer and the thresholds: BATT_* parameters)
@@ -172,5 +179,6 @@ def fence_breach(inp: FailsafeInputs, lim: FailsafeLimits) -> str | None:
 
 
 __all__ = ["Failsafe", "FailsafeInputs", "FailsafeLimits", "Response", "active", "failsafe", "failsafes", "first",
-           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost", "battery_low",
+           "stop_reason", "nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost", "battery_critical",
+           "battery_low",
            "fence_breach"]

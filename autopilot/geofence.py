@@ -9,6 +9,9 @@ plans, converted to NED at home when they change) and positions; it answers
 - ``mission_refusal(reference)``: the item whose leg of the planned reference
   (``MissionReference.planned_points``) leaves the fence or comes closer than
   ``FENCE_MARGIN``; checked when AUTO is entered and at MISSION_START (``modes/auto.py``);
+- ``goal_refusal(start, goal)``: why a Go-to goal (MAV_CMD_DO_REPOSITION, the guided mission
+  item, SET_POSITION_TARGET_*) may not be taken: the goal closer than ``FENCE_MARGIN`` to the
+  fence (or outside it), or the straight path there leaving the fence;
 - ``rally_xy``: the rally points, for RTL (``modes/rtl.py``: the nearest one);
 - ``sys_status_bits(breached)``: SYS_STATUS's MAV_SYS_STATUS_GEOFENCE present / enabled / health.
 
@@ -18,6 +21,7 @@ Rover's values: 0 report only, 1 RTL, 2 HOLD); a breach ends when the boat is ba
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,10 +111,33 @@ class Geofence:
             return None
         return self.fence.breach(x_m, y_m)
 
-    def mission_refusal(self, reference) -> str | None:
+    def goal_refusal(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]) -> str | None:
+        """Why the boat at ``start_xy`` may not be sent to ``goal_xy`` (module doc); None when
+        the goal keeps ``FENCE_MARGIN`` inside and the straight path stays inside (checked only
+        from a start inside the fence), or the fence is off."""
+        if not self.active:
+            return None
+        margin = self.settings.margin_m
+        c = self.fence.clearance_m(*goal_xy)
+        if c < margin:
+            return (f"goal N {goal_xy[0]:.1f} E {goal_xy[1]:.1f} m is {-c:.1f} m outside the fence" if c < 0.0 else
+                    f"goal N {goal_xy[0]:.1f} E {goal_xy[1]:.1f} m is {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
+        sx, sy = start_xy
+        if not (math.isfinite(sx) and math.isfinite(sy)) or self.fence.clearance_m(sx, sy) < 0.0:
+            return None
+        length = math.hypot(goal_xy[0] - sx, goal_xy[1] - sy)
+        n = max(1, int(math.ceil(length / self.step_m)))
+        leg = ((0, sx + (goal_xy[0] - sx) * k / n, sy + (goal_xy[1] - sy) * k / n) for k in range(1, n + 1))
+        hit = self.fence.first_closer(leg, 0.0)
+        if hit is not None:
+            return f"the path to the goal leaves the fence at N {hit[1]:.1f} E {hit[2]:.1f} m"
+        return None
+
+    def mission_refusal(self, reference, seq_offset: int = 0) -> str | None:
         """Why the planned ``reference`` (a ``MissionReference``) may not be flown, naming the
-        item whose leg leaves the fence (or comes within ``FENCE_MARGIN``); None when it keeps
-        inside, or the fence is off."""
+        item whose leg leaves the fence (or comes within ``FENCE_MARGIN``) by its wire seq
+        (its index plus ``seq_offset``: 1 with home as item 0); None when it keeps inside, or
+        the fence is off."""
         if not self.active:
             return None
         margin = self.settings.margin_m
@@ -121,7 +148,7 @@ class Geofence:
             name = command_name(reference.items[seq].command) if 0 <= seq < len(reference.items) else "start"
             where = (f"leaves the fence ({-c:.1f} m outside)" if c < 0.0
                      else f"passes {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
-            why = f"mission item {seq} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
+            why = f"mission item {seq + seq_offset} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
         return why
 
     def sys_status_bits(self, breached: bool) -> tuple[int, int, int]:

@@ -54,7 +54,7 @@ from core.process_args import clock_name
 
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
-from .geofence import FENCE_ACTION_OF_PARAM, Geofence, load_fence_file
+from .geofence import Geofence, load_fence_file
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .allocation import TwinThrusterAllocator
 from .battery_monitor import BatteryMonitor
@@ -69,10 +69,9 @@ from .gcs.pilot import Pilot
 from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates, VehicleState
-from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
 from .gcs.mavlink_enums import Severity
 from .gcs.router import requires_signature
-from .gcs.vehicle import VehicleContext
+from .gcs.vehicle import VehicleContext, vehicle_settings
 from .navigation.estimator import NavEstimator
 from .navigation.trust import NavTrust
 from .setup import AutopilotSetup
@@ -104,11 +103,6 @@ def _pilot_settings(configs) -> dict:
                 manual_thrust_N=man.thrust_max_N, manual_yaw_Nm=man.yaw_max_Nm)
 
 
-def _failsafe_settings(configs) -> dict:
-    """The vehicle's ground-station-loss and low-battery failsafes from the parameters (its attribute names)."""
-    gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
-                battery_action=configs.battery.action, fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
 
 
 class _NullEncoder:
@@ -175,7 +169,8 @@ class AutopilotRunner:
         self._surge_N = 0.0     # the surge force the thrusters were last asked for (HOLD measures it)
         self.trust = NavTrust(self.cfg.trust_limits())
         self.estimator = NavEstimator(scenario.home, max_age_s=self.cfg.nav_timeout_s,
-                                      extrapolate=self.cfg.nav_extrapolate, trust=self.trust)
+                                      extrapolate=self.cfg.nav_extrapolate, trust=self.trust,
+                                      accel_offsets_mps2=self.cfg.accel_offsets_mps2)
         self.can_monitor = CanMonitor(self.cfg.node_id, (self.cfg.esc_node_id,),
                                       battery_node_ids=(self.cfg.battery_node_id,))
         self.battery_monitor = BatteryMonitor()   # BatteryInfo from the battery node; the BATT_* check
@@ -249,7 +244,7 @@ class AutopilotRunner:
                                      rates=None if gcs is not None else no_streams,
                                      initial_mode=self.cfg.start_mode, mission=mission,
                                      uid=uid_for(self.scenario.vessel_name),
-                                     **_failsafe_settings(self.param_configs))
+                                     **vehicle_settings(self.param_configs))
         if mission_file is not None:       # a .plan's geoFence and rallyPoints
             for mission_type, items in zip((MISSION_TYPE_FENCE, MISSION_TYPE_RALLY), load_fence_file(mission_file)):
                 self.station.missions.install(items, mission_type)
@@ -337,8 +332,11 @@ class AutopilotRunner:
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
                               x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
                               battery_low=self.battery_monitor.low_reason,
+                              battery_critical=self.battery_monitor.critical_reason,
                               fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
+                              if fence.active and meas is not None else None,
+                              goal_refusal=functools.partial(fence.goal_refusal, (x, y))
                               if fence.active and meas is not None else None)
 
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
@@ -348,7 +346,8 @@ class AutopilotRunner:
         if not missions.mission:
             return None
         seq = missions.current_seq if start_seq is None else start_seq
-        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission))
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission),
+                                             missions.numbering.offset)
 
     def _gcs_send(self, msgs) -> None:
         if self.gcs is None:
@@ -404,6 +403,8 @@ class AutopilotRunner:
         ev = self.station.drain_events()
         for t_ev, text in ev.texts:
             self._event(t_ev, text, announce=False)  # the services announced them already
+        if ev.home_changed:        # a mission's NAV_RETURN_TO_LAUNCH goes to the new home
+            self.pilot.home_xy = self.station.vehicle.rtl_xy
         if ev.mission_changed:
             self.pilot.set_mission(self.station.missions.mission, self.station.missions.current_seq)
         for text in self.geofence.sync(self.station.missions):
@@ -428,12 +429,13 @@ class AutopilotRunner:
                                                   switched=res.controller_switched)
             self.cfg = new.autopilot
             self.estimator.max_age_s = self.cfg.nav_timeout_s
+            self.estimator.accel_offsets_mps2 = self.cfg.accel_offsets_mps2
             if getattr(self, "geofence", None) is not None:
                 self.geofence.settings = new.fence
             # a parameter file is applied in __init__, before the pilot and the station exist
             # (they are then built from these configs)
             for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
-                                  (getattr(getattr(self, "station", None), "vehicle", None), _failsafe_settings)):
+                                  (getattr(getattr(self, "station", None), "vehicle", None), vehicle_settings)):
                 if obj is not None:
                     for key, value in settings(new).items():
                         setattr(obj, key, value)

@@ -42,12 +42,15 @@ def is_integer(v: Any) -> bool:
 class Param:
     """A field's MAVLink parameter: ``id`` after its group's prefix (``LAMBDA`` in
     ``ASMC_LAMBDA``), the table's range (a sane envelope, possibly tighter than the
-    field's own rule) and, when it differs from its group's, what a change resets."""
+    field's own rule) and, when it differs from its group's, what a change resets.
+    ``name``, when given, is the whole MAVLink id instead of prefix + ``id``: ArduPilot's
+    own names that do not carry the group's prefix (``INS_ACCOFFS_X``, ``MODE1``)."""
 
     id: str
     min: float
     max: float
     reset: str | None = None
+    name: str | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,8 +4,10 @@ An ArduPilot-Rover-compatible surface boat (README "Which identity and why"):
 HEARTBEAT.autopilot ``MAV_AUTOPILOT_ARDUPILOTMEGA``, type ``MAV_TYPE_SURFACE_BOAT``, Rover's
 custom mode numbers (``autopilot/modes``), integer parameters C-cast
 (``autopilot/params/encoding.py``), DO_SET_MODE as ArduPilot reads it (base mode with the
-custom-mode flag, param2 the Rover number, no sub mode). ``CAPABILITIES`` are the
-AUTOPILOT_VERSION bits of what the vehicle really does; ``autopilot_version`` builds it.
+custom-mode flag, param2 the Rover number, no sub mode), missions numbered with home as
+item 0 (``MISSION_NUMBERING``, ``mission_numbering.py``: every ground station puts home there
+for an ArduPilot vehicle). ``CAPABILITIES`` are the AUTOPILOT_VERSION bits of what the
+vehicle really does (FTP: ``gcs/ftp.py``); ``autopilot_version`` builds it.
 """
 
 from __future__ import annotations
@@ -17,15 +19,20 @@ from importlib import metadata
 from autopilot.params.encoding import PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 
 from .mavlink_enums import mavlink
+from .mission_numbering import ARDUPILOT
 
 AUTOPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
 VEHICLE_TYPE = mavlink.MAV_TYPE_SURFACE_BOAT
+#: the wire numbering of missions that goes with the autopilot identity: ArduPilot's (home = 0)
+MISSION_NUMBERING = ARDUPILOT
 #: the distribution whose version is ``flight_sw_version``
 DISTRIBUTION = "usv-asmc"
 
 #: MAV_PROTOCOL_CAPABILITY bits: legacy MISSION_ITEM and MISSION_ITEM_INT, COMMAND_INT,
-#: C-cast parameters, GUIDED's two setpoint messages, MAVLink 2, fence and rally plans
+#: C-cast parameters, GUIDED's two setpoint messages, MAVLink 2, fence and rally plans,
+#: MAVLink FTP (read-only: the parameter file)
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_FTP
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST

@@ -2,8 +2,10 @@
 position targets (SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT). Pure; the frames, axes,
 channels and timeouts: ``docs/vehicle.md``.
 
-``ManualInputs`` keeps the surge and yaw demands, each in [-1, 1] with its own timeout;
-``target_from(msg, ctx, home, ned_from_geodetic)`` turns a setpoint into a NED (x, y).
+``ManualInputs`` keeps the surge and yaw demands, each in [-1, 1] with its own timeout
+(RC channels through their ``RCn_MIN/TRIM/MAX`` calibration, ``rc_input.RcChannel``), and the
+position of the mode switch (``MODE_CH``); ``target_from(msg, ctx, home, ned_from_geodetic)``
+turns a setpoint into a NED (x, y).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any, Callable
 
 from .mavlink_enums import INT16_MAX, mavlink
 from .mission_items import GLOBAL_FRAMES
+from .rc_input import RcChannel, mode_switch_position
 
 #: RC_CHANNELS_OVERRIDE: 0 releases a channel, UINT16_MAX leaves it as it is
 RC_RELEASE = 0
@@ -24,6 +27,8 @@ LOCAL_ABSOLUTE_FRAMES = frozenset({mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAM
 LOCAL_OFFSET_FRAMES = frozenset({mavlink.MAV_FRAME_LOCAL_OFFSET_NED})
 BODY_OFFSET_FRAMES = frozenset({mavlink.MAV_FRAME_BODY_OFFSET_NED, mavlink.MAV_FRAME_BODY_FRD})
 MANUAL_AXES = frozenset({"x", "y", "z", "r"})
+#: a channel without its own calibration: 1000 / 1500 / 2000 us
+DEFAULT_CALIBRATION = RcChannel()
 
 
 @dataclass
@@ -35,7 +40,9 @@ class _Axis:
 class ManualInputs:
     """Surge and yaw demands from the sticks. ``axes``: the MANUAL_CONTROL fields of surge
     and yaw; ``rc_channels``: the throttle and steering channels; ``timeout_s``: an axis
-    not updated for this long demands 0."""
+    not updated for this long demands 0; ``calibration``: per channel number, its
+    ``RcChannel`` (others: ``DEFAULT_CALIBRATION``); ``mode_channel``: the mode switch's
+    channel (0: none)."""
 
     def __init__(self, timeout_s: float = 1.0, axes: tuple[str, str] = ("x", "r"),
                  rc_channels: tuple[int, int] = (3, 1)) -> None:
@@ -46,6 +53,9 @@ class ManualInputs:
         self.timeout_s = float(timeout_s)
         self.axes = tuple(axes)
         self.rc_channels = tuple(rc_channels)
+        self.calibration: dict[int, RcChannel] = {}
+        self.mode_channel = 0
+        self._switch: int | None = None       # the mode switch's last position
         self._surge = _Axis()
         self._yaw = _Axis()
         self._lost = False
@@ -57,7 +67,9 @@ class ManualInputs:
                 continue
             self._set(axis, _clip(raw / 1000.0), now_s)
 
-    def on_rc_override(self, msg: Any, now_s: float) -> None:
+    def on_rc_override(self, msg: Any, now_s: float) -> int | None:
+        """Take the sticks; returns the mode switch's new position (0..5) when it moved
+        (also its first valid reading), else None."""
         for axis, chan in zip((self._surge, self._yaw), self.rc_channels):
             raw = int(getattr(msg, f"chan{chan}_raw", RC_IGNORE))
             if raw == RC_IGNORE:
@@ -65,7 +77,14 @@ class ManualInputs:
             if raw == RC_RELEASE:
                 axis.value, axis.t_s = None, now_s
                 continue
-            self._set(axis, _clip((raw - 1500) / 500.0), now_s)
+            self._set(axis, self.calibration.get(chan, DEFAULT_CALIBRATION).normalised(raw), now_s)
+        if not self.mode_channel:
+            return None
+        position = mode_switch_position(int(getattr(msg, f"chan{self.mode_channel}_raw", RC_IGNORE)))
+        if position is None or position == self._switch:
+            return None
+        self._switch = position
+        return position
 
     def demand(self, now_s: float) -> tuple[float, float]:
         """(surge, yaw) in [-1, 1]; 0 for an axis released or timed out. Yaw + to starboard."""

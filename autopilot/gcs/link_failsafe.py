@@ -2,11 +2,13 @@
 
 ``GcsLink`` keeps the time of the last HEARTBEAT of type MAV_TYPE_GCS per system id; its
 ``silence_s(now)`` feeds the ``gcs_lost`` check of ``autopilot/failsafe.py`` (lost when no
-GCS has been heard for ``gcs_timeout_s``, ArduPilot's FS_GCS_TIMEOUT, after one was heard).
-``gcs_loss_response`` is what the vehicle does once per loss (``FS_GCS_ACTION``): RTL
-(ArduPilot Rover's default) or HOLD past the mode checks, unless the mode stays on a GCS
-loss (HOLD, RTL); "continue" keeps the mode; disarmed, a loss is only reported. The next
-GCS heartbeat ends the loss (the mode is not restored).
+GCS has been heard for ``gcs_timeout_s``, ArduPilot's FS_GCS_TIMEOUT, after one was heard),
+only while ``FS_GCS_ENABLE`` is on (off: no GCS is ever lost, ArduPilot's default).
+``gcs_loss_response`` is what the vehicle does once per loss (``FS_ACTION``): RTL or HOLD
+past the mode checks, unless the mode stays on a GCS loss (HOLD, RTL) or
+``FS_GCS_ENABLE`` 2 keeps a mission going in AUTO; "continue" (FS_ACTION 0) keeps the
+mode; disarmed, a loss is only reported. The next GCS heartbeat ends the loss (the mode is
+not restored).
 """
 
 from __future__ import annotations
@@ -16,8 +18,13 @@ import math
 from .mavlink_enums import Severity, mavlink
 
 GCS_ACTIONS = ("continue", "HOLD", "RTL")
-#: the FS_GCS_ACTION parameter's values (``autopilot.params.settings.GcsFailsafe.action``) as actions
-GCS_ACTION_OF_PARAM = {"continue": "continue", "hold": "HOLD", "rtl": "RTL"}
+#: FS_ACTION values (``autopilot.params.settings.GcsFailsafe.action``) in ArduPilot Rover's wire
+#: order (0 Nothing, 1 RTL, 2 Hold; append only), and as the vehicle's actions
+FS_ACTIONS = ("none", "rtl", "hold")
+GCS_ACTION_OF_PARAM = {"none": "continue", "rtl": "RTL", "hold": "HOLD"}
+#: FS_GCS_ENABLE values (``GcsFailsafe.enable``) in Rover's wire order (0 Disabled, 1 Enabled,
+#: 2 Enabled Continue with Mission in Auto; append only)
+GCS_ENABLES = ("off", "on", "on_except_auto")
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 
 
@@ -33,11 +40,11 @@ class GcsLink:
         return now_s - max(self.seen.values()) if self.seen else None
 
 
-def gcs_loss_response(action: str, armed: bool, mode) -> tuple[str, Severity, str | None]:
+def gcs_loss_response(action: str, armed: bool, mode, enable: str = "on") -> tuple[str, Severity, str | None]:
     """(text, severity, mode to change to or None) for a GCS loss in ``mode`` (a ``Mode``)."""
     if not armed:
         return "GCS link lost (disarmed): no action", Severity.WARNING, None
-    if action == "continue":
+    if action == "continue" or (enable == "on_except_auto" and mode.name == "AUTO"):
         return f"Failsafe: GCS link lost, continuing in {mode.name}", Severity.CRITICAL, None
     if mode.stays_on_gcs_loss:
         return f"Failsafe: GCS link lost, staying in {mode.name}", Severity.CRITICAL, None

@@ -11,11 +11,16 @@ returns the messages to send back; it owns no socket and reads no clock::
     if svc.changed != seen: seen = svc.changed; rebuild guidance from svc.mission, svc.current_seq
 
 The target is the mavlink.io mission protocol (https://mavlink.io/en/services/mission.html).
-Where ArduPilot differs, this follows the standard:
+Where ArduPilot differs, this follows the standard, except for one choice given at
+construction:
 
-* **seq 0 is the first mission item, not home** (ArduPilot stores home in seq 0). A file
-  or GCS that puts home in item 0 (MAVProxy/Mission Planner WPL files) uploads it as a
-  waypoint at home; see ``mission_files.load_wpl``.
+* **Numbering** (``numbering``, ``mission_numbering``): by default seq 0 is the first
+  mission item (the standard). With ``ARDUPILOT`` numbering, which the vehicle uses because
+  it says it is ArduPilot (``identity.MISSION_NUMBERING``), seq 0 is home: a download
+  serves ``home_item()`` as item 0 and the mission from seq 1, an upload's item 0 is taken
+  as home's slot and dropped (never flown, never validated), and MISSION_CURRENT,
+  MISSION_SET_CURRENT and DO_JUMP targets count with home at 0. Inside, ``mission`` is
+  always the flown items, numbered 0..n-1. Fence and rally plans have no home item.
 * **Uploads are atomic**: the received items are validated (``mission_items``) and replace
   the active mission only when the whole upload succeeded; on any error, cancellation or
   timeout the previous mission, its current item and ``changed`` stay untouched.
@@ -85,12 +90,13 @@ the installs of each type.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Sequence
 
 from .fence_items import (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, validate_fence, validate_fence_item,
                           validate_rally, validate_rally_item)
 from .mavlink_enums import Severity, mavlink
+from .mission_numbering import STANDARD, MissionNumbering
 from .mission_items import (
     DEFAULT_MAX_ITEMS,
     DEFAULT_MAX_JUMP_REPEAT,
@@ -100,6 +106,7 @@ from .mission_items import (
     MavMissionResult,
     MissionItem,
     int_xy,
+    DO_JUMP,
     renumbered,
     validate_item,
     validate_mission,
@@ -149,9 +156,15 @@ class MissionService:
                  mission: Sequence[MissionItem] = (), max_items: int = DEFAULT_MAX_ITEMS,
                  max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, max_jump_repeat: int = DEFAULT_MAX_JUMP_REPEAT,
                  max_steps: int = DEFAULT_MAX_STEPS, item_timeout_s: float = 0.25, default_timeout_s: float = 1.5,
-                 max_retries: int = 5, legacy_request_reply: str = "item") -> None:
+                 max_retries: int = 5, legacy_request_reply: str = "item",
+                 numbering: MissionNumbering = STANDARD, home_item: Callable[[], MissionItem] | None = None) -> None:
         if legacy_request_reply not in ("item", "item_int"):
             raise ValueError("legacy_request_reply must be 'item' or 'item_int'")
+        if numbering.home_item and home_item is None:
+            raise ValueError("a numbering with a home item needs home_item (the item a download serves as seq 0)")
+        #: the wire numbering of MISSION items (module doc) and where the home item comes from
+        self.numbering = numbering
+        self._home_item = home_item
         if not (item_timeout_s > 0 and default_timeout_s > 0 and max_retries >= 0 and max_items >= 0):
             raise ValueError("timeouts must be > 0, max_retries and max_items >= 0")
         self._mav = mav
@@ -236,10 +249,7 @@ class MissionService:
     def handle(self, msg: Any, now_s: float) -> list:
         """Process one received message; return the messages to send."""
         handler = self._handlers.get(msg.get_type())
-        if handler is None:
-            return []
-        if getattr(msg, "target_system", 0) not in (0, self.system_id) or \
-                getattr(msg, "target_component", 0) not in (0, self.component_id):
+        if handler is None or not self.addressed_to_us(msg):
             return []
         src = (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
         mission_type = int(getattr(msg, "mission_type", MISSION_TYPE_MISSION) or 0)
@@ -249,6 +259,11 @@ class MissionService:
                 return []
             return [self._ack(src, R.MAV_MISSION_UNSUPPORTED, mission_type)]
         return handler(msg, float(now_s), src, mission_type)
+
+    def addressed_to_us(self, msg: Any) -> bool:
+        """``target_system`` ours or 0 and ``target_component`` ours or 0 (MAV_COMP_ID_ALL)."""
+        return getattr(msg, "target_system", 0) in (0, self.system_id) and \
+            getattr(msg, "target_component", 0) in (0, self.component_id)
 
     def poll(self, now_s: float) -> list:
         """Timeouts: re-request the expected item, or give up (module doc)."""
@@ -271,14 +286,19 @@ class MissionService:
         self._install(items, mission_type)
 
     def set_current(self, seq: int) -> list:
-        """Make ``seq`` the current item (MISSION_SET_CURRENT, MAV_CMD_DO_SET_MISSION_CURRENT):
-        a MISSION_CURRENT broadcast on success, a STATUSTEXT broadcast otherwise."""
+        """Make item ``seq`` (0..n-1, not a wire seq) the current one (MISSION_START,
+        MAV_CMD_DO_SET_MISSION_CURRENT after ``numbering.index``): a MISSION_CURRENT broadcast
+        on success, a STATUSTEXT broadcast otherwise."""
         if not (isinstance(seq, int) and 0 <= seq < len(self._mission)):
-            text = f"Mission set current: seq {seq} not in mission of {len(self._mission)} items"
-            return [self._mav.statustext_encode(int(Severity.WARNING), text.encode()[:50])]
+            return self.set_current_refused(self.numbering.wire(seq) if isinstance(seq, int) else seq)
         self._current_seq = seq
         self.changed += 1
         return [self.current_message()]
+
+    def set_current_refused(self, wire_seq: int) -> list:
+        """The STATUSTEXT broadcast for a set-current seq that names no item."""
+        text = f"Mission set current: seq {wire_seq} not in mission of {len(self._mission)} items"
+        return [self._mav.statustext_encode(int(Severity.WARNING), text.encode()[:50])]
 
     def note_progress(self, seq: int) -> list:
         """The autopilot reports the item it is executing (does not bump ``changed``):
@@ -292,9 +312,14 @@ class MissionService:
         """MISSION_CURRENT: the current item, and ``progress`` (mission state and mode, told
         by the autopilot; NO_MISSION without items)."""
         state, mode = self.progress
+        seq = self.numbering.wire(self._current_seq)
         if not self._mission:
-            state = MISSION_STATE_NO_MISSION
-        return self._mav.mission_current_encode(self._current_seq, len(self._mission), state, mode)
+            state, seq = MISSION_STATE_NO_MISSION, 0
+        return self._mav.mission_current_encode(seq, len(self._mission), state, mode)
+
+    def reached_message(self, seq: int) -> Any:
+        """MISSION_ITEM_REACHED for item ``seq`` (0..n-1), in wire numbering."""
+        return self._mav.mission_item_reached_encode(self.numbering.wire(int(seq)))
 
     # --- handlers -----------------------------------------------------------------------
 
@@ -330,16 +355,19 @@ class MissionService:
             return [self._request(up, now_s)]
         item = MissionItem.from_message(msg)
         check_item, check_plan = self._checks[up.mission_type]
-        ok, code, _text = check_item(item, up.count)
-        if not ok:
-            return self._fail_upload(R(code), last_seq=seq)
+        offset = self._offset(up.mission_type)
+        if seq >= offset:                       # (an ArduPilot upload's item 0 is home's slot: dropped)
+            item = _shifted(item, -offset)
+            ok, code, _text = check_item(item, up.count - offset)
+            if not ok:
+                return self._fail_upload(R(code), last_seq=seq)
         up.items.append(item)
         up.progress_s = now_s
         up.retries = 0
         if up.expected < up.count:
             return [self._request(up, now_s)]
         self._upload = None
-        items = tuple(up.items)
+        items = tuple(up.items[self._offset(up.mission_type):])
         ok, code, _text = check_plan(items)
         if not ok:
             self.stats["uploads_failed"] += 1
@@ -350,15 +378,19 @@ class MissionService:
 
     def _on_request_list(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         self._abort_from(src)
-        return [self._mav.mission_count_encode(src[0], src[1], len(self.plan(mt)), mt)]
+        return [self._mav.mission_count_encode(src[0], src[1], len(self.plan(mt)) + self._offset(mt), mt)]
 
     def _on_request(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         seq = int(msg.seq)
         plan = self.plan(mt)
-        if not 0 <= seq < len(plan):
+        offset = self._offset(mt)
+        if not 0 <= seq < len(plan) + offset:
             return [self._ack(src, R.MAV_MISSION_INVALID_SEQUENCE, mt)]
-        item = plan[seq]
-        current = 1 if seq == self._current_seq and mt == MISSION_TYPE_MISSION else 0
+        if seq < offset:
+            item = self._home_item()
+        else:
+            item = _shifted(plan[seq - offset], offset)
+        current = 1 if seq == self._current_seq + offset and mt == MISSION_TYPE_MISSION else 0
         if msg.get_type() == "MISSION_REQUEST" and not self._legacy_reply_int:
             encode, (x, y) = self._mav.mission_item_encode, (item.x, item.y)
         else:
@@ -380,12 +412,18 @@ class MissionService:
         return [self._ack(src, R.MAV_MISSION_ACCEPTED, mt)]
 
     def _on_set_current(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
-        return self.set_current(int(msg.seq))
+        seq = int(msg.seq)
+        index = self.numbering.index(seq, len(self._mission))
+        return self.set_current(index) if index is not None else self.set_current_refused(seq)
 
     def _on_partial(self, msg: Any, now_s: float, src: tuple[int, int], mt: int) -> list:
         return [self._ack(src, R.MAV_MISSION_UNSUPPORTED, mt)]
 
     # --- helpers ------------------------------------------------------------------------
+
+    def _offset(self, mission_type: int) -> int:
+        """The wire seq of a plan's first item: 1 for an ArduPilot-numbered mission (home at 0)."""
+        return self.numbering.offset if mission_type == MISSION_TYPE_MISSION else 0
 
     def _install(self, items: tuple[MissionItem, ...], mission_type: int = MISSION_TYPE_MISSION) -> None:
         self.revisions[mission_type] += 1
@@ -422,3 +460,12 @@ class MissionService:
         up.deadline_s = now_s + self.item_timeout_s
         encode = self._mav.mission_request_encode if up.legacy else self._mav.mission_request_int_encode
         return encode(up.partner[0], up.partner[1], up.expected, up.mission_type)
+
+
+def _shifted(item: MissionItem, by: int) -> MissionItem:
+    """``item`` renumbered by ``by`` (wire <-> mission numbering), its DO_JUMP target too."""
+    if by == 0:
+        return item
+    if item.command == DO_JUMP:
+        return replace(item, seq=item.seq + by, param1=item.param1 + by)
+    return replace(item, seq=item.seq + by)

@@ -34,6 +34,8 @@ class Pilot:
         self.manual_yaw_Nm = manual_yaw_Nm
         self.mission: tuple = ()
         self.start_seq = 0
+        #: home (NED): where a mission's NAV_RETURN_TO_LAUNCH ends (the vehicle's, MAV_CMD_DO_SET_HOME)
+        self.home_xy: tuple[float, float] = (0.0, 0.0)
         self.scenario_t0: float | None = None
         #: the reference being tracked, what defines it (``replan``) and when it started
         self.reference: Trajectory | None = None
@@ -71,7 +73,7 @@ class Pilot:
         return MissionReference(
             self.mission if items is None else tuple(items), self.home, speed_mps=self.cruise_speed_mps, min_turn_radius_m=self.turn_radius_m,
             accel_mps2=self.accel_mps2, default_acceptance_radius_m=self.acceptance_radius_m,
-            default_loiter_radius_m=self.loiter_radius_m, start_xy_m=tuple(start_xy),
+            default_loiter_radius_m=self.loiter_radius_m, start_xy_m=tuple(start_xy), home_xy_m=self.home_xy,
             start_seq=self.start_seq if start_seq is None else int(start_seq), start_speed_mps=start_speed_mps)
 
     @property

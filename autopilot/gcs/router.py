@@ -7,9 +7,10 @@ state-changing message cannot be forgotten there. ``GroundStation`` binds each s
 name to its handler (``Router.bind``) and routes with ``handler_for``; a message that is
 not registered reaches no service.
 
-Services: ``params`` (``params.ParamService``), ``missions``
-(``mission_protocol.MissionService``), ``vehicle`` (``vehicle.VehicleModes``), ``link``
-(SETUP_SIGNING: the runner, which holds the link's key).
+Services: ``params`` (``params.ParamService``), ``ftp`` (``ftp.FtpServer``: read-only, so
+it changes nothing), ``missions`` (``mission_protocol.MissionService``; its guided item goes
+to the vehicle), ``vehicle`` (``vehicle.VehicleModes``), ``link`` (SETUP_SIGNING: the
+runner, which holds the link's key).
 """
 
 from __future__ import annotations
@@ -74,6 +75,7 @@ class BoundRouter:
 INBOUND = Router()
 INBOUND.register("params", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", changes_state=False)
 INBOUND.register("params", "PARAM_SET", changes_state=True)
+INBOUND.register("ftp", "FILE_TRANSFER_PROTOCOL", changes_state=False)
 INBOUND.register("missions", "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK",
                  "MISSION_REQUEST_PARTIAL_LIST", changes_state=False)
 INBOUND.register("missions", "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_CLEAR_ALL",

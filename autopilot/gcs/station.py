@@ -5,15 +5,19 @@ and returns the messages to send. It routes each message by its registration in
 ``router.INBOUND`` (which also decides what must be signed) to
 
 - ``params.ParamService``  (PARAM_*),
-- ``mission_protocol.MissionService`` (MISSION_*),
+- ``ftp.FtpServer`` (FILE_TRANSFER_PROTOCOL: ``@PARAM/param.pck``, the parameters in one file),
+- ``mission_protocol.MissionService`` (MISSION_*, numbered as ``identity.MISSION_NUMBERING``:
+  home is item 0, written from the vehicle's home), except ArduPilot's guided mission item
+  (current = 2 or 3), which goes to ``VehicleModes.guided_item`` (Go-to),
 - ``vehicle.VehicleModes`` (commands, modes, arming, manual input, guided targets, GCS heartbeats),
 - ``telemetry.Telemetry`` (the streams, MAV_CMD_SET_MESSAGE_INTERVAL / REQUEST_MESSAGE,
   HOME_POSITION for MAV_CMD_GET_HOME_POSITION),
 
 and answers the commands ``VehicleModes`` defers to it (message intervals and requests,
 AUTOPILOT_VERSION (``identity``; also once to each new ground station), home, the current
-mission item), and reports mission progress (``progress``: MISSION_CURRENT state and mode,
-MISSION_ITEM_REACHED). It holds no socket and reads no clock.
+mission item), sends HOME_POSITION on arming and when home moves (as ArduPilot does; also
+as a stream once asked for), and reports mission progress (``progress``: MISSION_CURRENT
+state and mode, MISSION_ITEM_REACHED). It holds no socket and reads no clock.
 """
 
 from __future__ import annotations
@@ -26,9 +30,12 @@ from core.geodesy import Home
 
 from . import identity
 from . import mission_protocol as mp
-from .mission_items import DEFAULT_MAX_SPEED_MPS
+from .ftp import FtpServer
+from .home import home_item, home_position
+from .mission_items import DEFAULT_MAX_SPEED_MPS, MISSION_TYPE_MISSION
 from .mission_protocol import MissionService
 from .mavlink_enums import MavResult, Severity, mavlink
+from autopilot.params.packed import file_options, pack_params
 from autopilot.params.service import ParamService, ParamServiceConfig
 from autopilot.params.table import ParamTable
 from .router import INBOUND
@@ -36,6 +43,8 @@ from .telemetry import Telemetry, TelemetryRates, VehicleState
 from .vehicle import VehicleContext, VehicleModes
 
 
+#: the parameter file served over MAVLink FTP (ArduPilot's path)
+PARAM_FILE = "@PARAM/param.pck"
 #: missions the vehicle stores (MISSION_COUNT above this: MAV_MISSION_NO_SPACE; a mission
 #: file above it is refused at start)
 MAX_MISSION_ITEMS = 500
@@ -48,6 +57,8 @@ class StationEvents:
     texts: list[tuple[float, str]] = field(default_factory=list)
     params_changed: bool = False
     mission_changed: bool = False
+    #: home moved (MAV_CMD_DO_SET_HOME): ``vehicle.home_point``
+    home_changed: bool = False
 
 
 class GroundStation:
@@ -58,8 +69,12 @@ class GroundStation:
         self.home = home
         self.params = params
         self.param_service = ParamService(params, mav, ParamServiceConfig(system_id=1, component_id=1))
-        self.missions = MissionService(mav, mission=mission, max_items=max_mission_items, max_speed_mps=max_speed_mps)
-        self.vehicle = VehicleModes(mav, home=home, **vehicle_kw)
+        self.ftp = FtpServer(mav, {PARAM_FILE: lambda query: pack_params(params, **file_options(query))},
+                             system_id=1, component_id=1)
+        self.vehicle = VehicleModes(mav, home=home, mission_numbering=identity.MISSION_NUMBERING, **vehicle_kw)
+        self.missions = MissionService(mav, mission=mission, max_items=max_mission_items, max_speed_mps=max_speed_mps,
+                                       numbering=identity.MISSION_NUMBERING,
+                                       home_item=lambda: home_item(self.vehicle.home_point))
         self.telemetry = Telemetry(mav, home, rates)
         self.events = StationEvents()
         self._mission_changes = self.missions.changed
@@ -70,15 +85,27 @@ class GroundStation:
         #: the AUTOPILOT_VERSION uid (``identity.uid_for``: stable per boat and system id)
         self.uid = identity.uid_for("usv") if uid is None else int(uid)
         self._gcs_seen: set[int] = set()
+        self._home_told = (self.vehicle.armed, self.vehicle.home_changes)
         self.router = INBOUND.bind({"params": self._on_params, "missions": self._on_missions,
-                                    "vehicle": self._on_vehicle})
+                                    "vehicle": self._on_vehicle, "ftp": self._on_ftp})
 
     # -- incoming ---------------------------------------------------------------------------
 
     def handle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         out = self._handle(msg, now_s, ctx, state)
         self._note_mission_change(now_s)
-        return out
+        return out + self._tell_home(now_s)
+
+    def _tell_home(self, now_s: float) -> list:
+        """HOME_POSITION when the vehicle has just armed or home has moved (ArduPilot's)."""
+        vm = self.vehicle
+        told, self._home_told = self._home_told, (vm.armed, vm.home_changes)
+        moved = vm.home_changes != told[1]
+        if moved:
+            self.events.home_changed = True
+        if vm.home_point is None or not (moved or (vm.armed and not told[0])):
+            return []
+        return [self.home_position(now_s)]
 
     def _note_mission_change(self, now_s: float) -> None:
         """Whatever path changed the mission or its current item (upload, clear, MISSION_SET_CURRENT,
@@ -92,7 +119,8 @@ class GroundStation:
             self._mission_started = False
             self.events.texts.append((now_s, f"mission of {len(self.missions.mission)} items accepted"))
         else:
-            self.events.texts.append((now_s, f"mission continues at item {self.missions.current_seq}"))
+            self.events.texts.append((now_s, "mission continues at item "
+                                              f"{self.missions.numbering.wire(self.missions.current_seq)}"))
 
     def _handle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         handler = self.router.handler_for(msg)
@@ -113,8 +141,20 @@ class GroundStation:
         return out
 
     def _on_missions(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
-        out = self.missions.handle(msg, now_s)
+        if msg.get_type() in ("MISSION_ITEM", "MISSION_ITEM_INT") and int(msg.current) in (2, 3) \
+                and int(getattr(msg, "mission_type", 0) or 0) == MISSION_TYPE_MISSION \
+                and self.missions.addressed_to_us(msg):
+            out = self.vehicle.guided_item(msg, now_s, ctx)      # ArduPilot's guided item: Go-to
+            for ev in self.vehicle.drain_events():
+                self.events.texts.append((ev.t_s, ev.text))
+        else:
+            out = self.missions.handle(msg, now_s)
         self._count(True)
+        return out
+
+    def _on_ftp(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
+        out = self.ftp.handle(msg, now_s)
+        self._count(bool(out))
         return out
 
     def _on_vehicle(self, msg: Any, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
@@ -152,7 +192,7 @@ class GroundStation:
             ok = self.telemetry.set_rate(name, rate)
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED if ok else MavResult.DENIED)]
         if cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
-            result, msg = self.requested_message(self._message_name(d.params[0]), now_s, state)
+            result, msg = self.requested_message(self._message_name(d.params[0]), now_s, state, d.params[1])
             return [self.vehicle.command_ack(d, result)] + ([msg] if msg is not None else [])
         if cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             if d.params[0] != 1.0:
@@ -162,21 +202,32 @@ class GroundStation:
             return [self.vehicle.command_ack(d, MavResult.ACCEPTED), self.home_position(now_s)]
         if cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             seq = d.params[0]
-            if not (math.isfinite(seq) and seq == int(seq) and 0 <= seq < len(self.missions.mission)):
+            index = self.missions.numbering.index(int(seq), len(self.missions.mission)) \
+                if math.isfinite(seq) and seq == int(seq) else None
+            if index is None:
                 return [self.vehicle.command_ack(d, MavResult.FAILED)]
-            return [self.vehicle.command_ack(d, MavResult.ACCEPTED)] + self.missions.set_current(int(seq))
+            return [self.vehicle.command_ack(d, MavResult.ACCEPTED)] + self.missions.set_current(index)
         return [self.vehicle.command_ack(d, MavResult.UNSUPPORTED)]
 
-    def requested_message(self, name: str | None, now_s: float, state: VehicleState) -> tuple[MavResult, Any]:
+    def requested_message(self, name: str | None, now_s: float, state: VehicleState,
+                          param2: float = 0.0) -> tuple[MavResult, Any]:
         """MAV_CMD_REQUEST_MESSAGE: (ACCEPTED, the message); TEMPORARILY_REJECTED for a stream
         whose data is not there yet (a position before the first fix); UNSUPPORTED for a
-        message this vehicle does not send."""
+        message this vehicle does not send. MESSAGE_INTERVAL tells the interval of the
+        stream named by ``param2`` (-1: off)."""
         if name == "HOME_POSITION":
             return MavResult.ACCEPTED, self.home_position(now_s)
         if name == "AUTOPILOT_VERSION":
             return MavResult.ACCEPTED, self.autopilot_version()
         if name == "MISSION_CURRENT":
             return MavResult.ACCEPTED, self.mission_current()
+        if name == "MESSAGE_INTERVAL":
+            of = self._message_name(param2)
+            if of not in self.telemetry.rates:
+                return MavResult.UNSUPPORTED, None
+            rate = self.telemetry.rates[of]
+            return MavResult.ACCEPTED, self.mav.message_interval_encode(int(param2), int(round(1e6 / rate))
+                                                                        if rate > 0 else -1)
         if name not in self.telemetry.rates:
             return MavResult.UNSUPPORTED, None
         msg = self.telemetry.build(name, now_s, state)
@@ -192,32 +243,31 @@ class GroundStation:
             return None
 
     def home_position(self, now_s: float):
-        h = self.home
-        return self.mav.home_position_encode(int(round(h.lat0_deg * 1e7)), int(round(h.lon0_deg * 1e7)),
-                                             int(round(h.h0_m * 1000)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
-                                             0.0, 0.0, 0.0, int(now_s * 1e6))
+        return home_position(self.mav, self.vehicle.home_point, now_s)
 
     # -- every step -------------------------------------------------------------------------
 
     def poll(self, now_s: float, ctx: VehicleContext, state: VehicleState) -> list:
         """Streams due, paced parameter lists, mission retries, failsafe texts."""
+        state.home = self.vehicle.home_point
         out = self.telemetry.due(now_s, state)
         if now_s >= self._next_mission_current:       # MISSION_CURRENT at 1 Hz
             self._next_mission_current = now_s + 1.0
             out.append(self.mission_current())
         out += self.param_service.poll(now_s)
         out += self.missions.poll(now_s)
+        out += self.ftp.poll(now_s)
         out += self.vehicle.poll(now_s, ctx)
         for ev in self.vehicle.drain_events():
             self.events.texts.append((ev.t_s, ev.text))
-        return out
+        return out + self._tell_home(now_s)
 
     def progress(self, seq: int | None, reached: Sequence[int] = (), complete: bool = False) -> list:
         """Mission progress, every step: ``seq`` the item being executed (None when AUTO is not
         executing the mission), ``reached`` the items reached since the last call, ``complete``
         the mission is done. MISSION_ITEM_REACHED for each, then MISSION_CURRENT when the item,
         the mission state or the mission mode changed."""
-        out = [self.mav.mission_item_reached_encode(int(r)) for r in reached]
+        out = [self.missions.reached_message(r) for r in reached]
         if seq is not None:
             self._mission_started = True
         in_auto = self.vehicle.mode == "AUTO"

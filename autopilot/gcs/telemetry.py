@@ -16,6 +16,7 @@ from core.geodesy import Home, geodetic_from_ned
 
 from . import identity
 from . import sensor_status
+from .home import home_position
 from .mavlink_enums import ROVER_MODES, mavlink
 
 _HOLD = ROVER_MODES["HOLD"]          # a mode without a Rover number is reported as HOLD
@@ -35,6 +36,10 @@ class TelemetryRates:
     SERVO_OUTPUT_RAW: float = 4.0
     BATTERY_STATUS: float = 1.0      # (sensor_status.py: these two, and SYS_STATUS's sensors and battery)
     GPS_RAW_INT: float = 2.0
+    #: off until asked for (ArduPilot sends HOME_POSITION at arming and on a change of home, and
+    #: streams neither; QGroundControl asks for both at 1 Hz)
+    HOME_POSITION: float = 0.0
+    EXTENDED_SYS_STATE: float = 0.0
 
 
 @dataclass
@@ -63,6 +68,8 @@ class VehicleState:
     gps: Any = None                  # sensor_status.GpsRaw of the trusted source; None: none yet
     #: MAV_SYS_STATUS_GEOFENCE (present, enabled, health) bits (``Geofence.sys_status_bits``)
     geofence_bits: tuple[int, int, int] = (0, 0, 0)
+    #: the vehicle's home (``home.HomePoint``; the station sets it); None: no HOME_POSITION
+    home: Any = None
 
 
 class Telemetry:
@@ -114,6 +121,10 @@ class Telemetry:
             return sensor_status.battery_status(mav, st)
         if name == "GPS_RAW_INT":
             return sensor_status.gps_raw_int(mav, st, now_s)
+        if name == "HOME_POSITION":
+            return home_position(mav, st.home, now_s) if st.home is not None else None
+        if name == "EXTENDED_SYS_STATE":     # a boat: no VTOL state, no landed state (ArduPilot Rover's)
+            return mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, mavlink.MAV_LANDED_STATE_UNDEFINED)
         if not have_nav and name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD"):
             return None
         c, s = math.cos(st.psi_rad), math.sin(st.psi_rad)

@@ -15,11 +15,13 @@ encoder it is given; it owns no socket and reads no clock::
 
 The modes are the registered ``autopilot.modes`` (ArduPilot Rover's numbers); what each
 needs and keeps is its class's. The pieces: ``commands`` (one registration per MAV_CMD),
-``arming`` (pre-arm checks), ``inputs``
-(sticks, guided targets), ``link_failsafe`` (GCS loss), ``statustext``; the check of a
-failsafe is in ``autopilot/failsafe.py`` (the low battery's action, ``BATT_FS_LOW_ACT``, is
-``_apply_battery_failsafe`` here). Commands, results and their reasons:
-``docs/vehicle.md``. ``SIGNED_MESSAGES`` / ``requires_signature``: ``router.INBOUND``.
+``arming`` (pre-arm checks), ``inputs`` (sticks, guided targets), ``rc_input`` (RC
+mapping, calibration, the mode switch), ``home`` (the vehicle's home), ``link_failsafe``
+(GCS loss), ``statustext``; the check of a failsafe is in ``autopilot/failsafe.py`` (the
+battery's actions, ``BATT_FS_LOW_ACT`` and ``BATT_FS_CRT_ACT``, are
+``_apply_battery_failsafe`` here). Go-to (``go_to``: MAV_CMD_DO_REPOSITION and ArduPilot's
+guided mission item, ``guided_item``) moves the GUIDED goal. Commands, results and their
+reasons: ``docs/vehicle.md``. ``SIGNED_MESSAGES`` / ``requires_signature``: ``router.INBOUND``.
 """
 
 from __future__ import annotations
@@ -40,15 +42,18 @@ from autopilot.geofence import FENCE_ACTION_OF_PARAM, fence_response
 
 from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks
-from .commands import COMMANDS, VehicleCommands
+from .commands import COMMANDS, CommandArgs, VehicleCommands
+from .home import HomePoint, home_at
 from .inputs import ManualInputs, target_from
-from .link_failsafe import GCS_ACTIONS, MAV_TYPE_GCS, GcsLink, gcs_loss_response
-from .mavlink_enums import ROVER_MODES, MavResult, Severity, mavlink
-from .mission_items import DEFAULT_MAX_SPEED_MPS
+from .link_failsafe import GCS_ACTION_OF_PARAM, GCS_ACTIONS, GCS_ENABLES, MAV_TYPE_GCS, GcsLink, gcs_loss_response
+from .mavlink_enums import ROVER_MODES, MavMissionResult, MavResult, Severity, mavlink
+from .mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES, NAV_WAYPOINT, MissionItem, validate_item
+from .mission_numbering import STANDARD, MissionNumbering
+from .rc_input import RC_CHANNELS, RcChannel, RcInput
 from .router import SIGNED_MESSAGES, requires_signature
 from .statustext import StatusText
 
-__all__ = ["VehicleContext", "VehicleModes", "Event", "Deferred", "Reply", "MavResult", "Severity",
+__all__ = ["VehicleContext", "VehicleModes", "Event", "Deferred", "Reply", "MavResult", "Severity", "vehicle_settings",
            "SIGNED_MESSAGES", "requires_signature", "DEFERRED_COMMANDS", "FORCE_MAGIC", "SET_MODE_MSG_ID"]
 
 #: COMMAND_ACK.command used to answer the SET_MODE *message* (its message id, as ArduPilot).
@@ -72,8 +77,9 @@ class VehicleContext:
     psi_rad: float = math.nan
     #: items in the active mission, when known (checks MISSION_START's first item)
     mission_count: int | None = None
-    #: why the battery is low (``autopilot.battery_monitor``, latched); None: fine or not known
+    #: why the battery is low / critical (``autopilot.battery_monitor``, latched); None: fine or not known
     battery_low: str | None = None
+    battery_critical: str | None = None
     #: the geofence (``autopilot/geofence.py``): why the boat is outside it (None: inside or
     #: no fence), the rally points (RTL), why the mission from ``start_seq`` (None: the
     #: current item) may not be flown (None: no check)
@@ -81,6 +87,8 @@ class VehicleContext:
     rally_xy: tuple = ()
     mission_refusal: Callable[[int | None], str | None] | None = None
     start_seq: int | None = None
+    #: why a Go-to goal (NED x, y) may not be taken (``Geofence.goal_refusal`` from here); None: no check
+    goal_refusal: Callable[[tuple[float, float]], str | None] | None = None
 
     @property
     def position(self) -> tuple[float, float] | None:
@@ -128,9 +136,12 @@ class VehicleModes(VehicleCommands):
     """The vehicle's mode / arming / command state (module doc). Not thread-safe.
 
     ``mav`` is a pymavlink ``MAVLink`` object; only its ``*_encode`` methods are used. Our
-    own ids default to ``mav.srcSystem`` / ``mav.srcComponent``. ``home`` (with
-    ``ned_from_geodetic``) converts SET_POSITION_TARGET_GLOBAL_INT targets; ``rtl_xy`` is
-    where RTL goes (default home, the NED origin).
+    own ids default to ``mav.srcSystem`` / ``mav.srcComponent``. ``home``, the NED origin
+    (with ``ned_from_geodetic``), converts global targets; ``rtl_xy`` is the vehicle's home
+    (``home_point``; default the origin), where RTL goes without rally points, and moves
+    with MAV_CMD_DO_SET_HOME. ``mission_numbering`` is how MAV_CMD_MISSION_START's first
+    item counts (``mission_numbering.py``). The settings a parameter changes are attributes
+    (``vehicle_settings``: the runner sets them from the parameters in force).
     """
 
     def __init__(self, mav: Any, *, system_id: int | None = None, component_id: int | None = None,
@@ -138,18 +149,24 @@ class VehicleModes(VehicleCommands):
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]]
                  = geodesy.ned_from_geodetic,
                  rtl_xy: tuple[float, float] = (0.0, 0.0), initial_mode: str = "HOLD",
-                 gcs_timeout_s: float = 5.0, gcs_action: str = "RTL", battery_action: str = "hold",
+                 gcs_timeout_s: float = 5.0, gcs_enable: str = "off", gcs_action: str = "HOLD",
+                 battery_action: str = "hold", battery_critical_action: str = "none",
                  fence_action: str = "RTL",
                  manual_timeout_s: float = 1.0,
                  max_speed_mps: float = DEFAULT_MAX_SPEED_MPS, arming_checks: Iterable[str] = ARMING_CHECKS,
                  deferred_commands: Iterable[int] = DEFERRED_COMMANDS,
-                 manual_axes: tuple[str, str] = ("x", "r"), rc_channels: tuple[int, int] = (3, 1)) -> None:
+                 manual_axes: tuple[str, str] = ("x", "r"), rc_channels: tuple[int, int] = (3, 1),
+                 rc_input: RcInput | None = None, rc_calibration: Iterable[RcChannel] = (),
+                 mission_numbering: MissionNumbering = STANDARD) -> None:
         if find_mode(initial_mode) is None:
             raise ValueError(f"initial_mode must be one of {sorted(mode_names())}, got {initial_mode!r}")
+        if gcs_enable not in GCS_ENABLES:
+            raise ValueError(f"gcs_enable must be one of {GCS_ENABLES}, got {gcs_enable!r}")
         if gcs_action not in GCS_ACTIONS:
             raise ValueError(f"gcs_action must be one of {GCS_ACTIONS}, got {gcs_action!r}")
-        if battery_action not in BATT_FS_ACTIONS:
-            raise ValueError(f"battery_action must be one of {BATT_FS_ACTIONS}, got {battery_action!r}")
+        for name, val in (("battery_action", battery_action), ("battery_critical_action", battery_critical_action)):
+            if val not in BATT_FS_ACTIONS:
+                raise ValueError(f"{name} must be one of {BATT_FS_ACTIONS}, got {val!r}")
         if fence_action not in FENCE_ACTION_OF_PARAM.values():
             raise ValueError(f"fence_action must be one of {tuple(FENCE_ACTION_OF_PARAM.values())}, "
                              f"got {fence_action!r}")
@@ -167,12 +184,24 @@ class VehicleModes(VehicleCommands):
         self.home = home
         self._ned_from_geodetic = ned_from_geodetic
         self.rtl_xy = (float(rtl_xy[0]), float(rtl_xy[1]))
+        #: the vehicle's home (``home.py``; None without an origin); ``rtl_xy`` is its NED position
+        self.home_point: HomePoint | None = home_at(home, *self.rtl_xy) if home is not None else None
+        #: incremented whenever home moves (MAV_CMD_DO_SET_HOME)
+        self.home_changes = 0
         #: where RTL goes: chosen on entering RTL (``modes/rtl.py``: the nearest rally point or ``rtl_xy``)
         self.rtl_goal = self.rtl_xy
         self.fence_action = fence_action
         self.gcs_timeout_s = float(gcs_timeout_s)
+        self.gcs_enable = gcs_enable
         self.gcs_action = gcs_action
         self.battery_action = battery_action
+        self.battery_critical_action = battery_critical_action
+        self.mission_numbering = mission_numbering
+        self._rc_input = RcInput()
+        self._rc_calibration: tuple[RcChannel, ...] = ()
+        if rc_input is not None:            # (RCMAP_*: the throttle and steering channels of ``rc_channels``)
+            self.rc_input = rc_input
+        self.rc_calibration = rc_calibration
         self.max_speed_mps = float(max_speed_mps)
         self.arming_checks = checks
         self.deferred_commands = frozenset(int(c) for c in deferred_commands)
@@ -193,8 +222,8 @@ class VehicleModes(VehicleCommands):
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
         self._failsafe_responses: dict[str, Callable[[float, VehicleContext], list]] = {
-            "gcs_lost": self._apply_gcs_failsafe, "battery_low": self._apply_battery_failsafe,
-            "fence_breach": self._apply_fence_failsafe}
+            "gcs_lost": self._apply_gcs_failsafe, "battery_critical": self._apply_battery_critical,
+            "battery_low": self._apply_battery_failsafe, "fence_breach": self._apply_fence_failsafe}
         self._tripped: set[str] = set()
         #: per MODE failsafe: entries, total and longest time held (the runner's summary)
         self.failsafe_counts = FailsafeCounts(self._failsafe_responses)
@@ -249,6 +278,27 @@ class VehicleModes(VehicleCommands):
         return self._manual.rc_channels
 
     @property
+    def rc_input(self) -> RcInput:
+        """The RC mapping and mode switch in force (``RCMAP_*``, ``MODE_CH``, ``MODE1..6``)."""
+        return self._rc_input
+
+    @rc_input.setter
+    def rc_input(self, rc: RcInput) -> None:
+        self._rc_input = rc
+        self._manual.rc_channels = (rc.throttle, rc.roll)
+        self._manual.mode_channel = rc.mode_channel
+
+    @property
+    def rc_calibration(self) -> tuple[RcChannel, ...]:
+        """The channels' calibration (``RCn_MIN/TRIM/MAX``), channel 1 first."""
+        return self._rc_calibration
+
+    @rc_calibration.setter
+    def rc_calibration(self, channels) -> None:
+        self._rc_calibration = tuple(channels)
+        self._manual.calibration = {n: c for n, c in enumerate(self._rc_calibration, start=1)}
+
+    @property
     def gcs_seen(self) -> dict[int, float]:
         """Last GCS HEARTBEAT time per system id (a copy)."""
         return dict(self._link.seen)
@@ -284,6 +334,76 @@ class VehicleModes(VehicleCommands):
         """The GUIDED target (counted in ``guided_seq``)."""
         self.guided_target = xy
         self.guided_seq += 1
+
+    def set_home(self, point: HomePoint, now_s: float, who: str = "autopilot") -> None:
+        """Move home (and RTL's destination without rally points) to ``point``."""
+        self.home_point = point
+        self.rtl_xy = point.xy
+        self.home_changes += 1
+        self._event(now_s, f"Home set to {point.lat_deg:.7f} {point.lon_deg:.7f} (N {point.x_m:.1f} "
+                           f"E {point.y_m:.1f} m) by {who}", Severity.INFO)
+
+    def go_to(self, xy: tuple[float, float], now_s: float, ctx: VehicleContext, *, change_mode: bool,
+              who: str, speed_mps: float | None = None) -> tuple[MavResult, list[str]]:
+        """Go-to (MAV_CMD_DO_REPOSITION, the guided mission item): ``xy`` becomes the GUIDED
+        goal, after the geofence's check (``ctx.goal_refusal``: FAILED, as ArduPilot Rover's
+        refused destination); outside GUIDED, ``change_mode`` switches to GUIDED first (its
+        entry checks apply), else DENIED. ``speed_mps`` (> 0) is the speed to go at, as a
+        DO_CHANGE_SPEED would set it."""
+        if not find_mode(self._mode).accepts_targets and not change_mode:
+            return MavResult.DENIED, [f"Go-to: not in GUIDED (mode {self._mode})"]
+        why = ctx.goal_refusal(xy) if ctx.goal_refusal is not None else None
+        if why is not None:
+            return MavResult.FAILED, [f"Go-to: {why}"]
+        if not find_mode(self._mode).accepts_targets:
+            result, texts = self._change_mode("GUIDED", now_s, ctx, reason=f"{who} (go-to)")
+            if result != MavResult.ACCEPTED:
+                return result, [f"Go-to: {t}" for t in texts]
+        self._target_refusals.clear()
+        self.set_guided_target((float(xy[0]), float(xy[1])))
+        if speed_mps is not None and speed_mps != self.speed_mps:
+            self.speed_mps = float(speed_mps)
+            self.speed_changes += 1
+        self._event(now_s, f"Go-to N {xy[0]:.1f} E {xy[1]:.1f} m ({who})", Severity.INFO)
+        return MavResult.ACCEPTED, []
+
+    def guided_item(self, msg: Any, now_s: float, ctx: VehicleContext | None = None) -> list:
+        """ArduPilot's guided mission item (MISSION_ITEM or MISSION_ITEM_INT with current = 2,
+        QGroundControl's click-to-go after GUIDED): a NAV_WAYPOINT in a global frame taken as
+        the GUIDED goal (``go_to``, only in GUIDED), answered with MISSION_ACK to its sender:
+        ACCEPTED, the item's own refusal code, or MAV_MISSION_ERROR (not in GUIDED, outside the
+        fence), as ArduPilot answers it. current = 3 (a change of altitude only) is ACCEPTED and
+        changes nothing: a boat has no altitude to change."""
+        ctx = ctx or VehicleContext()
+        src = _sender(msg)
+        result, texts = MavMissionResult.MAV_MISSION_ACCEPTED, []
+        if int(msg.current) == 2:
+            item = MissionItem.from_message(msg).with_seq(0)
+            ok, code, text = validate_item(item, 1, max_speed_mps=self.max_speed_mps)
+            if ok and (item.command != NAV_WAYPOINT or item.frame not in GLOBAL_FRAMES):
+                ok, code, text = False, MavMissionResult.MAV_MISSION_UNSUPPORTED, "only a NAV_WAYPOINT in a global frame"
+            target = self._global_target(item.x, item.y)[0] if ok else None
+            if not ok or target is None:
+                result, texts = MavMissionResult(code if not ok else MavMissionResult.MAV_MISSION_ERROR), \
+                    [f"Go-to: {text if not ok else 'position not convertible'}"]
+            else:
+                mav_result, texts = self.go_to(target, now_s, ctx, change_mode=False, who=f"GCS {src[0]} guided item")
+                if mav_result != MavResult.ACCEPTED:
+                    result = MavMissionResult.MAV_MISSION_ERROR
+        ack = self._mav.mission_ack_encode(src[0], src[1], int(result), 0)
+        return [ack] + self._refusals(texts, now_s)
+
+    def _global_target(self, lat_deg: float, lon_deg: float) -> tuple[tuple[float, float] | None, str]:
+        """A latitude / longitude as NED (x, y) at the origin, or (None, why)."""
+        if self.home is None:
+            return None, "no home for global targets"
+        if not (math.isfinite(lat_deg) and abs(lat_deg) <= 90.0 and math.isfinite(lon_deg) and abs(lon_deg) <= 180.0):
+            return None, "lat/lon out of range"
+        try:
+            n, e, _ = self._ned_from_geodetic(lat_deg, lon_deg, self.home.h0_m, self.home)
+        except ValueError:
+            return None, "lat/lon not convertible"
+        return (float(n), float(e)), ""
 
     # --- entry points -------------------------------------------------------------------
 
@@ -369,7 +489,7 @@ class VehicleModes(VehicleCommands):
         else:
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
             frame = None
-        params = tuple(float(p) for p in params)
+        params = CommandArgs((float(p) for p in params), frame)
         if cmd in self.deferred_commands:
             return Reply(handled=True, deferred=Deferred(cmd, params, src, frame, msg))
         handler = self._commands.get(cmd)
@@ -398,8 +518,13 @@ class VehicleModes(VehicleCommands):
         if not self._for_us(msg.target_system, msg.target_component):
             return Reply()
         self.stats["manual_inputs"] += 1
-        self._manual.on_rc_override(msg, now_s)
-        return Reply(handled=True)
+        position = self._manual.on_rc_override(msg, now_s)
+        if position is None:
+            return Reply(handled=True)
+        # the mode switch moved (MODE_CH): MODEn, with the checks of any mode request
+        name = mode_by_number(self._rc_input.modes[position]).name
+        result, texts = self._change_mode(name, now_s, ctx, reason=f"mode switch position {position + 1}")
+        return Reply(self._refusals(texts, now_s), handled=True)
 
     def _on_position_target(self, msg: Any, now_s: float, ctx: VehicleContext) -> Reply:
         if not self._for_us(msg.target_system, msg.target_component):
@@ -410,6 +535,8 @@ class VehicleModes(VehicleCommands):
             return Reply(handled=True)
         if not find_mode(self._mode).accepts_targets:
             why = f"not in GUIDED (mode {self._mode})"
+        if why is None and ctx.goal_refusal is not None:
+            why = ctx.goal_refusal(target)
         if why is not None:
             self.stats["targets_ignored"] += 1
             if why in self._target_refusals:
@@ -470,17 +597,27 @@ class VehicleModes(VehicleCommands):
 
     def _apply_gcs_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
         self.stats["gcs_losses"] += 1
-        text, severity, new_mode = gcs_loss_response(self.gcs_action, self._armed, find_mode(self._mode))
+        text, severity, new_mode = gcs_loss_response(self.gcs_action, self._armed, find_mode(self._mode),
+                                                     self.gcs_enable)
         out = self._announce(now_s, text, severity)
         if new_mode is not None:
             self._change_mode(new_mode, now_s, ctx, reason="GCS failsafe", force=True)
         return out
 
+    def _apply_battery_critical(self, now_s: float, ctx: VehicleContext) -> list:
+        return self._battery_response(now_s, ctx, f"{ctx.battery_critical or 'battery'} (critical)",
+                                      self.battery_critical_action)
+
     def _apply_battery_failsafe(self, now_s: float, ctx: VehicleContext) -> list:
-        """BATT_FS_LOW_ACT once (latched: the monitor never clears it): RTL or HOLD past the
-        mode checks unless already there; "none", or disarmed, only reports."""
-        reason = ctx.battery_low or "battery low"
-        new_mode = BATT_FS_MODES[self.battery_action] if self._armed else None
+        # after a critical battery the critical action stands, as in ArduPilot: the low one only reports
+        action = "none" if "battery_critical" in self._tripped else self.battery_action
+        return self._battery_response(now_s, ctx, ctx.battery_low or "battery low", action)
+
+    def _battery_response(self, now_s: float, ctx: VehicleContext, reason: str, action: str) -> list:
+        """BATT_FS_CRT_ACT on a critical battery, BATT_FS_LOW_ACT on a low one, once each
+        (latched: the monitor never clears them): RTL or HOLD past the mode checks unless
+        already there; "none", or disarmed, only reports."""
+        new_mode = BATT_FS_MODES[action] if self._armed else None
         if new_mode is None or new_mode == self._mode:
             return self._announce(now_s, f"Failsafe: {reason}, " + (f"staying in {self._mode}" if new_mode else
                                   "no action" + ("" if self._armed else " (disarmed)")), Severity.CRITICAL)
@@ -499,7 +636,10 @@ class VehicleModes(VehicleCommands):
     # --- helpers ------------------------------------------------------------------------
 
     def _failsafe_inputs(self, now_s: float, ctx: VehicleContext | None = None) -> fs.FailsafeInputs:
-        return fs.FailsafeInputs(now_s, gcs_silence_s=self._link.silence_s(now_s),
+        # FS_GCS_ENABLE off: no GCS is ever lost (as if none had been heard)
+        silence = self._link.silence_s(now_s) if self.gcs_enable != "off" else None
+        return fs.FailsafeInputs(now_s, gcs_silence_s=silence,
+                                 battery_critical=ctx.battery_critical if ctx is not None else None,
                                  battery_low=ctx.battery_low if ctx is not None else None,
                                  fence_breach=ctx.fence_breach if ctx is not None else None)
 
@@ -531,3 +671,15 @@ class VehicleModes(VehicleCommands):
 
 def _sender(msg: Any) -> tuple[int, int]:
     return (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
+
+
+def vehicle_settings(configs: Any) -> dict:
+    """The ``VehicleModes`` attributes the parameters in force set (``configs``: a
+    ``ParamConfigs``): the GCS-loss, battery and fence failsafes, the arming checks, the RC
+    input. The runner applies them at start and on every parameter change."""
+    gf, batt = configs.gcs_failsafe, configs.battery
+    return dict(gcs_timeout_s=gf.timeout_s, gcs_enable=gf.enable, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
+                battery_action=batt.action, battery_critical_action=batt.crt_action,
+                fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action], arming_checks=configs.arming.checks,
+                rc_input=configs.rc, rc_calibration=tuple(getattr(configs, f"rc{n}")
+                                                          for n in range(1, RC_CHANNELS + 1)))

@@ -99,7 +99,7 @@ class MissionReference:
     def __init__(self, items: Sequence[MissionItem], home: Home, *, speed_mps: float, min_turn_radius_m: float,
                  accel_mps2: float = 0.5, default_acceptance_radius_m: float = 2.0,
                  default_loiter_radius_m: float = 20.0, start_xy_m: Vec = (0.0, 0.0),
-                 start_speed_mps: float | None = None, start_time_s: float = 0.0,
+                 start_speed_mps: float | None = None, start_time_s: float = 0.0, home_xy_m: Vec = (0.0, 0.0),
                  ned_from_geodetic: Callable[[float, float, float, Home], tuple[float, float, float]] = _geodesy_ned,
                  max_steps: int = DEFAULT_MAX_STEPS, start_seq: int = 0) -> None:
         for name, val in (("speed_mps", speed_mps), ("min_turn_radius_m", min_turn_radius_m),
@@ -121,6 +121,8 @@ class MissionReference:
         self._ned = ned_from_geodetic
         start = (float(start_xy_m[0]), float(start_xy_m[1]))
         self._start = start
+        #: where NAV_RETURN_TO_LAUNCH goes (the vehicle's home, NED)
+        self._home_xy = (float(home_xy_m[0]), float(home_xy_m[1]))
 
         # construction state
         self._prims: list[_Prim] = []
@@ -169,7 +171,7 @@ class MissionReference:
             elif cmd in LOITER_COMMANDS:
                 ev = self._loiter(item)
             elif cmd == NAV_RETURN_TO_LAUNCH:
-                ev = self._goto((0.0, 0.0), self._acceptance_m, hold_s=0.0, final=True)
+                ev = self._goto(self._home_xy, self._acceptance_m, hold_s=0.0, final=True)
             else:
                 if cmd == DO_CHANGE_SPEED and item.param2 != -1.0:
                     self._changes.append((last_nav, self.speed_mps if item.param2 == -2.0 else item.param2))

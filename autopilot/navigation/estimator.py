@@ -10,7 +10,9 @@ Sources, the latest accepted message of each:
   vertical datum of ``home.h0_m``; a datum offset ``dh`` shifts x, y by only
   ``dh * s / R``.)
 * ``ATTITUDE``: ``psi_rad = yaw`` wrapped into (-pi, pi], ``r_radps = yawspeed``.
-* ``HIGHRES_IMU``: ``yacc`` (body, starboard) and ``zgyro``.
+* ``HIGHRES_IMU``: ``yacc`` (body, starboard) less the accelerometer calibration's
+  ``INS_ACCOFFS_Y`` (``accel_offsets_mps2``; the x and z offsets calibrate axes nothing here
+  uses) and ``zgyro``.
 
 Derived (body-frame velocity by rotating the NED velocity with the ATTITUDE heading)::
 
@@ -113,7 +115,8 @@ class NavEstimator:
                  max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
                  max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
                  reorder_window_s: float = 5.0, source: tuple[int, int] | None = None,
-                 extrapolate: bool = False, trust: NavTrust | None = None) -> None:
+                 extrapolate: bool = False, trust: NavTrust | None = None,
+                 accel_offsets_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         #: carry position and heading from their fix to ``now_s`` and take the yaw rate
         #: from the fresher of ATTITUDE and the IMU gyro (``measurement``)
         self.extrapolate = bool(extrapolate)
@@ -132,6 +135,9 @@ class NavEstimator:
         self.max_yaw_rate_radps = float(max_yaw_rate_radps)
         self.max_accel_mps2 = float(max_accel_mps2)
         self.reorder_window_s = float(reorder_window_s)
+        #: the accelerometer's calibration (``INS_ACCOFFS_X/Y/Z``), subtracted from HIGHRES_IMU's
+        #: acceleration before use (only the sway axis, y, is used: v_dot)
+        self.accel_offsets_mps2 = accel_offsets_mps2
         if trust is not None and source is not None:
             raise ValueError("navigation: give the source in the trust's limits, not both")
         self.trust = trust
@@ -241,7 +247,7 @@ class NavEstimator:
 
     def _on_imu(self, msg: Any, now_s: float) -> None:
         stamp_s = _num(msg, "time_usec") * 1e-6
-        yacc, zgyro = _num(msg, "yacc"), _num(msg, "zgyro")
+        yacc, zgyro = _num(msg, "yacc") - self.accel_offsets_mps2[1], _num(msg, "zgyro")
         if abs(yacc) > self.max_accel_mps2 or abs(zgyro) > self.max_yaw_rate_radps:
             raise _Reject("out_of_range")
         self._check_order("imu", stamp_s)

@@ -15,7 +15,9 @@ import types
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from core.fields import FieldSpec, schema_rows
+from core.fields import FieldSpec, kind_of, schema_rows
+
+from autopilot.gcs.rc_input import RC_CHANNELS
 
 from .configs import CONTROLLER_MEMBERS, SETTINGS_MEMBERS, ParamConfigs
 from .encoding import ParamType, format_value, to_float32
@@ -23,6 +25,7 @@ from .spec import ParamSpec
 from .table import ParamTable
 
 _R_FS = "next failsafe check; a failsafe in progress keeps its action"
+_R_RC = "next RC_CHANNELS_OVERRIDE; nothing reset"
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +51,11 @@ GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("battery", SETTINGS_MEMBERS["battery"], "BATT", {"*": _R_FS}),
     ParamGroup("fence", SETTINGS_MEMBERS["fence"], "FENCE", {
         "*": "next step (breach check, next mission check); a breach in progress keeps its action"}),
+    ParamGroup("arming", SETTINGS_MEMBERS["arming"], "ARMING", {"*": "next arming (and the SYS_STATUS pre-arm bit)"}),
+    ParamGroup("rc", SETTINGS_MEMBERS["rc"], "RCMAP", {"*": _R_RC}),
+) + tuple(ParamGroup(f"rc{n}", SETTINGS_MEMBERS[f"rc{n}"], f"RC{n}", {"*": _R_RC})
+          for n in range(1, RC_CHANNELS + 1)) + (
+    ParamGroup("compass", SETTINGS_MEMBERS["compass"], "COMPASS", {"*": "read-only: this boat has no compass"}),
 )
 
 
@@ -61,7 +69,7 @@ class Binding:
     max: float
     description: str
     reset: str
-    kind: str = "real"             # "real", "enum", "bool"
+    kind: str = "real"             # "real", "enum", "bool", "int"
     choices: tuple[str, ...] = ()  # enum values, in wire order
 
     @property
@@ -82,6 +90,8 @@ class Binding:
             return self.choices.index(value)
         if self.kind == "bool":
             return int(bool(value))
+        if self.kind == "int":
+            return int(value)
         return float(value)
 
     def to_config(self, value: float | int) -> Any:
@@ -90,6 +100,8 @@ class Binding:
             return self.choices[int(value)]
         if self.kind == "bool":
             return bool(int(value))
+        if self.kind == "int":
+            return int(value)
         return float(format_value(to_float32(float(value))))
 
     def in_force(self, configs: Any) -> float | int:
@@ -110,17 +122,21 @@ class Binding:
 
 
 def _bind(g: ParamGroup, dotted: str, f: dataclasses.Field, s: FieldSpec) -> Binding:
+    """A field's binding: a str field with ``choices`` is an enum (the wire value is the
+    choice's index), a bool is 0/1, an int is INT32 (its ``choices``, if any, are the values
+    it may take, checked by the field's own rule), anything else REAL32."""
     p = s.param
     assert p is not None
-    name = f"{g.prefix}_{p.id}"
+    name = p.name or f"{g.prefix}_{p.id}"
     reset = p.reset or g.resets.get(dotted, g.resets.get("*", ""))
     path = tuple(dotted.split("."))
-    if s.choices is not None:
+    kind = kind_of(f)
+    if s.choices is not None and kind != "int":
         if (p.min, p.max) != (0, len(s.choices) - 1):  # pragma: no cover - a declaration typo
             raise ImportError(f"params: {name} range must be 0..{len(s.choices) - 1}")
         return Binding(name, g.member, path, s.unit, p.min, p.max, s.doc, reset, "enum", tuple(s.choices))
-    kind = "bool" if (f.type if isinstance(f.type, str) else f.type.__name__) == "bool" else "real"
-    return Binding(name, g.member, path, s.unit, p.min, p.max, s.doc, reset, kind)
+    return Binding(name, g.member, path, s.unit, p.min, p.max, s.doc, reset,
+                   kind if kind in ("bool", "int") else "real")
 
 
 def _all() -> tuple[tuple[Binding, ...], dict[tuple[str, str], str]]:

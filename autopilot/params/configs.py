@@ -5,7 +5,9 @@ Its members: ``controller`` (a registered name) and ``control_rate_hz``; one mem
 controller parameter class, named by its MAVLink prefix in lower case (``asmc``, ``smc``,
 ``los``: from ``autopilot.control.registry``, so a new controller adds its own); ``box``
 (``ForceBox``), ``autopilot`` (``AutopilotConfig``), ``gcs_failsafe``, ``guidance``,
-``manual`` (``settings``), ``battery`` (``battery_monitor``). ``manual`` ``None`` means the box's maxima. When ``controller``
+``manual`` (``settings``), ``battery`` (``battery_monitor``), ``fence`` (``geofence``), ``arming``
+(``gcs.arming``), ``rc`` and ``rc1`` .. ``rc8`` (``gcs.rc_input``), ``compass``
+(``navigation.compass``). ``manual`` ``None`` means the box's maxima. When ``controller``
 fixes fields of its class (``asmc_corrected``: ``variant="corrected"``) they are set to match.
 """
 
@@ -21,6 +23,9 @@ from autopilot.battery_monitor import BatteryFailsafe
 from autopilot.config import AutopilotConfig
 from autopilot.geofence import FenceSettings
 from autopilot.control import registry
+from autopilot.gcs.arming import ArmingSettings
+from autopilot.gcs.rc_input import RC_CHANNELS, RcChannel, RcInput
+from autopilot.navigation.compass import CompassSettings
 
 from .settings import GcsFailsafe, GuidanceDefaults, ManualLimits, check_box_signs
 
@@ -39,7 +44,10 @@ CONTROLLER_MEMBERS: Mapping[str, registry.ControllerEntry] = {
 #: the other members: name -> class
 SETTINGS_MEMBERS: Mapping[str, type] = {"box": ForceBox, "autopilot": AutopilotConfig,
                                         "gcs_failsafe": GcsFailsafe, "guidance": GuidanceDefaults,
-                                        "manual": ManualLimits, "battery": BatteryFailsafe, "fence": FenceSettings}
+                                        "manual": ManualLimits, "battery": BatteryFailsafe, "fence": FenceSettings,
+                                        "arming": ArmingSettings, "rc": RcInput,
+                                        **{f"rc{n}": RcChannel for n in range(1, RC_CHANNELS + 1)},
+                                        "compass": CompassSettings}
 
 
 def _post_init(self: Any) -> None:

@@ -8,6 +8,7 @@ import tempfile
 from dataclasses import dataclass
 
 from .encoding import format_value
+from .renames import RENAMED, renamed as _renamed
 from .table import ParamTable
 
 #: A parameter file larger than this is refused as not a parameter file.
@@ -77,8 +78,10 @@ def save_params(path: str | os.PathLike, table: ParamTable) -> SaveReport:
 class LoadReport:
     """What ``load_params`` did. ``file_found`` False: no file, the table unchanged.
     ``errors``: the file is unreadable or not a parameter file (nothing applied);
-    otherwise ``applied`` names were set, ``unknown`` names are not in the table and
-    ``refused`` holds ``(name, reason)`` for values the table refused (neither applied)."""
+    otherwise ``applied`` names were set, ``unknown`` names are not in the table,
+    ``refused`` holds ``(name, reason)`` for values the table refused (neither applied) and
+    ``renamed`` ``(old name, what it was read as)`` for old names mapped to their new
+    parameters (``renames``; those are in ``applied``)."""
 
     path: str
     file_found: bool
@@ -86,6 +89,7 @@ class LoadReport:
     unknown: tuple[str, ...] = ()
     refused: tuple[tuple[str, str], ...] = ()
     errors: tuple[str, ...] = ()
+    renamed: tuple[tuple[str, str], ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -99,6 +103,8 @@ class LoadReport:
             return (f"parameter file {self.path} not loaded ({self.errors[0]}"
                     f"{'; ...' if len(self.errors) > 1 else ''}): table unchanged")
         text = f"parameter file {self.path}: {len(self.applied)} applied"
+        if self.renamed:
+            text += f", renamed: {'; '.join(t for _, t in self.renamed)}"
         if self.unknown:
             text += f", {len(self.unknown)} unknown ({', '.join(self.unknown[:5])})"
         if self.refused:
@@ -142,8 +148,9 @@ def load_params(path: str | os.PathLike, table: ParamTable) -> LoadReport:
     not UTF-8 text, contains NUL bytes, exceeds 1 MiB or has any malformed line: the errors
     are reported and *nothing* is applied (a damaged file is not trusted in part). Else
     every line is offered to ``table.set`` in file order (a repeated name: the last
-    accepted value wins); unknown names and refused values are reported, not applied.
-    Applied values are queued in ``table.pending_changes()`` like any other change.
+    accepted value wins); an old name (``renames.RENAMED``) is offered as its new
+    parameters; unknown names and refused values are reported, not applied. Applied values
+    are queued in ``table.pending_changes()`` like any other change.
     """
     path = os.fspath(path)
     try:
@@ -170,13 +177,23 @@ def load_params(path: str | os.PathLike, table: ParamTable) -> LoadReport:
     applied: dict[str, None] = {}
     unknown: dict[str, None] = {}
     refused: list[tuple[str, str]] = []
+    renames: list[tuple[str, str]] = []
     for name, value in entries:
-        if name not in table:
-            unknown[name] = None
-            continue
-        result = table.set(name, value)
-        if result.ok:
-            applied[name] = None
-        else:
-            refused.append((name, result.reason))
-    return LoadReport(path, True, tuple(applied), tuple(unknown), tuple(refused))
+        pairs: tuple = ((name, value),)
+        if name not in table and name in RENAMED:
+            try:
+                pairs, text = _renamed(name, value)
+            except ValueError as exc:
+                refused.append((name, str(exc)))
+                continue
+            renames.append((name, text))
+        for new_name, new_value in pairs:
+            if new_name not in table:
+                unknown[new_name] = None
+                continue
+            result = table.set(new_name, new_value)
+            if result.ok:
+                applied[new_name] = None
+            else:
+                refused.append((new_name, result.reason))
+    return LoadReport(path, True, tuple(applied), tuple(unknown), tuple(refused), renamed=tuple(renames))

@@ -11,12 +11,10 @@ from typing import Any
 from core.fields import Param, check_fields, is_finite_number, spec
 from core.interface import ForceBox
 
+from autopilot.gcs.link_failsafe import FS_ACTIONS, GCS_ENABLES
 from autopilot.guidance.mission import MissionReference
 
 from .encoding import format_value
-
-#: FS_GCS_ACTION values, in wire order (append only).
-GCS_ACTIONS = ("continue", "hold", "rtl")
 
 _MR_DEFAULTS = {k: p.default for k, p in inspect.signature(MissionReference.__init__).parameters.items()
                 if p.default is not inspect.Parameter.empty}
@@ -24,15 +22,19 @@ _MR_DEFAULTS = {k: p.default for k, p in inspect.signature(MissionReference.__in
 
 @dataclass(frozen=True, slots=True)
 class GcsFailsafe:
-    """Loss of the ground-station link: after ``timeout_s`` without a GCS HEARTBEAT,
-    ``action`` (``"continue"`` the mission, ``"hold"`` zero thrust, ``"rtl"`` return to
-    launch). It arms only once a GCS has been heard, as in ArduPilot; the defaults are
-    ArduPilot's 5 s and this autopilot's failsafe behaviour, HOLD."""
+    """Loss of the ground-station link, with ArduPilot Rover's names and meaning: with
+    ``FS_GCS_ENABLE`` on, ``timeout_s`` without a GCS HEARTBEAT (after one was heard) takes
+    ``FS_ACTION`` once. Off by default, as in ArduPilot: a ground station that appears and
+    goes never changes a run (docs/failsafes.md). ``FS_ACTION`` is Rover's failsafe action
+    (it also names the throttle failsafe there; this boat has no RC receiver, so the GCS
+    loss is the only failsafe it acts for)."""
 
-    timeout_s: float = spec(5.0, "s", "No GCS heartbeat for this long takes FS_GCS_ACTION (armed once a GCS "
-                            "was heard); 1 s to 10 min", gt=0.0, param=Param("GCS_TIMEOUT", 1.0, 600.0))
-    action: str = spec("hold", "", "Action on GCS link loss", choices=GCS_ACTIONS,
-                       param=Param("GCS_ACTION", 0, 2))
+    enable: str = spec("off", "", "GCS failsafe (ArduPilot's FS_GCS_ENABLE): on_except_auto keeps a mission "
+                       "running in AUTO", choices=GCS_ENABLES, param=Param("GCS_ENABLE", 0, 2))
+    timeout_s: float = spec(5.0, "s", "No GCS heartbeat for this long takes FS_ACTION (with FS_GCS_ENABLE, once "
+                            "a GCS was heard); 1 s to 10 min", gt=0.0, param=Param("GCS_TIMEOUT", 1.0, 600.0))
+    action: str = spec("hold", "", "Failsafe action on a GCS link loss (ArduPilot's FS_ACTION)", choices=FS_ACTIONS,
+                       param=Param("ACTION", 0, 2))
 
     def __post_init__(self) -> None:
         check_fields(self, "gcs failsafe")

@@ -40,7 +40,6 @@ FROZEN_RANGES = (
     ('FS_NAV_TIMEOUT', 0.02, 60.0),
     ('FS_SRC_TIMEOUT', 0.1, 600.0),
     ('FS_GCS_TIMEOUT', 1.0, 600.0),
-    ('FS_GCS_ACTION', 0, 2),
     ('NAV_SPEED', 0.05, 20.0),
     ('NAV_ACCEPT_R', 0.0, 1000.0),
     ('NAV_TURN_R', 0.1, 1000.0),
@@ -129,6 +128,60 @@ FROZEN_RANGES = (
     ('ASMCX_OBSERVER', 0, 1),
     ('ASMCX_EST_MAX', 1.0, 1000000000.0),
     ('FENCE_ENABLE', 0, 1), ('FENCE_ACTION', 0, 2), ('FENCE_MARGIN', 0.0, 100.0),
+    # issue 22: ArduPilot's parameters that QGroundControl's pages read (FS_GCS_ACTION became
+    # FS_GCS_ENABLE + FS_ACTION)
+    ('INS_ACCOFFS_X', -3.5, 3.5),
+    ('INS_ACCOFFS_Y', -3.5, 3.5),
+    ('INS_ACCOFFS_Z', -3.5, 3.5),
+    ('FS_GCS_ENABLE', 0, 2),
+    ('FS_ACTION', 0, 2),
+    ('BATT_MONITOR', 0, 8),
+    ('BATT_CRT_VOLT', 0.0, 1000.0),
+    ('BATT_CRT_MAH', 0.0, 10000000.0),
+    ('BATT_FS_CRT_ACT', 0, 2),
+    ('ARMING_CHECK', 0, 2097151),
+    ('RCMAP_ROLL', 1, 8),
+    ('RCMAP_PITCH', 1, 8),
+    ('RCMAP_THROTTLE', 1, 8),
+    ('RCMAP_YAW', 1, 8),
+    ('MODE_CH', 0, 8),
+    ('MODE1', 0, 255),
+    ('MODE2', 0, 255),
+    ('MODE3', 0, 255),
+    ('MODE4', 0, 255),
+    ('MODE5', 0, 255),
+    ('MODE6', 0, 255),
+    ('FS_THR_ENABLE', 0, 0),
+    ('RC1_MIN', 800, 2200),
+    ('RC1_TRIM', 800, 2200),
+    ('RC1_MAX', 800, 2200),
+    ('RC2_MIN', 800, 2200),
+    ('RC2_TRIM', 800, 2200),
+    ('RC2_MAX', 800, 2200),
+    ('RC3_MIN', 800, 2200),
+    ('RC3_TRIM', 800, 2200),
+    ('RC3_MAX', 800, 2200),
+    ('RC4_MIN', 800, 2200),
+    ('RC4_TRIM', 800, 2200),
+    ('RC4_MAX', 800, 2200),
+    ('RC5_MIN', 800, 2200),
+    ('RC5_TRIM', 800, 2200),
+    ('RC5_MAX', 800, 2200),
+    ('RC6_MIN', 800, 2200),
+    ('RC6_TRIM', 800, 2200),
+    ('RC6_MAX', 800, 2200),
+    ('RC7_MIN', 800, 2200),
+    ('RC7_TRIM', 800, 2200),
+    ('RC7_MAX', 800, 2200),
+    ('RC8_MIN', 800, 2200),
+    ('RC8_TRIM', 800, 2200),
+    ('RC8_MAX', 800, 2200),
+    ('COMPASS_DEV_ID', 0, 0),
+    ('COMPASS_DEV_ID2', 0, 0),
+    ('COMPASS_DEV_ID3', 0, 0),
+    ('COMPASS_USE', 0, 0),
+    ('COMPASS_USE2', 0, 0),
+    ('COMPASS_USE3', 0, 0),
 )
 
 TABLE = build_param_table()
@@ -137,8 +190,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_100_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 100
+def test_151_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 151
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)
@@ -392,14 +445,14 @@ def test_failsafe_reasons_and_priorities():
     assert fs.gcs_lost(fs.FailsafeInputs(gcs_silence_s=6.0), lim) == "GCS link lost"
     everything = fs.FailsafeInputs(nav_age_s=1.0, source_silence_s=3.0, gcs_silence_s=6.0, nav_untrusted="jump",
                                    can_conflict="node-id conflict", battery_low="battery 20 V",
-                                   fence_breach="fence breach")
+                                   battery_critical="battery 19 V", fence_breach="fence breach")
     assert [f.name for f, _ in fs.active(everything, lim)] == ["nav_untrusted", "nav_stale", "source_silent",
-                                                              "can_conflict", "gcs_lost", "battery_low",
-                                                              "fence_breach"]
+                                                              "can_conflict", "gcs_lost", "battery_critical",
+                                                              "battery_low", "fence_breach"]
     assert fs.stop_reason(everything, lim) == "jump"
     assert [f.priority for f in fs.failsafes()] == sorted(f.priority for f in fs.failsafes())
-    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost", "battery_low",
-                                                              "fence_breach"]
+    assert [f.name for f in fs.failsafes(fs.Response.MODE)] == ["can_conflict", "gcs_lost", "battery_critical",
+                                                              "battery_low", "fence_breach"]
     assert fs.stop_reason(fs.FailsafeInputs(), lim) is None and fs.active(fs.FailsafeInputs(), lim) == []
     with pytest.raises(ValueError, match="clashes"):
         fs.failsafe("nav_stale", 99, fs.Response.STOP)(lambda i, l: None)

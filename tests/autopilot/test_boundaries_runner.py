@@ -131,12 +131,21 @@ def test_live_gcs_failsafe_parameters_reach_the_vehicle(runner, name, value, att
     assert getattr(runner.station.vehicle, attr) == value
 
 
-@pytest.mark.parametrize("action,expected", [(0, "continue"), (1, "HOLD"), (2, "RTL")])
-def test_live_fs_gcs_action_reaches_the_vehicle(runner, action, expected):
+@pytest.mark.parametrize("action,expected", [(0, "continue"), (1, "RTL"), (2, "HOLD")])
+def test_live_fs_action_reaches_the_vehicle(runner, action, expected):
     _feed_fix(runner, T_FIX)
-    runner.param_table.set("FS_GCS_ACTION", action)
+    runner.param_table.set("FS_ACTION", action)
     runner.step(T_FIX)
     assert str(runner.station.vehicle.gcs_action).lower().endswith(expected.lower())
+
+
+@pytest.mark.parametrize("enable,expected", [(0, "off"), (1, "on"), (2, "on_except_auto")])
+def test_live_fs_gcs_enable_reaches_the_vehicle(runner, enable, expected):
+    assert runner.station.vehicle.gcs_enable == "off"             # the default: a GCS never changes a run
+    _feed_fix(runner, T_FIX)
+    runner.param_table.set("FS_GCS_ENABLE", enable)
+    runner.step(T_FIX)
+    assert runner.station.vehicle.gcs_enable == expected
 
 
 PILOT = [("NAV_SPEED", 3.0, "speed_mps"), ("NAV_ACCEPT_R", 7.0, "acceptance_radius_m"),

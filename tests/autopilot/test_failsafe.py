@@ -13,9 +13,10 @@ LIM = FailsafeLimits(nav_timeout_s=0.5, source_timeout_s=2.0, gcs_timeout_s=5.0)
 def test_priority_order_and_responses():
     assert [(f.name, f.response) for f in fs.failsafes()] == [
         ("nav_untrusted", Response.STOP), ("nav_stale", Response.STOP), ("source_silent", Response.STOP),
-        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE), ("battery_low", Response.MODE),
-        ("fence_breach", Response.MODE)]
-    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost", "battery_low", "fence_breach"]
+        ("can_conflict", Response.MODE), ("gcs_lost", Response.MODE), ("battery_critical", Response.MODE),
+        ("battery_low", Response.MODE), ("fence_breach", Response.MODE)]
+    assert [f.name for f in fs.failsafes(Response.MODE)] == ["can_conflict", "gcs_lost", "battery_critical",
+                                                             "battery_low", "fence_breach"]
 
 
 def test_defaults_are_healthy():
@@ -51,7 +52,8 @@ def test_a_new_failsafe_is_one_registration(monkeypatch):
         return "water in the hull" if inp.now_s > 100.0 else None
 
     assert [f.name for f in fs.failsafes()] == ["nav_untrusted", "nav_stale", "water_ingress", "source_silent",
-                                                "can_conflict", "gcs_lost", "battery_low", "fence_breach"]
+                                                "can_conflict", "gcs_lost", "battery_critical", "battery_low",
+                                                "fence_breach"]
     assert fs.stop_reason(In(200.0, source_silence_s=9.0), LIM) == "water in the hull"
     with pytest.raises(ValueError):
         fs.failsafe("other", 15, Response.STOP)(water_ingress.check)

@@ -107,7 +107,7 @@ def test_a_navigation_outage_of_2_5_s_is_one_entry_and_one_exit(rig):
     assert s["failsafes"]["nav_stale"] == {"entries": 1, "total_s": pytest.approx(2.02),
                                            "longest_s": pytest.approx(2.02), "active": False}
     assert list(s["failsafes"]) == ["nav_untrusted", "nav_stale", "source_silent", "can_conflict", "gcs_lost",
-                                    "battery_low", "fence_breach"]
+                                    "battery_critical", "battery_low", "fence_breach"]
     assert all(v["entries"] == 0 for k, v in s["failsafes"].items() if k != "nav_stale")
     assert s["counters"]["failsafe_steps"] == 101 and run.failsafe is None
     assert s["failsafe_texts_not_sent"] == 0

@@ -94,13 +94,14 @@ def test_mission_start_and_auto_refused_when_the_mission_leaves_the_fence():
         rig.step()
     rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 0.0)
     rig.gcs.command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, float(ROVER_MODES["AUTO"]))
-    rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 2.0)          # from the last item: home, inside
+    rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 3.0)          # from the last item (seq 3: home is 0), inside
     rig.step()
     acks = [(m.command, m.result) for m in rig.gcs.sent if m.get_type() == "COMMAND_ACK"]
     assert acks == [(mavlink2.MAV_CMD_MISSION_START, mavlink2.MAV_RESULT_DENIED),
                     (mavlink2.MAV_CMD_DO_SET_MODE, mavlink2.MAV_RESULT_DENIED),
                     (mavlink2.MAV_CMD_MISSION_START, mavlink2.MAV_RESULT_ACCEPTED)]
     texts = "".join(rig.gcs.texts())
-    assert "Mission start: mission item 1 (NAV_WAYPOINT): its leg passes" in texts
-    assert "Mode AUTO: mission item 1 (NAV_WAYPOINT)" in texts
+    # named as the wire numbers them (home is item 0): the mission's second item is item 2
+    assert "Mission start: mission item 2 (NAV_WAYPOINT): its leg passes" in texts
+    assert "Mode AUTO: mission item 2 (NAV_WAYPOINT)" in texts
     assert r.station.vehicle.mode == "AUTO"

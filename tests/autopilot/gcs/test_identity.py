@@ -90,9 +90,9 @@ def check_version(msg):
     assert msg.get_type() == "AUTOPILOT_VERSION"
     caps = msg.capabilities
     for bit in ("MISSION_INT", "COMMAND_INT", "PARAM_ENCODE_C_CAST", "MAVLINK2", "SET_POSITION_TARGET_LOCAL_NED",
-                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_FLOAT", "MISSION_FENCE", "MISSION_RALLY"):
+                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_FLOAT", "MISSION_FENCE", "MISSION_RALLY", "FTP"):
         assert caps & getattr(R, "MAV_PROTOCOL_CAPABILITY_" + bit), bit
-    for bit in ("PARAM_ENCODE_BYTEWISE", "FTP", "SET_ATTITUDE_TARGET", "TERRAIN"):
+    for bit in ("PARAM_ENCODE_BYTEWISE", "SET_ATTITUDE_TARGET", "TERRAIN"):
         assert not caps & getattr(R, "MAV_PROTOCOL_CAPABILITY_" + bit), bit
     major, minor, patch = (int(x) for x in metadata.version("usv-asmc").split(".")[:3])
     assert msg.flight_sw_version >> 8 == (major << 16) | (minor << 8) | patch
@@ -163,13 +163,14 @@ def test_mission_current_states_and_items_reached(station):
     assert current(out) == (R.MISSION_STATE_ACTIVE, 1)
     assert station.progress(0) == []                                   # nothing changed: nothing sent
     out = station.progress(1, reached=[0])
-    assert kinds(out) == ["MISSION_ITEM_REACHED", "MISSION_CURRENT"] and out[0].seq == 0 and out[1].seq == 1
+    # ArduPilot's numbering (home is item 0): the mission's item 0 is seq 1 on the wire
+    assert kinds(out) == ["MISSION_ITEM_REACHED", "MISSION_CURRENT"] and out[0].seq == 1 and out[1].seq == 2
     command(station, R.MAV_CMD_DO_SET_MODE, 1, 4)                      # HOLD mid-mission: paused
     assert current(station.progress(None)) == (R.MISSION_STATE_PAUSED, 2)
     command(station, R.MAV_CMD_DO_SET_MODE, 1, 10)
     out = station.progress(2, reached=[1])
     out += station.progress(2, reached=[2], complete=True)
-    assert [m.seq for m in out if m.get_type() == "MISSION_ITEM_REACHED"] == [1, 2]
+    assert [m.seq for m in out if m.get_type() == "MISSION_ITEM_REACHED"] == [2, 3]
     assert current(out) == (R.MISSION_STATE_COMPLETE, 1)
     command(station, R.MAV_CMD_DO_SET_MODE, 1, 4)                      # the boat holds when done
     assert current(station.progress(None, complete=True)) == (R.MISSION_STATE_COMPLETE, 2)

@@ -94,7 +94,7 @@ def station_with_mission():
     return GroundStation(encoder(VEHICLE), HOME, table, mission=_three_waypoints())
 
 
-@pytest.mark.parametrize("seq", [float("nan"), float("inf"), -1.0, 1.5, 3.0, 1e30])
+@pytest.mark.parametrize("seq", [float("nan"), float("inf"), -1.0, 1.5, 4.0, 1e30])     # (3 items: seq 1..3)
 def test_set_mission_current_with_a_bad_item_is_refused_not_a_crash(station_with_mission, seq):
     st = VehicleState()
     out = station_with_mission.handle(gcs_msg(lambda g: g.command_long_encode(1, 1, 224, 0, seq, 0, 0, 0, 0, 0, 0)),
@@ -107,18 +107,20 @@ def test_set_mission_current_with_a_bad_item_is_refused_not_a_crash(station_with
 @pytest.mark.parametrize("how", ["command", "message", "mission_start"])
 def test_set_mission_current_restarts_at_that_item_once(station_with_mission, how):
     """DO_SET_MISSION_CURRENT, MISSION_SET_CURRENT and MISSION_START(first) move the current
-    item; the pilot hears of it once, as a restart (not as a new mission)."""
+    item, counted as ArduPilot counts it (home is 0: wire seq 3 is the third item); the pilot
+    hears of it once, as a restart (not as a new mission)."""
     stn = station_with_mission
     st = VehicleState()
     ctx = VehicleContext(nav_fresh=True, mission_valid=True, escs_reporting=True, x_m=0.0, y_m=0.0, psi_rad=0.0,
                          mission_count=3)
-    build = {"command": lambda g: g.command_long_encode(1, 1, 224, 0, 2, 0, 0, 0, 0, 0, 0),
-             "message": lambda g: g.mission_set_current_encode(1, 1, 2),
-             "mission_start": lambda g: g.command_long_encode(1, 1, 300, 0, 2, 2, 0, 0, 0, 0, 0)}[how]
+    build = {"command": lambda g: g.command_long_encode(1, 1, 224, 0, 3, 0, 0, 0, 0, 0, 0),
+             "message": lambda g: g.mission_set_current_encode(1, 1, 3),
+             "mission_start": lambda g: g.command_long_encode(1, 1, 300, 0, 3, 3, 0, 0, 0, 0, 0)}[how]
     out = stn.handle(gcs_msg(build), 1.0, ctx, st)
     assert "MISSION_CURRENT" in kinds(out) and stn.missions.current_seq == 2
+    assert [m.seq for m in out if m.get_type() == "MISSION_CURRENT"][-1] == 3
     ev = stn.drain_events()
-    assert ev.mission_changed and (1.0, "mission continues at item 2") in ev.texts
+    assert ev.mission_changed and (1.0, "mission continues at item 3") in ev.texts
     assert not any("items accepted" in text for _, text in ev.texts)
     if how == "mission_start":
         assert stn.vehicle.mode == "AUTO"

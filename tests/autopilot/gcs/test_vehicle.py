@@ -529,6 +529,8 @@ def test_guided_target_for_another_vehicle_is_ignored():
 
 
 def armed_in(mode, **kw):
+    kw.setdefault("gcs_enable", "on")        # FS_GCS_ENABLE: off by default (tested below)
+    kw.setdefault("gcs_action", "RTL")
     w = VehicleWire(**kw)
     w.arm()
     w.mode(mode)
@@ -585,7 +587,7 @@ def test_gcs_loss_continue():
 
 
 def test_gcs_loss_while_disarmed_or_already_safe():
-    w = VehicleWire()
+    w = VehicleWire(gcs_enable="on")
     w.mode("AUTO")
     w.heartbeat()
     assert [m.text for m in w.poll(6.0)] == ["GCS link lost (disarmed): no action"]
@@ -593,6 +595,19 @@ def test_gcs_loss_while_disarmed_or_already_safe():
     w = armed_in("HOLD")
     assert [m.text for m in w.poll(6.0)] == ["Failsafe: GCS link lost, staying in HOLD"]
     assert w.vm.mode == "HOLD"
+
+
+def test_gcs_failsafe_off_by_default_and_continue_in_auto():
+    """FS_GCS_ENABLE 0 (the default, ArduPilot's): a ground station that appears and goes changes
+    nothing; 2 keeps a mission going in AUTO and acts in the other modes."""
+    w = armed_in("AUTO", gcs_enable="off")
+    assert w.vm.gcs_enable == "off" and VehicleModes(w.vehicle_mav).gcs_enable == "off"
+    assert w.poll(6.0) == [] and w.poll(600.0) == [] and not w.vm.gcs_lost(600.0) and w.vm.mode == "AUTO"
+    w = armed_in("AUTO", gcs_enable="on_except_auto")
+    assert [m.text for m in w.poll(6.0)] == ["Failsafe: GCS link lost, continuing in AUTO"]
+    assert w.vm.mode == "AUTO"
+    w = armed_in("GUIDED", gcs_enable="on_except_auto")
+    assert [m.text for m in w.poll(6.0)] == ["Failsafe: GCS link lost, RTL"] and w.vm.mode == "RTL"
 
 
 def test_gcs_loss_needs_every_gcs_silent_and_timeout_is_configurable():
@@ -650,6 +665,7 @@ def test_long_statustext_is_chunked_with_an_id():
 
 
 @pytest.mark.parametrize("kw", [dict(initial_mode="LOITER"), dict(gcs_action="LAND"), dict(gcs_timeout_s=0),
+                                dict(gcs_enable="maybe"), dict(battery_critical_action="land"),
                                 dict(manual_timeout_s=math.nan), dict(arming_checks={"gps"}),
                                 dict(manual_axes=("x", "q")), dict(rc_channels=(0, 1))])
 def test_bad_configuration_is_refused(kw):

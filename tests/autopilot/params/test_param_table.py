@@ -24,7 +24,10 @@ from autopilot.params.service import ParamService
 from autopilot.params.table import ParamTable
 from mavlink_wire import VEHICLE, encoder
 
-PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "BATT_", "ASMC_", "SMC_", "LOS_", "ASMCX_", "FENCE_")
+PREFIXES = ("CTRL_", "FRC_", "FS_", "NAV_", "MAN_", "BATT_", "ASMC_", "SMC_", "LOS_", "ASMCX_", "FENCE_",
+            # ArduPilot's own names, for the ground stations that read them (issue 22)
+            "ARMING_", "RCMAP_", "RC1_", "RC2_", "RC3_", "RC4_", "RC5_", "RC6_", "RC7_", "RC8_", "MODE",
+            "INS_ACCOFFS_", "COMPASS_")
 
 TABLE2 = {  # Qiu et al. 2019, Table 2 (errata row 4: zeta_1, zeta_2 are varsigma_1, varsigma_2)
     "ASMC_LAMBDA": 4.5, "ASMC_M": 2.0, "ASMC_GAMMA1": 0.1, "ASMC_GAMMA2": 0.1, "ASMC_EPS1": 1.0,
@@ -82,9 +85,10 @@ def test_names_unique_short_and_prefixed(table):
     for n in names:
         assert len(n) <= 16 and n.startswith(PREFIXES), n
     for n in ("CTRL_TYPE", "CTRL_RATE_HZ", "FRC_U_MAX", "FRC_U_MIN", "FRC_R_MAX", "FRC_R_MIN",
-              "FS_NAV_TIMEOUT", "FS_GCS_TIMEOUT", "FS_GCS_ACTION", "NAV_SPEED", "NAV_ACCEPT_R",
+              "FS_NAV_TIMEOUT", "FS_GCS_TIMEOUT", "FS_GCS_ENABLE", "FS_ACTION", "NAV_SPEED", "NAV_ACCEPT_R",
               "NAV_TURN_R", "NAV_ACCEL", "MAN_THR_MAX", "MAN_YAW_MAX"):
         assert n in table, n
+    assert "FS_GCS_ACTION" not in table            # renamed (autopilot/params/renames.py)
 
 
 def test_specs_have_units_descriptions_and_reset_notes(table):
@@ -120,7 +124,7 @@ def test_defaults_are_the_dataclass_defaults(table):
     assert table.get("SMC_K_U") == 247.0 and table.get("LOS_RATE_P") == to_float32(13.8)
     assert table.get("FS_NAV_TIMEOUT") == 0.5 and table.get("FS_SRC_TIMEOUT") == 2.0
     assert table.get("CTRL_TYPE") == 0 and table.get("CTRL_RATE_HZ") == 50.0
-    assert table.get("FS_GCS_ACTION") == 1 and table.get("LOS_RATE_FF_CPL") == 1
+    assert table.get("FS_GCS_ENABLE") == 0 and table.get("FS_ACTION") == 2 and table.get("LOS_RATE_FF_CPL") == 1
     assert table.get("MAN_THR_MAX") == 250.0 and table.get("MAN_YAW_MAX") == 450.0
     assert table.get("NAV_ACCEPT_R") == 2.0 and table.get("NAV_ACCEL") == 0.5
     assert table.spec("CTRL_TYPE").type is ParamType.INT32
@@ -175,7 +179,8 @@ def test_explicit_arguments_and_out_of_range_configuration():
 
 
 @pytest.mark.parametrize("name, value", [("ASMC_LAMBDA", 0.0), ("ASMC_LAMBDA", 1e9), ("ASMC_EPS2", -1.0),
-                                         ("CTRL_TYPE", 5), ("CTRL_TYPE", 1.5), ("FS_GCS_ACTION", 3),
+                                         ("CTRL_TYPE", 5), ("CTRL_TYPE", 1.5), ("FS_ACTION", 3),
+                                         ("FS_GCS_ENABLE", 3), ("BATT_MONITOR", 4), ("COMPASS_DEV_ID", 1),
                                          ("FRC_U_MIN", 10.0), ("FS_NAV_TIMEOUT", math.nan),
                                          ("LOS_RATE_FF_CPL", 2), ("NAV_SPEED", 0.0)])
 def test_out_of_range_is_refused(name, value):
@@ -298,11 +303,12 @@ def test_enums_and_booleans():
     assert los.asmc is configs.asmc and los.smc is configs.smc
     back = apply_changes(los, {"CTRL_TYPE": 1.0}).configs
     assert back.controller == "asmc_corrected" and back.asmc.variant == "corrected"
-    res = apply_changes(configs, {"FS_GCS_ACTION": 2, "ASMC_DZ_RULE": 1, "ASMC_VDOT_SRC": 1, "LOS_RATE_FF_CPL": 0})
+    res = apply_changes(configs, {"FS_ACTION": 1, "ASMC_DZ_RULE": 1, "ASMC_VDOT_SRC": 1, "LOS_RATE_FF_CPL": 0})
     assert res.configs.gcs_failsafe.action == "rtl"
     assert res.configs.asmc.dead_zone_rule == "paper" and res.configs.asmc.v_dot_source == "model"
     assert res.configs.los.rate_ff_coupling is False
-    assert apply_changes(configs, {"FS_GCS_ACTION": 0}).configs.gcs_failsafe.action == "continue"
+    assert apply_changes(configs, {"FS_ACTION": 0}).configs.gcs_failsafe.action == "none"
+    assert apply_changes(configs, {"FS_GCS_ENABLE": 2}).configs.gcs_failsafe.enable == "on_except_auto"
 
 
 def test_rate_change_waits_for_restart():
