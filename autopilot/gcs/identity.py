@@ -52,11 +52,16 @@ def package_version() -> str:
 
 def flight_sw_version(version: str | None = None) -> int:
     """``major << 24 | minor << 16 | patch << 8 | FIRMWARE_VERSION_TYPE`` (the spec's layout):
-    OFFICIAL for a release "X.Y.Z", DEV for anything with a suffix ("0.2.0.dev1", "1.0rc1")."""
+    OFFICIAL for a release "X.Y.Z" from 1.0.0 on, DEV for anything with a suffix
+    ("0.2.0.dev1", "1.0rc1") and for 0.y.z (semantic versioning's initial development).
+    QGroundControl compares an OFFICIAL version with ArduPilot Rover's latest stable release
+    (4.x) and calls an older one out of date; for this vehicle's own numbers that comparison
+    means nothing, and a 0.y.z release is not called official."""
     text = package_version() if version is None else version
     m = re.match(r"^(\d+)(?:\.(\d+))?(?:\.(\d+))?", text)
     parts = [min(255, int(g)) if g else 0 for g in (m.groups() if m else ())] or [0, 0, 0]
-    kind = mavlink.FIRMWARE_VERSION_TYPE_OFFICIAL if m and m.end() == len(text) else mavlink.FIRMWARE_VERSION_TYPE_DEV
+    official = bool(m) and m.end() == len(text) and parts[0] >= 1
+    kind = mavlink.FIRMWARE_VERSION_TYPE_OFFICIAL if official else mavlink.FIRMWARE_VERSION_TYPE_DEV
     return (parts[0] << 24) | (parts[1] << 16) | (parts[2] << 8) | kind
 
 

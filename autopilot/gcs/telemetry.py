@@ -95,7 +95,10 @@ class Telemetry:
         for name, rate in self.rates.items():
             if rate <= 0.0 or now_s + 1e-9 < self._next[name]:
                 continue
-            self._next[name] = max(self._next[name] + 1.0 / rate, now_s)
+            # on time: the next slot; more than a period late (a stream just turned on, a stall):
+            # from now, so a late stream never sends twice in a row to catch up
+            period = 1.0 / rate
+            self._next[name] = self._next[name] + period if self._next[name] > now_s - period else now_s + period
             msg = self.build(name, now_s, st)
             if msg is not None:
                 out.append(msg)

@@ -164,3 +164,64 @@ def test_the_registered_check_passes_the_monitors_reason_on():
     assert fs.battery_low(fs.FailsafeInputs(battery_low=WHY), fs.FailsafeLimits()) == WHY
     assert fs.battery_low(fs.FailsafeInputs(), fs.FailsafeLimits()) is None
     assert fs.battery_low.priority == 33 and fs.battery_low.response is fs.Response.MODE
+
+
+# -- the critical level and BATT_MONITOR (issue 22: QGroundControl's power page) -------------------
+
+
+def test_the_critical_level_trips_on_its_own_threshold_with_the_same_timer():
+    mon = BatteryMonitor()
+    s = BatteryFailsafe(low_volt_V=23.0, crt_volt_V=21.0, low_timer_s=10.0)
+    for k in range(25):
+        mon.feed(info(22.0 if k < 5 else 20.5), float(k))
+        mon.update(float(k), s)
+    # low: below 23 V from t = 0, tripped after 10 s; critical: below 21 V from t = 5, after 10 s more
+    assert mon.low_reason == "battery 20.50 V < 23 V for 10 s" and mon.low_t_s == 11.0
+    assert mon.critical_reason == "battery 20.50 V < 21 V for 10 s" and mon.summary()["critical_t_s"] == 16.0
+    left = BatteryMonitor()
+    left.feed(info(24.0, 0.0), 0.0)
+    assert left.update(0.0, BatteryFailsafe(capacity_mAh=1000.0, low_mAh=1100.0, crt_mAh=1050.0)) is not None
+    assert left.critical_reason == "battery 1000 mAh left < 1050 mAh"
+
+
+def test_the_critical_thresholds_must_be_below_the_low_ones_and_named_as_ardupilot():
+    from autopilot.params.apply import build_param_table
+    table = build_param_table()
+    assert {n: table.get(n) for n in ("BATT_MONITOR", "BATT_CRT_VOLT", "BATT_CRT_MAH", "BATT_FS_CRT_ACT")} == \
+        {"BATT_MONITOR": 8, "BATT_CRT_VOLT": 0.0, "BATT_CRT_MAH": 0.0, "BATT_FS_CRT_ACT": 0}
+    with pytest.raises(ValueError, match="BATT_CRT_VOLT 23 must be below BATT_LOW_VOLT 22"):
+        BatteryFailsafe(low_volt_V=22.0, crt_volt_V=23.0)
+    assert table.set("BATT_LOW_VOLT", 22.0).ok and not table.set("BATT_CRT_VOLT", 22.5).ok
+    assert table.set("BATT_CRT_VOLT", 20.0).ok
+    for bad in (1, 4, 9):                                   # ArduPilot's other monitors: not on this boat
+        assert not table.set("BATT_MONITOR", bad).ok
+
+
+def test_batt_monitor_0_drops_the_readings():
+    mon = BatteryMonitor()
+    mon.feed(info(20.0), 0.0)
+    off = BatteryFailsafe(monitor=0, low_volt_V=23.0, low_timer_s=0.5)
+    for t in (0.0, 1.0, 2.0):
+        mon.feed(info(20.0), t)
+        assert mon.update(t, off) is None and mon.state is None
+    assert mon.low_reason is None and mon.critical_reason is None
+
+
+def test_the_critical_action_is_taken_and_a_later_low_one_only_reports():
+    vm = VehicleModes(mavlink2.MAVLink(None, srcSystem=1, srcComponent=1), initial_mode="AUTO",
+                      battery_action="hold", battery_critical_action="rtl")
+    assert vm.arm(0.0, OK)[0] == 0
+    crit = dataclasses.replace(OK, battery_critical="battery 20.00 V < 21 V for 10 s")
+    assert _texts(vm.poll(1.0, crit)) == ["Failsafe: battery 20.00 V < 21 V for 10 s (critical), RTL"]
+    assert vm.mode == "RTL"
+    both = dataclasses.replace(crit, battery_low=WHY)
+    assert _texts(vm.poll(2.0, both)) == [f"Failsafe: {WHY}, no action"] and vm.mode == "RTL"
+    # low first, then critical: each takes its own action once
+    vm = VehicleModes(mavlink2.MAVLink(None, srcSystem=1, srcComponent=1), initial_mode="AUTO",
+                      battery_action="hold", battery_critical_action="rtl")
+    assert vm.arm(0.0, OK)[0] == 0
+    low = dataclasses.replace(OK, battery_low=WHY)
+    vm.poll(1.0, low)
+    assert vm.mode == "HOLD"
+    vm.poll(2.0, dataclasses.replace(low, battery_critical="battery 20.00 V < 21 V for 10 s"))
+    assert vm.mode == "RTL"

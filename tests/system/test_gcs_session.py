@@ -64,9 +64,11 @@ class GroundStation(threading.Thread):
             self.result["param_count"] = first.param_count
             gs.send(mav.param_set_encode(1, 1, b"LOS_K_ALONG", 0.3, 9))
             self.result["set"] = self.wait_for(gs, "PARAM_VALUE", lambda m: m.param_id == "LOS_K_ALONG").param_value
-            # a two-waypoint mission, 25 m north then 25 m east of it
+            # a two-waypoint mission, 25 m north then 25 m east of it, after home in item 0 (the
+            # vehicle is ArduPilot: every ground station sends home first, and it is never flown)
             home = Home(63.4305, 10.3951, 0.0)
-            pts = [geodetic_from_ned(25.0, 0.0, 0.0, home), geodetic_from_ned(25.0, 25.0, 0.0, home)]
+            pts = [geodetic_from_ned(0.0, 0.0, 0.0, home), geodetic_from_ned(25.0, 0.0, 0.0, home),
+                   geodetic_from_ned(25.0, 25.0, 0.0, home)]
             gs.send(mav.mission_count_encode(1, 1, len(pts), 0))
             for _ in pts:
                 req = self.wait_for(gs, "MISSION_REQUEST_INT")

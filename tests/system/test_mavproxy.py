@@ -108,7 +108,8 @@ def test_mavproxy_session(tmp_path):
         child.expect("Mission Complete", timeout=120)
         child.expect("HOLD>", timeout=30)
         child.sendline("status MISSION_CURRENT")
-        child.expect(r"MISSION_CURRENT \{seq : 2, total : 3, mission_state : 5")   # COMPLETE (item 0: home)
+        # COMPLETE at item 2 of 2: the file's line 0 is home, not flown (ArduPilot's numbering)
+        child.expect(r"MISSION_CURRENT \{seq : 2, total : 2, mission_state : 5")
 
 
 PAPER_LOITER = """
@@ -147,8 +148,6 @@ def test_mavproxy_flies_the_paper_circle_as_a_loiter_mission(tmp_path):
     with mavproxy_session(tmp_path, str(scen), 5, 260, wait_for_run_s=120, clock="--lockstep") as (child, out):
         child.expect("Detected vehicle")
         child.expect(r"Received (\d+) parameters")
-        # x5: MAVProxy's 1 Hz heartbeat is 5 simulated seconds apart
-        child.sendline("param set FS_GCS_TIMEOUT 60")
         child.sendline(f"wp load {wpl}")
         child.expect(r"Sent all (\d+) waypoints", timeout=30)
         child.sendline("arm throttle")

@@ -78,24 +78,27 @@ def test_mavsdk_session(tmp_path):
         v = info.get_version()
         assert (v.flight_sw_major, v.flight_sw_minor, v.flight_sw_patch) == (0, 1, 0)
         # integer (C-cast) and float parameters, read and set
-        assert params.get_param_int("FS_GCS_ACTION") == 1
-        params.set_param_int("FS_GCS_ACTION", 2)
-        assert params.get_param_int("FS_GCS_ACTION") == 2
+        assert params.get_param_int("FS_ACTION") == 2 and params.get_param_int("FS_GCS_ENABLE") == 0
+        params.set_param_int("FS_ACTION", 1)
+        assert params.get_param_int("FS_ACTION") == 1
         assert params.get_param_float("LOS_K_ALONG") == pytest.approx(0.25)
         params.set_param_float("LOS_K_ALONG", 0.3)
         assert params.get_param_float("LOS_K_ALONG") == pytest.approx(0.3)
-        # x5: MAVSDK's 1 Hz heartbeat is 5 simulated seconds apart
-        params.set_param_float("FS_GCS_TIMEOUT", 60.0)
+        # (the GCS failsafe is off by default, FS_GCS_ENABLE 0: MAVSDK's 1 Hz heartbeat, 5 simulated
+        # seconds apart at x5, cannot trip it)
         # a mode set by the client and named back: RTL, then HOLD
         action.return_to_launch()
         assert wait_for(lambda: tel.flight_mode() == FlightMode.RETURN_TO_LAUNCH, 10)
         action.hold()
         assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 10)
-        # a mission (seq 0 a real item, as the spec has it), started from the client
-        items = [item(0, 25.0, 0.0), item(1, 25.0, 25.0)]
+        # a mission with home in item 0, as MAVSDK's mission_raw sends it to ArduPilot; the vehicle
+        # writes its own home there on download (the scenario's, where item 0 was put here too)
+        items = [item(0, 0.0, 0.0), item(1, 25.0, 0.0), item(2, 25.0, 25.0)]
         mission.upload_mission(items)
-        assert [(i.seq, i.command, i.x, i.y) for i in mission.download_mission()] == \
-            [(i.seq, i.command, i.x, i.y) for i in items]
+        back = mission.download_mission()
+        assert [(i.seq, i.command, i.x, i.y) for i in back[1:]] == [(i.seq, i.command, i.x, i.y) for i in items[1:]]
+        assert (back[0].seq, back[0].command, back[0].frame) == (0, 16, 0)
+        assert abs(back[0].x - items[0].x) <= 1 and abs(back[0].y - items[0].y) <= 1
         # battery and GPS as the client shows them: the SITL's Otter pack (7S, 29.4 V full) and GNSS fix
         bat = wait_for(lambda: _if(tel.battery(), lambda b: 20.0 < b.voltage_v < 30.0), 20)
         assert 90.0 <= bat.remaining_percent <= 100.0 and bat.id == 0
@@ -112,8 +115,10 @@ def test_mavsdk_session(tmp_path):
         mission.subscribe_mission_progress(lambda p, *_: seen.append((p.current, p.total)))
         mission.start_mission()
         assert wait_for(lambda: tel.flight_mode() == FlightMode.MISSION, 10)
-        # finished: every item reached, and the boat holds
-        assert wait_for(lambda: seen and seen[-1] == (2, 2), 120, poll_s=0.5), seen
+        # finished: every item reached (item 2 the last: MISSION_ITEM_REACHED 2, so mission_raw's
+        # current 3 of its 3 uploaded items), flown from item 1, and the boat holds
+        assert wait_for(lambda: seen and seen[-1] == (3, 3), 120, poll_s=0.5), seen
+        assert min(c for c, _ in seen if c >= 0) >= 1
         assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 20)
         print(f"\nMAVSDK {mavsdk.__version__}: mission progress {seen}; battery {bat.voltage_v:.2f} V "
               f"{bat.remaining_percent:.0f} %, GPS {gps.fix_type} {gps.num_satellites} satellites")

@@ -270,3 +270,15 @@ def test_two_process_los_pid_on_the_otter_circle(tmp_path):
     assert s["sitl"]["counters"]["commands"] == 3000 and s["failsafe_steps"] == 0
     assert s["steady_after_s"] == 30.0
     assert s["steady_max_error_m"] < 1.0
+
+
+@pytest.mark.parametrize("name", ["otter_gcs", "otter_circle", "otter_survey", "paper_circle"])
+def test_a_shipped_boats_accelerometer_calibration_is_its_simulated_imus_bias(name):
+    """INS_ACCOFFS_* (the autopilot's ``accel_offset_*_mps2``) calibrate the simulated IMU: a
+    shipped scenario states both, equal, as a calibrated boat has them (otter_gcs, the one a
+    ground station connects to, has a biased IMU, so QGroundControl's accelerometer check
+    reads a real calibration; the others an unbiased one)."""
+    c = load_composed(name)
+    assert c.autopilot.config.accel_offsets_mps2 == tuple(c.sitl.sensors.accel_bias_mps2)
+    if name == "otter_gcs":
+        assert any(c.autopilot.config.accel_offsets_mps2)

@@ -136,7 +136,8 @@ def test_request_message_answers(station, name, state, result):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("0.1.0", (0 << 24) | (1 << 16) | (0 << 8) | R.FIRMWARE_VERSION_TYPE_OFFICIAL),
+    ("0.1.0", (0 << 24) | (1 << 16) | (0 << 8) | R.FIRMWARE_VERSION_TYPE_DEV),       # 0.y.z: development
+    ("1.0.0", (1 << 24) | R.FIRMWARE_VERSION_TYPE_OFFICIAL),
     ("1.2.3.dev4", (1 << 24) | (2 << 16) | (3 << 8) | R.FIRMWARE_VERSION_TYPE_DEV),
     ("2.0", (2 << 24) | R.FIRMWARE_VERSION_TYPE_OFFICIAL),
     ("junk", R.FIRMWARE_VERSION_TYPE_DEV),

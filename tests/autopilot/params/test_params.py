@@ -674,3 +674,31 @@ def test_every_malformed_line_is_reported():
     assert entries == [("D", 4.0)]
     assert errors == ["line 1: expected 'NAME VALUE', got 'A'", "line 2: expected 'NAME VALUE', got 'B 1 2'",
                       "line 3: C value 'x' is not a number"]
+
+
+@pytest.mark.parametrize("old, enable, action", [(0, 1, 0), (1, 1, 2), (2, 1, 1)])
+def test_an_old_file_with_fs_gcs_action_is_read_as_fs_gcs_enable_and_fs_action(tmp_path, old, enable, action):
+    """FS_GCS_ACTION (0 continue, 1 HOLD, 2 RTL; always on) became ArduPilot's pair: the old
+    meaning is kept (on, with the same action), the report says so and a save writes the new names."""
+    from autopilot.params.apply import build_param_table
+    path = tmp_path / "old.parm"
+    path.write_text(f"FS_GCS_ACTION {old}\nLOS_K_ALONG 0.3\n")
+    t = build_param_table()
+    rep = load_params(path, t)
+    assert rep.ok and rep.applied == ("FS_GCS_ENABLE", "FS_ACTION", "LOS_K_ALONG")
+    assert rep.renamed == (("FS_GCS_ACTION", f"FS_GCS_ACTION {old} read as FS_GCS_ENABLE 1, FS_ACTION {action}"),)
+    assert "renamed: FS_GCS_ACTION" in rep.summary()
+    assert (t.get("FS_GCS_ENABLE"), t.get("FS_ACTION")) == (enable, action)
+    assert save_params(path, t).ok
+    text = path.read_text()
+    assert "FS_GCS_ACTION" not in text and "FS_GCS_ENABLE" in text
+
+
+def test_an_old_name_with_a_value_it_never_had_is_refused(tmp_path):
+    from autopilot.params.apply import build_param_table
+    path = tmp_path / "old.parm"
+    path.write_text("FS_GCS_ACTION 5\n")
+    t = build_param_table()
+    rep = load_params(path, t)
+    assert not rep.ok and rep.refused == (("FS_GCS_ACTION", "FS_GCS_ACTION 5 was not 0, 1 or 2"),)
+    assert t.get("FS_GCS_ENABLE") == 0
