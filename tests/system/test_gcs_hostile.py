@@ -91,8 +91,10 @@ class Attacker(threading.Thread):
         with MavlinkLink(f"udpin:127.0.0.1:{self.port}", source_system=255, source_component=190) as gs:
             self.recv(gs, "HEARTBEAT")
             home = Home(63.4305, 10.3951, 0.0)
-            pts = [geodetic_from_ned(20.0, 0.0, 0.0, home), geodetic_from_ned(20.0, 20.0, 0.0, home)]
-            gs.send(gs.mav.mission_count_encode(1, 1, 2, 0))
+            # home in item 0 (the vehicle is ArduPilot), then two waypoints
+            pts = [geodetic_from_ned(0.0, 0.0, 0.0, home), geodetic_from_ned(20.0, 0.0, 0.0, home),
+                   geodetic_from_ned(20.0, 20.0, 0.0, home)]
+            gs.send(gs.mav.mission_count_encode(1, 1, len(pts), 0))
             for _ in pts:
                 req = self.recv(gs, "MISSION_REQUEST_INT")
                 lat, lon, _ = pts[req.seq]
