@@ -12,6 +12,7 @@ import sys
 
 #: subcommand -> module in ``tools`` exposing ``add_arguments(parser)`` and ``main(args) -> int``
 SUBCOMMANDS = {
+    "list": ("tools.listing", "list the shipped scenarios, vessels, controllers and trajectory types"),
     "run": ("tools.run", "run a scenario through the SITL and autopilot processes (the main job)"),
     "review": ("tools.review", "summarise a recording (run.rrd), write plots, open the viewer"),
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),

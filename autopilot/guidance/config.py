@@ -19,6 +19,20 @@ _FIELDS = {
     "waypoints": {"points_ned_m", "speed_mps", "turn_radius_m", "start_time_s"},
 }
 
+#: one line per ``[trajectory] type`` (``usv list``); a type without one is a test failure
+DESCRIPTIONS = {
+    "paper_circle": "the paper's reference (Section 5): 300 m circle at 9 m/s, x_d = 300 sin(0.03 t)",
+    "circle": "a circle of radius_m run at speed_mps (or omega_radps) about a centre, either way round",
+    "line": "a straight line from (x0_m, y0_m) at the constant velocity (vx_mps, vy_mps)",
+    "lawnmower": "a survey pattern: n_legs parallel legs of leg_length_m, spacing_m apart, filleted turns",
+    "waypoints": "a path through points_ned_m at speed_mps, corners filleted at turn_radius_m",
+}
+
+
+def trajectory_types() -> dict[str, tuple[str, tuple[str, ...]]]:
+    """``type -> (description, its fields)`` for every ``[trajectory] type``."""
+    return {kind: (DESCRIPTIONS.get(kind, ""), tuple(sorted(fields))) for kind, fields in _FIELDS.items()}
+
 
 def build_trajectory(table: dict[str, Any], where: str = "trajectory") -> Trajectory:
     if not isinstance(table, dict):
