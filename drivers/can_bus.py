@@ -18,11 +18,11 @@ from __future__ import annotations
 import ipaddress
 import math
 import os
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
-import time
 import warnings
 import weakref
 from datetime import datetime
@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, fields
 from typing import IO, Any, Mapping
 
 import can
+
+from .child_process import NotReady, port_accepts, spawn, stop, wait_ready
 
 DEFAULT_REMOTE_PORT = 54701
 """python-can-remote's default port."""
@@ -188,14 +190,6 @@ def _port_is_free(host: str, port: int) -> bool:
         return True
 
 
-def _port_accepts(host: str, port: int, timeout_s: float) -> bool:
-    try:
-        with socket.create_connection((host, port), timeout=timeout_s):
-            return True
-    except OSError:
-        return False
-
-
 # Runs can_remote's own ``__main__`` (exactly ``python -m can_remote ARGS``) after starting a
 # watchdog thread that ends the server when its parent process is gone, so that a parent
 # killed with SIGKILL leaves no orphan holding the port. SIGTERM/SIGHUP close it cleanly (its
@@ -219,18 +213,6 @@ threading.Thread(target=_watch_parent, name="parent-watchdog", daemon=True).star
 sys.argv[0] = "can_remote"
 runpy.run_module("can_remote", run_name="__main__", alter_sys=True)
 """
-
-
-def _stop_process(proc: subprocess.Popen, stop_timeout_s: float) -> None:
-    """Terminate ``proc``, then kill it after ``stop_timeout_s``; reap it either way."""
-    if proc.poll() is not None:
-        return
-    proc.terminate()
-    try:
-        proc.wait(timeout=stop_timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 class CanRemoteServer:
@@ -337,18 +319,11 @@ class CanRemoteServer:
         self._stderr = tempfile.TemporaryFile(prefix="can_remote-", suffix=".log")
         env = dict(os.environ)
         env["PYTHONWARNINGS"] = "ignore::DeprecationWarning"  # its Bus(bustype=...) call
-        env["PYTHONUNBUFFERED"] = "1"
         try:
-            self._proc = subprocess.Popen(
-                [self.python_executable, "-c", _BOOTSTRAP, str(os.getpid()), *self.command()],
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=self._stderr,
-                env=env,
-                close_fds=True,
-                process_group=0,
-            )
-            self._finalizer = weakref.finalize(self, _stop_process, self._proc, self.stop_timeout_s)
+            self._proc = spawn([self.python_executable, "-c", _BOOTSTRAP, str(os.getpid()), *self.command()],
+                               stderr=self._stderr, env=env)
+            self._finalizer = weakref.finalize(self, stop, self._proc, (signal.SIGTERM, signal.SIGKILL),
+                                               self.stop_timeout_s)
             self._wait_until_up()
         except BaseException:
             self.close()
@@ -357,24 +332,14 @@ class CanRemoteServer:
 
     def _wait_until_up(self) -> None:
         assert self._proc is not None
-        deadline = time.monotonic() + self.startup_timeout_s
-        while True:
-            returncode = self._proc.poll()
-            if returncode is not None:
-                raise CanRemoteServerError(
-                    f"can_remote exited with code {returncode} before serving {self.url}; "
-                    f"stderr:\n{self.stderr_text()}"
-                )
-            if _port_accepts(self.host, self.port, timeout_s=0.2):
-                if self._proc.poll() is None:
-                    return
-                continue
-            if time.monotonic() > deadline:
-                raise CanRemoteServerError(
-                    f"can_remote did not accept connections on {self.host}:{self.port} within "
-                    f"{self.startup_timeout_s:g} s; stderr:\n{self.stderr_text()}"
-                )
-            time.sleep(0.02)
+        try:
+            wait_ready(self._proc, lambda: port_accepts(self.host, self.port), self.startup_timeout_s)
+        except NotReady as exc:
+            if exc.returncode is not None:
+                raise CanRemoteServerError(f"can_remote exited with code {exc.returncode} before serving "
+                                           f"{self.url}; stderr:\n{self.stderr_text()}") from None
+            raise CanRemoteServerError(f"can_remote did not accept connections on {self.host}:{self.port} within "
+                                       f"{self.startup_timeout_s:g} s; stderr:\n{self.stderr_text()}") from None
 
     def close(self) -> None:
         """Stop the server (terminate, then kill after ``stop_timeout_s``); idempotent."""
@@ -383,7 +348,7 @@ class CanRemoteServer:
             self._finalizer.detach()
             self._finalizer = None
         if proc is not None:
-            _stop_process(proc, self.stop_timeout_s)
+            stop(proc, (signal.SIGTERM, signal.SIGKILL), self.stop_timeout_s)
         if self._stderr is not None:
             self._stderr.close()
             self._stderr = None

@@ -663,6 +663,8 @@ class WebViewerServer:
                  detach: bool = False, log: Path | None = None, start_timeout_s: float = 30.0) -> None:
         import subprocess  # noqa: PLC0415
 
+        from .child_process import NotReady, spawn, wait_ready  # noqa: PLC0415
+
         for name, port in (("web_port", web_port), ("grpc_port", grpc_port)):
             if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
                 raise ValueError(f"rerun web viewer: {name} must be a port number in 1..65535, got {port!r}")
@@ -679,20 +681,19 @@ class WebViewerServer:
                 "--bind", bind, "--server-memory-limit", memory_limit, *map(str, paths)]
         out = open(log, "ab") if log is not None else subprocess.DEVNULL  # noqa: SIM115
         try:
-            # its own process group: `rerun` is a Python launcher with the viewer binary as its child
-            self.process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
-                                            start_new_session=True)
+            # its own session: `rerun` is a Python launcher with the viewer binary as its child
+            self.process = spawn(argv, stdout=out, stderr=out, new_session=True)
         finally:
             if log is not None:
                 out.close()
         self.detached = detach
-        deadline = time.monotonic() + start_timeout_s
-        while not (_reachable(f"http://127.0.0.1:{web_port}", 0.2) and _reachable(self.grpc_url, 0.2)):
-            if self.process.poll() is not None or time.monotonic() > deadline:
-                self.close()
-                raise OSError(f"rerun web viewer: {' '.join(argv)} did not start serving"
-                              + (f" (see {log})" if log is not None else ""))
-            time.sleep(0.1)
+        try:
+            wait_ready(self.process, lambda: _reachable(f"http://127.0.0.1:{web_port}", 0.2)
+                       and _reachable(self.grpc_url, 0.2), start_timeout_s, poll_s=0.1)
+        except NotReady:
+            self.close()
+            raise OSError(f"rerun web viewer: {' '.join(argv)} did not start serving"
+                          + (f" (see {log})" if log is not None else "")) from None
 
     @property
     def grpc_url(self) -> str:
@@ -712,21 +713,10 @@ class WebViewerServer:
     def close(self) -> None:
         """Stop the server and its children (a no-op when it has ended)."""
         import signal  # noqa: PLC0415
-        import subprocess  # noqa: PLC0415
 
-        pgid = self.process.pid   # its own session: the group id is its pid
-        try:
-            os.killpg(pgid, signal.SIGTERM)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.process.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            try:
-                os.killpg(pgid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-            self.process.wait()
+        from .child_process import stop  # noqa: PLC0415
+
+        stop(self.process, (signal.SIGTERM, signal.SIGKILL), 5.0, group=True)   # its session's group
 
     def __enter__(self) -> "WebViewerServer":
         return self

@@ -31,7 +31,8 @@ EXAMPLES = {"autopilot/control/my_law.py"}
 
 _FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```", re.S | re.M)
 _LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
-_PATH = re.compile(r"(?<![\w./~-])((?:%s)/[\w./*-]*)" % "|".join(re.escape(t) for t in TOP))
+_TOPS = "|".join(re.escape(t) for t in TOP)
+_PATH = re.compile(rf"(?<![\w./~-])((?:{_TOPS})/[\w./*-]*)")
 _TEST_FILE = re.compile(r"(?<![\w/.-])(test_\w+\.py)\b")
 
 
@@ -89,7 +90,7 @@ def _tree_paths(block: str) -> list[str]:
 
 def _is_tree(block: str) -> bool:
     first = next((ln for ln in block.splitlines() if ln.strip()), "")
-    return bool(re.match(r"(%s)/\s{2,}" % "|".join(TOP), first))
+    return bool(re.match(rf"({_TOPS})/\s{{2,}}", first))
 
 
 def _named_paths(text: str) -> list[str]:

@@ -4,29 +4,18 @@
 folder, its own process group (a Ctrl-C at the terminal reaches ``usv run`` alone, which
 then stops the children in order) and, on Linux, ``PR_SET_PDEATHSIG`` (SIGTERM) so the
 kernel ends it if ``usv run`` itself is killed. ``close()`` (idempotent; also on exceptions) asks every child still running to stop
-with SIGINT, then SIGTERM, then SIGKILL, each after a grace period: no orphans.
+with SIGINT, then SIGTERM, then SIGKILL, each after a grace period: no orphans. The
+mechanics are ``drivers/child_process.py``'s.
 """
 
 from __future__ import annotations
 
-import ctypes
-import os
 import signal
 import subprocess
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-_PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent() -> None:  # runs in the child between fork and exec
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:
-        pass
+from drivers.child_process import NotReady, spawn, stop, wait_ready
 
 
 @dataclass
@@ -61,12 +50,7 @@ class Supervisor:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
         log_file = open(log_path, "wb")
-        full_env = dict(os.environ)
-        full_env["PYTHONUNBUFFERED"] = "1"
-        full_env.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
-        proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
-                                env=full_env, close_fds=True, process_group=0,
-                                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+        proc = spawn(argv, stdout=log_file, die_with_parent=True)
         child = Child(name, proc, log_path, _log_file=log_file)
         self.children[name] = child
         return child
@@ -74,18 +58,8 @@ class Supervisor:
     def stop(self, name: str, sig: int = signal.SIGINT) -> int | None:
         """Ask one child to stop (``sig``, then SIGTERM, then SIGKILL); its exit code."""
         child = self.children[name]
-        if child.poll() is not None:
-            return child.returncode
-        for s in (sig, signal.SIGTERM, signal.SIGKILL):
-            try:
-                child.proc.send_signal(s)
-            except ProcessLookupError:
-                break
-            try:
-                child.returncode = child.proc.wait(timeout=self.grace_s)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+        if child.poll() is None:
+            stop(child.proc, (sig, signal.SIGTERM, signal.SIGKILL), self.grace_s)
         return child.poll()
 
     def close(self) -> None:
@@ -122,13 +96,8 @@ class ChildError(RuntimeError):
 def wait_for_file(path: Path, child: Child, timeout_s: float, cancelled=lambda: False) -> bool:
     """Wait until ``path`` exists (True) or ``cancelled()`` (False); raise :class:`ChildError`
     naming ``child`` if it exits or times out first."""
-    deadline = time.monotonic() + timeout_s
-    while not path.exists():
-        if cancelled():
-            return False
-        if child.poll() is not None:
-            raise ChildError(child, f"exited with code {child.returncode} before it was ready")
-        if time.monotonic() > deadline:
-            raise ChildError(child, f"was not ready within {timeout_s:g} s")
-        time.sleep(0.02)
-    return True
+    try:
+        return wait_ready(child.proc, path.exists, timeout_s, cancelled=cancelled, while_running=False)
+    except NotReady as exc:
+        child.poll()
+        raise ChildError(child, exc.what) from None

@@ -13,7 +13,6 @@ exactly, so a grid of ``n_u * n_v * n_r`` nodes costs ``n_u + n_v + n_r`` expone
 
 from __future__ import annotations
 
-import math
 from math import exp
 from dataclasses import dataclass
 from typing import Callable

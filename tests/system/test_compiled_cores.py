@@ -101,7 +101,7 @@ def _probe(tree: Path) -> str:
 
 @pytest.mark.slow
 def test_compiled_cores_give_the_pure_python_numbers(tmp_path):
-    pytest.importorskip("mypyc.build", reason="mypyc (mypy, the test extra) builds the compiled cores")
+    pytest.importorskip("mypyc.build", reason="mypyc builds the compiled cores: pip install -e '.[compile]'")
     if not (shutil.which("cc") or shutil.which("gcc")):
         pytest.skip("no C compiler: the build installs the pure-Python modules")
     tree = tmp_path / "tree"

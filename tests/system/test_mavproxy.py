@@ -18,10 +18,10 @@ from subprocesses import terminate
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import free_udp_port
 
-pexpect = pytest.importorskip("pexpect")
+pexpect = pytest.importorskip("pexpect", reason="pexpect drives MAVProxy: pip install -e '.[gcs-clients]'")
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
 pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs,
-              pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")]
+              pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed: pip install -e '.[gcs-clients]'")]
 
 HOME = Home(63.4305, 10.3951, 0.0)
 

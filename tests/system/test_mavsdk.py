@@ -18,7 +18,7 @@ from subprocesses import terminate
 from core.geodesy import Home, geodetic_from_ned
 from drivers.mavlink_link import free_udp_port
 
-mavsdk = pytest.importorskip("mavsdk")
+mavsdk = pytest.importorskip("mavsdk", reason="MAVSDK is not installed: pip install -e '.[gcs-clients]'")
 from mavsdk import Autopilot, ComponentType, Configuration, Mavsdk  # noqa: E402
 
 pytestmark = [pytest.mark.slow, pytest.mark.processes, pytest.mark.gcs]
