@@ -48,9 +48,15 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
         pass
 
 
-def spawn(argv: Sequence[str], *, stdout: IO[Any] | int | None = subprocess.DEVNULL,
-          stderr: IO[Any] | int | None = subprocess.STDOUT, env: Mapping[str, str] | None = None,
-          new_session: bool = False, die_with_parent: bool = False) -> subprocess.Popen:
+def spawn(
+    argv: Sequence[str],
+    *,
+    stdout: IO[Any] | int | None = subprocess.DEVNULL,
+    stderr: IO[Any] | int | None = subprocess.STDOUT,
+    env: Mapping[str, str] | None = None,
+    new_session: bool = False,
+    die_with_parent: bool = False,
+) -> subprocess.Popen:
     """Start ``argv`` with no stdin, in its own process group (``new_session``: its own
     session, whose group then holds the children it starts), ``PYTHONUNBUFFERED=1`` and
     DeprecationWarnings off unless ``env`` says otherwise. ``die_with_parent``: the kernel
@@ -60,13 +66,27 @@ def spawn(argv: Sequence[str], *, stdout: IO[Any] | int | None = subprocess.DEVN
     full_env.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
     group: dict[str, Any] = {"start_new_session": True} if new_session else {"process_group": 0}
     preexec = _die_with_parent if die_with_parent and sys.platform.startswith("linux") else None
-    return subprocess.Popen(list(argv), stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr, env=full_env,
-                            close_fds=True, preexec_fn=preexec, **group)
+    return subprocess.Popen(
+        list(argv),
+        stdin=subprocess.DEVNULL,
+        stdout=stdout,
+        stderr=stderr,
+        env=full_env,
+        close_fds=True,
+        preexec_fn=preexec,
+        **group,
+    )
 
 
-def wait_ready(proc: subprocess.Popen, ready: Callable[[], bool], timeout_s: float, *,
-               cancelled: Callable[[], bool] = lambda: False, while_running: bool = True,
-               poll_s: float = 0.02) -> bool:
+def wait_ready(
+    proc: subprocess.Popen,
+    ready: Callable[[], bool],
+    timeout_s: float,
+    *,
+    cancelled: Callable[[], bool] = lambda: False,
+    while_running: bool = True,
+    poll_s: float = 0.02,
+) -> bool:
     """Poll ``ready()`` every ``poll_s`` until it is true (True) or ``cancelled()`` (False);
     raise :class:`NotReady` if ``proc`` exits or ``timeout_s`` passes first. With
     ``while_running`` a check that holds once the child has exited is not its readiness
@@ -79,21 +99,28 @@ def wait_ready(proc: subprocess.Popen, ready: Callable[[], bool], timeout_s: flo
         if cancelled():
             return False
         if proc.poll() is not None:
-            raise NotReady(f"exited with code {proc.returncode} before it was ready", proc.returncode)
+            raise NotReady(
+                f"exited with code {proc.returncode} before it was ready", proc.returncode
+            )
         if time.monotonic() > deadline:
             raise NotReady(f"was not ready within {timeout_s:g} s")
         time.sleep(poll_s)
 
 
-def stop(proc: subprocess.Popen, signals: Sequence[int] = (signal.SIGTERM, signal.SIGKILL),
-         grace_s: float = 3.0, *, group: bool = False) -> int | None:
+def stop(
+    proc: subprocess.Popen,
+    signals: Sequence[int] = (signal.SIGTERM, signal.SIGKILL),
+    grace_s: float = 3.0,
+    *,
+    group: bool = False,
+) -> int | None:
     """Send each of ``signals`` in turn (to the child's process group with ``group``: a
     child started with ``new_session``), waiting ``grace_s`` after each, until it exits;
     reap it. Its exit code (``None`` only if even the last signal did not end it in
     ``grace_s``)."""
     for i, sig in enumerate(signals):
         if proc.poll() is not None and not (group and i == 0):
-            break                  # a group outlives its leader: the first signal still goes
+            break  # a group outlives its leader: the first signal still goes
         try:
             if group:
                 os.killpg(proc.pid, sig)

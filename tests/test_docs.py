@@ -50,12 +50,15 @@ def _prose(text: str) -> str:
 
 # -- paths -------------------------------------------------------------------------------------
 
+
 def _exists(path: str) -> bool:
     path = path.rstrip(".,;:)")
     if path in EXAMPLES:
         return True
     # a placeholder in capitals (core/scenarios/X.toml, out/NAME/) stands for any name
-    path = "/".join(re.sub(r"^(?!README\b)[A-Z][A-Z0-9_]*(?=\.\w+$|$)", "*", c) for c in path.split("/"))
+    path = "/".join(
+        re.sub(r"^(?!README\b)[A-Z][A-Z0-9_]*(?=\.\w+$|$)", "*", c) for c in path.split("/")
+    )
     if "*" in path:
         return bool(glob.glob(str(ROOT / path)))
     return (ROOT / path).exists()
@@ -73,13 +76,13 @@ def _tree_paths(block: str) -> list[str]:
             continue
         indent, name = len(m.group(1)), m.group(2)
         if not re.fullmatch(r"[\w*-]+(?:/[\w*-]+)*(?:/|\.\w+)", name):
-            continue                              # a description's continuation line
+            continue  # a description's continuation line
         while stack and stack[-1][0] >= indent:
             stack.pop()
         parent = "/".join(s[1].rstrip("/") for s in stack)
         full = f"{parent}/{name}".lstrip("/")
         paths.append(full.rstrip("/"))
-        rest = line[m.end():]
+        rest = line[m.end() :]
         base = full if name.endswith("/") else parent
         for extra in re.findall(r"(?<![\w./(-])([\w*-]+\.(?:py|toml|md))\b", rest):
             paths.append(f"{base.rstrip('/')}/{extra}".lstrip("/"))
@@ -109,10 +112,19 @@ def test_named_paths_exist(page):
 
 
 def test_tree_parser_reads_a_tree():
-    block = ("core/         shared\n  vessels/     data\n    otter.toml  a hull\n"
-             "  scenario/    file.py (the file), views.py\ndrivers/      wires\n")
-    assert _tree_paths(block) == ["core", "core/vessels", "core/vessels/otter.toml", "core/scenario",
-                                  "core/scenario/file.py", "core/scenario/views.py", "drivers"]
+    block = (
+        "core/         shared\n  vessels/     data\n    otter.toml  a hull\n"
+        "  scenario/    file.py (the file), views.py\ndrivers/      wires\n"
+    )
+    assert _tree_paths(block) == [
+        "core",
+        "core/vessels",
+        "core/vessels/otter.toml",
+        "core/scenario",
+        "core/scenario/file.py",
+        "core/scenario/views.py",
+        "drivers",
+    ]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_rel)
@@ -129,7 +141,7 @@ def test_links_resolve_inside_the_repository(page):
     bad = []
     for target in _LINK.findall(_prose(text)):
         if re.match(r"[a-z]+:", target):
-            continue                                    # https:, mailto:
+            continue  # https:, mailto:
         path, _, anchor = target.partition("#")
         dest = (page.parent / path).resolve() if path else page
         if not dest.is_relative_to(ROOT):
@@ -165,6 +177,7 @@ def _anchors(text: str) -> set[str]:
 
 # -- the index ---------------------------------------------------------------------------------
 
+
 def _links(page: Path) -> set[Path]:
     out = set()
     for target in _LINK.findall(_prose(page.read_text())):
@@ -178,8 +191,9 @@ def test_index_links_every_page_once():
     linked = [p for p in _LINK.findall(_prose(INDEX.read_text())) if p.endswith(".md")]
     pages = {p.name for p in (ROOT / "docs").glob("*.md")} - {"README.md"}
     assert pages <= set(linked), f"docs/README.md does not link {sorted(pages - set(linked))}"
-    assert (ROOT / "docs" / "README.md").resolve() in _links(ROOT / "README.md"), \
+    assert (ROOT / "docs" / "README.md").resolve() in _links(ROOT / "README.md"), (
         "README.md does not link the docs index"
+    )
 
 
 def test_every_page_is_reachable_from_the_readme():
@@ -196,8 +210,10 @@ def test_every_page_is_reachable_from_the_readme():
 
 # -- commands ----------------------------------------------------------------------------------
 
+
 def _programs() -> dict[str, argparse.ArgumentParser]:
     from tools.cli import build_parser
+
     usv = build_parser()
     sub = next(a for a in usv._actions if isinstance(a, argparse._SubParsersAction))
     return {"usv": usv, **{f"usv {name}": p for name, p in sub.choices.items()}}
@@ -214,12 +230,14 @@ def _command_lines(text: str) -> list[str]:
         joined = re.sub(r"\\\n\s*", " ", block)
         for line in joined.splitlines():
             line = re.sub(r"^\s*(?:\$ |# or: ?|# or with [^:]*: +)", "", line).strip()
-            if m := re.fullmatch(r"(\w+)=\"([^\"]*)\"", line):       # G="--set ..."
+            if m := re.fullmatch(r"(\w+)=\"([^\"]*)\"", line):  # G="--set ..."
                 shell_vars[m.group(1)] = m.group(2)
-            if m := re.match(r"for (\w+) in (\S+)", line):             # for sw in a b; do
+            if m := re.match(r"for (\w+) in (\S+)", line):  # for sw in a b; do
                 shell_vars[m.group(1)] = m.group(2)
             for part in re.split(r"\s(?:&&|;|\|\||&)\s", line):
-                part = re.sub(r"\$\{?(\w+)\}?", lambda v: shell_vars.get(v.group(1), v.group(0)), part)
+                part = re.sub(
+                    r"\$\{?(\w+)\}?", lambda v: shell_vars.get(v.group(1), v.group(0)), part
+                )
                 part = " ".join(part.split()).removesuffix(" &")
                 if re.match(r"(usv|python3? -m (autopilot|sitl|tools\.\w+))(\s|$)", part):
                     out.append(part)
@@ -227,7 +245,9 @@ def _command_lines(text: str) -> list[str]:
 
 
 def _is_synopsis(words: list[str]) -> bool:
-    return any(w.startswith("[") or w == "|" or re.fullmatch(r"[A-Z][A-Z_]+", w) or "|" in w for w in words)
+    return any(
+        w.startswith("[") or w == "|" or re.fullmatch(r"[A-Z][A-Z_]+", w) or "|" in w for w in words
+    )
 
 
 def _tool_parser(module: str) -> argparse.ArgumentParser | None:
@@ -276,8 +296,10 @@ def _check_command(line: str, programs) -> str | None:
     if parser is None:
         return f"{line!r}: no parser found"
     if _is_synopsis(args):
-        unknown = sorted({f for f in re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", " ".join(args))}
-                         - _flags(parser))
+        unknown = sorted(
+            {f for f in re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", " ".join(args))}
+            - _flags(parser)
+        )
         return f"{line!r}: unknown flags {unknown}" if unknown else None
     err = io.StringIO()
     try:
@@ -296,7 +318,9 @@ def programs():
 
 @pytest.mark.parametrize("page", PAGES, ids=_rel)
 def test_printed_commands_parse(page, programs):
-    errors = [e for line in _command_lines(page.read_text()) if (e := _check_command(line, programs))]
+    errors = [
+        e for line in _command_lines(page.read_text()) if (e := _check_command(line, programs))
+    ]
     assert not errors, f"{_rel(page)}: commands that do not parse:\n" + "\n".join(errors)
 
 
@@ -304,7 +328,9 @@ def test_command_check_catches_a_bad_flag(programs):
     assert _check_command("usv run paper_circle --no-such-flag", programs)
     assert _check_command("usv run [SCENARIO] [--no-such-flag]", programs)
     assert _check_command("usv run paper_circle --tf 5", programs) is None
-    assert _command_lines("```bash\nusv sweep a \\\n    --tf 5 --out x\n```\n") == ["usv sweep a --tf 5 --out x"]
+    assert _command_lines("```bash\nusv sweep a \\\n    --tf 5 --out x\n```\n") == [
+        "usv sweep a --tf 5 --out x"
+    ]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_rel)
@@ -312,7 +338,9 @@ def test_inline_commands_name_real_flags(page, programs):
     """A command quoted in prose (`usv run --mission`, often a fragment) names a real
     subcommand and only flags that subcommand has."""
     errors = []
-    for span in re.findall(r"`((?:usv|python3? -m (?:autopilot|sitl)) [^`]*)`", _prose(page.read_text())):
+    for span in re.findall(
+        r"`((?:usv|python3? -m (?:autopilot|sitl)) [^`]*)`", _prose(page.read_text())
+    ):
         words = shlex.split(span)
         if words[0] == "usv" and not words[1].startswith("-") and f"usv {words[1]}" not in programs:
             errors.append(f"{span!r}: no subcommand {words[1]!r}")
@@ -327,6 +355,11 @@ def test_inline_commands_name_real_flags(page, programs):
 @pytest.mark.parametrize("page", PAGES, ids=_rel)
 def test_python_modules_named_exist(page):
     """``python -m X`` names a module that can be run."""
-    missing = sorted({m for m in re.findall(r"python3? -m ([\w.]+)", page.read_text())
-                      if importlib.util.find_spec(m) is None})
+    missing = sorted(
+        {
+            m
+            for m in re.findall(r"python3? -m ([\w.]+)", page.read_text())
+            if importlib.util.find_spec(m) is None
+        }
+    )
     assert not missing, f"{_rel(page)} runs modules that do not exist: {missing}"

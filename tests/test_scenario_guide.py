@@ -48,7 +48,10 @@ def test_the_example_runs_and_tracks(tmp_path, capsys):
     steady maximum error 0.380 m after 30 s with los_pid; the bound is the sweep's default
     acceptance, 1 m, so a refinement of the Otter's hull that keeps it tracking passes."""
     path = _example(tmp_path)
-    assert usv(["sweep", str(path), "--tf", "40", "--workers", "1", "--out", str(tmp_path / "sw")]) == 0
+    assert (
+        usv(["sweep", str(path), "--tf", "40", "--workers", "1", "--out", str(tmp_path / "sw")])
+        == 0
+    )
     with open(tmp_path / "sw" / "results.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert row["status"] == "ok", row["message"]

@@ -19,7 +19,9 @@ KINDS = ("scenarios", "vessels", "controllers", "trajectories")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("kind", nargs="?", choices=KINDS, help="list one kind only (default: all four)")
-    p.add_argument("--json", action="store_true", help="print JSON (name, description and details of each)")
+    p.add_argument(
+        "--json", action="store_true", help="print JSON (name, description and details of each)"
+    )
 
 
 def scenarios() -> list[dict[str, Any]]:
@@ -28,44 +30,73 @@ def scenarios() -> list[dict[str, Any]]:
     out = []
     for name in shipped_scenarios():
         s = load_scenario(name)
-        out.append({"name": name, "description": s.description, "vessel": s.vessel.name,
-                    "controller": s.controller, "trajectory": s.trajectory_table.get("type", "paper_circle"),
-                    "t_final_s": s.t_final_s})
+        out.append(
+            {
+                "name": name,
+                "description": s.description,
+                "vessel": s.vessel.name,
+                "controller": s.controller,
+                "trajectory": s.trajectory_table.get("type", "paper_circle"),
+                "t_final_s": s.t_final_s,
+            }
+        )
     return out
 
 
 def vessels() -> list[dict[str, Any]]:
     from core.vessel import load_vessel, shipped_vessels
 
-    return [{"name": name, "description": load_vessel(name).description} for name in shipped_vessels()]
+    return [
+        {"name": name, "description": load_vessel(name).description} for name in shipped_vessels()
+    ]
 
 
 def controllers() -> list[dict[str, Any]]:
     from autopilot.control.registry import ENTRIES
 
-    return [{"name": e.name, "description": e.description, "ctrl_type": e.ctrl_type,
-             "table": f"controller.{e.table}", "param_prefix": e.param_prefix} for e in ENTRIES.values()]
+    return [
+        {
+            "name": e.name,
+            "description": e.description,
+            "ctrl_type": e.ctrl_type,
+            "table": f"controller.{e.table}",
+            "param_prefix": e.param_prefix,
+        }
+        for e in ENTRIES.values()
+    ]
 
 
 def trajectories() -> list[dict[str, Any]]:
     from autopilot.guidance.config import trajectory_types
 
-    return [{"name": kind, "description": text, "fields": list(fields)}
-            for kind, (text, fields) in trajectory_types().items()]
+    return [
+        {"name": kind, "description": text, "fields": list(fields)}
+        for kind, (text, fields) in trajectory_types().items()
+    ]
 
 
 def listing(kinds: tuple[str, ...] = KINDS) -> dict[str, list[dict[str, Any]]]:
     """``kind -> [{"name", "description", ...}]`` for each of ``kinds``."""
-    readers = {"scenarios": scenarios, "vessels": vessels, "controllers": controllers,
-               "trajectories": trajectories}
+    readers = {
+        "scenarios": scenarios,
+        "vessels": vessels,
+        "controllers": controllers,
+        "trajectories": trajectories,
+    }
     return {kind: readers[kind]() for kind in kinds}
 
 
 def _detail(kind: str, row: dict[str, Any]) -> str:
     if kind == "scenarios":
-        return f"  [{row['vessel']}, {row['controller']}, {row['trajectory']}, {row['t_final_s']:g} s]"
+        return (
+            f"  [{row['vessel']}, {row['controller']}, {row['trajectory']}, {row['t_final_s']:g} s]"
+        )
     if kind == "controllers":
-        return f"  [CTRL_TYPE {row['ctrl_type']}]" if row["ctrl_type"] is not None else "  [experimental: by name only]"
+        return (
+            f"  [CTRL_TYPE {row['ctrl_type']}]"
+            if row["ctrl_type"] is not None
+            else "  [experimental: by name only]"
+        )
     if kind == "trajectories":
         return f"  [{', '.join(row['fields'])}]" if row["fields"] else ""
     return ""
@@ -78,7 +109,9 @@ def format_listing(found: dict[str, list[dict[str, Any]]]) -> str:
             lines.append(f"{kind}:")
         width = max((len(r["name"]) for r in rows), default=0)
         indent = "  " if len(found) > 1 else ""
-        lines += [f"{indent}{r['name']:<{width}}  {r['description']}{_detail(kind, r)}" for r in rows]
+        lines += [
+            f"{indent}{r['name']:<{width}}  {r['description']}{_detail(kind, r)}" for r in rows
+        ]
     return "\n".join(lines)
 
 

@@ -25,25 +25,38 @@ def _alive(pid: int) -> bool:
 
 def test_ready_file_then_stop_with_the_first_signal(tmp_path):
     ready = tmp_path / "ready"
-    proc = spawn([PY, "-c", f"import pathlib, time; time.sleep(0.2); pathlib.Path({str(ready)!r}).touch(); "
-                  "time.sleep(60)"])
+    proc = spawn(
+        [
+            PY,
+            "-c",
+            f"import pathlib, time; time.sleep(0.2); pathlib.Path({str(ready)!r}).touch(); "
+            "time.sleep(60)",
+        ]
+    )
     try:
-        assert os.getpgid(proc.pid) == proc.pid            # its own process group
+        assert os.getpgid(proc.pid) == proc.pid  # its own process group
         assert wait_ready(proc, ready.exists, 30.0) is True
         assert stop(proc, (signal.SIGTERM, signal.SIGKILL), 10.0) == -signal.SIGTERM
     finally:
         proc.kill()
         proc.wait()
-    assert stop(proc) == -signal.SIGTERM                   # idempotent on an ended child
+    assert stop(proc) == -signal.SIGTERM  # idempotent on an ended child
 
 
 def test_a_child_that_ignores_a_signal_gets_the_next():
-    proc = spawn([PY, "-c", "import signal, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
-                  "print('up', flush=True); time.sleep(60)"], stdout=-1)
+    proc = spawn(
+        [
+            PY,
+            "-c",
+            "import signal, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
+            "print('up', flush=True); time.sleep(60)",
+        ],
+        stdout=-1,
+    )
     assert proc.stdout is not None and proc.stdout.readline() == b"up\n"
     t0 = time.monotonic()
     assert stop(proc, (signal.SIGTERM, signal.SIGKILL), 0.5) == -signal.SIGKILL
-    assert time.monotonic() - t0 >= 0.5                    # the grace period was given
+    assert time.monotonic() - t0 >= 0.5  # the grace period was given
     proc.stdout.close()
 
 
@@ -66,22 +79,24 @@ def test_readiness_after_exit_counts_only_without_while_running():
     proc = spawn([PY, "-c", "pass"])
     proc.wait()
     with pytest.raises(NotReady):
-        wait_ready(proc, lambda: True, 5.0)                 # a port someone else serves
-    assert wait_ready(proc, lambda: True, 5.0, while_running=False) is True   # a file it left
+        wait_ready(proc, lambda: True, 5.0)  # a port someone else serves
+    assert wait_ready(proc, lambda: True, 5.0, while_running=False) is True  # a file it left
 
 
 def test_group_stop_reaches_the_grandchildren():
-    code = ("import subprocess, sys, time; "
-            "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
-            "print(c.pid, flush=True); time.sleep(60)")
+    code = (
+        "import subprocess, sys, time; "
+        "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
+        "print(c.pid, flush=True); time.sleep(60)"
+    )
     proc = spawn([PY, "-c", code], stdout=-1, new_session=True)
     assert proc.stdout is not None
     grandchild = int(proc.stdout.readline())
-    assert os.getsid(proc.pid) == proc.pid                 # its own session
+    assert os.getsid(proc.pid) == proc.pid  # its own session
     stop(proc, (signal.SIGTERM, signal.SIGKILL), 5.0, group=True)
     deadline = time.monotonic() + 10.0
     while _alive(grandchild) and time.monotonic() < deadline:
-        time.sleep(0.05)                                   # reaped by init once orphaned
+        time.sleep(0.05)  # reaped by init once orphaned
     assert not _alive(grandchild)
     proc.stdout.close()
 

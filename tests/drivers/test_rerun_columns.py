@@ -24,7 +24,7 @@ from rerun.chunk import RrdReader  # noqa: E402
 from drivers.rerun_sink import RerunConfig, RerunSink  # noqa: E402
 
 DT = 0.02
-N = 300          # 6 s at 50 Hz: three flushes of the sink (flush_every_s = 2)
+N = 300  # 6 s at 50 Hz: three flushes of the sink (flush_every_s = 2)
 
 
 def _rows():
@@ -32,8 +32,8 @@ def _rows():
     a = np.sin(t)
     b = np.cos(3.0 * t)
     gap = 0.5 * t
-    gap[::7] = math.nan                                # a sample missing every 7th step
-    group = np.column_stack([t, -t, np.exp(-t)])       # one entity, three lines
+    gap[::7] = math.nan  # a sample missing every 7th step
+    group = np.column_stack([t, -t, np.exp(-t)])  # one entity, three lines
     return t, a, b, gap, group
 
 
@@ -55,17 +55,25 @@ def _by_send_columns(path: Path) -> None:
     rec.save(str(path))
     t_ns = np.rint(t * 1e9).astype(np.int64).astype("timedelta64[ns]")
     keep = ~np.isnan(gap)
-    for entity, index, values in (("/a", t_ns, a), ("/b", t_ns, b), ("/gap", t_ns[keep], gap[keep]),
-                                  ("/group", t_ns, group)):
-        rr.send_columns(entity, indexes=[rr.TimeColumn("time", duration=index)],
-                        columns=rr.Scalars.columns(scalars=values), recording=rec)
+    for entity, index, values in (
+        ("/a", t_ns, a),
+        ("/b", t_ns, b),
+        ("/gap", t_ns[keep], gap[keep]),
+        ("/group", t_ns, group),
+    ):
+        rr.send_columns(
+            entity,
+            indexes=[rr.TimeColumn("time", duration=index)],
+            columns=rr.Scalars.columns(scalars=values),
+            recording=rec,
+        )
     rec.flush()
 
 
 def _temporal(path: Path) -> dict[str, pa.Table]:
     """Per entity, its temporal chunks as one table without the row ids."""
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")                # footer-less files
+        warnings.simplefilter("ignore")  # footer-less files
         chunks = [c for c in RrdReader(path).stream().to_chunks() if not c.is_static]
     out: dict[str, list] = {}
     for c in chunks:
@@ -73,7 +81,8 @@ def _temporal(path: Path) -> dict[str, pa.Table]:
         assert rb.schema.metadata[b"rerun:entity_path"].decode() == c.entity_path
         keep = [i for i, f in enumerate(rb.schema) if f.metadata.get(b"rerun:kind") != b"control"]
         out.setdefault(c.entity_path, []).append(
-            pa.Table.from_batches([rb.select(keep).replace_schema_metadata(None)]))
+            pa.Table.from_batches([rb.select(keep).replace_schema_metadata(None)])
+        )
     return {e: pa.concat_tables(ts) for e, ts in out.items()}
 
 

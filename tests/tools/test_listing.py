@@ -23,21 +23,35 @@ def _json(capsys, *args: str) -> dict:
 def test_every_shipped_file_and_registration_is_listed_with_a_description(capsys):
     found = _json(capsys)
     names = {kind: [r["name"] for r in rows] for kind, rows in found.items()}
-    assert names["scenarios"] == sorted(p.stem for p in (ROOT / "core" / "scenarios").glob("*.toml"))
-    assert names["vessels"] == sorted(p.stem for p in (ROOT / "core" / "vessels").glob("*.toml")
-                               if not p.stem.startswith("thrusters_"))  # thruster sets are not vessels
+    assert names["scenarios"] == sorted(
+        p.stem for p in (ROOT / "core" / "scenarios").glob("*.toml")
+    )
+    assert names["vessels"] == sorted(
+        p.stem
+        for p in (ROOT / "core" / "vessels").glob("*.toml")
+        if not p.stem.startswith("thrusters_")
+    )  # thruster sets are not vessels
     assert names["controllers"] == list(ENTRIES)
     assert set(CONTROLLERS) <= set(names["controllers"])
     assert names["trajectories"] == list(trajectory_types())
-    blank = [(kind, r["name"]) for kind, rows in found.items() for r in rows if not r["description"].strip()]
+    blank = [
+        (kind, r["name"])
+        for kind, rows in found.items()
+        for r in rows
+        if not r["description"].strip()
+    ]
     assert not blank, f"listed without a description (add one where it is declared): {blank}"
 
 
 def test_scenario_rows_say_what_the_file_runs(capsys):
     rows = {r["name"]: r for r in _json(capsys, "scenarios")["scenarios"]}
     paper = rows["paper_circle"]
-    assert (paper["vessel"], paper["controller"], paper["trajectory"], paper["t_final_s"]) == \
-        ("cybership2_paper", "asmc", "paper_circle", 600.0)
+    assert (paper["vessel"], paper["controller"], paper["trajectory"], paper["t_final_s"]) == (
+        "cybership2_paper",
+        "asmc",
+        "paper_circle",
+        600.0,
+    )
     assert rows["otter_survey"]["trajectory"] == "lawnmower"
 
 
