@@ -145,7 +145,7 @@ def test_flood_leaves_rate_mission_and_parameters(tmp_path):
     print(f"\nhostile: {att.sent} frames in {att.blast_s:.1f} s; link {ap['gcs']}; loop {loop}")
     assert att.sent == N_FRAMES
     assert att.before == att.after and len(att.before) >= 80
-    assert att.mission_before == att.mission_after and len(att.mission_before) == 2
+    assert att.mission_before == att.mission_after and len(att.mission_before) == 3      # home + 2
     # the autopilot read the flood itself (pymavlink counts a frame it rejects; random bytes
     # with no start marker are skipped without a count, and what overflowed the socket
     # buffer the kernel dropped)
