@@ -12,8 +12,9 @@ item a line, tab-separated (any whitespace is accepted on reading, as pymavlink 
 
 Lines starting with ``#`` are comments. Latitude / longitude are plain degrees whatever the
 frame. **Home as item 0**: Mission Planner, MAVProxy (``wp save``) and QGroundControl's WPL
-export write the home position as item 0 (ArduPilot's seq-0-is-home convention), while the
-MAVLink mission protocol this autopilot follows has no home item. :func:`load_wpl` takes
+export write the home position as item 0 (ArduPilot's seq-0-is-home convention, which this
+vehicle's mission protocol follows on the wire too, ``mission_numbering.py``); a mission here
+is the flown items only, so the file's home line is not one of them. :func:`load_wpl` takes
 ``home_is_item0``: ``True`` / ``False`` decide; ``None`` (default) detects it -- item 0 is
 taken for home when it has the signature those tools write (seq 0, current 1, frame
 MAV_FRAME_GLOBAL 0, command NAV_WAYPOINT 16 (or 0, Mission Planner), params 1-4 zero) and a
