@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
 
+from .inputs import global_xy
 from .mission_items import FRAME_GLOBAL, NAV_WAYPOINT, MissionItem
 
 #: ArduPilot's limit on the distance between home and the EKF origin (AP_AHRS, 50 km)
@@ -53,12 +54,13 @@ def home_from_geodetic(origin: Home, lat_deg: float, lon_deg: float,
                        alt_m: float) -> tuple[HomePoint | None, str]:
     """``(home, "")`` at a latitude / longitude (altitude NaN: the origin's), or ``(None,
     reason)`` for a position that is not on the globe or too far from the origin."""
-    if not (math.isfinite(lat_deg) and abs(lat_deg) <= 90.0 and math.isfinite(lon_deg) and abs(lon_deg) <= 180.0):
-        return None, f"lat/lon {lat_deg:g}/{lon_deg:g} not on the globe"
-    alt = origin.h0_m if not math.isfinite(alt_m) else float(alt_m)
-    n, e, _d = ned_from_geodetic(lat_deg, lon_deg, origin.h0_m, origin)
+    xy, why = global_xy(lat_deg, lon_deg, origin, ned_from_geodetic)
+    if xy is None:
+        return None, f"lat/lon {lat_deg:g}/{lon_deg:g}: {why}"
+    n, e = xy
     if math.hypot(n, e) > MAX_HOME_DISTANCE_M:
         return None, f"{math.hypot(n, e) / 1000:.0f} km from the origin (at most {MAX_HOME_DISTANCE_M / 1000:g} km)"
+    alt = origin.h0_m if not math.isfinite(alt_m) else float(alt_m)
     return HomePoint(float(lat_deg), float(lon_deg), alt, float(n), float(e)), ""
 
 

@@ -127,16 +127,7 @@ def target_from(msg: Any, ctx: Any, home: Any,
     if msg.get_type() == "SET_POSITION_TARGET_GLOBAL_INT":
         if frame not in GLOBAL_FRAMES:
             return None, f"frame {frame} not supported"
-        if home is None:
-            return None, "no home for global targets"
-        lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
-        if not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
-            return None, "lat/lon out of range"
-        try:
-            n, e, _ = ned_from_geodetic(lat, lon, home.h0_m, home)
-        except ValueError:
-            return None, "lat/lon not convertible"
-        return (float(n), float(e)), None
+        return global_xy(msg.lat_int / 1e7, msg.lon_int / 1e7, home, ned_from_geodetic)
     x, y = float(msg.x), float(msg.y)
     if not (math.isfinite(x) and math.isfinite(y)):
         return None, "position not finite"
@@ -153,6 +144,21 @@ def target_from(msg: Any, ctx: Any, home: Any,
         c, s = math.cos(ctx.psi_rad), math.sin(ctx.psi_rad)
         return (pos[0] + c * x - s * y, pos[1] + s * x + c * y), None
     return None, f"frame {frame} not supported"
+
+
+def global_xy(lat_deg: float, lon_deg: float, home: Any,
+              ned_from_geodetic: Callable) -> tuple[tuple[float, float] | None, str | None]:
+    """A latitude / longitude as NED (x, y) at ``home`` (the origin): ((x, y), None), or
+    (None, reason) without a home or for a position off the globe."""
+    if home is None:
+        return None, "no home for global targets"
+    if not (math.isfinite(lat_deg) and abs(lat_deg) <= 90.0 and math.isfinite(lon_deg) and abs(lon_deg) <= 180.0):
+        return None, "lat/lon out of range"
+    try:
+        n, e, _ = ned_from_geodetic(lat_deg, lon_deg, home.h0_m, home)
+    except ValueError:
+        return None, "lat/lon not convertible"
+    return (float(n), float(e)), None
 
 
 def _clip(x: float) -> float:

@@ -44,7 +44,7 @@ from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks
 from .commands import COMMANDS, CommandArgs, VehicleCommands
 from .home import HomePoint, home_at
-from .inputs import ManualInputs, target_from
+from .inputs import ManualInputs, global_xy, target_from
 from .link_failsafe import GCS_ACTION_OF_PARAM, GCS_ACTIONS, GCS_ENABLES, MAV_TYPE_GCS, GcsLink, gcs_loss_response
 from .mavlink_enums import ROVER_MODES, MavMissionResult, MavResult, Severity, mavlink
 from .mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES, NAV_WAYPOINT, MissionItem, validate_item
@@ -393,17 +393,9 @@ class VehicleModes(VehicleCommands):
         ack = self._mav.mission_ack_encode(src[0], src[1], int(result), 0)
         return [ack] + self._refusals(texts, now_s)
 
-    def _global_target(self, lat_deg: float, lon_deg: float) -> tuple[tuple[float, float] | None, str]:
+    def _global_target(self, lat_deg: float, lon_deg: float) -> tuple[tuple[float, float] | None, str | None]:
         """A latitude / longitude as NED (x, y) at the origin, or (None, why)."""
-        if self.home is None:
-            return None, "no home for global targets"
-        if not (math.isfinite(lat_deg) and abs(lat_deg) <= 90.0 and math.isfinite(lon_deg) and abs(lon_deg) <= 180.0):
-            return None, "lat/lon out of range"
-        try:
-            n, e, _ = self._ned_from_geodetic(lat_deg, lon_deg, self.home.h0_m, self.home)
-        except ValueError:
-            return None, "lat/lon not convertible"
-        return (float(n), float(e)), ""
+        return global_xy(lat_deg, lon_deg, self.home, self._ned_from_geodetic)
 
     # --- entry points -------------------------------------------------------------------
 
