@@ -52,5 +52,5 @@ def test_qgroundcontrol_connects_and_flies_a_plan(tmp_path):
     print("\nQGroundControl's expectations, in its order:\n" + qgc.report())
     failed = [e for e in qgc.expectations if not e.ok]
     assert not failed, "\n".join(f"{e.name}: {e.detail}" for e in failed)
-    assert len(qgc.expectations) >= 45
+    assert len(qgc.expectations) == 58                 # every one of them was reached and checked
     assert "connect_s (first HEARTBEAT to all parameters held, FTP)" in qgc.figures
