@@ -9,10 +9,11 @@ plans, converted to NED at home when they change) and positions; it answers
 - ``mission_refusal(reference)``: the item whose leg of the planned reference
   (``MissionReference.planned_points``) leaves the fence or comes closer than
   ``FENCE_MARGIN``; checked when AUTO is entered and at MISSION_START (``modes/auto.py``);
-- ``rally_xy``: the rally points; ``rtl_candidates``: what RTL chooses from (``modes/rtl.py``:
-  the nearest one), home first when ``RALLY_INCL_HOME`` (ArduPilot Rover's default, 1) and
-  there are rally points, so that home wins a tie as in ArduPilot's
-  ``AP_Rally::calc_best_rally_or_home_location``;
+- ``goal_refusal(start, goal)``: why a Go-to goal (MAV_CMD_DO_REPOSITION, the guided mission
+  item, SET_POSITION_TARGET_*) may not be taken: the goal closer than ``FENCE_MARGIN`` to the
+  fence (or outside it), or the straight path there leaving the fence;
+- ``rally_xy``: the rally points, for RTL (``modes/rtl.py``: the nearest one, or home when it
+  is not farther and ``RALLY_INCL_HOME``, ``rally.include_home``);
 - ``sys_status_bits(breached)``: SYS_STATUS's MAV_SYS_STATUS_GEOFENCE present / enabled / health.
 
 ``fence_response`` is what the vehicle does once per breach (``FENCE_ACTION``, ArduPilot
@@ -21,6 +22,7 @@ Rover's values: 0 report only, 1 RTL, 2 HOLD); a breach ends when the boat is ba
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -119,23 +121,38 @@ class Geofence:
             texts.append(f"{len(rally)} rally points accepted")
         return texts
 
-    @property
-    def rtl_candidates(self) -> tuple[tuple[float, float], ...]:
-        """The goals RTL chooses the nearest of: the rally points, with home (the NED origin)
-        first when ``RALLY_INCL_HOME``; empty without rally points (RTL then goes home)."""
-        if not self.rally_xy:
-            return ()
-        return (((0.0, 0.0),) if self.rally.include_home else ()) + self.rally_xy
-
     def breach(self, x_m: float, y_m: float) -> str | None:
         if not self.active or x_m != x_m or y_m != y_m:        # NaN: position unknown
             return None
         return self.fence.breach(x_m, y_m)
 
-    def mission_refusal(self, reference) -> str | None:
+    def goal_refusal(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]) -> str | None:
+        """Why the boat at ``start_xy`` may not be sent to ``goal_xy`` (module doc); None when
+        the goal keeps ``FENCE_MARGIN`` inside and the straight path stays inside (checked only
+        from a start inside the fence), or the fence is off."""
+        if not self.active:
+            return None
+        margin = self.settings.margin_m
+        c = self.fence.clearance_m(*goal_xy)
+        if c < margin:
+            return (f"goal N {goal_xy[0]:.1f} E {goal_xy[1]:.1f} m is {-c:.1f} m outside the fence" if c < 0.0 else
+                    f"goal N {goal_xy[0]:.1f} E {goal_xy[1]:.1f} m is {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
+        sx, sy = start_xy
+        if not (math.isfinite(sx) and math.isfinite(sy)) or self.fence.clearance_m(sx, sy) < 0.0:
+            return None
+        length = math.hypot(goal_xy[0] - sx, goal_xy[1] - sy)
+        n = max(1, int(math.ceil(length / self.step_m)))
+        leg = ((0, sx + (goal_xy[0] - sx) * k / n, sy + (goal_xy[1] - sy) * k / n) for k in range(1, n + 1))
+        hit = self.fence.first_closer(leg, 0.0)
+        if hit is not None:
+            return f"the path to the goal leaves the fence at N {hit[1]:.1f} E {hit[2]:.1f} m"
+        return None
+
+    def mission_refusal(self, reference, seq_offset: int = 0) -> str | None:
         """Why the planned ``reference`` (a ``MissionReference``) may not be flown, naming the
-        item whose leg leaves the fence (or comes within ``FENCE_MARGIN``); None when it keeps
-        inside, or the fence is off."""
+        item whose leg leaves the fence (or comes within ``FENCE_MARGIN``) by its wire seq
+        (its index plus ``seq_offset``: 1 with home as item 0); None when it keeps inside, or
+        the fence is off."""
         if not self.active:
             return None
         margin = self.settings.margin_m
@@ -146,7 +163,7 @@ class Geofence:
             name = command_name(reference.items[seq].command) if 0 <= seq < len(reference.items) else "start"
             where = (f"leaves the fence ({-c:.1f} m outside)" if c < 0.0
                      else f"passes {c:.1f} m from the fence (FENCE_MARGIN {margin:g} m)")
-            why = f"mission item {seq} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
+            why = f"mission item {seq + seq_offset} ({name}): its leg {where} at N {x:.1f} E {y:.1f} m"
         return why
 
     def trajectory_refusal(self, trajectory, t_final_s: float, step_s: float = 0.1) -> str | None:

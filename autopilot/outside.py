@@ -34,13 +34,21 @@ class VehicleMark:
     guided_targets: int
     speed_changes: int
     signing: bool
-    manual_inputs: int | None   # None outside a mode that flies on the sticks
+    manual_inputs: int | None  # None outside a mode that flies on the sticks
     link_failsafes: int
 
 
-_WHAT = {"mode": "mode", "armed": "arming", "mission_changes": "mission", "parameter_sets": "parameters",
-         "guided_targets": "guided target", "speed_changes": "speed", "signing": "signing",
-         "manual_inputs": "manual input", "link_failsafes": "link failsafe"}
+_WHAT = {
+    "mode": "mode",
+    "armed": "arming",
+    "mission_changes": "mission",
+    "parameter_sets": "parameters",
+    "guided_targets": "guided target",
+    "speed_changes": "speed",
+    "signing": "signing",
+    "manual_inputs": "manual input",
+    "link_failsafes": "link failsafe",
+}
 
 
 class GcsSeen:
@@ -54,8 +62,13 @@ class GcsSeen:
         t = float(now_s) if math.isfinite(now_s) else 0.0
         row = self._seen.get(sysid)
         if row is None:
-            row = self._seen[sysid] = {"system_id": sysid, "first_seen_s": t, "last_seen_s": t, "gcs_heartbeats": 0,
-                                       "messages": 0}
+            row = self._seen[sysid] = {
+                "system_id": sysid,
+                "first_seen_s": t,
+                "last_seen_s": t,
+                "gcs_heartbeats": 0,
+                "messages": 0,
+            }
         row["last_seen_s"] = t
         row["messages"] += 1
         if msg.get_type() == "HEARTBEAT" and int(getattr(msg, "type", -1)) == MAV_TYPE_GCS:
@@ -81,17 +94,27 @@ class OutsideChanges:
         kinds = []
         for f in fields(VehicleMark):
             old, new = getattr(before, f.name), getattr(after, f.name)
-            if old == new or old is None or new is None:     # None: not counted then (manual input)
+            if old == new or old is None or new is None:  # None: not counted then (manual input)
                 continue
             what = _WHAT[f.name]
             kinds.append(what)
             self.counts[what] = self.counts.get(what, 0) + 1
             if len(self.changes) < MAX_LISTED:
                 detail = f"{old} -> {new}" if f.name in ("mode", "armed", "signing") else None
-                self.changes.append({"t_s": float(now_s) if math.isfinite(now_s) else 0.0, "what": what, "by": by,
-                                     **({"change": detail} if detail else {})})
+                self.changes.append(
+                    {
+                        "t_s": float(now_s) if math.isfinite(now_s) else 0.0,
+                        "what": what,
+                        "by": by,
+                        **({"change": detail} if detail else {}),
+                    }
+                )
         return kinds
 
     def summary(self) -> dict[str, Any]:
-        return {"changed_run": bool(self.counts), "counts": dict(self.counts), "changes": list(self.changes),
-                "changes_not_listed": max(0, sum(self.counts.values()) - len(self.changes))}
+        return {
+            "changed_run": bool(self.counts),
+            "counts": dict(self.counts),
+            "changes": list(self.changes),
+            "changes_not_listed": max(0, sum(self.counts.values()) - len(self.changes)),
+        }

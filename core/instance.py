@@ -103,10 +103,18 @@ class Instance:
 
     def can_channel(self, interface: str) -> str | None:
         """This instance's CAN channel for a python-can interface (None: the interface has none of ours)."""
-        return {"remote": self.can_relay_url, "udp_multicast": self.can_multicast_channel}.get(interface)
+        return {"remote": self.can_relay_url, "udp_multicast": self.can_multicast_channel}.get(
+            interface
+        )
 
     def ports(self) -> dict[str, int]:
         """Every port by name (for messages and tests)."""
-        return {"gcs": self.gcs_port, "navigation": self.navigation_port, "can_relay": self.can_relay_port,
-                "can_multicast": self.can_multicast_port, "claim": self.claim_port, "web": self.web_port,
-                "grpc": self.grpc_port}
+        return {
+            "gcs": self.gcs_port,
+            "navigation": self.navigation_port,
+            "can_relay": self.can_relay_port,
+            "can_multicast": self.can_multicast_port,
+            "claim": self.claim_port,
+            "web": self.web_port,
+            "grpc": self.grpc_port,
+        }

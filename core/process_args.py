@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from drivers.can_bus import CanConfig, CanOpenError, open_bus
+from drivers.can_bus import CanConfig, open_bus
 from drivers.mavlink_link import check_url
 
 from .instance import MAX_INSTANCE, Instance, check_instance

@@ -31,13 +31,13 @@ def strict(obj: Any) -> Any:
         return [strict(v) for v in obj]
     if isinstance(obj, os.PathLike):
         return os.fspath(obj)
-    item = getattr(obj, "item", None)       # numpy scalars (and 0-d arrays)
-    tolist = getattr(obj, "tolist", None)   # numpy arrays
+    item = getattr(obj, "item", None)  # numpy scalars (and 0-d arrays)
+    tolist = getattr(obj, "tolist", None)  # numpy arrays
     if tolist is not None and getattr(obj, "ndim", 0) > 0:
         return strict(tolist())
     if item is not None:
         return strict(item())
-    return obj          # json.dumps refuses it, naming its type
+    return obj  # json.dumps refuses it, naming its type
 
 
 def dumps(obj: Any, *, indent: int | None = 2, sort_keys: bool = False) -> str:
@@ -45,7 +45,9 @@ def dumps(obj: Any, *, indent: int | None = 2, sort_keys: bool = False) -> str:
     return json.dumps(strict(obj), indent=indent, sort_keys=sort_keys, allow_nan=False)
 
 
-def write(path: str | os.PathLike, obj: Any, *, indent: int | None = 2, sort_keys: bool = False) -> Path:
+def write(
+    path: str | os.PathLike, obj: Any, *, indent: int | None = 2, sort_keys: bool = False
+) -> Path:
     """Write ``obj`` to ``path`` as strict JSON with a final newline; returns the path."""
     p = Path(path)
     p.write_text(dumps(obj, indent=indent, sort_keys=sort_keys) + "\n")

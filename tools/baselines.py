@@ -55,9 +55,13 @@ def reproduce_figures() -> dict:
 
     doc, _ = table(load_composed("paper_circle"), 600.0, progress=False)
     keep = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction", "diverged_at_s")
-    return {"command": "usv reproduce", "t_final_s": doc["t_final_s"], "steady_after_s": doc["steady_after_s"],
-            "controllers": {n: {k: r[k] for k in keep} for n, r in doc["controllers"].items()},
-            "ratios_asmc_to_smc_baseline": doc["ratios_asmc_to_smc_baseline"]}
+    return {
+        "command": "usv reproduce",
+        "t_final_s": doc["t_final_s"],
+        "steady_after_s": doc["steady_after_s"],
+        "controllers": {n: {k: r[k] for k in keep} for n, r in doc["controllers"].items()},
+        "ratios_asmc_to_smc_baseline": doc["ratios_asmc_to_smc_baseline"],
+    }
 
 
 def scenario_figures() -> dict:
@@ -68,7 +72,11 @@ def scenario_figures() -> dict:
     from tools.compose import load_composed
     from tools.inprocess import run_inprocess
 
-    out: dict[str, Any] = {"command": "tools.inprocess.run_inprocess", "t_final_s": SHORT_TF_S, "scenarios": {}}
+    out: dict[str, Any] = {
+        "command": "tools.inprocess.run_inprocess",
+        "t_final_s": SHORT_TF_S,
+        "scenarios": {},
+    }
     for name in shipped_scenarios():
         both = load_composed(name)
         tf = min(SHORT_TF_S, both.scenario.t_final_s)
@@ -77,8 +85,12 @@ def scenario_figures() -> dict:
         for controller in CONTROLLERS:
             log = run_inprocess(both, controller, t_final_s=tf)
             rows[controller] = dict(log.summary(steady), diverged_at_s=log.diverged_at_s)
-        out["scenarios"][name] = {"scenario_controller": both.scenario.controller, "t_final_s": tf,
-                                  "steady_after_s": steady, "controllers": rows}
+        out["scenarios"][name] = {
+            "scenario_controller": both.scenario.controller,
+            "t_final_s": tf,
+            "steady_after_s": steady,
+            "controllers": rows,
+        }
     return out
 
 
@@ -100,10 +112,18 @@ def run_figures(summary: dict) -> dict:
     truth = summary.get("truth") or {}
     ap = summary.get("autopilot") or {}
     return {
-        "scenario": summary["scenario"], "controller": summary["controller"], "t_final_s": summary["t_final_s"],
-        **{k: summary.get(k) for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")},
-        "truth": {k: truth.get(k) for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "samples")},
-        "steps": summary["loop"]["steps"], "failsafe_steps": summary["failsafe_steps"],
+        "scenario": summary["scenario"],
+        "controller": summary["controller"],
+        "t_final_s": summary["t_final_s"],
+        **{
+            k: summary.get(k)
+            for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+        },
+        "truth": {
+            k: truth.get(k) for k in ("miac_x_m", "miac_y_m", "steady_max_error_m", "samples")
+        },
+        "steps": summary["loop"]["steps"],
+        "failsafe_steps": summary["failsafe_steps"],
         "failsafe_entries": {k: v["entries"] for k, v in (summary.get("failsafes") or {}).items()},
         "sitl_commands": summary["sitl"]["counters"]["commands"],
         "events": [f"{t!r} s: {text}" for t, text in ap.get("events") or ()],
@@ -119,7 +139,10 @@ def runs_figures() -> dict:
     """``usv run SCENARIO --tf RUN_TF_S`` of every shipped scenario, lockstep."""
     from core.scenario import shipped_scenarios
 
-    runs = {name: run_figures(_usv_run([name, "--tf", repr(RUN_TF_S), "--no-rerun"])) for name in shipped_scenarios()}
+    runs = {
+        name: run_figures(_usv_run([name, "--tf", repr(RUN_TF_S), "--no-rerun"]))
+        for name in shipped_scenarios()
+    }
     return {"command": f"usv run SCENARIO --tf {RUN_TF_S:g}", "runs": runs}
 
 
@@ -196,17 +219,37 @@ def write(b: Baseline, directory: Path = BASELINE_DIR) -> Path:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--write", action="store_true", help="regenerate the files (a change meant to move the figures)")
-    p.add_argument("--only", nargs="+", default=None, metavar="NAME",
-                   help=f"only these baselines ({', '.join(b.name for b in BASELINES)})")
-    p.add_argument("--quick", action="store_true", help="leave out the slow ones (the two-process runs)")
-    p.add_argument("--dir", type=Path, default=BASELINE_DIR, help=f"the baseline folder (default {BASELINE_DIR})")
+    p.add_argument(
+        "--write",
+        action="store_true",
+        help="regenerate the files (a change meant to move the figures)",
+    )
+    p.add_argument(
+        "--only",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help=f"only these baselines ({', '.join(b.name for b in BASELINES)})",
+    )
+    p.add_argument(
+        "--quick", action="store_true", help="leave out the slow ones (the two-process runs)"
+    )
+    p.add_argument(
+        "--dir",
+        type=Path,
+        default=BASELINE_DIR,
+        help=f"the baseline folder (default {BASELINE_DIR})",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     if args.dir.exists() and not args.dir.is_dir():
         raise ValueError(f"--dir {args.dir} is a file, not a folder")
-    chosen = [baseline(n) for n in args.only] if args.only else [b for b in BASELINES if not (args.quick and b.slow)]
+    chosen = (
+        [baseline(n) for n in args.only]
+        if args.only
+        else [b for b in BASELINES if not (args.quick and b.slow)]
+    )
     differ = 0
     for b in chosen:
         if args.write:
@@ -214,19 +257,26 @@ def main(args: argparse.Namespace) -> int:
             continue
         diffs = check(b, args.dir)
         differ += bool(diffs)
-        print(f"usv baselines: {b.name}: " + ("the same to the last digit" if not diffs else
-                                              f"{len(diffs)} figure(s) differ"), file=sys.stderr)
+        print(
+            f"usv baselines: {b.name}: "
+            + ("the same to the last digit" if not diffs else f"{len(diffs)} figure(s) differ"),
+            file=sys.stderr,
+        )
         for line in diffs:
             print(f"  {line}")
     if differ:
-        print(f"usv baselines: {differ} baseline(s) differ; if the change is meant to move them: {COMMAND}",
-              file=sys.stderr)
+        print(
+            f"usv baselines: {differ} baseline(s) differ; if the change is meant to move them: {COMMAND}",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="python -m tools.baselines", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.baselines", description=__doc__.split("\n")[0]
+    )
     add_arguments(parser)
     try:
         sys.exit(main(parser.parse_args()))

@@ -26,7 +26,7 @@ class InstanceClaim:
     """A run's hold on its instance (a context manager; ``close()`` is idempotent)."""
 
     instance: Instance
-    skipped: dict[int, str] = field(default_factory=dict)   # instances passed over, and why
+    skipped: dict[int, str] = field(default_factory=dict)  # instances passed over, and why
     _sock: socket.socket | None = None
 
     def close(self) -> None:
@@ -46,7 +46,9 @@ def _bound(kind: int, host: str, port: int) -> str | None:
     else why not."""
     with socket.socket(socket.AF_INET, kind) as sock:
         if kind == socket.SOCK_STREAM:
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # a closed run's TIME_WAIT is not a user
+            sock.setsockopt(
+                socket.SOL_SOCKET, socket.SO_REUSEADDR, 1
+            )  # a closed run's TIME_WAIT is not a user
         try:
             sock.bind((host, port))
         except OSError as exc:
@@ -70,16 +72,26 @@ def _problem(inst: Instance, needs: tuple[str, ...]) -> tuple[socket.socket | No
     """Hold ``inst``'s claim and check the ports in ``needs`` (names of ``Instance.ports``)."""
     held = _hold(inst.claim_port)
     if isinstance(held, str):
-        return None, f"its claim port TCP {LOOPBACK}:{inst.claim_port} is in use ({held}: another usv run?)"
+        return (
+            None,
+            f"its claim port TCP {LOOPBACK}:{inst.claim_port} is in use ({held}: another usv run?)",
+        )
     ports = inst.ports()
     for name in needs:
-        kind, host = {"navigation": (socket.SOCK_DGRAM, LOOPBACK), "can_relay": (socket.SOCK_STREAM, LOOPBACK),
-                      "web": (socket.SOCK_STREAM, "0.0.0.0"), "grpc": (socket.SOCK_STREAM, "0.0.0.0")}[name]
+        kind, host = {
+            "navigation": (socket.SOCK_DGRAM, LOOPBACK),
+            "can_relay": (socket.SOCK_STREAM, LOOPBACK),
+            "web": (socket.SOCK_STREAM, "0.0.0.0"),
+            "grpc": (socket.SOCK_STREAM, "0.0.0.0"),
+        }[name]
         why = _bound(kind, host, ports[name])
         if why is not None:
             held.close()
             proto = "UDP" if kind == socket.SOCK_DGRAM else "TCP"
-            return None, f"its {name.replace('_', ' ')} port {proto} {host}:{ports[name]} is in use ({why})"
+            return (
+                None,
+                f"its {name.replace('_', ' ')} port {proto} {host}:{ports[name]} is in use ({why})",
+            )
     return held, None
 
 

@@ -82,24 +82,20 @@ def test_sync_follows_the_plans_and_reports_changes():
     assert g.rally_xy == (pytest.approx((10.0, 0.0), abs=1e-6), pytest.approx((0.0, 20.0), abs=1e-6))
 
 
-def test_rtl_candidates_put_home_first_with_rally_incl_home():
-    """ArduPilot's calc_best_rally_or_home_location: the rally point only when strictly nearer
-    than home (home first: ``min`` keeps the first of equals); no rally points: RTL goes home."""
+def test_rtl_target_with_rally_incl_home():
+    """ArduPilot's calc_best_rally_or_home_location: with RALLY_INCL_HOME the rally point only
+    when strictly nearer than home (a tie: home); without rally points RTL goes home; home is
+    wherever the vehicle has it (DO_SET_HOME moves it)."""
     from autopilot.geofence import RallySettings
     from autopilot.modes.rtl import rtl_target
 
-    svc = MissionService(mavlink2.MAVLink(None, 1, 1))
-    g = Geofence(HOME, ON)
-    g.sync(svc)
-    assert g.rtl_candidates == ()
-    svc.install(rally((10.0, 0.0)), RALLY)
-    g.sync(svc)
-    home = (0.0, 0.0)
-    assert g.rtl_candidates[0] == home and len(g.rtl_candidates) == 2
-    assert rtl_target((5.0, 0.0), g.rtl_candidates, home) == home               # a tie: home
-    assert rtl_target((5.1, 0.0), g.rtl_candidates, home) == pytest.approx((10.0, 0.0), abs=1e-6)
-    g.rally = RallySettings(include_home=False)
-    assert rtl_target((1.0, 0.0), g.rtl_candidates, home) == pytest.approx((10.0, 0.0), abs=1e-6)
+    rally_xy, home = ((10.0, 0.0),), (0.0, 0.0)
+    assert rtl_target((5.0, 0.0), (), home, True) == home
+    assert rtl_target((5.0, 0.0), rally_xy, home, True) == home                 # a tie: home
+    assert rtl_target((5.1, 0.0), rally_xy, home, True) == (10.0, 0.0)
+    assert rtl_target((1.0, 0.0), rally_xy, home, False) == (10.0, 0.0)        # RALLY_INCL_HOME 0
+    assert rtl_target((1.0, 0.0), rally_xy, (30.0, 0.0), True) == (10.0, 0.0)  # a home moved away
+    assert RallySettings().include_home is True                                  # Rover's default
     with pytest.raises(ValueError, match="include_home"):
         RallySettings(include_home=2)
 

@@ -122,23 +122,28 @@ def test_mission_start_and_auto_refused_when_the_mission_leaves_the_fence():
         rig.step()
     rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 0.0)
     rig.gcs.command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, float(ROVER_MODES["AUTO"]))
-    rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 2.0)          # from the last item: home, inside
+    rig.gcs.command(mavlink2.MAV_CMD_MISSION_START, 3.0)          # from the last item (seq 3: home is 0), inside
     rig.step()
     acks = [(m.command, m.result) for m in rig.gcs.sent if m.get_type() == "COMMAND_ACK"]
     assert acks == [(mavlink2.MAV_CMD_MISSION_START, mavlink2.MAV_RESULT_DENIED),
                     (mavlink2.MAV_CMD_DO_SET_MODE, mavlink2.MAV_RESULT_DENIED),
                     (mavlink2.MAV_CMD_MISSION_START, mavlink2.MAV_RESULT_ACCEPTED)]
     texts = "".join(rig.gcs.texts())
-    assert "Mission start: mission item 1 (NAV_WAYPOINT): its leg passes" in texts
-    assert "Mode AUTO: mission item 1 (NAV_WAYPOINT)" in texts
+    # named as the wire numbers them (home is item 0): the mission's second item is item 2
+    assert "Mission start: mission item 2 (NAV_WAYPOINT): its leg passes" in texts
+    assert "Mode AUTO: mission item 2 (NAV_WAYPOINT)" in texts
     assert r.station.vehicle.mode == "AUTO"
 
 
 def _upload(rig, items) -> None:
-    """MISSION_COUNT and every MISSION_ITEM_INT queued in order (the service asks for them one by one)."""
+    """MISSION_COUNT and every MISSION_ITEM_INT queued in order (the service asks for them one
+    by one), home first as seq 0 as an ArduPilot ground station uploads it (never flown)."""
     enc = rig.gcs.enc
-    msgs = [enc.mission_count_encode(1, 1, len(items), 0)]
-    msgs += [enc.mission_item_int_encode(1, 1, it.seq, it.frame, it.command, 0, 1, it.param1, it.param2, it.param3,
+    home = rig.runner.scenario.home
+    msgs = [enc.mission_count_encode(1, 1, len(items) + 1, 0),
+            enc.mission_item_int_encode(1, 1, 0, 0, mi.NAV_WAYPOINT, 1, 1, 0, 0, 0, 0, int(round(home.lat0_deg * 1e7)),
+                                        int(round(home.lon0_deg * 1e7)), 0.0, 0)]
+    msgs += [enc.mission_item_int_encode(1, 1, it.seq + 1, it.frame, it.command, 0, 1, it.param1, it.param2, it.param3,
                                          it.param4, int(round(it.x * 1e7)), int(round(it.y * 1e7)), it.z, 0)
              for it in items]
     rig.gcs.inbox += wire(msgs, src=GCS)
@@ -160,7 +165,8 @@ def test_a_mission_uploaded_during_auto_that_leaves_the_fence_is_refused_and_the
     acks = [m.type for m in rig.gcs.sent if m.get_type() == "MISSION_ACK"]
     assert acks == [mavlink2.MAV_MISSION_DENIED] and not r.station.missions.mission
     texts = "".join(rig.gcs.texts())
-    assert "Mission refused in AUTO: mission item 1 (NAV_WAYPOINT): its leg passes" in texts
+    # named as the wire numbers them (home is item 0): the mission's second item is item 2
+    assert "Mission refused in AUTO: mission item 2 (NAV_WAYPOINT): its leg passes" in texts
     assert r.station.vehicle.mode == "AUTO" and r.pilot.mission == ()
     _upload(rig, _items(rig, 0, mi.NAV_WAYPOINT, [(200.0, 0.0), (0.0, 0.0)]))
     for _ in range(3):
@@ -200,7 +206,7 @@ def test_a_scenario_that_starts_in_auto_does_not_fly_out_of_the_fence(with_missi
     events = [text for _, text in r.events]
     refused = [t for t in events if t.startswith("Fence: AUTO refused at the start")]
     assert vm.mode == "HOLD" and len(refused) == 1, events
-    assert ("mission item 1 (NAV_WAYPOINT): its leg" if with_mission else "the scenario's trajectory leaves the fence") \
+    assert ("mission item 2 (NAV_WAYPOINT): its leg" if with_mission else "the scenario's trajectory leaves the fence") \
         in refused[0]
 
 

@@ -52,11 +52,23 @@ USV_CASES = [
     (["run", "--viewer", "bogus"], "--viewer takes 'spawn', 'connect URL' or 'web"),
     (["run", "--viewer", "spawn", "--no-rerun"], "--viewer and --no-rerun exclude each other"),
     (["run", "--viewer", "web", "99999"], "--viewer web: a port is in 1..65535, got '99999'"),
-    (["run", "--mission", "{d}/missing.plan"], "--mission {d}/missing.plan: cannot read: No such file"),
-    (["run", "--mission", "{d}/bad.waypoints"], "--mission {d}/bad.waypoints:2: expected 12 fields"),
-    (["run", "--params", "{d}/a_folder"], "--params {d}/a_folder is a folder, not a parameter file"),
+    (
+        ["run", "--mission", "{d}/missing.plan"],
+        "--mission {d}/missing.plan: cannot read: No such file",
+    ),
+    (
+        ["run", "--mission", "{d}/bad.waypoints"],
+        "--mission {d}/bad.waypoints:2: expected 12 fields",
+    ),
+    (
+        ["run", "--params", "{d}/a_folder"],
+        "--params {d}/a_folder is a folder, not a parameter file",
+    ),
     (["run", "--gcs", "bogus"], "--gcs 'bogus' is not a MAVLink connection"),
-    (["run", "--gcs", "udpout:host:99999"], "--gcs 'udpout:host:99999' is not a MAVLink connection"),
+    (
+        ["run", "--gcs", "udpout:host:99999"],
+        "--gcs 'udpout:host:99999' is not a MAVLink connection",
+    ),
     (["run", "--instance", "100"], "--instance must be an integer in [0, 99], got 100"),
     (["review", "{d}/missing.rrd"], "{d}/missing.rrd: no such file"),
     (["review", "{d}/bad.rrd"], "{d}/bad.rrd: not a Rerun .rrd file"),
@@ -65,36 +77,58 @@ USV_CASES = [
     (["reproduce", "--out", "{d}/a_file"], "--out {d}/a_file is a file, not a folder"),
     (["sweep", "nosuch"], "unknown scenario 'nosuch'"),
     (["sweep", "--set", "x"], "--set: expected KEY=..., got 'x'"),
-    (["sweep", "--set", "trajectory.nope=1"], "unknown field [trajectory].nope for type 'paper_circle'"),
-    (["sweep", "otter_circle", "--set", "trajectory.speed_mps=-1.2"],
-     "[trajectory].speed_mps must be > 0 m/s, got -1.2 (the direction is clockwise"),
-    (["sweep", "otter_circle", "--set", "trajectory.speed_mps=0"], "[trajectory].speed_mps must be > 0 m/s, got 0"),
+    (
+        ["sweep", "--set", "trajectory.nope=1"],
+        "unknown field [trajectory].nope for type 'paper_circle'",
+    ),
+    (
+        ["sweep", "otter_circle", "--set", "trajectory.speed_mps=-1.2"],
+        "[trajectory].speed_mps must be > 0 m/s, got -1.2 (the direction is clockwise",
+    ),
+    (
+        ["sweep", "otter_circle", "--set", "trajectory.speed_mps=0"],
+        "[trajectory].speed_mps must be > 0 m/s, got 0",
+    ),
     (["sweep", "--workers", "0"], "--workers must be >= 1"),
     (["sweep", "--threshold", "bogus"], "--threshold: expected METRIC<VALUE, got 'bogus'"),
     (["sweep", "--vary", "seed=uniform:1"], "--vary seed: uniform needs two finite numbers"),
     (["bench", "--steps", "5"], "--steps must be >= 100, got 5"),
     (["bench", "--sweep-cases", "-1"], "--sweep-cases must be >= 0"),
     (["bench", "--lockstep-tf", "0"], "--lockstep-tf must be a number of seconds > 0, got 0"),
-    (["bench", "--memory-tf", "nan"], "--memory-tf must be a number of seconds >= 0 (0 skips it), got nan"),
+    (
+        ["bench", "--memory-tf", "nan"],
+        "--memory-tf must be a number of seconds >= 0 (0 skips it), got nan",
+    ),
     (["baselines", "--only", "x"], "unknown baseline 'x' (known: reproduce"),
     (["baselines", "--dir", "{d}/a_file"], "--dir {d}/a_file is a file, not a folder"),
     (["sitl", "nosuch"], "unknown scenario 'nosuch'"),
     (["sitl", "--speedup", "-2"], "--speedup must be a positive number, got -2.0"),
     (["sitl", "--tf", "0"], "--tf must be a positive number of seconds, got 0"),
     (["sitl", "--mavlink", "bogus"], "--mavlink 'bogus' is not a MAVLink connection"),
-    (["sitl", "--can-interface", "bogus"], "--can-interface 'bogus' is not a python-can interface (known: "),
-    (["sitl", "--can-interface", "udp_multicast", "--can-channel", "1.2.3.4"],
-     "udp_multicast channel '1.2.3.4' is not GROUP:PORT with an IPv4 multicast GROUP"),
+    (
+        ["sitl", "--can-interface", "bogus"],
+        "--can-interface 'bogus' is not a python-can interface (known: ",
+    ),
+    (
+        ["sitl", "--can-interface", "udp_multicast", "--can-channel", "1.2.3.4"],
+        "udp_multicast channel '1.2.3.4' is not GROUP:PORT with an IPv4 multicast GROUP",
+    ),
     (["sitl", "--instance", "200"], "--instance must be an integer in [0, 99], got 200"),
     (["sitl", "--rerun", "{d}/a_folder"], "--rerun {d}/a_folder is a folder, not a .rrd file"),
     (["autopilot", "--controller", "nope"], "unknown controller 'nope'"),
     (["autopilot", "--gcs", "bogus"], "--gcs 'bogus' is not a MAVLink connection"),
-    (["autopilot", "--design-disturbance", "-1", "0"], "--design-disturbance must be two finite numbers >= 0"),
+    (
+        ["autopilot", "--design-disturbance", "-1", "0"],
+        "--design-disturbance must be two finite numbers >= 0",
+    ),
     (["autopilot", "--mission", "{d}/missing.plan"], "--mission {d}/missing.plan: cannot read"),
     (["autopilot", "--params", "{d}/a_folder"], "--params {d}/a_folder is a folder"),
     (["autopilot", "--rerun-connect", "bogus"], "--rerun-connect 'bogus' is not a viewer's URL"),
     (["autopilot", "--ready-file", "{d}/nodir/x"], "--ready-file {d}/nodir/x: no folder {d}/nodir"),
-    (["autopilot", "--can-interface", "socketcan"], "--can-interface socketcan needs --can-channel"),
+    (
+        ["autopilot", "--can-interface", "socketcan"],
+        "--can-interface socketcan needs --can-channel",
+    ),
 ]
 
 
@@ -113,12 +147,17 @@ def test_a_misspelt_option_gets_the_subcommands_usage_and_the_option_meant(capsy
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: usv run ") and "--controller CONTROLLER" in err
-    assert err.strip().splitlines()[-1] == ("usv run: error: unrecognized arguments: --controler "
-                                            "(did you mean --controller?)")
+    assert err.strip().splitlines()[-1] == (
+        "usv run: error: unrecognized arguments: --controler (did you mean --controller?)"
+    )
     with pytest.raises(SystemExit):
-        run_process("autopilot", "USV autopilot", autopilot_arguments, autopilot_main, ["--tff", "5"])
-    assert capsys.readouterr().err.strip().splitlines()[-1] == \
-        "python -m autopilot: error: unrecognized arguments: --tff (did you mean --tf?)"
+        run_process(
+            "autopilot", "USV autopilot", autopilot_arguments, autopilot_main, ["--tff", "5"]
+        )
+    assert (
+        capsys.readouterr().err.strip().splitlines()[-1]
+        == "python -m autopilot: error: unrecognized arguments: --tff (did you mean --tf?)"
+    )
 
 
 def test_python_m_autopilot_and_sitl_say_the_same_as_usv(capsys):
@@ -127,8 +166,15 @@ def test_python_m_autopilot_and_sitl_say_the_same_as_usv(capsys):
 
     assert run_process("sitl", "SITL", sitl_arguments, sitl_main, ["--speedup", "-2"]) == 2
     assert _one_line_error(capsys, "sitl").endswith("--speedup must be a positive number, got -2.0")
-    assert run_process("autopilot", "USV autopilot", autopilot_arguments, autopilot_main, ["--tf", "-3"]) == 2
-    assert _one_line_error(capsys, "autopilot").endswith("--tf must be a positive number of seconds, got -3")
+    assert (
+        run_process(
+            "autopilot", "USV autopilot", autopilot_arguments, autopilot_main, ["--tf", "-3"]
+        )
+        == 2
+    )
+    assert _one_line_error(capsys, "autopilot").endswith(
+        "--tf must be a positive number of seconds, got -3"
+    )
 
 
 def test_a_missing_can_bus_says_how_to_get_one(capsys):
@@ -139,13 +185,31 @@ def test_a_missing_can_bus_says_how_to_get_one(capsys):
     from sitl.cli import main as sitl_main
 
     port = find_free_port()
-    argv = ["--can-channel", f"ws://127.0.0.1:{port}/", "--mavlink", "udpout:127.0.0.1:9", "--no-rerun"]
+    argv = [
+        "--can-channel",
+        f"ws://127.0.0.1:{port}/",
+        "--mavlink",
+        "udpout:127.0.0.1:9",
+        "--no-rerun",
+    ]
     assert run_process("sitl", "SITL", sitl_arguments, sitl_main, argv) == 2
     line = _one_line_error(capsys, "sitl")
-    assert f"no CAN relay answers at ws://127.0.0.1:{port}/: start one with 'python -m can_remote" in line
+    assert (
+        f"no CAN relay answers at ws://127.0.0.1:{port}/: start one with 'python -m can_remote"
+        in line
+    )
     assert f"-p {port}'" in line and "--can-interface udp_multicast" in line
-    argv = ["--can-interface", "socketcan", "--can-channel", "can0", "--mavlink", f"udpin:127.0.0.1:{free_udp_port()}",
-            "--gcs", "none", "--no-rerun"]
+    argv = [
+        "--can-interface",
+        "socketcan",
+        "--can-channel",
+        "can0",
+        "--mavlink",
+        f"udpin:127.0.0.1:{free_udp_port()}",
+        "--gcs",
+        "none",
+        "--no-rerun",
+    ]
     assert run_process("autopilot", "USV autopilot", autopilot_arguments, autopilot_main, argv) == 2
     line = _one_line_error(capsys, "autopilot")
     assert "cannot open CAN bus socketcan can0" in line and "vcan0" in line
@@ -156,8 +220,9 @@ def test_the_browser_without_chromium_is_one_line(monkeypatch, capsys, tmp_path)
 
     monkeypatch.setattr(browser, "find_chromium", lambda: None)
     assert browser.main(["http://localhost:9090/", str(tmp_path / "x.png"), "--wait", "0"]) == 2
-    assert _one_line_error(capsys, "python -m tools.browser").endswith("no Chromium found (apt-get install chromium, "
-                                                                         "or set CHROMIUM)")
+    assert _one_line_error(capsys, "python -m tools.browser").endswith(
+        "no Chromium found (apt-get install chromium, or set CHROMIUM)"
+    )
     with pytest.raises(SystemExit):
         browser.main(["http://x/", str(tmp_path / "x.png"), "--size", "big"])
     assert "--size must be WIDTHxHEIGHT" in capsys.readouterr().err
@@ -189,7 +254,9 @@ def _merge(text: str, extra: str) -> str:
             end = next((i for i, line in enumerate(lines) if line.startswith("[")), len(lines))
         elif table in lines:
             start = lines.index(table) + 1
-            end = next((i for i in range(start, len(lines)) if lines[i].startswith("[")), len(lines))
+            end = next(
+                (i for i in range(start, len(lines)) if lines[i].startswith("[")), len(lines)
+            )
         else:
             lines += ["", table, raw]
             continue
@@ -207,42 +274,46 @@ TABLE_CASES = [
     ("t_final_s = -5.0", "t_final_s must be > 0, got -5.0"),
     ("steady_after_s = -1.0", "steady_after_s must be >= 0, got -1.0"),
     ("control_rate_hz = 1000.0", "control_rate_hz must be in [1, 200]"),
-    ("[vessel]\nmodel = \"nosuch\"", "[vessel].model 'nosuch': unknown vessel 'nosuch'"),
-    ("[vessel]\nfile = \"x.toml\"", "unknown field [vessel].file (known: model)"),
+    ('[vessel]\nmodel = "nosuch"', "[vessel].model 'nosuch': unknown vessel 'nosuch'"),
+    ('[vessel]\nfile = "x.toml"', "unknown field [vessel].file (known: model)"),
     ("[environment]\nbogus_key = 1", "bogus_key"),
     ("[environment.current]\nmean_speed_mps = -0.2", "mean_speed_mps"),
-    ("[environment.wind]\nspeed_mps = \"fast\"", "speed_mps"),
+    ('[environment.wind]\nspeed_mps = "fast"', "speed_mps"),
     ("[trajectory]\nspeed_mps = -1.2", "[trajectory].speed_mps must be > 0 m/s, got -1.2"),
     ("[trajectory]\nradius_m = 0.0", "[trajectory].radius_m must be > 0 m, got 0.0"),
     ("[trajectory]\nclockwise = 1", "[trajectory].clockwise must be true or false, got 1"),
-    ("[initial_state]\nu_mps = \"x\"", "u_mps"),
+    ('[initial_state]\nu_mps = "x"', "u_mps"),
     ("[initial_state]\nbogus_key = 1", "bogus_key"),
-    ("[controller]\ntype = \"nope\"", "nope"),
+    ('[controller]\ntype = "nope"', "nope"),
     ("[controller.los_pid]\nbogus_key = 1", "bogus_key"),
     ("[controller.asmc]\nlam = -4.5", "lam"),
     ("[sensors]\nnav_rate_hz = 0.0", "nav_rate_hz"),
     ("[sensors]\nbogus_key = 1", "bogus_key"),
     ("[sitl]\nesc_timeout_s = -1.0", "esc_timeout_s"),
-    ("[autopilot]\nstart_mode = \"LOITER\"", "start_mode"),
+    ('[autopilot]\nstart_mode = "LOITER"', "start_mode"),
     ("[autopilot]\nbogus_key = 1", "bogus_key"),
     ("[autopilot.design]\ndisturbance_u_N = -1.0", "disturbance_u_N"),
     ("[autopilot.model_error]\nbogus_key = 1", "bogus_key"),
 ]
 
 
-@pytest.mark.parametrize("extra, says", TABLE_CASES, ids=[e.split("\n")[-1] for e, _ in TABLE_CASES])
+@pytest.mark.parametrize(
+    "extra, says", TABLE_CASES, ids=[e.split("\n")[-1] for e, _ in TABLE_CASES]
+)
 def test_every_scenario_table_names_the_file_and_the_key(extra, says, tmp_path, capsys):
     path = _scenario(tmp_path, extra)
     assert usv(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     line = _one_line_error(capsys, "usv run")
     assert str(path) in line and says in line, line
-    assert not (tmp_path / "out").exists()        # nothing started
+    assert not (tmp_path / "out").exists()  # nothing started
 
 
 def test_the_trajectory_speed_is_refused_through_the_sweep_too(capsys):
     assert usv(["sweep", "otter_survey", "--set", "trajectory.speed_mps=-1.2", "--tf", "1"]) == 2
-    assert "scenario otter_survey: [trajectory].speed_mps must be > 0 m/s, got -1.2" in \
-        _one_line_error(capsys, "usv sweep")
+    assert (
+        "scenario otter_survey: [trajectory].speed_mps must be > 0 m/s, got -1.2"
+        in _one_line_error(capsys, "usv sweep")
+    )
 
 
 # -- each inbound MAVLink message: a bad one and its answer ------------------------------------------
@@ -255,38 +326,139 @@ def _bad_messages(g):
     answers it: (message, reply type, field, value) or (message, None, text in the STATUSTEXT)."""
     A = m2
     return {
-        "PARAM_REQUEST_LIST": (g.param_request_list_encode(7, 1), "", None, None),    # for system 7: not ours
-        "PARAM_REQUEST_READ": (g.param_request_read_encode(1, 1, b"NO_SUCH_PARAM", -1), None,
-                               "unknown parameter 'NO_SUCH_PARAM'"),
-        "PARAM_SET": (g.param_set_encode(1, 1, b"FS_GCS_TIMEOUT", -5.0, 9), "PARAM_VALUE", "param_value", 5.0),
-        "MISSION_REQUEST_LIST": (g.mission_request_list_encode(1, 1, 9), "MISSION_ACK", "type",
-                                 A.MAV_MISSION_UNSUPPORTED),
-        "MISSION_REQUEST_INT": (g.mission_request_int_encode(1, 1, 5, 0), "MISSION_ACK", "type",
-                                A.MAV_MISSION_INVALID_SEQUENCE),
-        "MISSION_REQUEST": (g.mission_request_encode(1, 1, 5, 0), "MISSION_ACK", "type", A.MAV_MISSION_INVALID_SEQUENCE),
-        "MISSION_ACK": (g.mission_ack_encode(1, 1, A.MAV_MISSION_ERROR, 0), "", None, None),   # nothing to cancel: silence
-        "MISSION_REQUEST_PARTIAL_LIST": (g.mission_request_partial_list_encode(1, 1, 5, 3, 0), "MISSION_ACK", "type",
-                                         A.MAV_MISSION_UNSUPPORTED),
-        "MISSION_COUNT": (g.mission_count_encode(1, 1, 65535, 0), "MISSION_ACK", "type", A.MAV_MISSION_NO_SPACE),
-        "MISSION_ITEM_INT": (g.mission_item_int_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0), "", None, None),
-        "MISSION_ITEM": (g.mission_item_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, NAN, 0, 0, 0), "", None, None),
-        "MISSION_CLEAR_ALL": (g.mission_clear_all_encode(1, 1, 7), "MISSION_ACK", "type", A.MAV_MISSION_UNSUPPORTED),
-        "MISSION_SET_CURRENT": (g.mission_set_current_encode(1, 1, 77), None, "seq 77 not in mission"),
-        "MISSION_WRITE_PARTIAL_LIST": (g.mission_write_partial_list_encode(1, 1, 0, 3, 0), "MISSION_ACK", "type",
-                                       A.MAV_MISSION_UNSUPPORTED),
-        "HEARTBEAT": (g.heartbeat_encode(200, 200, 0, 0, 0), "", None, None),        # not a GCS: nothing changes
-        "COMMAND_LONG": (g.command_long_encode(1, 1, A.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 33, NAN, 0, 0, 0, 0, 0),
-                         "COMMAND_ACK", "result", A.MAV_RESULT_DENIED),
-        "COMMAND_INT": (g.command_int_encode(1, 1, 6, A.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, NAN, 0, 0, 0, 0, 0, 0),
-                        "COMMAND_ACK", "result", A.MAV_RESULT_DENIED),
+        "PARAM_REQUEST_LIST": (
+            g.param_request_list_encode(7, 1),
+            "",
+            None,
+            None,
+        ),  # for system 7: not ours
+        "PARAM_REQUEST_READ": (
+            g.param_request_read_encode(1, 1, b"NO_SUCH_PARAM", -1),
+            None,
+            "unknown parameter 'NO_SUCH_PARAM'",
+        ),
+        "PARAM_SET": (
+            g.param_set_encode(1, 1, b"FS_GCS_TIMEOUT", -5.0, 9),
+            "PARAM_VALUE",
+            "param_value",
+            5.0,
+        ),
+        "MISSION_REQUEST_LIST": (
+            g.mission_request_list_encode(1, 1, 9),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_UNSUPPORTED,
+        ),
+        "MISSION_REQUEST_INT": (
+            g.mission_request_int_encode(1, 1, 5, 0),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_INVALID_SEQUENCE,
+        ),
+        "MISSION_REQUEST": (
+            g.mission_request_encode(1, 1, 5, 0),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_INVALID_SEQUENCE,
+        ),
+        "MISSION_ACK": (
+            g.mission_ack_encode(1, 1, A.MAV_MISSION_ERROR, 0),
+            "",
+            None,
+            None,
+        ),  # nothing to cancel: silence
+        "MISSION_REQUEST_PARTIAL_LIST": (
+            g.mission_request_partial_list_encode(1, 1, 5, 3, 0),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_UNSUPPORTED,
+        ),
+        "MISSION_COUNT": (
+            g.mission_count_encode(1, 1, 65535, 0),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_NO_SPACE,
+        ),
+        "MISSION_ITEM_INT": (
+            g.mission_item_int_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0),
+            "",
+            None,
+            None,
+        ),
+        "MISSION_ITEM": (
+            g.mission_item_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, NAN, 0, 0, 0),
+            "",
+            None,
+            None,
+        ),
+        "MISSION_CLEAR_ALL": (
+            g.mission_clear_all_encode(1, 1, 7),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_UNSUPPORTED,
+        ),
+        "MISSION_SET_CURRENT": (
+            g.mission_set_current_encode(1, 1, 77),
+            None,
+            "seq 77 not in mission",
+        ),
+        "MISSION_WRITE_PARTIAL_LIST": (
+            g.mission_write_partial_list_encode(1, 1, 0, 3, 0),
+            "MISSION_ACK",
+            "type",
+            A.MAV_MISSION_UNSUPPORTED,
+        ),
+        "HEARTBEAT": (
+            g.heartbeat_encode(200, 200, 0, 0, 0),
+            "",
+            None,
+            None,
+        ),  # not a GCS: nothing changes
+        "COMMAND_LONG": (
+            g.command_long_encode(1, 1, A.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 33, NAN, 0, 0, 0, 0, 0),
+            "COMMAND_ACK",
+            "result",
+            A.MAV_RESULT_DENIED,
+        ),
+        "COMMAND_INT": (
+            g.command_int_encode(
+                1, 1, 6, A.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, NAN, 0, 0, 0, 0, 0, 0
+            ),
+            "COMMAND_ACK",
+            "result",
+            A.MAV_RESULT_DENIED,
+        ),
         "SET_MODE": (g.set_mode_encode(1, 1, 99), "COMMAND_ACK", "result", A.MAV_RESULT_DENIED),
-        "MANUAL_CONTROL": (g.manual_control_encode(1, 32767, -32768, 0, 32767, 0), "", None, None),  # clipped to [-1, 1]
-        "RC_CHANNELS_OVERRIDE": (g.rc_channels_override_encode(1, 1, 65535, 0, 3000, 1, 0, 0, 0, 0), "", None, None),
-        "SET_POSITION_TARGET_LOCAL_NED": (g.set_position_target_local_ned_encode(
-            0, 1, 1, 1, 0, NAN, NAN, 0, 0, 0, 0, 0, 0, 0, 0, 0), None, "Target ignored"),
-        "SET_POSITION_TARGET_GLOBAL_INT": (g.set_position_target_global_int_encode(
-            0, 1, 1, 6, 0, 2**31 - 1, 2**31 - 1, 0, 0, 0, 0, 0, 0, 0, 0, 0), None, "lat/lon out of range"),
-        "SETUP_SIGNING": None,       # the runner's (it holds the link's key): tests/autopilot/gcs/test_signing.py
+        "MANUAL_CONTROL": (
+            g.manual_control_encode(1, 32767, -32768, 0, 32767, 0),
+            "",
+            None,
+            None,
+        ),  # clipped to [-1, 1]
+        "RC_CHANNELS_OVERRIDE": (
+            g.rc_channels_override_encode(1, 1, 65535, 0, 3000, 1, 0, 0, 0, 0),
+            "",
+            None,
+            None,
+        ),
+        "SET_POSITION_TARGET_LOCAL_NED": (
+            g.set_position_target_local_ned_encode(
+                0, 1, 1, 1, 0, NAN, NAN, 0, 0, 0, 0, 0, 0, 0, 0, 0
+            ),
+            None,
+            "Target ignored",
+        ),
+        "SET_POSITION_TARGET_GLOBAL_INT": (
+            g.set_position_target_global_int_encode(
+                0, 1, 1, 6, 0, 2**31 - 1, 2**31 - 1, 0, 0, 0, 0, 0, 0, 0, 0, 0
+            ),
+            None,
+            "lat/lon out of range",
+        ),
+        "SETUP_SIGNING": None,  # the runner's (it holds the link's key): tests/autopilot/gcs/test_signing.py
+        # MAVLink FTP: an unknown opcode (200) is NAKed (opcode 129, error 7 UnknownCommand)
+        "FILE_TRANSFER_PROTOCOL": (g.file_transfer_protocol_encode(0, 1, 1, bytes([1, 0, 0, 200]) + bytes(247)),
+                                   "FILE_TRANSFER_PROTOCOL", "payload", None),
     }
 
 
@@ -304,18 +476,28 @@ def test_every_inbound_mavlink_message_has_a_bad_case_and_its_answer():
     for name, case in cases.items():
         if case is None:
             continue
-        station = GroundStation(encoder(VEHICLE), Home(63.43, 10.39, 0.0), build_param_table(), initial_mode="GUIDED")
+        station = GroundStation(
+            encoder(VEHICLE), Home(63.43, 10.39, 0.0), build_param_table(), initial_mode="GUIDED"
+        )
         ctx = VehicleContext(nav_fresh=True, escs_reporting=True, x_m=0.0, y_m=0.0, psi_rad=0.0)
         msg = carry(case[0], g, encoder(VEHICLE))
-        out = [carry(m, encoder(VEHICLE), encoder(GCS)) for m in station.handle(msg, 1.0, ctx, VehicleState())]
+        out = [
+            carry(m, encoder(VEHICLE), encoder(GCS))
+            for m in station.handle(msg, 1.0, ctx, VehicleState())
+        ]
         kinds = [m.get_type() for m in out]
-        assert station.vehicle.mode == "GUIDED" and not station.vehicle.armed, name     # nothing changed
-        if case[1] is None:                                   # refused with a STATUSTEXT naming why
+        assert station.vehicle.mode == "GUIDED" and not station.vehicle.armed, (
+            name
+        )  # nothing changed
+        if case[1] is None:  # refused with a STATUSTEXT naming why
             texts = " ".join(m.text for m in out if m.get_type() == "STATUSTEXT")
             assert case[2] in texts, (name, texts)
         elif case[1] == "":
             assert [k for k in kinds if k not in ("STATUSTEXT",)] == [], (name, kinds)
         else:
             reply = next(m for m in out if m.get_type() == case[1])
-            if case[2] is not None:
+            if case[2] == "payload":                          # an FTP reply: NAK, unknown command
+                payload = bytes(reply.payload)
+                assert payload[3] == 129 and payload[5] == 200 and payload[12] == 7, (name, payload[:14])
+            elif case[2] is not None:
                 assert getattr(reply, case[2]) == case[3], (name, reply)
