@@ -94,9 +94,9 @@ def test_parameters_mission_arm_auto_complete_hold(tmp_path):
     port = free_udp_port()
     gcs = GroundStation(port)
     gcs.start()
-    # the GCS-loss failsafe counts simulated seconds and this ground station beats on the wall
-    # clock: with the loss timeout at its longest (600 s, longer than the run) no host stall of
-    # the test's thread can trip it, whatever the speed of the lockstep run
+    # the GCS-loss failsafe (off by default, FS_GCS_ENABLE 0) counts simulated seconds and this
+    # ground station beats on the wall clock: with the loss timeout at its longest (600 s, longer
+    # than the run) no host stall of the test's thread could trip it, whatever the lockstep's speed
     params = tmp_path / "gcs.parm"
     params.write_text("FS_GCS_TIMEOUT 600\n")
     rc = usv(["run", "otter_gcs", "--tf", "400", "--no-rerun", "--gcs", f"udpout:127.0.0.1:{port}",

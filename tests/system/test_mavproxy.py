@@ -53,8 +53,9 @@ def mavproxy_session(tmp_path: Path, scenario: str, speedup: float, tf: float, w
     both stopped afterwards, whatever happens."""
     port = free_udp_port()
     out = tmp_path / "out"
-    # MAVProxy beats at 1 Hz of wall time, the GCS-loss failsafe counts simulated seconds: its
-    # timeout at 60 s, so that no stall of MAVProxy on a busy machine trips it
+    # MAVProxy beats at 1 Hz of wall time, the GCS-loss failsafe counts simulated seconds: it is
+    # off by default (FS_GCS_ENABLE 0); its timeout at 60 s all the same, so that no stall of
+    # MAVProxy on a busy machine could trip it where a file enables it
     params = tmp_path / "mavproxy.parm"
     params.write_text("FS_GCS_TIMEOUT 60\n")
     run = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", scenario, clock, "--speedup", str(speedup),
