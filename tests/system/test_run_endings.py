@@ -97,7 +97,9 @@ def run(tmp_path):
 def _check_record(r: Run, code: int, lines: list[str], s: dict, *, status: str, exit_code: int,
                   complete: bool) -> dict:
     assert code == exit_code == s["exit_code"], (code, lines)
-    assert len(lines) == 2 and lines[0].startswith("usv run: Paper circle"), lines
+    # the run's line, the instance it took with its ground station, and how it ended
+    assert len(lines) == 3 and lines[0].startswith("usv run: Paper circle"), lines
+    assert lines[1].startswith("usv run: instance ") and ": ground station " in lines[1], lines
     assert "Traceback" not in "\n".join(lines)
     assert s["status"] == status
     assert set(s["processes"]) == {"autopilot", "sitl", "can_server"}
@@ -129,7 +131,7 @@ def test_a_killed_child_fails_the_run_and_keeps_its_record(run, victim):
     code, lines, s = r.finish()
     _check_record(r, code, lines, s, status="failed", exit_code=1, complete=False)
     assert s["failed_process"] == victim and s["processes"][victim] == -signal.SIGKILL
-    assert lines[1].startswith("usv run: FAILED at t = ") and f"{victim} exited with code -9" in lines[1]
+    assert lines[-1].startswith("usv run: FAILED at t = ") and f"{victim} exited with code -9" in lines[-1]
     other = "sitl" if victim == "autopilot" else "autopilot"
     assert s["processes"][other] == 0 and s["processes"]["can_server"] == 0   # stopped cleanly, in order
     if victim == "sitl":
@@ -146,7 +148,7 @@ def test_a_signal_to_usv_run_interrupts_it_and_keeps_the_record(run, sig, exit_c
     _check_record(r, code, lines, s, status="interrupted", exit_code=exit_code, complete=True)
     assert s["signal"] == sig.name and s["failed_process"] is None
     assert s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}
-    assert lines[1].startswith(f"usv run: interrupted by {sig.name} at t = ")
+    assert lines[-1].startswith(f"usv run: interrupted by {sig.name} at t = ")
     sitl = json.loads((r.out / "sitl.json").read_text())
     assert sitl["completed"] is False and sitl["stopped_by"] == "SIGINT"   # usv run stopped it
 
@@ -159,7 +161,7 @@ def test_ctrl_c_to_the_process_group_is_one_clean_interrupt(run):
     code, lines, s = r.finish()
     _check_record(r, code, lines, s, status="interrupted", exit_code=130, complete=True)
     assert s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}
-    assert "Errno" not in lines[1]
+    assert "Errno" not in lines[-1]
 
 
 @pytest.mark.parametrize("process", ["autopilot", "sitl"])
