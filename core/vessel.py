@@ -1,7 +1,7 @@
 """A vessel description is data: a TOML file in ``core/vessels/`` (or any path).
 
-``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
-uncertain ("unmodeled") terms of eq (51), the generalised force limits of eq (2), the
+``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear, quadratic and
+cross-flow damping, the uncertain ("unmodeled") terms of eq (51), the generalised force limits of eq (2), the
 thrusters (``core.thruster_config``) and the battery (``core.battery``). A second vessel is
 a second file, not new code.
 """
@@ -39,6 +39,24 @@ class VesselModel:
     d11_quad: float = spec(0.0, "kg/m", "Quadratic surge damping", key="damping_quadratic.d11")
     d22_quad: float = spec(0.0, "kg/m", "Quadratic sway damping", key="damping_quadratic.d22")
     d33_quad: float = spec(0.0, "kg m^2", "Quadratic yaw damping", key="damping_quadratic.d33")
+    # cross quadratic damping (Skjetne et al. 2004's form: d22(nu) = d22 + d22_quad |v| + d22_r |r|, ...)
+    d22_r: float = spec(0.0, "kg", "Sway damping |r| v (-Y_|r|v)", key="damping_quadratic.d22_r")
+    d23_v: float = spec(0.0, "kg", "Sway damping |v| r (-Y_|v|r)", key="damping_quadratic.d23_v")
+    d23_r: float = spec(0.0, "kg m", "Sway damping |r| r (-Y_|r|r)", key="damping_quadratic.d23_r")
+    d32_v: float = spec(0.0, "kg", "Yaw damping |v| v (-N_|v|v)", key="damping_quadratic.d32_v")
+    d32_r: float = spec(0.0, "kg m", "Yaw damping |r| v (-N_|r|v)", key="damping_quadratic.d32_r")
+    d33_v: float = spec(0.0, "kg m", "Yaw damping |v| r (-N_|v|r)", key="damping_quadratic.d33_v")
+    crossflow_length_m: float = spec(0.0, "m", "Strip-theory cross-flow drag: length of the strip integral, "
+                                     "centred on the origin (0: no cross-flow term)", ge=0.0, key="crossflow.length_m")
+    crossflow_draft_m: float = spec(0.0, "m", "Strip-theory cross-flow drag: draft of the strips", ge=0.0,
+                                    key="crossflow.draft_m")
+    crossflow_cd: float = spec(0.0, "", "Strip-theory cross-flow drag: 2-D drag coefficient of a strip "
+                               "(Hoerner's curve of B/2T)", ge=0.0, key="crossflow.drag_coefficient")
+    water_density_kgpm3: float = spec(1025.0, "kg/m^3", "Water density of the cross-flow drag", gt=0.0,
+                                      key="crossflow.density_kgpm3")
+    length_m: float = spec(0.0, "m", "Hull length L (the L of usv trials and the IMO criteria; 0: not given)",
+                           ge=0.0, key="hull.length_m")
+    beam_m: float = spec(0.0, "m", "Hull beam B (0: not given)", ge=0.0, key="hull.beam_m")
     yaw_coupling: str = spec("ur", "", "Product in the yaw coupling term of eq (4)", choices=YAW_COUPLINGS,
                              key="coupling.yaw")
     quadratic: tuple[float, float, float] = spec((0.0, 0.0, 0.0), "", "Eq (51): quadratic unmodeled term "
@@ -58,17 +76,33 @@ class VesselModel:
         check_fields(self, f"vessel {self.name}")
         if self.m22 * self.m33 - self.m23 * self.m32 <= 0:
             raise ValueError(f"vessel {self.name}: the sway-yaw inertia block must be positive definite")
+        cf = (self.crossflow_length_m, self.crossflow_draft_m, self.crossflow_cd)
+        if any(cf) and not all(cf):
+            raise ValueError(f"vessel {self.name}: [crossflow] needs length_m, draft_m and drag_coefficient > 0 "
+                             f"(or none of them), got {cf}")
+
+    @property
+    def crossflow_gain(self) -> float:
+        """``k = rho T C_d / 2`` [kg/m^3 * m]: the cross-flow drag per unit length is
+        ``-k |v + x r| (v + x r)`` (0 without a cross-flow term)."""
+        return 0.5 * self.water_density_kgpm3 * self.crossflow_draft_m * self.crossflow_cd
 
     def nominal_model(self) -> NominalModel:
-        """The part of the model a controller may know: eq (4) without the uncertain terms."""
+        """The part of the model a controller may know: eq (4) without the uncertain terms.
+        The cross-flow drag enters as its pure-sway and pure-yaw limits, quadratic damping
+        ``k L`` and ``k L^4 / 32``; the cross quadratic terms (``d22_r`` ...) are left out."""
+        d22q, d33q = self.d22_quad, self.d33_quad
+        if self.crossflow_length_m:  # the cross-flow's pure-sway and pure-yaw limits (its v-r coupling left out)
+            k, cl = self.crossflow_gain, self.crossflow_length_m
+            d22q, d33q = d22q + k * cl, d33q + k * cl ** 4 / 32.0
         return NominalModel(self.m11, self.m22, self.m33, self.d11, self.d22, self.d33, self.yaw_coupling,
-                            self.m23, self.m32, self.d23, self.d32, self.d11_quad, self.d22_quad, self.d33_quad)
+                            self.m23, self.m32, self.d23, self.d32, self.d11_quad, d22q, d33q)
 
     def force_box(self) -> ForceBox:
         return ForceBox(self.tau_u_N[0], self.tau_u_N[1], self.tau_r_Nm[0], self.tau_r_Nm[1])
 
 
-_SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits")
+_SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "crossflow", "hull", "unmodeled", "limits")
 
 
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:

@@ -9,9 +9,14 @@ velocities over ground). Kinetics in the velocity relative to the water
 
 with ``c(nu) = [-(m22 v + m23 r) r, m11 u r, (m22 - m11) k(nu) + m23 u r]``, where the yaw
 coupling product ``k`` is ``u r`` (eq 4 as printed), ``u v`` (Munk moment) or 0; this
-reproduces ``f_u, f_v, f_r`` of eq (4) for the paper's diagonal model. ``Delta f_i =
--q_i d_ii nu_i^2 - k_i d_ii nu_i^3`` is eq (51). The sway-yaw inertia block (``m23, m32``)
-is solved exactly.
+reproduces ``f_u, f_v, f_r`` of eq (4) for the paper's diagonal model; with ``u v`` it is
+Fossen's ``C_RB(nu_r) + C_A(nu_r)`` of a diagonal added mass (the Munk moment kept).
+``Delta f_i = -q_i d_ii nu_i^2 - k_i d_ii nu_i^3`` is eq (51). The sway-yaw inertia block
+(``m23, m32``) is solved exactly. Two optional terms, absent from the paper's plant (the
+branch is skipped, its numbers unchanged): the cross quadratic damping of Skjetne et al.
+(2004), ``d22_r |r| v + d23_v |v| r + d23_r |r| r`` in sway and ``d32_v |v| v + d32_r |r| v
++ d33_v |v| r`` in yaw, and the strip-theory cross-flow drag (:meth:`Hull.crossflow`).
+The model, term by term: docs/hull_model.md.
 """
 
 from __future__ import annotations
@@ -53,6 +58,34 @@ class Hull:
         self._c = (vs.m11, vs.m22, vs.m23, vs.m32, vs.m33, vs.m11 - vs.m22, -vs.m11, vs.d11, vs.d22, vs.d33,
                    vs.d23, vs.d32, vs.d11_quad, vs.d22_quad, vs.d33_quad, self._det)
         self._m = (vs.m11, vs.m22, vs.m23, vs.m32, vs.m33, self._det)
+        self._xq = (vs.d22_r, vs.d23_v, vs.d23_r, vs.d32_v, vs.d32_r, vs.d33_v)
+        self._has_xq = any(self._xq)
+        cl = vs.crossflow_length_m
+        k = vs.crossflow_gain
+        self._has_cf = cl > 0.0
+        # cross-flow constants: L/2, k, k L, k L^3 / 12, k L^3 / 6
+        self._cf = (0.5 * cl, k, k * cl, k * cl ** 3 / 12.0, k * cl ** 3 / 6.0)
+        self._extra = self._has_cf or self._has_xq
+
+    def crossflow(self, v: float, r: float) -> tuple[float, float]:
+        """Strip-theory cross-flow drag ``(Y [N], N [N m])`` at the relative sway velocity
+        ``v`` and yaw rate ``r`` (Fossen 2021, sec. 6.7): each strip ``dx`` at ``x`` meets the
+        cross flow ``w = v + x r`` and feels ``-k |w| w dx``, ``k = rho T C_d / 2``, over
+        ``x`` in ``[-L/2, L/2]``. Closed form: where ``w`` keeps its sign along the hull the
+        integrand is a polynomial, ``Y = -k sgn(v) (L v^2 + L^3 r^2 / 12)``,
+        ``N = -k sgn(v) L^3 v r / 6``; where it changes sign, ``|w|^3 / (3 r)`` is an
+        antiderivative of ``|w| w`` and ``x |w|^3 / (3 r) - |w|^3 w / (12 r^2)`` one of
+        ``x |w| w``."""
+        hl, k, kl, kl3_12, kl3_6 = self._cf
+        a = v - hl * r
+        b = v + hl * r
+        if a * b >= 0.0:
+            if v < 0.0:
+                return kl * v * v + kl3_12 * r * r, kl3_6 * v * r
+            return -(kl * v * v + kl3_12 * r * r), -kl3_6 * v * r
+        aa = a * a * abs(a)
+        bb = b * b * abs(b)
+        return -k * (bb - aa) / (3.0 * r), -k * (hl * (bb + aa) / (3.0 * r) - (bb * b - aa * a) / (12.0 * r * r))
 
     def unmodeled(self, u: float, v: float, r: float) -> tuple[float, float, float]:
         """Eq (51) with the vessel's coefficients."""
@@ -83,6 +116,17 @@ class Hull:
                  + dv)
         a_r = (m11_m22 * yaw_c - m23 * ur * r - d33 * r - d32 * vr - d33q * abs(r) * r
                + (qr * r * r - kr * r * r * r))
+        if self._extra:
+            if self._has_xq:
+                d22r, d23v, d23r, d32v, d32r, d33v = self._xq
+                av = abs(vr)
+                ar = abs(r)
+                rhs_v -= d22r * ar * vr + d23v * av * r + d23r * ar * r
+                a_r -= d32v * av * vr + d32r * ar * vr + d33v * av * r
+            if self._has_cf:
+                y_cf, n_cf = self.crossflow(vr, r)
+                rhs_v += y_cf
+                a_r += n_cf
         return c, s, uc, vc, a_u, du, rhs_v, a_r, dr
 
     def rates(self, x: Sequence[float], loads: Loads, tau_u_N: float, tau_r_Nm: float) -> list[float]:
