@@ -97,6 +97,12 @@ class EntityPaths:
         return f"/thrusters/{int(i)}/{what}"
 
     @staticmethod
+    def trial(manoeuvre: str, what: str) -> str:
+        """``/trials/<manoeuvre>/<what>`` (``usv trials``): ``track`` (map frame, static),
+        ``heading_change_deg``, ``yaw_rate_degps``, ``differential``."""
+        return f"/trials/{manoeuvre}/{what}"
+
+    @staticmethod
     def force(axis: str, kind: str) -> str:
         """``/forces/<tau_u|tau_r>/<commanded|applied|limit_max|limit_min|...>``."""
         return f"/forces/{axis}/{kind}"

@@ -541,6 +541,12 @@ class RerunSink:
             self._stamp()
         self._rec.log(path, entity, static=static)
 
+    def document(self, path: str, text: str, *, static: bool = True) -> None:
+        """A plain-text ``TextDocument`` (static by default): a report beside the data."""
+        if self._rec is None:
+            return
+        self.log(path, self._rr.TextDocument(str(text), media_type="text/plain"), static=static)
+
     # -- 2D primitives ----------------------------------------------------------------------
 
     def points(self, path: str, positions: Any = None, *, static: bool = False, **style: Any) -> None:

@@ -16,6 +16,7 @@ SUBCOMMANDS = {
     "review": ("tools.review", "summarise a recording (run.rrd), write plots, open the viewer"),
     "reproduce": ("tools.reproduce", "reproduce the paper's Table 3 and Figures 3-10"),
     "sweep": ("tools.campaign.cli", "a grid or Monte Carlo campaign of a scenario, on all cores or a Dask cluster"),
+    "trials": ("tools.trials.cli", "standard manoeuvring trials of a hull (turning circle, zig-zag, ...) with the IMO criteria"),
     "bench": ("tools.bench", "print speed figures as JSON"),
     "sitl": ("sitl.cli", "the SITL process alone (python -m sitl)"),
     "autopilot": ("autopilot.cli", "the autopilot process alone (python -m autopilot)"),

@@ -168,16 +168,21 @@ def run_trials(make_boat: BoatFactory, vessel: VesselModel, n_approach_radps: fl
     return Trials(head, turning, pulls, zz, spiral, stop, crit)
 
 
-def trials_of(water: Water, speed_mps: Optional[float] = None, differential: float = 1.0,
-              progress: Callable[[str], None] | None = None) -> Trials:
-    """``usv trials``: the trials on the project's plant core in ``water``; the approach at
-    the IMO test power (85 % of the maximum) or at ``speed_mps`` in calm water."""
+def approach_command(water: Water, speed_mps: Optional[float] = None) -> tuple[float, str]:
+    """The approach's propeller speed (both) and how it was chosen: the IMO test power (85 %
+    of the maximum) or the calm-water thrust for ``speed_mps``."""
     port, stbd = twin_thrusters(water.vessel)
     if speed_mps is None:
-        n_a, approach = test_speed_command(port, stbd), "85 % of the maximum propeller power (n = 0.85^(1/3) n_max)"
-    else:
-        n_a = command_for_speed(port, stbd, surge_drag(water.vessel), speed_mps)
-        approach = f"the calm-water thrust for {speed_mps:g} m/s"
+        return test_speed_command(port, stbd), "85 % of the maximum propeller power (n = 0.85^(1/3) n_max)"
+    return (command_for_speed(port, stbd, surge_drag(water.vessel), speed_mps),
+            f"the calm-water thrust for {speed_mps:g} m/s")
+
+
+def trials_of(water: Water, speed_mps: Optional[float] = None, differential: float = 1.0,
+              progress: Callable[[str], None] | None = None) -> Trials:
+    """``usv trials``: the trials on the project's plant core in ``water`` (approach:
+    :func:`approach_command`)."""
+    n_a, approach = approach_command(water, speed_mps)
     header = {"source": water.source, "environment": water.environment, "dt_s": water.dt_s,
               "substeps": water.substeps}
     tr = run_trials(water.boats(), water.vessel, n_a, differential, header, progress)
