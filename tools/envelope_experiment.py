@@ -60,7 +60,8 @@ def scaled_vessel(vessel, mass_scale: float, damping_scale: float):
         d11=vessel.d11 * damping_scale, d22=vessel.d22 * damping_scale, d33=vessel.d33 * damping_scale,
         d23=vessel.d23 * damping_scale, d32=vessel.d32 * damping_scale,
         d11_quad=vessel.d11_quad * damping_scale, d22_quad=vessel.d22_quad * damping_scale,
-        d33_quad=vessel.d33_quad * damping_scale)
+        d33_quad=vessel.d33_quad * damping_scale, crossflow_cd=vessel.crossflow_cd * damping_scale,
+        **{k: getattr(vessel, k) * damping_scale for k in ("d22_r", "d23_v", "d23_r", "d32_v", "d32_r", "d33_v")})
 
 
 def build_controller(sc: Scenario, name: str, mass_scale: float = 1.0, damping_scale: float = 1.0,

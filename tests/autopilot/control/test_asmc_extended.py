@@ -20,7 +20,12 @@ from tools.envelope_experiment import build_controller, envelope_scenario, otter
 
 
 def test_pivot_point_sway_has_no_yaw_moment():
-    otter_v = load_vessel("otter")
+    # the Otter without its cross-flow term, whose v-r coupling the nominal model leaves out
+    # (it carries the term's pure-sway and pure-yaw limits): then the plant is the model
+    full = load_vessel("otter")
+    nm = full.nominal_model()
+    otter_v = dataclasses.replace(full, crossflow_length_m=0.0, crossflow_draft_m=0.0, crossflow_cd=0.0,
+                                  d22_quad=nm.d22_quad, d33_quad=nm.d33_quad)
     m = PivotModel(otter_v.nominal_model())
     hull = Hull(otter_v)
     x = [0.0, 0.0, 0.3, 1.7, 0.2, 0.12]
@@ -29,7 +34,7 @@ def test_pivot_point_sway_has_no_yaw_moment():
         vp_dot = d[4] + m.x_p_m * d[5]
         assert vp_dot == pytest.approx(m.sway_rhs(x[3], x[4] + m.x_p_m * x[5], x[5]) / m.m22, abs=1e-12)
         assert d[5] == pytest.approx((m.yaw_rhs(x[3], x[4] + m.x_p_m * x[5], x[5]) + tau_r) / m.m33p, abs=1e-12)
-    assert m.x_p_m == pytest.approx(11.0 / 162.5)
+    assert m.x_p_m == pytest.approx(12.25 / 162.5)
 
 
 def test_rule_figures_for_the_shipped_vessels():
@@ -47,7 +52,7 @@ def test_options_and_registry():
     with pytest.raises(ValueError, match="unknown option"):
         make_asmc_extended(v, 0.02, 1.0, options={"nope": False})
     ctl = autopilot_setup(load_scenario("otter_circle").autopilot_view()).make_controller("asmc_extended")
-    assert ctl.name == "asmc_extended" and ctl.model.m23 == 11.0 and ctl.sat.allocator is not None
+    assert ctl.name == "asmc_extended" and ctl.model.m23 == 12.25 and ctl.sat.allocator is not None
     assert ctl.params.reference_speed_mps == pytest.approx(1.8, abs=0.01)
     same = make_asmc_extended(load_vessel("otter"), 0.02, reference_speed_mps=ctl.params.reference_speed_mps)
     assert ctl.gains == same.gains
@@ -80,7 +85,8 @@ def test_envelope_cell_with_model_error():
 def test_scaled_vessel_keeps_the_plant():
     v = load_vessel("otter")
     s = scaled_vessel(v, 0.8, 1.2)
-    assert s.m23 == pytest.approx(8.8) and s.d33_quad == pytest.approx(464.0 * 1.2) and v.m23 == 11.0
+    assert s.m23 == pytest.approx(9.8) and s.d33_quad == pytest.approx(v.d33_quad * 1.2) and v.m23 == 12.25
+    assert s.nominal_model().d22_quad == pytest.approx(v.nominal_model().d22_quad * 1.2)   # the cross-flow too
     assert dataclasses.replace(s, name="x").thrusters == v.thrusters
 
 
