@@ -61,10 +61,10 @@ class Hull:
         self._xq = (vs.d22_r, vs.d23_v, vs.d23_r, vs.d32_v, vs.d32_r, vs.d33_v)
         self._has_xq = any(self._xq)
         cl = vs.crossflow_length_m
-        k = vs.crossflow_gain
+        kc = vs.crossflow_gain
         self._has_cf = cl > 0.0
         # cross-flow constants: L/2, k, k L, k L^3 / 12, k L^3 / 6
-        self._cf = (0.5 * cl, k, k * cl, k * cl ** 3 / 12.0, k * cl ** 3 / 6.0)
+        self._cf = (0.5 * cl, kc, kc * cl, kc * cl ** 3 / 12.0, kc * cl ** 3 / 6.0)
         self._extra = self._has_cf or self._has_xq
 
     def crossflow(self, v: float, r: float) -> tuple[float, float]:

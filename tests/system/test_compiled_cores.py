@@ -88,6 +88,13 @@ hull = Hull(both.sitl.view.vessel, both.sitl.make_environment())
 show("hull_step", hull.step, 0.0, [1.0, 2.0, 0.3, 3.0, 0.2, 0.05], 100.0, -20.0, 0.02, 3)
 show("hull_derivative", hull.derivative, 1.0, (1.0, 2.0, 0.3, 3.0, 0.2, 0.05), 100, 0)
 show("hull_nan", hull.step, 0.0, [1.0, 2.0, nan, 3.0, 0.2, 0.05], 100.0, -20.0, 0.02)
+from core.vessel import load_vessel
+for vname in ("otter", "cybership2"):   # the cross-flow drag and the cross quadratic damping
+    h = Hull(load_vessel(vname))
+    for v, r in ((0.3, 0.0), (-0.2, 0.3), (0.0, 0.0), (1e-9, -1e-9), (0.5, -0.9), (0.0, 0.4)):
+        show(vname + "_derivative", h.derivative, 0.0, (0.0, 0.0, 0.1, 1.5, v, r), 100.0, 10.0)
+    show(vname + "_crossflow", h.crossflow, -0.2, 0.3)
+    show(vname + "_step", h.step, 0.0, [0.0, 0.0, 0.1, 1.5, -0.1, 0.2], 100.0, 10.0, 0.02, 2)
 """
 
 

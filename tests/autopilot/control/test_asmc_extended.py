@@ -92,9 +92,9 @@ def test_scaled_vessel_keeps_the_plant():
 
 def test_otter_circle_in_process_through_the_allocator():
     res = otter("asmc_extended", "otter_circle", t_final_s=120.0)
-    # 0.13 m: below los_pid's 0.23 m once the observer's yaw disturbance is cancelled
-    # (0.52 m without: docs/controller_extended.md, "The Otter circle: the mechanism")
-    assert res.steady_max_error_m < 0.2
+    # 0.202 m measured on the Otter as its reference has it (0.13 m on the hull before it:
+    # no Munk moment, no linear sway damping); bound: the measured figure plus 10 %
+    assert res.steady_max_error_m < 0.222
     assert res.tau_r_at_limit < 0.10 and res.tau_r_sign_changes_per_s < 1.0
 
 
@@ -141,6 +141,6 @@ def test_cybership2_circle_tracks_from_the_vessel_file_alone():
     log = run_inprocess(sc, "asmc_extended", t_final_s=140.0)
     s = log.summary(60.0)
     assert log.diverged_at_s is None
-    assert s["steady_max_error_m"] < 0.35                          # 0.20 m measured (t_f 200 s)
+    assert s["steady_max_error_m"] < 0.26    # 0.229 m measured (t_f 140 s; 0.175 m before the cross quadratic damping) + 10 %
     steady = log.t_s > 60.0
     assert (abs(log.signals["tau_r_Nm"][steady]) > 0.7).mean() < 0.10
