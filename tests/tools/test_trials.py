@@ -5,10 +5,12 @@ figure within 10 %."""
 
 import json
 import math
+import subprocess
 from pathlib import Path
 
 import pytest
 
+from drivers.rerun_sink import rerun_cli
 from tools.cli import main
 from tools.trials import imo
 from tools.trials.manoeuvres import DELTA_PER_RUDDER_DEG, command_for_speed
@@ -36,6 +38,11 @@ def test_writes_json_figures_and_recording(otter_trials, capsys):
         assert f"{key}.png" in names
         assert (out / f"{key}.png").stat().st_size > 10_000
     assert (out / "trials.rrd").stat().st_size > 10_000
+    cli = rerun_cli()
+    if cli is not None:   # a complete recording, with its footer
+        done = subprocess.run([str(cli), "rrd", "verify", str(out / "trials.rrd")], capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 0, done.stderr
     assert data["vessel"] == "otter" and data["length_m"] == 2.0 and data["environment"] == "calm water"
     assert data["delta_per_rudder_deg"] == pytest.approx(1 / 35)
     assert [t["differential"] for t in data["turning_circles"]] == [1.0, -1.0, 0.5, -0.5]

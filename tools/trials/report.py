@@ -95,7 +95,7 @@ def write_recording(trials: Trials, path: Path) -> None:
     differential under ``PATHS.trial(key, ...)``, an event at each order, the IMO lines as
     events and ``trials.json`` as a document."""
     vessel = trials.header["vessel"]
-    cfg = RecordingConfig(path=path, process="trials", blueprint=False,
+    cfg = RecordingConfig(path=path, process="trials", blueprint=False, write_footer=True,
                           meta_extra={"vessel": vessel, "source": trials.header.get("source")})
     with RecordingSink(cfg) as sink:
         t0 = 0.0
