@@ -50,6 +50,7 @@ def test_the_data_is_the_reference_at_its_commit():
     assert len(kinds) >= 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("row", MOVING, ids=lambda r: f"{r['n_port_radps']:g},{r['n_stbd_radps']:g}")
 def test_steady_state_matches_the_reduction(ours, row):
     """Measured: within 0.1 % on every figure (RK4 at 0.005 s against the reference's Euler)."""

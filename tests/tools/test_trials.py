@@ -1,7 +1,8 @@
 """``usv trials``: the command's outputs, its bad-input lines, the IMO limits, and the Otter's
 trials against the same trials run on the reference's 3-DOF reduction (tests/tools/data/
 reference_otter_trials.json, measured with the reference's own code at its commit): every
-figure within 10 %."""
+figure within 10 %. The command's run (about 15 s of CPU with its figures) is shared by the
+``slow`` tests; the bad-input lines and the limits are quick."""
 
 import json
 import math
@@ -30,6 +31,7 @@ def otter_trials(tmp_path_factory):
     return out, json.loads((out / "trials.json").read_text())
 
 
+@pytest.mark.slow
 def test_writes_json_figures_and_recording(otter_trials, capsys):
     out, data = otter_trials
     names = {p.name for p in out.iterdir()}
@@ -52,6 +54,7 @@ def test_writes_json_figures_and_recording(otter_trials, capsys):
     assert data["approach"]["propeller_speed_radps"] == pytest.approx(0.85 ** (1 / 3) * 104.0)
 
 
+@pytest.mark.slow
 def test_otter_figures(otter_trials):
     """The corrected Otter, as measured (and the reference reduction's within 2.3 %): a
     9.7 m tactical diameter at full differential, 5.9 / 6.4 deg 10/10 overshoots, a residual
@@ -86,6 +89,7 @@ def _leaves(ours, ref, path=""):
         yield path, ours, ref
 
 
+@pytest.mark.slow
 def test_agrees_with_the_trials_on_the_reference_reduction(otter_trials):
     """Every figure within 10 % (measured: 2.3 % at most, the 10/10 first overshoot). Spiral
     points near the origin are compared absolutely: 0.01 in delta, 0.05 deg/s."""
