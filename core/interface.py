@@ -41,7 +41,10 @@ class Measurement(NamedTuple):
 
 
 class Reference(NamedTuple):
-    """A point of a smooth time-parameterised reference trajectory, NED frame (immutable)."""
+    """A point of a smooth time-parameterised reference trajectory, NED frame (immutable).
+
+    ``psi_rad``: a heading to hold while the reference is at rest (the ground station's
+    fixed heading in HOLD; NaN, the default: the controller chooses, e.g. weathervaning)."""
 
     x_m: float
     y_m: float
@@ -51,6 +54,7 @@ class Reference(NamedTuple):
     ay_mps2: float
     jx_mps3: float = 0.0
     jy_mps3: float = 0.0
+    psi_rad: float = NAN
 
 
 #: commanded forces beyond this are reported as this (only absurd inputs get there)

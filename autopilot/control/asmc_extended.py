@@ -14,6 +14,9 @@ d ``low_speed``   ``1/g`` regularised to ``g/(g^2 + g0^2)`` and a heading term w
 e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no measured second
                   derivative, 10 Hz navigation bridged by the model); its surge and yaw
                   disturbance estimates cancelled in (21), (33)
+f ``rest``        a heading channel while the reference is at rest: the bow into the flow
+                  the observer sees (``weathervane``) or at the reference's fixed heading,
+                  blended in and out continuously (no jump in the command)
 
 Equations, stability reasoning and measurements: docs/controller_extended.md.
 """
@@ -27,15 +30,20 @@ from dataclasses import dataclass
 from .asmc import AsmcState
 from .adaptive import disturbance_bound_rate, mlp_weight_rate, project
 from .auxiliary import auxiliary_step
-from .extended_gains import ExtendedGains, rule_gains, table2_gains, top_speed_mps
+from .extended_gains import ExtendedGains, rest_gains, rule_gains, table2_gains, top_speed_mps
 from .extended_model import PivotModel
 from .shunting import shunting_rate, shunting_step
 from .velocity_observer import VelocityObserver
 from .virtual_law import virtual_law
+from .weathervane import Weathervane, equivalent_current
 from core.fields import Param, check_fields, spec
+from core.angles import wrap_pi
 from core.interface import COMMAND_CAP, ControlOutput, ForceBox, Measurement, NominalModel, Reference
 
-EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer")
+EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer", "rest")
+#: a reference slower than this, not accelerating, is at rest (twice HOLD's 0.01 m/s hint)
+REST_SPEED_MPS = 0.02
+REST_ACCEL_MPS2 = 1e-3
 #: the loop delay the rule assumes for the navigation solution (a 10 Hz GNSS/INS)
 NAV_PERIOD_S = 0.1
 
@@ -57,6 +65,7 @@ class ExtendedParams:
     rule: bool = _option(True, "RULE", "Option c: every gain from the one rule (else Table 2)")
     low_speed: bool = _option(True, "LOW_SPD", "Option d: regularised 1/g and low-speed heading term")
     observer: bool = _option(True, "OBSERVER", "Option e: velocity/disturbance observer for v_dot")
+    rest: bool = _option(True, "REST", "Option f: heading channel at rest (weathervane or fixed heading)")
     reference_speed_mps: float = spec(1.0, "m/s", "Reference speed bound U_ref the rule is given", ge=0.0,
                                       not_param=_DESIGNED)
     top_speed_mps: float = spec(math.inf, "m/s", "Top speed U_top (inf: from the surge drag and the thrusters)",
@@ -82,6 +91,11 @@ class ExtendedState(AsmcState):
     tau_u_N: float = 0.0      # realised forces of the last step (observer input)
     tau_r_Nm: float = 0.0
     r_prev: float | None = None
+    rest: float = 0.0         # option f: weight of the rest channel, 0 (tracking) .. 1 (at rest)
+    psi_rest_rad: float = 0.0  # the heading when the rest began (the calm-water heading)
+    rest_side: int = 0        # a turn of more than 90 deg at rest keeps this side (+1 starboard)
+    rest_trim_rad: float = 0.0  # the lateral integral: the anchor turned off the weathervane
+    hold_N: float = 0.0       # the realised surge force, low-passed: the thrust that holds the boat
 
 
 class Saturation:
@@ -155,6 +169,9 @@ class AsmcExtended:
         else:
             self.gains = table2_gains(self.dt_s, params.nav_period_s)
         self.observer = VelocityObserver(model, self.gains.omega_o, self.dt_s)
+        self.rest_g = rest_gains(self.gains, model.d33, model.d33_quad, n_max, f_u)
+        #: the flow as the observer sees it (option f), calm below 5 mm/s
+        self.vane = Weathervane(self.rest_g.vane_tau_s, 0.005)
         #: g at the reference speed on a straight line: <= g0 when the sway damping coupling
         #: d23 outweighs the speed term (CyberShip II below 0.9 m/s)
         self.g_ref = model.yaw_coefficient(params.reference_speed_mps, params.reference_speed_mps, 0.0, 0.0)
@@ -171,6 +188,7 @@ class AsmcExtended:
     def reset(self) -> None:
         self.state = ExtendedState(du_hat_N=self.gains.du0, dr_hat_Nm=self.gains.dr0)
         self.observer.reset()
+        self.vane.reset()
 
     def _velocities(self, meas: Measurement) -> tuple[float, float, float, float]:
         """``(u, v_p, r, v_p_dot)`` from the observer (option e) or the raw measurement."""
@@ -241,6 +259,10 @@ class AsmcExtended:
             gg = g if abs(g) >= gn.g0 else (gn.g0 if g >= 0.0 else -gn.g0)
             inv_g, hold = 1.0 / gg, 0.0
         tau_cr = inner * inv_g - m.yaw_rhs(u, vp, r) - hold + gn.ks2 * st.zeta_r
+        sig = st.rest
+        if sig > 0.0:
+            # option f: at rest the yaw moment holds a heading instead of the sway surface
+            tau_cr = (1.0 - sig) * tau_cr + sig * self._rest_moment(meas, ref, u, vp, r)
         if p.observer:
             # the matched (surge, yaw) disturbances the observer estimates, cancelled: left to
             # the capped switching term they offset s1, s2 by d / (2 w_i m) (composite law)
@@ -265,7 +287,7 @@ class AsmcExtended:
         st.beta_u = shunting_step(st.beta_u, alpha_u, gn.A_u, gn.B_u, gn.B_u, h)
         st.beta_r = shunting_step(st.beta_r, vl.chi_mps2, gn.A_r, gn.B_r, gn.B_r, h)
         gu = 0.0 if windup_u else 1.0
-        gr = 0.0 if windup_r else 1.0
+        gr = (0.0 if windup_r else 1.0) * (1.0 - st.rest)   # the sway surface is not flown at rest
         st.du_hat_N = project(st.du_hat_N + h * disturbance_bound_rate(
             st.du_hat_N, gu * s1, eps1, gn.Gamma1, gn.kappa1, gn.du0), cap)
         st.dr_hat_Nm = project(st.dr_hat_Nm + h * disturbance_bound_rate(
@@ -280,9 +302,77 @@ class AsmcExtended:
         st.r_prev = meas.r_radps
         if p.observer:
             self.observer.update((meas.u_mps, meas.v_mps + xp * meas.r_radps, meas.r_radps), tau_u, tau_r)
+            wh = self.observer.wh
+            turning = r / self.rest_g.vane_turn_radps
+            self.vane.update(h, meas.psi_rad, equivalent_current(m.d11, m.d11_quad, u, m.m11 * wh[0]),
+                             equivalent_current(m.d22, m.d22_quad, vp - xp * r, m.m22 * wh[1]),
+                             1.0 / (1.0 + turning * turning))
+        if p.rest:
+            st.hold_N += min(1.0, h / self.rest_g.vane_tau_s) * (abs(tau_u) - st.hold_N)
+            self._rest_blend(meas, ref, spd)
         if not math.isfinite(st.int_u_e_m):
             st.int_u_e_m = 0.0
         return out
+
+
+    # -- option f: the heading channel at rest -------------------------------------------------
+
+    def _rest_blend(self, meas: Measurement, ref: Reference, spd: float) -> None:
+        """Move the rest weight towards 1 while the reference is at rest, else towards 0, at
+        ``1 / blend_s``: the command is a continuous blend of the two laws."""
+        st = self.state
+        at_rest = spd <= REST_SPEED_MPS and math.hypot(ref.ax_mps2, ref.ay_mps2) <= REST_ACCEL_MPS2
+        if at_rest and st.rest == 0.0:
+            st.psi_rest_rad, st.rest_side, st.rest_trim_rad = meas.psi_rad, 0, 0.0
+        step = self.dt_s / self.rest_g.blend_s
+        st.rest = min(1.0, st.rest + step) if at_rest else max(0.0, st.rest - step)
+
+    def rest_heading(self, meas: Measurement, ref: Reference, u: float, vp: float) -> tuple[float, float]:
+        """``(bearing [rad], lateral error [m])``: the bow points at an anchor one rope upstream
+        of the point held (the weathervane direction turned by the lateral integral, or the
+        reference's fixed heading), seen from the pivot point a lead ahead.
+
+        The lateral error ``c`` obeys ``m22 c_ddot = -T (c + lead c_dot)/R - T trim`` for a
+        holding thrust ``T`` (the rope a spring of ``T/R``): the lead ``2/w_lat``,
+        ``w_lat = sqrt(T/(R m22))``, makes it critically damped at the thrust in force, the
+        integral at ``w_lat/4`` is slower (both within the rule's ``1/w_p .. 8/w_p``)."""
+        st, rg, xp = self.state, self.rest_g, self.model.x_p_m
+        w_lat = math.sqrt(max(st.hold_N, rg.thrust_floor_N) / (rg.rope_m * self.model.m22))
+        lead = min(max(2.0 / w_lat, rg.lead_s), 8.0 * rg.lead_s)
+        k_lat = min(0.25 * w_lat, rg.lateral_rate)
+        fixed = ref.psi_rad == ref.psi_rad
+        if fixed:
+            up = ref.psi_rad
+        else:
+            ux, uy = self.vane.upstream(st.psi_rest_rad)
+            up = math.atan2(uy, ux) + st.rest_trim_rad
+        ux, uy = math.cos(up), math.sin(up)
+        c, s = math.cos(meas.psi_rad), math.sin(meas.psi_rad)
+        qx = meas.x_m + xp * c + lead * (u * c - vp * s)
+        qy = meas.y_m + xp * s + lead * (u * s + vp * c)
+        lateral = -uy * (qx - ref.x_m) + ux * (qy - ref.y_m)      # > 0: right of the rope
+        bearing = math.atan2(ref.y_m + rg.rope_m * uy - qy, ref.x_m + rg.rope_m * ux - qx)
+        if not fixed and abs(lateral) <= 0.25 * rg.rope_m and abs(wrap_pi(bearing - meas.psi_rad)) <= 0.35:
+            # conditional integration: only near the rope line, the turn into the flow done
+            st.rest_trim_rad -= self.dt_s * st.rest * k_lat * lateral / rg.rope_m
+        return bearing, lateral
+
+    def _rest_moment(self, meas: Measurement, ref: Reference, u: float, vp: float, r: float) -> float:
+        """The yaw moment of the heading channel: ``r_d = (w_h/2) e_psi`` capped at ``r_lim``,
+        ``r_dot = 2 w_h (r_d - r)`` through the nominal yaw model (before the observer's
+        cancellation, which the caller applies to the blend)."""
+        st, rg, m = self.state, self.rest_g, self.model
+        bearing, _ = self.rest_heading(meas, ref, u, vp)
+        err = wrap_pi(bearing - meas.psi_rad)
+        if abs(err) <= 0.5 * math.pi:
+            st.rest_side = 0
+        else:                          # a large turn keeps its side through dead astern
+            if st.rest_side == 0:
+                st.rest_side = 1 if err >= 0.0 else -1
+            err = st.rest_side * 0.5 * math.pi
+        w = rg.omega_h
+        r_d = max(-rg.r_lim, min(rg.r_lim, 0.5 * w * err))
+        return m.m33p * 2.0 * w * (r_d - r) - m.yaw_rhs(u, vp, r)
 
 
 def build_asmc_extended(params: ExtendedParams, model: NominalModel, box: ForceBox, dt_s: float) -> AsmcExtended:

@@ -20,6 +20,12 @@ realisable surge force ``F_u`` and yaw moment ``N_max``; the reference speed bou
     u0 = 0.25 U_ref, w_h = w_i / 2              low-speed heading term (option d)
     w_o = min(1 / (2 T_nav), 0.2 / dt)           observer (option e)
 
+At rest (option f, ``rest_gains``): rope ``R = sqrt(M)``, heading loop ``w_h = w_i/2`` with
+its rate demand capped at ``0.6 r_ss`` (``r_ss`` the nominal steady turn at ``N_max``), blend
+``1/w_p``, weathervane filter ``4/w_p`` (readings weighted down while turning faster than
+``w_p/4``); the lateral lead and integral from the holding thrust
+(``AsmcExtended.rest_heading``), within ``1/w_p .. 8/w_p`` and below ``w_p/8``.
+
 Derivation and figures per vessel: docs/controller_extended.md.
 """
 
@@ -142,3 +148,35 @@ def table2_gains(dt_s: float, nav_period_s: float) -> ExtendedGains:
         K_zeta_u=4.0, K_zeta_r=4.0, ks1=1.0, ks2=1.0, sigma_u=0.1, sigma_r=0.1,
         A_u=1.0, B_u=10.0, A_r=1.0, B_r=10.0, g0=0.5, u0=0.5, omega_i=2.0,
         omega_o=min(1.0 / (2.0 * nav_period_s), 0.2 / dt_s), U_top=math.inf, rbf=GaussianGrid())
+
+
+@dataclass(frozen=True, slots=True)
+class RestGains:
+    """The heading channel at rest (option f; docs/station_keeping.md, "asmc_extended at rest")."""
+
+    rope_m: float        # the bow points at an anchor this far upstream of the point held
+    lead_s: float        # ... seen from the position at least this far ahead (lateral damping)
+    omega_h: float       # heading loop [1/s]: r_d = (w_h/2) e_psi, r_dot = 2 w_h (r_d - r)
+    r_lim: float         # cap of the rate demand [rad/s]
+    blend_s: float       # tracking <-> rest blend takes this long (no jump in the command)
+    vane_tau_s: float    # time constant of the weathervane estimate
+    lateral_rate: float  # the anchor turns at most at lateral_rate (lateral error) / R [1/s]
+    thrust_floor_N: float  # the holding thrust the lateral loop assumes at least (calm water)
+    vane_turn_radps: float  # the weathervane's readings count 1/(1 + (r / this)^2)
+
+
+def steady_turn_radps(d33: float, d33q: float, moment_Nm: float) -> float:
+    """The nominal steady yaw rate of ``moment_Nm``: ``d33 r + d33q r^2 = N`` [rad/s]."""
+    if d33q > 0.0:
+        return (math.sqrt(d33 * d33 + 4.0 * d33q * moment_Nm) - d33) / (2.0 * d33q)
+    return moment_Nm / d33 if d33 > 0.0 else math.inf
+
+
+def rest_gains(g: ExtendedGains, d33: float, d33q: float, moment_r_Nm: float, force_u_N: float) -> RestGains:
+    """Option f's figures from the rule's ``g`` and the nominal yaw damping."""
+    w_p = g.lam / math.sqrt(g.big_m)
+    w_h = 0.5 * g.omega_i
+    return RestGains(rope_m=math.sqrt(g.big_m), lead_s=1.0 / w_p, omega_h=w_h,
+                     r_lim=min(0.6 * steady_turn_radps(d33, d33q, moment_r_Nm), w_h),
+                     blend_s=1.0 / w_p, vane_tau_s=4.0 / w_p, lateral_rate=w_p / 8.0,
+                     thrust_floor_N=0.02 * force_u_N, vane_turn_radps=0.25 * w_p)
