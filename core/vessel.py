@@ -50,6 +50,9 @@ class VesselModel:
                                         "min < 0 < max", length=2, key="limits.tau_u_N")
     tau_r_Nm: tuple[float, float] = spec((-450.0, 450.0), "N m", "Yaw moment limits [min, max] of eq (2); "
                                          "min < 0 < max", length=2, key="limits.tau_r_Nm")
+    r_max_radps: float = spec(float("inf"), "rad/s", "Admissible yaw rate: the steady turn at full differential "
+                              "thrust (tools.flight.steady_turn_radps, usv trials)", gt=0.0, allow_inf=True,
+                              key="limits.r_max_radps")
     description: str = spec("", "", "One line for listings", key="description")
     thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order ([[thrusters]], core.thruster_config)
     battery: BatterySpec | None = None  # [battery] (core.battery); None: no battery simulated or monitored

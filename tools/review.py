@@ -99,6 +99,7 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
         "saturated_time_s": m["saturated_fraction"] * t.size * dt,
         "truth": truth.from_recording(rec, steady),   # the same figures from the SITL's truth
         "loop_overruns": int(overruns.values[-1]) if overruns is not None and len(overruns) else None,
+        "flight": run.get("flight"),           # how it was flown (tools.flight), from usv run
         "failsafes": [e for e in events if "FAILSAFE" in e["text"]],
         "events": events,
     }
@@ -117,6 +118,14 @@ def print_summary(s: dict) -> None:
         print(f"  truth (SITL): MIAC x_e {tr['miac_x_m']:.3f} m, y_e {tr['miac_y_m']:.3f} m; after "
               f"{s['steady_after_s']:g} s: max {tr['steady_max_error_m']:.3f} m")
     print(f"  saturated {100 * s['saturated_fraction']:.2f} % of steps ({s['saturated_time_s']:.2f} s)")
+    if (fl := s.get("flight")) and "error" not in fl:
+        wh = "-" if fl["energy_Wh"] is None else f"{fl['energy_Wh']:.2f} Wh"
+        per_km = "" if fl["energy_Wh_per_km"] is None else f" ({fl['energy_Wh_per_km']:.1f} Wh/km)"
+        r_max = fl.get("r_max_radps")
+        print(f"  flown: max |r| {fl['max_abs_r_radps']:.3f} rad/s (r_max {r_max if r_max is not None else '-'}), "
+              f"yaw-rate demand p99 {fl['yaw_rate_demand_p99_radps']:.3f} rad/s, yaw moment at its limit "
+              f"{100 * fl['yaw_at_limit_fraction']:.1f} %, {fl['reversals_per_s']:.2f} reversals/s; energy {wh}{per_km}; "
+              f"{'admissible' if fl['admissible'] else 'NOT admissible'}")
     print(f"  loop overruns {s['loop_overruns']}; failsafes {len(s['failsafes'])}")
     for e in s["events"]:
         print(f"  t={e['t_s']:8.2f} s  {e['level']:<5} {e['text']}")

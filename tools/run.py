@@ -130,6 +130,7 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
     doc["exit_code"] = ending.exit_code
     doc["t_reached_s"] = t_reached_s(out)
     doc["processes"] = codes
+    doc["flight"] = _flight(out, scenario)
     s = _read_json(out / "sitl.json")
     if s is not None:
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
@@ -138,6 +139,17 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
         doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
                             "navigation": ap.get("navigation"), "trust": ap.get("trust")}
     return doc
+
+
+def _flight(out: Path, scenario) -> dict | None:
+    """How the run was flown (``tools.flight``: yaw rate, yaw-rate demand, yaw moment at its
+    limit, reversals, energy, admissible), from the logs; None where they are missing."""
+    from tools import flight
+
+    try:
+        return flight.from_logs(out, scenario.vessel)
+    except Exception as exc:  # noqa: BLE001 - a report figure never loses the summary
+        return {"error": _one_line(f"{type(exc).__name__}: {exc}")[:300]}
 
 
 def _lockstep_check(out: Path) -> str | None:
@@ -210,11 +222,13 @@ def _merge(out: Path, extra: tuple[Path, ...] = (), salvage: bool = False) -> Pa
 
 def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
     """The run's own part of the recording: ``/meta/run`` holds how it ended (status, the
-    process that failed, exit codes, simulated time reached); ``usv review`` shows it."""
+    process that failed, exit codes, simulated time reached) and how it was flown
+    (``flight``); ``usv review`` shows it."""
     from core.recording_sink import RecordingConfig, RecordingSink
 
     path = out / "usv_run.rrd"
-    keys = ("status", "failed_process", "failure", "signal", "exit_code", "t_reached_s", "t_final_s", "processes")
+    keys = ("status", "failed_process", "failure", "signal", "exit_code", "t_reached_s", "t_final_s", "processes",
+            "flight")
     with RecordingSink(RecordingConfig(path=path, recording_id=recording_id, process="run", blueprint=False,
                                        meta_extra={k: doc.get(k) for k in keys})):
         pass

@@ -110,3 +110,37 @@ def from_recording(rec, steady_after_s: float, t_origin_s: float = 0.0) -> dict 
     ia, ib = pair_times(rx.t, tx.t)
     return truth_figures(rx.t[ia] - t_origin_s, tx.values[ib], ty.values[ib], rx.values[ia], ry.values[ia],
                          steady_after_s)
+
+
+def weathervane_rad(vessel, environment, t_s: float = 0.0) -> float:
+    """The weathervane direction of the simulated environment at ``t_s`` (reporting only):
+    the heading at which a boat at rest meets no sway force (the current's drag on the hull
+    and the wind's force both along the bow) and is pushed astern, so that thrust along the
+    bow alone holds it. Found on a 0.5 deg grid of headings, then by bisection on the sway
+    force; the environment's stochastic states are read, not advanced."""
+    from sitl.dynamics import Hull
+
+    hull = Hull(vessel, environment)
+
+    def forces(psi: float) -> tuple[float, float]:
+        c, s, uc, vc, a_u, du, rhs_v, a_r, dr = hull.loads(t_s, [0.0, 0.0, psi, 0.0, 0.0, 0.0])
+        return a_u + du, rhs_v
+
+    grid = np.radians(np.arange(-180.0, 180.0, 0.5))
+    fv = np.array([forces(p)[1] for p in grid])
+    fu = np.array([forces(p)[0] for p in grid])
+    best, best_fu = None, 0.0
+    for i in range(len(grid)):
+        j = (i + 1) % len(grid)
+        if fv[i] == 0.0 or fv[i] * fv[j] < 0.0:
+            lo, hi = grid[i], grid[i] + math.radians(0.5)
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if forces(mid)[1] * fv[i] > 0.0 else (lo, mid)
+            psi = 0.5 * (lo + hi)
+            f_u = forces(psi)[0]
+            if f_u < best_fu:            # pushed astern the most: the bow into the resultant
+                best, best_fu = psi, f_u
+    if best is None:
+        raise ValueError("no heading without sway force in this environment (calm water?)")
+    return float(math.atan2(math.sin(best), math.cos(best)))

@@ -19,11 +19,12 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from core import metrics
+from tools import flight
 from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
 from tools.compose import Composed, compose
 
-from .grid import METRICS, Axis, Distribution, SweepError, environment_seeds
+from .grid import FLIGHT_METRICS, METRICS, Axis, Distribution, SweepError, environment_seeds
 
 STATUSES = ("ok", "diverged", "failed")
 
@@ -127,7 +128,8 @@ def run_case(case: Case) -> dict[str, Any]:
     """Run one case in process: its metrics (as ``usv reproduce`` computes them), status
     (``ok``, ``diverged``, ``failed``), a one-line message and ``wall_s``."""
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"case_id": case.case_id, **{m: math.nan for m in METRICS}, "status": "ok", "message": ""}
+    row: dict[str, Any] = {"case_id": case.case_id, **{m: math.nan for m in (*METRICS, *FLIGHT_METRICS)},
+                           "status": "ok", "message": ""}
     try:
         both = scenario_of(case)
         sc = both.scenario
@@ -135,16 +137,19 @@ def run_case(case: Case) -> dict[str, Any]:
         if log.diverged_at_s is not None:
             row.update(status="diverged", message=f"diverged at t={log.diverged_at_s:g} s")
         else:
-            row.update(log.summary(metrics.steady_start(sc.steady_after_s, sc.t_final_s)))
+            steady = metrics.steady_start(sc.steady_after_s, sc.t_final_s)
+            row.update(log.summary(steady))
+            fl = flight.from_runlog(log, both.sitl.view.vessel, steady)
+            row.update({m: math.nan if fl[m] is None else float(fl[m]) for m in FLIGHT_METRICS})
     except Exception as exc:  # a case that raises is recorded; the sweep goes on
-        row.update({m: math.nan for m in METRICS}, status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
+        row.update({m: math.nan for m in (*METRICS, *FLIGHT_METRICS)}, status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
     row["wall_s"] = time.perf_counter() - t0
     return row
 
 
 def failed_row(case: Case, message: str) -> dict[str, Any]:
     """The row of a case that never returned (its worker died)."""
-    return {"case_id": case.case_id, **{m: math.nan for m in METRICS}, "status": "failed",
+    return {"case_id": case.case_id, **{m: math.nan for m in (*METRICS, *FLIGHT_METRICS)}, "status": "failed",
             "message": one_line(message), "wall_s": math.nan}
 
 

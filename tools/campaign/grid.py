@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 
 METRICS = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+#: how each case was flown (``tools.flight``; ``admissible`` 1 or 0): columns of results.csv
+FLIGHT_METRICS = ("max_abs_r_radps", "yaw_rate_demand_p99_radps", "yaw_at_limit_fraction", "reversals_per_s",
+                  "energy_Wh", "admissible")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _OPS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
 

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from .cases import STATUSES, Case
-from .grid import METRICS, SweepError
+from .grid import FLIGHT_METRICS, METRICS, SweepError
 
-RESULT_COLUMNS = ("controller", *METRICS, "status", "message", "wall_s")
+RESULT_COLUMNS = ("controller", *METRICS, *FLIGHT_METRICS, "status", "message", "wall_s")
 
 
 def _cell(value: Any) -> Any:
@@ -67,7 +67,7 @@ class ResultStore:
                 raise SweepError(f"--resume: {self.csv_path} holds case {cid}, which this sweep does not have")
             if rec["status"] not in STATUSES or cid in rows:
                 continue
-            result = {m: _float(rec[m]) for m in METRICS}
+            result = {m: _float(rec[m]) for m in (*METRICS, *FLIGHT_METRICS)}
             result.update(status=rec["status"], message=rec["message"], wall_s=_float(rec["wall_s"]))
             rows[cid] = self.row(cases[cid], result)
         return list(rows.values())
@@ -118,7 +118,7 @@ class ResultStore:
 
 
 def _arrow_type(column: str, values: list, pa):
-    if column in METRICS or column == "wall_s":
+    if column in METRICS or column in FLIGHT_METRICS or column == "wall_s":
         return pa.float64()
     kinds = {type(v) for v in values}
     if kinds and kinds <= {bool}:
