@@ -17,6 +17,8 @@ e ``observer``    velocities and ``v_p_dot`` from ``velocity_observer`` (no meas
 f ``rest``        a heading channel while the reference is at rest: the bow into the flow
                   the observer sees (``weathervane``) or at the reference's fixed heading,
                   blended in and out continuously (no jump in the command)
+g ``rate_envelope`` the yaw moment kept where the yaw rate stays within 0.9 of the vessel's
+                  admissible ``r_max`` (the set ``|r| <= r_lim`` made forward invariant)
 
 Equations, stability reasoning and measurements: docs/controller_extended.md.
 """
@@ -40,7 +42,7 @@ from core.fields import Param, check_fields, spec
 from core.angles import wrap_pi
 from core.interface import COMMAND_CAP, ControlOutput, ForceBox, Measurement, NominalModel, Reference
 
-EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer", "rest")
+EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer", "rest", "rate_envelope")
 #: a reference slower than this, not accelerating, is at rest (twice HOLD's 0.01 m/s hint)
 REST_SPEED_MPS = 0.02
 REST_ACCEL_MPS2 = 1e-3
@@ -66,6 +68,9 @@ class ExtendedParams:
     low_speed: bool = _option(True, "LOW_SPD", "Option d: regularised 1/g and low-speed heading term")
     observer: bool = _option(True, "OBSERVER", "Option e: velocity/disturbance observer for v_dot")
     rest: bool = _option(True, "REST", "Option f: heading channel at rest (weathervane or fixed heading)")
+    rate_envelope: bool = _option(False, "RATE_ENV", "Option g: yaw moment within the admissible yaw-rate envelope")
+    yaw_rate_max_radps: float = spec(math.inf, "rad/s", "The vessel's admissible yaw rate r_max ([limits] r_max_radps)",
+                                     gt=0.0, allow_inf=True, not_param=_DESIGNED)
     reference_speed_mps: float = spec(1.0, "m/s", "Reference speed bound U_ref the rule is given", ge=0.0,
                                       not_param=_DESIGNED)
     top_speed_mps: float = spec(math.inf, "m/s", "Top speed U_top (inf: from the surge drag and the thrusters)",
@@ -270,6 +275,13 @@ class AsmcExtended:
             tau_cu -= m.m11 * wh[0]
             tau_cr -= m.m33p * wh[2]
 
+        if p.rate_envelope and math.isfinite(p.yaw_rate_max_radps):
+            # option g: r_dot = -w_i (r -+ r_lim) at the edges of |r| <= r_lim, the law inside
+            base = -m.yaw_rhs(u, vp, r) - (m.m33p * self.observer.wh[2] if p.observer else 0.0)
+            r_lim = 0.9 * p.yaw_rate_max_radps
+            hi = base + m.m33p * gn.omega_i * (r_lim - r)
+            lo = base - m.m33p * gn.omega_i * (r_lim + r)
+            tau_cr = hi if tau_cr > hi else (lo if tau_cr < lo else tau_cr)
         tau_cu, tau_cr = _finite(tau_cu), _finite(tau_cr)
         tau_u, tau_r, lim_u, lim_r = self.sat.apply(tau_cu, tau_cr)
         out = ControlOutput(tau_cu, tau_cr, tau_u if lim_u else tau_cu, tau_r if lim_r else tau_cr,
@@ -404,7 +416,8 @@ def extended_defaults(inputs) -> ExtendedParams:
     dt = inputs.dt_s if inputs.dt_s is not None else 0.0
     nav = max(1.0 / nav_hz, dt) if nav_hz else NAV_PERIOD_S
     return ExtendedParams(reference_speed_mps=float(u_ref), surge_drag_extra=(float(unmod[1]), float(unmod[2])),
-                          nav_period_s=nav, thrusters=tuple(getattr(view, "thrusters", ()) or ()))
+                          nav_period_s=nav, thrusters=tuple(getattr(view, "thrusters", ()) or ()),
+                          yaw_rate_max_radps=float(getattr(view, "r_max_radps", math.inf)))
 
 
 def retune_extended(old: AsmcExtended, new: AsmcExtended) -> None:
@@ -419,12 +432,14 @@ def make_asmc_extended(vessel, dt_s: float, reference_speed_mps: float | None = 
     """``asmc_extended`` of a ``core.vessel.VesselModel`` (experiments, tests): ``options``
     any of ``EXTENDED_OPTIONS`` -> bool (default all on); ``nav_period_s`` the period of
     the navigation solution the controller is fed."""
-    opts = dict.fromkeys(EXTENDED_OPTIONS, True)
+    defaults = {f.name: f.default for f in dataclasses.fields(ExtendedParams)}
+    opts = {f: defaults[f] for f in EXTENDED_OPTIONS}      # the defaults (g is off)
     for k, v in (options or {}).items():
         if k not in opts:
             raise ValueError(f"asmc_extended: unknown option {k!r} (known: {', '.join(EXTENDED_OPTIONS)})")
         opts[k] = bool(v)
     params = ExtendedParams(reference_speed_mps=float(reference_speed_mps if reference_speed_mps is not None else 1.0),
                             surge_drag_extra=(vessel.quadratic[0], vessel.cubic[0]),
-                            nav_period_s=max(float(nav_period_s), float(dt_s)), thrusters=vessel.thrusters, **opts)
+                            nav_period_s=max(float(nav_period_s), float(dt_s)), thrusters=vessel.thrusters,
+                            yaw_rate_max_radps=vessel.r_max_radps, **opts)
     return build_asmc_extended(params, vessel.nominal_model(), box if box is not None else vessel.force_box(), dt_s)

@@ -66,6 +66,8 @@ class AutopilotView(_Run):
     design: RobustDesign = field(default_factory=RobustDesign)
     #: the navigation rate the scenario's ``[sensors]`` declare (None: the simulator's default)
     nav_rate_hz: float | None = None
+    #: the vessel file's admissible yaw rate ``[limits] r_max_radps`` (inf: not stated)
+    r_max_radps: float = float("inf")
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ def test_options_and_registry():
     same = make_asmc_extended(load_vessel("otter"), 0.02, reference_speed_mps=ctl.params.reference_speed_mps)
     assert ctl.gains == same.gains
     assert "asmc_extended" in CONTROLLERS and entry("asmc_extended").ctrl_type == 4
-    assert set(EXTENDED_OPTIONS) == {"pivot", "realisable", "rule", "low_speed", "observer", "rest"}
+    assert set(EXTENDED_OPTIONS) == {"pivot", "realisable", "rule", "low_speed", "observer", "rest", "rate_envelope"}
 
 
 def test_stop_is_finite_and_continuous():
