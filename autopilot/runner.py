@@ -101,6 +101,7 @@ def _pilot_settings(configs) -> dict:
     g, man = configs.guidance, configs.manual
     return dict(speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m, accel_mps2=g.accel_mps2,
                 acceptance_radius_m=g.acceptance_radius_m, loiter_radius_m=g.loiter_radius_m,
+                hold_heading_deg=g.hold_heading_deg,
                 manual_thrust_N=man.thrust_max_N, manual_yaw_Nm=man.yaw_max_Nm)
 
 
@@ -514,7 +515,9 @@ class AutopilotRunner:
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                                    manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
                                    speed_mps=math.hypot(meas.u_mps, meas.v_mps) if meas is not None else 0.0,
-                                   surge_N=self._surge_N)
+                                   surge_N=self._surge_N,
+                                   station_heading_rad=vm.station_heading_rad if vm.station_heading_rad is not None
+                                   else math.nan)
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))
         for t_ev, text in self.pilot.drain_events():

@@ -45,6 +45,8 @@ from core.interface import COMMAND_CAP, ControlOutput, ForceBox, Measurement, No
 EXTENDED_OPTIONS = ("pivot", "realisable", "rule", "low_speed", "observer", "rest", "rate_envelope")
 #: a reference slower than this, not accelerating, is at rest (twice HOLD's 0.01 m/s hint)
 REST_SPEED_MPS = 0.02
+#: a fixed heading at rest bends by at most this to hold the point (docs/station_keeping.md)
+FIXED_TOL_RAD = math.radians(10.0)
 REST_ACCEL_MPS2 = 1e-3
 #: the loop delay the rule assumes for the navigation solution (a 10 Hz GNSS/INS)
 NAV_PERIOD_S = 0.1
@@ -364,6 +366,11 @@ class AsmcExtended:
         qy = meas.y_m + xp * s + lead * (u * s + vp * c)
         lateral = -uy * (qx - ref.x_m) + ux * (qy - ref.y_m)      # > 0: right of the rope
         bearing = math.atan2(ref.y_m + rg.rope_m * uy - qy, ref.x_m + rg.rope_m * ux - qx)
+        if fixed:
+            # a fixed heading is kept within FIXED_TOL_RAD: the point is held where the flow
+            # comes from within that of the heading, else the boat drifts across its bow
+            off = wrap_pi(bearing - up)
+            bearing = up + max(-FIXED_TOL_RAD, min(FIXED_TOL_RAD, off))
         if not fixed and abs(lateral) <= 0.25 * rg.rope_m and abs(wrap_pi(bearing - meas.psi_rad)) <= 0.35:
             # conditional integration: only near the rope line, the turn into the flow done
             st.rest_trim_rad -= self.dt_s * st.rest * k_lat * lateral / rg.rope_m

@@ -86,6 +86,28 @@ class VehicleCommands:
         self._event(now_s, f"Mission start from item {first}", Severity.INFO)
         return MavResult.ACCEPTED, []
 
+    @command(mavlink.MAV_CMD_CONDITION_YAW)
+    def _cmd_condition_yaw(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
+        """The heading kept on station (HOLD, or GUIDED/RTL at the goal) until the mode changes:
+        param1 the angle [deg], param3 the direction of a relative one (-1 to port, 1 to
+        starboard), param4 0 absolute, 1 relative to the heading now (param2, the rate, is
+        the controller's)."""
+        angle, direction, relative = p[0], p[2], p[3]
+        if self._mode not in ("HOLD", "GUIDED", "RTL"):
+            return MavResult.FAILED, [f"Yaw: not used in {self._mode}"]
+        if not (math.isfinite(angle) and 0.0 <= angle <= 360.0) or relative not in (0.0, 1.0):
+            return MavResult.DENIED, [f"Yaw: angle {angle:g} deg not in [0, 360] or param4 {relative:g} not 0/1"]
+        if relative == 1.0:
+            if not math.isfinite(ctx.psi_rad):
+                return MavResult.TEMPORARILY_REJECTED, ["Yaw: no heading yet for a relative angle"]
+            heading = ctx.psi_rad + math.radians(angle) * (-1.0 if direction == -1.0 else 1.0)
+        else:
+            heading = math.radians(angle)
+        self.station_heading_rad = math.atan2(math.sin(heading), math.cos(heading))
+        self._event(now_s, f"Yaw: heading {math.degrees(self.station_heading_rad) % 360.0:.1f} deg on station",
+                    Severity.INFO)
+        return MavResult.ACCEPTED, []
+
     @command(mavlink.MAV_CMD_DO_CHANGE_SPEED)
     def _cmd_change_speed(self, p: tuple, now_s: float, ctx: VehicleContext, src: tuple[int, int]):
         kind, speed, relative = p[0], p[1], p[3]

@@ -22,7 +22,7 @@ __all__ = ["Demand", "Pilot"]
 class Pilot:
     def __init__(self, scenario_trajectory: Trajectory, home, *, speed_mps: float, turn_radius_m: float,
                  accel_mps2: float = 0.5, acceptance_radius_m: float = 2.0, loiter_radius_m: float = 20.0,
-                 manual_thrust_N: float = 100.0, manual_yaw_Nm: float = 50.0) -> None:
+                 manual_thrust_N: float = 100.0, manual_yaw_Nm: float = 50.0, hold_heading_deg: float = -1.0) -> None:
         self.scenario_trajectory = scenario_trajectory
         self.home = home
         self.speed_mps = speed_mps
@@ -32,6 +32,8 @@ class Pilot:
         self.loiter_radius_m = loiter_radius_m
         self.manual_thrust_N = manual_thrust_N
         self.manual_yaw_Nm = manual_yaw_Nm
+        #: NAV_HOLD_HDG: < 0 weathervane on station, else the fixed heading [deg]
+        self.hold_heading_deg = hold_heading_deg
         self.mission: tuple = ()
         self.start_seq = 0
         self.scenario_t0: float | None = None
@@ -122,15 +124,24 @@ class Pilot:
 
     def decide(self, now_s: float, position, mode: str, armed: bool, *, hold_xy=None, guided_xy=None,
                rtl_xy=(0.0, 0.0), manual=(0.0, 0.0), psi_rad: float = 0.0, speed_mps: float = 0.0,
-               surge_N: float = 0.0) -> Demand:
+               surge_N: float = 0.0, station_heading_rad: float = math.nan) -> Demand:
         if not armed:
             self._key = None
             return IDLE
         m = find_mode(mode)
         if m is None:
             return IDLE
-        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual, psi_rad, speed_mps, surge_N)
+        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual, psi_rad, speed_mps, surge_N,
+                            station_heading_rad)
         return m.update(self, now_s, inputs)
+
+    def station_heading(self, inputs: ModeInputs) -> float:
+        """The heading to keep on station [rad]: the ground station's (CONDITION_YAW), else
+        NAV_HOLD_HDG's fixed one, else NaN (weathervane)."""
+        if inputs.station_heading_rad == inputs.station_heading_rad:
+            return inputs.station_heading_rad
+        h = self.hold_heading_deg
+        return math.atan2(math.sin(math.radians(h)), math.cos(math.radians(h))) if h >= 0.0 else math.nan
 
     def current_item(self, now_s: float) -> int | None:
         """The mission item being executed (AUTO with a mission), else None."""

@@ -189,6 +189,8 @@ class VehicleModes(VehicleCommands):
         self.speed_mps: float | None = None
         #: incremented whenever ``speed_mps`` changes
         self.speed_changes = 0
+        #: MAV_CMD_CONDITION_YAW's heading on station [rad] until the mode changes; None: NAV_HOLD_HDG
+        self.station_heading_rad: float | None = None
         self._mission_start: int | None = None
         self._link = GcsLink()
         #: the vehicle's response to each of its (MODE) failsafes, and those in force
@@ -456,6 +458,7 @@ class VehicleModes(VehicleCommands):
         self.mode_changes += 1
         self._target_refusals.clear()
         new.enter(self, ctx)
+        self.station_heading_rad = None     # and a CONDITION_YAW heading
         if self.speed_mps is not None:      # a mode change ends a DO_CHANGE_SPEED (spec)
             self.speed_mps = None
             self.speed_changes += 1

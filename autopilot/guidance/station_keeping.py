@@ -66,7 +66,12 @@ class VirtualMooring:
         return (self.hold_xy[0] + R * self.upstream[0], self.hold_xy[1] + R * self.upstream[1])
 
     def step(self, dt_s: float, x_m: float, y_m: float, psi_rad: float, speed_mps: float = 0.0,
-             surge_N: float = 0.0) -> Reference:
+             surge_N: float = 0.0, heading_rad: float = math.nan) -> Reference:
+        """``heading_rad`` (finite): a fixed heading from the ground station: the rope points
+        along it (no anchor law, no turn), and the reference carries it (``psi_rad``)."""
+        if heading_rad == heading_rad:
+            self.upstream = (math.cos(heading_rad), math.sin(heading_rad))
+            return self._reference(x_m, y_m, psi_rad, heading_rad)
         p = self.params
         R = p.rope_m
         hx, hy = self.hold_xy
@@ -87,6 +92,11 @@ class VirtualMooring:
         ux, uy = ux - turn * uy, uy + turn * ux
         norm = math.hypot(ux, uy)
         self.upstream = (ux / norm, uy / norm)
+        return self._reference(x_m, y_m, psi_rad, math.nan)
+
+    def _reference(self, x_m: float, y_m: float, psi_rad: float, heading_rad: float) -> Reference:
+        p = self.params
+        hx, hy = self.hold_xy
         # 3. the reference: the hold point, the bow pointed at the anchor
         ax, ay = self.anchor_xy
         dx, dy = ax - x_m, ay - y_m
@@ -101,4 +111,4 @@ class VirtualMooring:
                 self.turn_side = 1 if err >= 0.0 else -1
             bearing = psi_rad + self.turn_side * _QUARTER
         h = p.hint_mps
-        return Reference(hx, hy, h * math.cos(bearing), h * math.sin(bearing), 0.0, 0.0)
+        return Reference(hx, hy, h * math.cos(bearing), h * math.sin(bearing), 0.0, 0.0, psi_rad=heading_rad)

@@ -54,6 +54,8 @@ class ModeInputs:
     psi_rad: float = 0.0
     speed_mps: float = 0.0
     surge_N: float = 0.0
+    #: the ground station's heading on station (CONDITION_YAW) [rad]; NaN: NAV_HOLD_HDG
+    station_heading_rad: float = float("nan")
 
 
 class Mode:

@@ -32,7 +32,8 @@ def station_keep(pilot, now_s: float, inputs: ModeInputs) -> Demand:
     dt_s = max(0.0, now_s - pilot.mooring_t_s)
     pilot.mooring_t_s = now_s
     x, y = inputs.position
-    ref = pilot.mooring.step(dt_s, x, y, inputs.psi_rad, inputs.speed_mps, inputs.surge_N)
+    ref = pilot.mooring.step(dt_s, x, y, inputs.psi_rad, inputs.speed_mps, inputs.surge_N,
+                             heading_rad=pilot.station_heading(inputs))
     return Demand("track", ref, reversal_interval_s=REVERSAL_INTERVAL_S)
 
 

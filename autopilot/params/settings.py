@@ -58,6 +58,10 @@ class GuidanceDefaults:
     loiter_radius_m: float = spec(float(_MR_DEFAULTS["default_loiter_radius_m"]), "m", "Default loiter "
                                   "radius (a loiter's param3 = 0), at least NAV_TURN_R; > 0",
                                   gt=0.0, param=Param("LOITER_R", 0.1, 1.0e4))
+    hold_heading_deg: float = spec(-1.0, "deg", "Heading kept on station (HOLD, GUIDED and RTL at their goal): "
+                                   "< 0 weathervane (bow into current and wind), 0 to 360 a fixed heading "
+                                   "(MAV_CMD_CONDITION_YAW sets one until the mode changes)",
+                                   ge=-1.0, le=360.0, param=Param("HOLD_HDG", -1.0, 360.0))
 
     def __post_init__(self) -> None:
         check_fields(self, "guidance")

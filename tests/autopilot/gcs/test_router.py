@@ -50,7 +50,7 @@ def test_the_vehicle_commands_are_registrations():
 
     assert set(commands.COMMANDS) == {mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE,
                                       mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_MISSION_START,
-                                      mavlink.MAV_CMD_DO_CHANGE_SPEED}
+                                      mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_CONDITION_YAW}
     assert not set(commands.COMMANDS) & vehicle.DEFERRED_COMMANDS
     with pytest.raises(ValueError, match="twice"):
         commands.command(mavlink.MAV_CMD_DO_SET_MODE)(lambda *a: None)

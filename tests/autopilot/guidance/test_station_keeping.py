@@ -17,8 +17,11 @@ from core.interface import Measurement
 from core.metrics import station_keeping_figures, thrust_reversals
 from core.thrusters import generalised_forces
 from sitl.dynamics import Hull
+from sitl.environment import Sum
 from sitl.environment.current import GaussMarkovCurrent
+from sitl.environment.wind import Wind
 from tools.compose import load_composed
+from tools.truth import weathervane_rad
 
 DT = 0.02
 
@@ -89,7 +92,9 @@ def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
 # -- the closed loop: the pilot's HOLD, the scenario's controller, allocation, the Otter --------
 
 def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0,
-             current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0)):
+             current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0),
+             wind_mps: float = 0.0, wind_from_rad: float = math.pi / 4, upstream_rad: float | None = None,
+             heading_rad: float = math.nan):
     """``mode`` (HOLD, or RTL home to the origin) entered at rest at ``start_xy`` heading
     north, a steady current (0.5 m/s) flowing ``flow_rel_deg`` clockwise of the bow; the
     thrust the hull gets is the commands' steady thrust (the ESC lag and navigation sampling
@@ -99,7 +104,10 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     ap, sim = both.autopilot, both.sitl
     ctrl = ap.make_controller(controller)
     flow_to = math.radians(flow_rel_deg)
-    hull = Hull(sim.view.vessel, GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to))
+    env = GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to)
+    if wind_mps > 0.0:
+        env = Sum([env, Wind(wind_mps, wind_from_rad)])
+    hull = Hull(sim.view.vessel, env)
     specs = ap.view.thrusters
     alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
     pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
@@ -110,7 +118,7 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
         loads = hull.loads(t, x)
         v_dot = hull.rates(x, loads, tu, tr)[4]
         d = pilot.decide(t, (x[0], x[1]), mode, True, hold_xy=(0.0, 0.0), rtl_xy=(0.0, 0.0), psi_rad=x[2],
-                         speed_mps=math.hypot(x[3], x[4]), surge_N=surge)
+                         speed_mps=math.hypot(x[3], x[4]), surge_N=surge, station_heading_rad=heading_rad)
         if moored_at is None and pilot.mooring is not None:
             moored_at = t
         out = ctrl.step(Measurement(*x, v_dot), d.reference)
@@ -124,7 +132,7 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     t_arr, st, cm = np.array(t_s), np.array(states), np.array(cmds)
     sel = t_arr >= moored_at
     f = station_keeping_figures(t_arr[sel], st[sel, 0], st[sel, 1], st[sel, 2], cm[sel], (0.0, 0.0),
-                                flow_to + math.pi, moored_at + 60.0)
+                                flow_to + math.pi if upstream_rad is None else upstream_rad, moored_at + 60.0)
     return {**f, "moored_at_s": moored_at}
 
 
@@ -164,3 +172,36 @@ def test_rtl_keeps_station_at_home_as_hold_does(flow_rel_deg):
     assert f["max_distance_m"] <= 2.0
     assert f["max_heading_error_deg"] <= 20.0
     assert f["shortest_reversal_interval_s"] >= 1.0
+
+
+# -- asmc_extended at rest: its own heading channel (issue 18 item 1) ---------------------------
+
+@pytest.mark.parametrize("current_mps, flow_rel_deg", [(0.75, 0), (0.25, 90), (0.5, 180)])
+def test_asmc_extended_weathervanes_into_current_and_wind(current_mps, flow_rel_deg):
+    """In process (the processes' version: tests/system/test_hold_weathervane.py): the bow into
+    the resultant of current and a 6 m/s wind from the north-east, as the controller's own
+    observer sees it. Measured: 0.40 m / 1.1 deg (0.75 m/s from astern, which turns first),
+    0.25 m / 3.0 deg (0.25 abeam), 0.09 m / 0.2 deg (0.5 head on); bound 1 m and 10 deg."""
+    flow_to = math.radians(flow_rel_deg)
+    env = Sum([GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to),
+               Wind(6.0, math.pi / 4)])
+    vane = weathervane_rad(load_composed("otter_hold_current").sitl.view.vessel, env)
+    f = hold_run(flow_rel_deg, "asmc_extended", current_mps=current_mps, wind_mps=6.0, upstream_rad=vane)
+    print(f"asmc_extended, {current_mps} m/s {flow_rel_deg} deg: {f}")
+    assert f["max_distance_m"] <= 1.0
+    assert f["max_heading_error_deg"] <= 10.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
+
+
+def test_asmc_extended_holds_the_ground_stations_heading():
+    """A fixed heading (CONDITION_YAW / NAV_HOLD_HDG: ``Reference.psi_rad``) 5 deg off a
+    0.25 m/s head current: the point held, the heading within its 10 deg tolerance (measured
+    0.65 m, 4.5 deg); 30 deg off the flow, the heading is kept within the tolerance and the boat
+    drifts across its bow (no sway force: it cannot hold the point there)."""
+    near = hold_run(180, "asmc_extended", current_mps=0.25, heading_rad=math.radians(5.0),
+                    upstream_rad=math.radians(5.0))
+    far = hold_run(180, "asmc_extended", current_mps=0.25, heading_rad=math.radians(30.0),
+                   upstream_rad=math.radians(30.0), t_final_s=90.0)
+    print(f"asmc_extended, fixed heading 5 deg off the flow: {near}; 30 deg off: {far}")
+    assert near["max_heading_error_deg"] <= 10.0 and near["max_distance_m"] <= 1.0
+    assert far["max_heading_error_deg"] <= 10.5 and far["max_distance_m"] > 2.0
