@@ -231,16 +231,17 @@ def _design(src: str, table: dict[str, Any]) -> tuple[float, float] | None:
     return d.disturbance_u_N, d.disturbance_r_Nm
 
 
-def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) -> Scenario:
+def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None, vessel: VesselModel | None = None) -> Scenario:
     """Validate the top level and the shared parts of a scenario's TOML dict and build it.
-    The processes' own tables are checked when each builds its part (``tools.compose``)."""
+    The processes' own tables are checked when each builds its part (``tools.compose``).
+    ``vessel``: the hull itself (a generated one, ``tools.hull_family``) in place of ``[vessel]``."""
     for key in data:
         if key not in _TOP:
             raise ScenarioError(f"{src}: unknown field {key!r} (known: {', '.join(sorted(_TOP))})")
     for key in _TABLES:
         if not isinstance(data.get(key, {}), dict):
             raise ScenarioError(f"{src}: [{key}] must be a table")
-    vessel_tab = data.get("vessel", {})
+    vessel_tab = data.get("vessel", {}) if vessel is None else {"model": vessel.name}
     if not isinstance(vessel_tab, dict) or "model" not in vessel_tab or not isinstance(vessel_tab["model"], str):
         raise ScenarioError(f"{src}: field [vessel].model must name a vessel (or a .toml path)")
     for key in vessel_tab:
@@ -258,8 +259,9 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
     sub = {k: autopilot.pop(k) for k in _AUTOPILOT_SUBTABLES if k in autopilot}
     run = RunFields(**{"name": Path(src).stem,
                        **_fields(src, RunFields, {k: data[k] for k in _SCALARS if k in data})})
-    with scenario_errors(src):
-        vessel = load_vessel(model_ref)
+    if vessel is None:
+        with scenario_errors(src):
+            vessel = load_vessel(model_ref)
     return Scenario(
         name=run.name,
         description=run.description,

@@ -119,9 +119,22 @@ def describe(case: Case) -> str:
 
 
 def scenario_of(case: Case) -> Composed:
-    """The case's scenario, composed for both processes (every table checked)."""
-    base = None if case.base_dir is None else Path(case.base_dir)
-    return compose(scenario_from_data(copy.deepcopy(case.data), case.src, base))
+    """The case's scenario, composed for both processes (every table checked); a
+    ``[hull_family]`` table is expanded into its generated hull first (``tools.hull_family``)."""
+    return compose(build_scenario(case.data, case.src, None if case.base_dir is None else Path(case.base_dir)))
+
+
+def build_scenario(data: dict[str, Any], src: str, base_dir: Path | None):
+    """``scenario_from_data`` of a copy of ``data``, its ``[hull_family]`` expanded first."""
+    data, vessel = copy.deepcopy(data), None
+    if "hull_family" in data:
+        from tools.hull_family import scenario_data
+
+        try:
+            data, vessel = scenario_data(data)
+        except ValueError as exc:
+            raise ScenarioError(f"{src}: {exc}") from None
+    return scenario_from_data(data, src, base_dir, vessel=vessel)
 
 
 def run_case(case: Case) -> dict[str, Any]:

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from .cases import DEFAULT_SCENARIO, build_cases, check_cases, read_scenario_data, scenario_from_data
+from .cases import DEFAULT_SCENARIO, build_cases, build_scenario, check_cases, read_scenario_data
 from .engines import default_workers, make_engine, run_cases
 from .grid import Axis, Distribution, SweepError, Threshold
 from .progress import Progress
@@ -83,7 +83,7 @@ def _plan(args: argparse.Namespace):
         raise SweepError("--workers must be >= 1")
     threshold = Threshold.parse(args.threshold)
     base = read_scenario_data(args.scenario)
-    base_sc = scenario_from_data(copy.deepcopy(base[0]), base[1], base[2])
+    base_sc = build_scenario(base[0], base[1], base[2])
     controllers = [c.strip() for c in args.controller.split(",")] if args.controller is not None else [base_sc.controller]
     if not all(controllers) or len(set(controllers)) != len(controllers):
         raise SweepError(f"--controller: an empty or repeated name in {args.controller!r}")

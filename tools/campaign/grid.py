@@ -66,6 +66,12 @@ class Axis:
     @classmethod
     def parse(cls, text: str) -> "Axis":
         key, rest = _split(text, "--set")
+        span = re.fullmatch(r"\s*(\d+)\.\.(\d+)\s*", rest)
+        if span:                               # A..B: the integers A to B
+            a, b = int(span.group(1)), int(span.group(2))
+            if b < a:
+                raise SweepError(f"--set {key}: empty range {rest.strip()!r}")
+            return cls(key, tuple(range(a, b + 1)))
         values = tuple(parse_value(v, f"--set {key}") for v in rest.split(",")) if rest.strip() else ()
         if not values:
             raise SweepError(f"--set {key}: empty grid (no values)")
