@@ -214,7 +214,7 @@ def solve(both, window_s: float = 200.0, t0_s: float | None = None, intervals: i
     wv = np.array(sol["x"]).flatten()
     Xs = wv[: 6 * (N + 1)].reshape((6, N + 1), order="F")
     Ts = wv[6 * (N + 1): 6 * (N + 1) + n_th * N].reshape((n_th, N), order="F")
-    e_star = float(wv[-1])
+    e_star = max(0.0, float(wv[-1]))     # IPOPT may end a hair below its bound 0
     tau_r = ys @ Ts
     lo, hi = box.tau_r_min_Nm, box.tau_r_max_Nm
     at_lim = float(np.mean((tau_r >= 0.99 * hi) | (tau_r <= 0.99 * lo)))
