@@ -8,11 +8,11 @@ IPOPT): over a window of ``window_s`` (200 s) from ``t0_s`` (the scenario's stea
 ``N`` intervals with the thrust of each thruster held, RK4 inside each interval,
 
     minimise    E
-    subject to  |p(t_k) - p_d(t_k)|^2 <= E^2       at every node (the largest error)
+    subject to  |p(t) - p_d(t)|^2 <= E^2           at every node and RK4 stage (the largest error)
                 x_{k+1} = RK4(x_k, T_k)               (continuity)
                 T_min,i <= T_i <= T_max,i,  tau in the box of eq (2)
-                u(t_k) >= 0                           (forward speed only)
-                |r(t_k)| <= r_max                     (the vessel's admissible yaw rate)
+                u(t) >= 0                             (forward speed only)
+                |r(t)| <= r_max                       (the vessel's admissible yaw rate)
 
 with the initial state free: every trajectory a controller flies in its steady state is
 feasible over any window, so no controller's steady maximum error over that window can be
@@ -167,16 +167,22 @@ def solve(both, window_s: float = 200.0, t0_s: float | None = None, intervals: i
         k4 = f(y + hs * k3, tau, tj + hs)
         y = y + hs / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         if j < substeps - 1:
-            inner += [y[3], y[5]]
+            inner += [y[0], y[1], y[3], y[5]]
     step = ca.Function("step", [xk, tk, Tk], [y, tau, ca.vertcat(*inner) if inner else ca.DM.zeros(0)])
     box = vessel.force_box()
     n_in = substeps - 1
     r_hi = r_max if math.isfinite(r_max) else ca.inf
     for k in range(N):
         nxt, tau_k, mid = step(X[:, k], ts[k], T[:, k])
-        g += [X[:, k + 1] - nxt, tau_k, mid]
-        lbg += [0.0] * 6 + [box.tau_u_min_N, box.tau_r_min_Nm] + [-ca.inf if reverse else 0.0, -r_hi] * n_in
-        ubg += [0.0] * 6 + [box.tau_u_max_N, box.tau_r_max_Nm] + [ca.inf, r_hi] * n_in
+        g += [X[:, k + 1] - nxt, tau_k]
+        lbg += [0.0] * 6 + [box.tau_u_min_N, box.tau_r_min_Nm]
+        ubg += [0.0] * 6 + [box.tau_u_max_N, box.tau_r_max_Nm]
+        for j in range(n_in):          # inside the interval: the error, u >= 0 and |r| bounds too
+            rf = traj.sample(float(ts[k] + (j + 1) * hs))
+            ex, ey, uj, rj = mid[4 * j] - rf.x_m, mid[4 * j + 1] - rf.y_m, mid[4 * j + 2], mid[4 * j + 3]
+            g += [ex * ex + ey * ey - E * E, uj, rj]
+            lbg += [-ca.inf, -ca.inf if reverse else 0.0, -r_hi]
+            ubg += [0.0, ca.inf, r_hi]
     for k in range(N + 1):
         ex, ey = X[0, k] - refs[k].x_m, X[1, k] - refs[k].y_m
         g += [ex * ex + ey * ey - E * E]
