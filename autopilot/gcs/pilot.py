@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.guidance.path import WaypointPath
+from autopilot.guidance.path import ProfiledPath, WaypointPath
 from autopilot.guidance.trajectory import StraightLine, Trajectory
 from autopilot.modes import IDLE, Demand, ModeInputs, mode as find_mode
 
@@ -114,11 +114,13 @@ class Pilot:
         """Track ``reference`` at ``now_s`` on its clock (started at ``t0``, default ``self.t0``)."""
         return Demand("track", self.reference.sample(now_s - (self.t0 if t0 is None else t0)))
 
-    def path(self, start, end) -> Trajectory:
-        """A straight path at ``speed_mps`` from ``start`` to ``end`` (a point when they meet)."""
+    def path(self, start, end, speed_mps: float = 0.0) -> Trajectory:
+        """A straight path from ``start`` to ``end`` (a point when they meet), from the boat's
+        ``speed_mps`` to ``cruise_speed_mps`` and braking to rest at ``end`` at ``accel_mps2``."""
         if math.hypot(end[0] - start[0], end[1] - start[1]) < 1e-3:
             return StraightLine(end[0], end[1], 0.0, 0.0)
-        return WaypointPath([start, end], self.cruise_speed_mps, self.turn_radius_m)
+        return ProfiledPath(WaypointPath([start, end], self.cruise_speed_mps, self.turn_radius_m), self.accel_mps2,
+                            speed_mps)
 
     # -- every step -------------------------------------------------------------------------
 

@@ -164,3 +164,35 @@ def lawnmower(origin_x_m: float, origin_y_m: float, leg_length_m: float, spacing
         for along in a:
             pts.append((origin_x_m + along * c + k * spacing_m * px, origin_y_m + along * s + k * spacing_m * py))
     return pts
+
+
+class ProfiledPath:
+    """``path``'s curve run at a speed profile instead of its constant speed: from ``v0_mps``
+    towards ``path.speed_mps`` at ``accel_mps2`` and braking at it to rest at the end
+    (``speed_profile.SpeedProfile``): the reference velocity is continuous from the start to
+    the stop (GUIDED and RTL: no step in the command when the boat arrives)."""
+
+    def __init__(self, path: WaypointPath, accel_mps2: float, v0_mps: float = 0.0) -> None:
+        from .speed_profile import SpeedProfile
+
+        if not (accel_mps2 > 0.0 and math.isfinite(accel_mps2)):
+            raise ValueError("path: accel_mps2 must be a finite number > 0")
+        self.path = path
+        self.speed_mps = path.speed_mps
+        self.turn_radius_m = path.turn_radius_m
+        self.waypoints = path.waypoints
+        self.start_time_s = path.start_time_s
+        self.length_m = path.duration_s * path.speed_mps
+        v0 = min(max(float(v0_mps), 0.0), path.speed_mps)
+        self.profile = SpeedProfile.build([self.length_m], [0.0], False, (), v0, path.speed_mps, accel_mps2, 0.0)
+        self.duration_s = self.profile.stop_done_s[-1]
+
+    def sample(self, t_s: float) -> Reference:
+        s, v, a_t = self.profile.state(max(0.0, t_s - self.start_time_s))      # before the start: there
+        if s >= self.length_m:
+            x, y = self.waypoints[-1]
+            return Reference(x, y, 0.0, 0.0, 0.0, 0.0)
+        g = self.path.sample(self.path.start_time_s + s / self.speed_mps)
+        ux, uy = g.vx_mps / self.speed_mps, g.vy_mps / self.speed_mps
+        k = (v / self.speed_mps) ** 2                    # the arc's centripetal part scales with v^2
+        return Reference(g.x_m, g.y_m, v * ux, v * uy, a_t * ux + k * g.ax_mps2, a_t * uy + k * g.ay_mps2)

@@ -1,5 +1,6 @@
 """What GUIDED and RTL share: a straight path at the pilot's speed from where the goal was
-set to the goal, then keeping station there as HOLD does (``GoToMode``): arrived when the
+set to the goal (from the boat's speed, braking to rest at the goal: ``ProfiledPath``), then
+keeping station there as HOLD does (``GoToMode``): arrived when the
 path's reference is at rest on the goal and the boat within the acceptance radius of it.
 ArduPilot Rover's boats loiter at a GUIDED or RTL destination the same way."""
 
@@ -21,7 +22,7 @@ class GoToMode(Mode):
         goal = self.goal(inputs)
         target = tuple(goal) if goal is not None else inputs.position   # no goal: stay
         if pilot.replan((self.name, target), now_s):
-            pilot.reference = pilot.path(inputs.position, target)
+            pilot.reference = pilot.path(inputs.position, target, inputs.speed_mps)
             pilot.mooring = None
         if pilot.mooring is None:
             demand = pilot.track(now_s)

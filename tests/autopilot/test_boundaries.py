@@ -46,6 +46,7 @@ FROZEN_RANGES = (
     ('NAV_TURN_R', 0.1, 1000.0),
     ('NAV_ACCEL', 0.01, 10.0),
     ('NAV_LOITER_R', 0.1, 10000.0),
+    ('NAV_HOLD_HDG', -1.0, 360.0),
     ('MAN_THR_MAX', 0.0, 1000000.0),
     ('MAN_YAW_MAX', 0.0, 1000000.0),
     ('BATT_LOW_VOLT', 0.0, 1000.0),
@@ -127,6 +128,8 @@ FROZEN_RANGES = (
     ('ASMCX_RULE', 0, 1),
     ('ASMCX_LOW_SPD', 0, 1),
     ('ASMCX_OBSERVER', 0, 1),
+    ('ASMCX_REST', 0, 1),
+    ('ASMCX_RATE_ENV', 0, 1),
     ('ASMCX_EST_MAX', 1.0, 1000000000.0),
     ('FENCE_ENABLE', 0, 1), ('FENCE_ACTION', 0, 2), ('FENCE_MARGIN', 0.0, 100.0),
 )
@@ -137,8 +140,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_100_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 100
+def test_103_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 103
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)

@@ -38,8 +38,14 @@ def test_hold_guided_rtl_references():
     assert (d.reference.x_m, d.reference.y_m) == (1.0, 2.0)
     assert math.hypot(d.reference.vx_mps, d.reference.vy_mps) <= 0.01 + 1e-12
     d0 = p.decide(0.0, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0))
-    assert math.hypot(d0.reference.vx_mps, d0.reference.vy_mps) == pytest.approx(2.0)
-    assert d0.reversal_interval_s == 0.0
+    # from the boat's speed (at rest here) at the pilot's acceleration towards 2 m/s, braking
+    # to rest at the goal: no step in the reference velocity at either end
+    assert math.hypot(d0.reference.vx_mps, d0.reference.vy_mps) == pytest.approx(0.0)
+    assert d0.reference.ax_mps2 == pytest.approx(p.accel_mps2) and d0.reversal_interval_s == 0.0
+    cruise = p.decide(4.0, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0)).reference
+    assert math.hypot(cruise.vx_mps, cruise.vy_mps) == pytest.approx(2.0)
+    braking = p.decide(8.5, (0.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0)).reference
+    assert 0.0 < braking.vx_mps < 2.0 and braking.ax_mps2 == pytest.approx(-p.accel_mps2)
     # at the goal (the path at rest, the boat within the acceptance radius): station keeping
     # there as HOLD does, the bow's first guess of upstream the heading on arrival (east)
     d1 = p.decide(100.0, (9.0, 0.0), "GUIDED", True, guided_xy=(10.0, 0.0), psi_rad=math.pi / 2)
@@ -48,12 +54,13 @@ def test_hold_guided_rtl_references():
     assert p.mooring is not None and p.mooring.hold_xy == (10.0, 0.0)
     # a new target leaves the mooring for the path to it
     d2 = p.decide(101.0, (9.0, 0.0), "GUIDED", True, guided_xy=(30.0, 0.0))
-    assert p.mooring is None and d2.reference.vx_mps == pytest.approx(2.0) and d2.reversal_interval_s == 0.0
+    assert p.mooring is None and d2.reference.vx_mps == pytest.approx(0.0) and d2.reversal_interval_s == 0.0
+    assert d2.reference.ax_mps2 == pytest.approx(p.accel_mps2)          # from rest, the boat's speed
     # not there yet (3 m off when the path is at rest): still tracking the path's end point
     d3 = p.decide(200.0, (27.0, 0.0), "GUIDED", True, guided_xy=(30.0, 0.0))
     assert p.mooring is None and (d3.reference.x_m, d3.reference.vx_mps) == (30.0, 0.0)
     d = p.decide(200.0, (10.0, 0.0), "RTL", True)
-    assert d.reference.vx_mps == pytest.approx(-2.0)                          # heading home
+    assert d.reference.ax_mps2 == pytest.approx(-p.accel_mps2)                # heading home, from rest
 
 
 def test_mission_complete_once():
