@@ -93,6 +93,7 @@ def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
 
 def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0,
              current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0),
+             start_psi_rad: float = 0.0,
              wind_mps: float = 0.0, wind_from_rad: float = math.pi / 4, upstream_rad: float | None = None,
              heading_rad: float = math.nan):
     """``mode`` (HOLD, or RTL home to the origin) entered at rest at ``start_xy`` heading
@@ -111,7 +112,7 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     specs = ap.view.thrusters
     alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
     pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
-    x, tu, tr, surge = [start_xy[0], start_xy[1], 0.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
+    x, tu, tr, surge = [start_xy[0], start_xy[1], start_psi_rad, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
     t_s, states, cmds, moored_at = [], [], [], None
     for k in range(int(round(t_final_s / DT)) + 1):
         t = k * DT
@@ -205,3 +206,20 @@ def test_asmc_extended_holds_the_ground_stations_heading():
     print(f"asmc_extended, fixed heading 5 deg off the flow: {near}; 30 deg off: {far}")
     assert near["max_heading_error_deg"] <= 10.0 and near["max_distance_m"] <= 1.0
     assert far["max_heading_error_deg"] <= 10.5 and far["max_distance_m"] > 2.0
+
+
+@pytest.mark.parametrize("flow_deg", [0, 90, 180])
+def test_asmc_extended_ends_rtl_on_station_into_current_and_wind(flow_deg):
+    """RTL home from 40 m north, heading home (south), a 0.5 m/s current towards ``flow_deg``
+    and the 6 m/s wind from the north-east: the path brakes to rest at home, the rest channel
+    blends in (on station at 42 s). Measured: 0.20 m / 0.8 deg (0), 0.93 m / 7.5 deg (90),
+    0.27 m / 0.7 deg (180); the issue's bounds 1 m and 10 deg."""
+    env = Sum([GaussMarkovCurrent(mean_speed_mps=0.5, mean_direction_rad=math.radians(flow_deg)),
+               Wind(6.0, math.pi / 4)])
+    vane = weathervane_rad(load_composed("otter_hold_current").sitl.view.vessel, env)
+    f = hold_run(flow_deg, "asmc_extended", t_final_s=160.0, mode="RTL", start_xy=(40.0, 0.0),
+                 start_psi_rad=math.pi, wind_mps=6.0, upstream_rad=vane)
+    print(f"asmc_extended RTL, flow {flow_deg} deg: {f}")
+    assert f["moored_at_s"] < 60.0
+    assert f["max_distance_m"] <= 1.0 and f["max_heading_error_deg"] <= 10.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
