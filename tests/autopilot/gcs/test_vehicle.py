@@ -356,6 +356,25 @@ def test_change_speed():
     assert (w.vm.speed_mps, w.vm.speed_changes) == (None, 4)
 
 
+def test_condition_yaw_sets_the_heading_on_station_until_the_mode_changes():
+    w = VehicleWire()
+    cy = mavlink.MAV_CMD_CONDITION_YAW
+    check_ack(w.command(cy, 90.0)[0], cy, R.ACCEPTED)                 # HOLD: absolute 90 deg
+    assert w.vm.station_heading_rad == pytest.approx(math.pi / 2, abs=1e-6)
+    check_ack(w.command(cy, 30.0, 0.0, -1.0, 1.0)[0], cy, R.ACCEPTED)  # 30 deg to port of 0.5 rad
+    assert w.vm.station_heading_rad == pytest.approx(0.5 - math.radians(30.0), abs=1e-6)
+    for bad in ((400.0,), (-1.0,), (10.0, 0.0, 0.0, 2.0)):
+        check_ack(w.command(cy, *bad)[0], cy, R.DENIED)
+    ack, texts = w.command(cy, 10.0, 0.0, 1.0, 1.0, ctx=VehicleContext(nav_fresh=True, mission_valid=True,
+                                                                       escs_reporting=True))
+    check_ack(ack, cy, R.TEMPORARILY_REJECTED)                         # relative, no heading known
+    w.mode("AUTO")                                                     # a mode change ends it
+    assert w.vm.station_heading_rad is None
+    ack, texts = w.command(cy, 90.0)
+    check_ack(ack, cy, R.FAILED)
+    assert texts == ["Yaw: not used in AUTO"]
+
+
 # --- manual inputs ----------------------------------------------------------------------------
 
 

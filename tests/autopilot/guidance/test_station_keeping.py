@@ -42,6 +42,22 @@ def test_the_reference_is_the_hold_point_with_the_bow_pointed_at_the_anchor():
     assert math.atan2(m.upstream[1], m.upstream[0]) < -0.1
 
 
+def test_a_fixed_heading_points_the_rope_and_rides_on_the_reference():
+    m = VirtualMooring((0.0, 0.0), 0.0)
+    ref = m.step(DT, 0.0, 1.0, 0.0, heading_rad=math.pi / 2)          # the ground station's east
+    assert m.upstream == pytest.approx((0.0, 1.0)) and ref.psi_rad == math.pi / 2
+    for _ in range(100):                                              # no anchor law, no turn
+        m.step(DT, 0.0, 1.0, 0.0, speed_mps=0.0, surge_N=-50.0, heading_rad=math.pi / 2)
+    assert m.upstream == pytest.approx((0.0, 1.0)) and m.flips == 0
+    assert math.isnan(m.step(DT, 0.0, 0.0, 0.0).psi_rad)              # weathervane: no heading
+    p = Pilot(None, None, speed_mps=1.0, turn_radius_m=5.0, hold_heading_deg=270.0)
+    from autopilot.modes import ModeInputs
+    assert p.station_heading(ModeInputs((0.0, 0.0))) == pytest.approx(-math.pi / 2)
+    assert p.station_heading(ModeInputs((0.0, 0.0), station_heading_rad=0.25)) == 0.25   # CONDITION_YAW first
+    p.hold_heading_deg = -1.0
+    assert math.isnan(p.station_heading(ModeInputs((0.0, 0.0))))
+
+
 def test_a_steady_astern_force_turns_the_rope_round_once_held_and_not_while_braking():
     p = MooringParams()
     m = VirtualMooring((0.0, 0.0), 0.0, p)
