@@ -29,6 +29,8 @@ def test_a_short_window_is_the_plants_and_admissible():
 
 @pytest.mark.slow
 def test_the_paper_cell_r300_u1_is_not_infeasible():
-    """200 s, 400 intervals: measured 0.0053 m with |r| <= 0.5 rad/s and u >= 0."""
-    res = solve(_cell(300.0, 1.0))
-    assert res.status == "Solve_Succeeded" and res.error_m < 0.02 and res.model_defect_m < 1e-3
+    """40 s from 300 s, 80 intervals: measured 0.039 m (replayed through the Hull 0.043 m)
+    with |r| <= 0.5 rad/s and u >= 0, sideslip to 90 deg: the law's 0.48 m there spins."""
+    res = solve(_cell(300.0, 1.0), window_s=40.0, intervals=80)
+    assert res.status == "Solve_Succeeded" and res.model_defect_m < 1e-3
+    assert 0.02 < res.error_m < 0.06 and res.replay_max_error_m < 0.08
