@@ -128,7 +128,6 @@ def weathervane_rad(vessel, environment, t_s: float = 0.0) -> float:
 
     grid = np.radians(np.arange(-180.0, 180.0, 0.5))
     fv = np.array([forces(p)[1] for p in grid])
-    fu = np.array([forces(p)[0] for p in grid])
     best, best_fu = None, 0.0
     for i in range(len(grid)):
         j = (i + 1) % len(grid)

@@ -7,7 +7,6 @@ before any case runs (one line, exit 2)."""
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import shlex
