@@ -45,6 +45,7 @@ FROZEN_RANGES = (
     ('NAV_TURN_R', 0.1, 1000.0),
     ('NAV_ACCEL', 0.01, 10.0),
     ('NAV_LOITER_R', 0.1, 10000.0),
+    ('NAV_HOLD_HDG', -1.0, 360.0),
     ('MAN_THR_MAX', 0.0, 1000000.0),
     ('MAN_YAW_MAX', 0.0, 1000000.0),
     ('BATT_LOW_VOLT', 0.0, 1000.0),
@@ -126,6 +127,8 @@ FROZEN_RANGES = (
     ('ASMCX_RULE', 0, 1),
     ('ASMCX_LOW_SPD', 0, 1),
     ('ASMCX_OBSERVER', 0, 1),
+    ('ASMCX_REST', 0, 1),
+    ('ASMCX_RATE_ENV', 0, 1),
     ('ASMCX_EST_MAX', 1.0, 1000000000.0),
     ('FENCE_ENABLE', 0, 1), ('FENCE_ACTION', 0, 2), ('FENCE_MARGIN', 0.0, 100.0),
     # issue 22: ArduPilot's parameters that QGroundControl's pages read (FS_GCS_ACTION became
@@ -190,8 +193,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_151_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 151
+def test_154_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 154
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)

@@ -17,8 +17,11 @@ from core.interface import Measurement
 from core.metrics import station_keeping_figures, thrust_reversals
 from core.thrusters import generalised_forces
 from sitl.dynamics import Hull
+from sitl.environment import Sum
 from sitl.environment.current import GaussMarkovCurrent
+from sitl.environment.wind import Wind
 from tools.compose import load_composed
+from tools.truth import weathervane_rad
 
 DT = 0.02
 
@@ -37,6 +40,22 @@ def test_the_reference_is_the_hold_point_with_the_bow_pointed_at_the_anchor():
     for _ in range(500):
         m.step(DT, 10.0, 21.0, 0.0)
     assert math.atan2(m.upstream[1], m.upstream[0]) < -0.1
+
+
+def test_a_fixed_heading_points_the_rope_and_rides_on_the_reference():
+    m = VirtualMooring((0.0, 0.0), 0.0)
+    ref = m.step(DT, 0.0, 1.0, 0.0, heading_rad=math.pi / 2)          # the ground station's east
+    assert m.upstream == pytest.approx((0.0, 1.0)) and ref.psi_rad == math.pi / 2
+    for _ in range(100):                                              # no anchor law, no turn
+        m.step(DT, 0.0, 1.0, 0.0, speed_mps=0.0, surge_N=-50.0, heading_rad=math.pi / 2)
+    assert m.upstream == pytest.approx((0.0, 1.0)) and m.flips == 0
+    assert math.isnan(m.step(DT, 0.0, 0.0, 0.0).psi_rad)              # weathervane: no heading
+    p = Pilot(None, None, speed_mps=1.0, turn_radius_m=5.0, hold_heading_deg=270.0)
+    from autopilot.modes import ModeInputs
+    assert p.station_heading(ModeInputs((0.0, 0.0))) == pytest.approx(-math.pi / 2)
+    assert p.station_heading(ModeInputs((0.0, 0.0), station_heading_rad=0.25)) == 0.25   # CONDITION_YAW first
+    p.hold_heading_deg = -1.0
+    assert math.isnan(p.station_heading(ModeInputs((0.0, 0.0))))
 
 
 def test_a_steady_astern_force_turns_the_rope_round_once_held_and_not_while_braking():
@@ -89,7 +108,10 @@ def test_the_reversal_guard_lets_a_thruster_reverse_at_most_once_per_interval():
 # -- the closed loop: the pilot's HOLD, the scenario's controller, allocation, the Otter --------
 
 def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: float = 120.0,
-             current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0)):
+             current_mps: float = 0.5, mode: str = "HOLD", start_xy: tuple[float, float] = (0.0, 0.0),
+             start_psi_rad: float = 0.0,
+             wind_mps: float = 0.0, wind_from_rad: float = math.pi / 4, upstream_rad: float | None = None,
+             heading_rad: float = math.nan):
     """``mode`` (HOLD, or RTL home to the origin) entered at rest at ``start_xy`` heading
     north, a steady current (0.5 m/s) flowing ``flow_rel_deg`` clockwise of the bow; the
     thrust the hull gets is the commands' steady thrust (the ESC lag and navigation sampling
@@ -99,18 +121,21 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     ap, sim = both.autopilot, both.sitl
     ctrl = ap.make_controller(controller)
     flow_to = math.radians(flow_rel_deg)
-    hull = Hull(sim.view.vessel, GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to))
+    env = GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to)
+    if wind_mps > 0.0:
+        env = Sum([env, Wind(wind_mps, wind_from_rad)])
+    hull = Hull(sim.view.vessel, env)
     specs = ap.view.thrusters
     alloc, guard = TwinThrusterAllocator(specs), ReversalGuard(len(specs))
     pilot = Pilot(ap.make_trajectory(), ap.view.home, speed_mps=1.0, turn_radius_m=5.0)
-    x, tu, tr, surge = [start_xy[0], start_xy[1], 0.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
+    x, tu, tr, surge = [start_xy[0], start_xy[1], start_psi_rad, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
     t_s, states, cmds, moored_at = [], [], [], None
     for k in range(int(round(t_final_s / DT)) + 1):
         t = k * DT
         loads = hull.loads(t, x)
         v_dot = hull.rates(x, loads, tu, tr)[4]
         d = pilot.decide(t, (x[0], x[1]), mode, True, hold_xy=(0.0, 0.0), rtl_xy=(0.0, 0.0), psi_rad=x[2],
-                         speed_mps=math.hypot(x[3], x[4]), surge_N=surge)
+                         speed_mps=math.hypot(x[3], x[4]), surge_N=surge, station_heading_rad=heading_rad)
         if moored_at is None and pilot.mooring is not None:
             moored_at = t
         out = ctrl.step(Measurement(*x, v_dot), d.reference)
@@ -124,7 +149,7 @@ def hold_run(flow_rel_deg: float, controller: str | None = None, t_final_s: floa
     t_arr, st, cm = np.array(t_s), np.array(states), np.array(cmds)
     sel = t_arr >= moored_at
     f = station_keeping_figures(t_arr[sel], st[sel, 0], st[sel, 1], st[sel, 2], cm[sel], (0.0, 0.0),
-                                flow_to + math.pi, moored_at + 60.0)
+                                flow_to + math.pi if upstream_rad is None else upstream_rad, moored_at + 60.0)
     return {**f, "moored_at_s": moored_at}
 
 
@@ -163,4 +188,54 @@ def test_rtl_keeps_station_at_home_as_hold_does(flow_rel_deg):
     assert f["moored_at_s"] < 100.0
     assert f["max_distance_m"] <= 2.0
     assert f["max_heading_error_deg"] <= 20.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
+
+
+# -- asmc_extended at rest: its own heading channel (issue 18 item 1) ---------------------------
+
+@pytest.mark.parametrize("current_mps, flow_rel_deg", [(0.75, 0), (0.25, 90), (0.5, 180)])
+def test_asmc_extended_weathervanes_into_current_and_wind(current_mps, flow_rel_deg):
+    """In process (the processes' version: tests/system/test_hold_weathervane.py): the bow into
+    the resultant of current and a 6 m/s wind from the north-east, as the controller's own
+    observer sees it. Measured: 0.40 m / 1.1 deg (0.75 m/s from astern, which turns first),
+    0.25 m / 3.0 deg (0.25 abeam), 0.09 m / 0.2 deg (0.5 head on); bound 1 m and 10 deg."""
+    flow_to = math.radians(flow_rel_deg)
+    env = Sum([GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to),
+               Wind(6.0, math.pi / 4)])
+    vane = weathervane_rad(load_composed("otter_hold_current").sitl.view.vessel, env)
+    f = hold_run(flow_rel_deg, "asmc_extended", current_mps=current_mps, wind_mps=6.0, upstream_rad=vane)
+    print(f"asmc_extended, {current_mps} m/s {flow_rel_deg} deg: {f}")
+    assert f["max_distance_m"] <= 1.0
+    assert f["max_heading_error_deg"] <= 10.0
+    assert f["shortest_reversal_interval_s"] >= 1.0
+
+
+def test_asmc_extended_holds_the_ground_stations_heading():
+    """A fixed heading (CONDITION_YAW / NAV_HOLD_HDG: ``Reference.psi_rad``) 5 deg off a
+    0.25 m/s head current: the point held, the heading within its 10 deg tolerance (measured
+    0.65 m, 4.5 deg); 30 deg off the flow, the heading is kept within the tolerance and the boat
+    drifts across its bow (no sway force: it cannot hold the point there)."""
+    near = hold_run(180, "asmc_extended", current_mps=0.25, heading_rad=math.radians(5.0),
+                    upstream_rad=math.radians(5.0))
+    far = hold_run(180, "asmc_extended", current_mps=0.25, heading_rad=math.radians(30.0),
+                   upstream_rad=math.radians(30.0), t_final_s=90.0)
+    print(f"asmc_extended, fixed heading 5 deg off the flow: {near}; 30 deg off: {far}")
+    assert near["max_heading_error_deg"] <= 10.0 and near["max_distance_m"] <= 1.0
+    assert far["max_heading_error_deg"] <= 10.5 and far["max_distance_m"] > 2.0
+
+
+@pytest.mark.parametrize("flow_deg", [0, 90, 180])
+def test_asmc_extended_ends_rtl_on_station_into_current_and_wind(flow_deg):
+    """RTL home from 40 m north, heading home (south), a 0.5 m/s current towards ``flow_deg``
+    and the 6 m/s wind from the north-east: the path brakes to rest at home, the rest channel
+    blends in (on station at 42 s). Measured: 0.20 m / 0.8 deg (0), 0.93 m / 7.5 deg (90),
+    0.27 m / 0.7 deg (180); the issue's bounds 1 m and 10 deg."""
+    env = Sum([GaussMarkovCurrent(mean_speed_mps=0.5, mean_direction_rad=math.radians(flow_deg)),
+               Wind(6.0, math.pi / 4)])
+    vane = weathervane_rad(load_composed("otter_hold_current").sitl.view.vessel, env)
+    f = hold_run(flow_deg, "asmc_extended", t_final_s=160.0, mode="RTL", start_xy=(40.0, 0.0),
+                 start_psi_rad=math.pi, wind_mps=6.0, upstream_rad=vane)
+    print(f"asmc_extended RTL, flow {flow_deg} deg: {f}")
+    assert f["moored_at_s"] < 60.0
+    assert f["max_distance_m"] <= 1.0 and f["max_heading_error_deg"] <= 10.0
     assert f["shortest_reversal_interval_s"] >= 1.0
