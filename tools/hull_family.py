@@ -8,6 +8,8 @@ Hull ``index`` of family ``seed`` is drawn from its own random stream: a shipped
     m11, m22 ~ s^3     m33 ~ s^5     m23 = m32 ~ s^4
     d11, d22 ~ s^2.5   d33 ~ s^4.5   d23, d32 ~ s^3.5      (linear damping)
     d11q, d22q ~ s^2   d33q ~ s^5                          (quadratic damping)
+    d22_r, d23_v, d32_v ~ s^3   d23_r, d32_r, d33_v ~ s^4   (cross quadratic damping)
+    cross-flow strip length, draft, hull length and beam ~ s (its C_d dimensionless)
     eq (51) q ~ s^-0.5, k ~ s^-1
     thrust k n|n| with n ~ s^-0.5: k ~ s^4, n ~ s^-0.5; x, y, D ~ s; T_n ~ s^0.5
 
@@ -52,6 +54,9 @@ CRUISE_FRACTION = 0.6
 #: (field, Froude exponent) of the scaled coefficients; m23/m32 share one factor
 _SCALED = (("m11", 3.0), ("m22", 3.0), ("m33", 5.0), ("d11", 2.5), ("d22", 2.5), ("d33", 4.5),
            ("d23", 3.5), ("d32", 3.5), ("d11_quad", 2.0), ("d22_quad", 2.0), ("d33_quad", 5.0))
+#: the same for the terms a base may not have (a factor drawn only where the base has the term)
+_SCALED_LATE = (("d22_r", 3.0), ("d23_v", 3.0), ("d23_r", 4.0), ("d32_v", 3.0), ("d32_r", 4.0), ("d33_v", 4.0),
+                ("crossflow_cd", 0.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,6 +113,8 @@ def generate(seed: int, index: int) -> Hull:
         ch["m23"] *= 0.5
         ch["m32"] *= 0.5
     ch["quadratic"] = tuple(q * s ** -0.5 for q in base.quadratic)
+    ch.update(length_m=base.length_m * s, beam_m=base.beam_m * s, crossflow_length_m=base.crossflow_length_m * s,
+              crossflow_draft_m=base.crossflow_draft_m * s)
     ch["cubic"] = tuple(k * s ** -1.0 for k in base.cubic)
     specs = []
     for sp in base.thrusters:
@@ -130,6 +137,9 @@ def generate(seed: int, index: int) -> Hull:
         b = base.battery
         ch["battery"] = dataclasses.replace(b, capacity_Ah=b.capacity_Ah * s ** 3, hotel_power_W=b.hotel_power_W * s ** 3.5,
                                             internal_resistance_ohm=b.internal_resistance_ohm * s ** -3.0)
+    # drawn last, so that the draws above are those of a base without these terms
+    for name, p in _SCALED_LATE:
+        ch[name] = getattr(base, name) * s ** p * vary() if getattr(base, name) else 0.0
     name = f"hull_{int(seed)}_{int(index):03d}"
     vessel = dataclasses.replace(base, name=name, description=f"generated from {base_name}, L = {length:.2f} m",
                                  r_max_radps=math.inf, **ch)
@@ -191,7 +201,12 @@ def vessel_toml(vessel) -> str:
              f"m11 = {num(v.m11)}", f"m22 = {num(v.m22)}", f"m33 = {num(v.m33)}", f"m23 = {num(v.m23)}",
              f"m32 = {num(v.m32)}", "", "[damping]", f"d11 = {num(v.d11)}", f"d22 = {num(v.d22)}",
              f"d33 = {num(v.d33)}", f"d23 = {num(v.d23)}", f"d32 = {num(v.d32)}", "", "[damping_quadratic]",
-             f"d11 = {num(v.d11_quad)}", f"d22 = {num(v.d22_quad)}", f"d33 = {num(v.d33_quad)}", "",
+             f"d11 = {num(v.d11_quad)}", f"d22 = {num(v.d22_quad)}", f"d33 = {num(v.d33_quad)}",
+             *(f"{k} = {num(getattr(v, k))}" for k, _ in _SCALED_LATE[:6]), "",
+             "[hull]", f"length_m = {num(v.length_m)}", f"beam_m = {num(v.beam_m)}", "",
+             *([] if not v.crossflow_length_m else
+               ["[crossflow]", f"length_m = {num(v.crossflow_length_m)}", f"draft_m = {num(v.crossflow_draft_m)}",
+                f"drag_coefficient = {num(v.crossflow_cd)}", f"density_kgpm3 = {num(v.water_density_kgpm3)}", ""]),
              "[coupling]", f'yaw = "{v.yaw_coupling}"', "", "[unmodeled]", f"quadratic = {arr(v.quadratic)}",
              f"cubic = {arr(v.cubic)}", "", "[limits]", f"tau_u_N = {arr(v.tau_u_N)}", f"tau_r_Nm = {arr(v.tau_r_Nm)}",
              f"r_max_radps = {num(v.r_max_radps)}"]

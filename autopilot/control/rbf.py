@@ -51,6 +51,10 @@ class GaussianGrid:
 
     def __post_init__(self) -> None:
         check_fields(self, "rbf")
+        for name in ("width_u", "width_v", "width_r"):  # the law divides by the square
+            w = getattr(self, name)
+            if not w * w > 0.0:
+                raise ValueError(f"rbf: {name} must be > 0 with a square above zero, got {w!r}")
 
     @property
     def n_nodes(self) -> int:

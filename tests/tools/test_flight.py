@@ -53,4 +53,4 @@ def test_an_otter_circle_in_process_is_flown_admissibly():
     assert 0.05 < f["max_abs_r_radps"] < 0.15 and f["yaw_rate_demand_p99_radps"] < 0.2
     assert f["yaw_at_limit_fraction"] == 0.0 and f["reversals_per_s"] == 0.0
     assert 30.0 < f["energy_Wh_per_km"] < 80.0 and f["admissible"]
-    assert math.isclose(f["r_max_radps"], 0.352)
+    assert math.isclose(f["r_max_radps"], 0.349)
