@@ -45,7 +45,8 @@ def test_a_bad_field_gets_the_message_the_page_prints(tmp_path):
 
 def test_the_example_runs_and_tracks(tmp_path, capsys):
     """40 s in process through ``usv sweep`` (the command the page prints). Measured:
-    steady maximum error 0.380 m after 30 s with los_pid; the bound is the sweep's default
+    steady maximum error 0.238 m after 30 s with los_pid (0.380 m on the Otter file before it
+    was made the reference model's reduction); the bound is the sweep's default
     acceptance, 1 m, so a refinement of the Otter's hull that keeps it tracking passes."""
     path = _example(tmp_path)
     assert (

@@ -44,8 +44,9 @@ def test_admissible_needs_all_three():
 
 
 def test_an_otter_circle_in_process_is_flown_admissibly():
-    """asmc_extended on otter_circle, 90 s: measured max |r| 0.093 rad/s, demand p99 0.12,
-    never at the yaw limit, no reversal, 52 Wh/km; bounds with a margin."""
+    """asmc_extended on otter_circle, 90 s: measured max |r| 0.078 rad/s, demand p99 0.15,
+    never at the yaw limit, no reversal, 53 Wh/km (on the Otter file before it was made the
+    reference model's reduction: 0.093, 0.11, 52); bounds with a margin."""
     sc = load_scenario("otter_circle")
     log = run_inprocess(sc, "asmc_extended", t_final_s=90.0)
     f = flight.from_runlog(log, sc.vessel, sc.steady_after_s)

@@ -197,8 +197,8 @@ def test_rtl_keeps_station_at_home_as_hold_does(flow_rel_deg):
 def test_asmc_extended_weathervanes_into_current_and_wind(current_mps, flow_rel_deg):
     """In process (the processes' version: tests/system/test_hold_weathervane.py): the bow into
     the resultant of current and a 6 m/s wind from the north-east, as the controller's own
-    observer sees it. Measured: 0.40 m / 1.1 deg (0.75 m/s from astern, which turns first),
-    0.25 m / 3.0 deg (0.25 abeam), 0.09 m / 0.2 deg (0.5 head on); bound 1 m and 10 deg."""
+    observer sees it. Measured: 0.18 m / 1.5 deg (0.75 m/s from astern, which turns first),
+    0.38 m / 2.9 deg (0.25 abeam), 0.05 m / 0.1 deg (0.5 head on); bound 1 m and 10 deg."""
     flow_to = math.radians(flow_rel_deg)
     env = Sum([GaussMarkovCurrent(mean_speed_mps=current_mps, mean_direction_rad=flow_to),
                Wind(6.0, math.pi / 4)])
@@ -213,7 +213,7 @@ def test_asmc_extended_weathervanes_into_current_and_wind(current_mps, flow_rel_
 def test_asmc_extended_holds_the_ground_stations_heading():
     """A fixed heading (CONDITION_YAW / NAV_HOLD_HDG: ``Reference.psi_rad``) 5 deg off a
     0.25 m/s head current: the point held, the heading within its 10 deg tolerance (measured
-    0.65 m, 4.5 deg); 30 deg off the flow, the heading is kept within the tolerance and the boat
+    0.68 m, 4.6 deg); 30 deg off the flow, the heading is kept within the tolerance and the boat
     drifts across its bow (no sway force: it cannot hold the point there)."""
     near = hold_run(180, "asmc_extended", current_mps=0.25, heading_rad=math.radians(5.0),
                     upstream_rad=math.radians(5.0))
@@ -228,8 +228,8 @@ def test_asmc_extended_holds_the_ground_stations_heading():
 def test_asmc_extended_ends_rtl_on_station_into_current_and_wind(flow_deg):
     """RTL home from 40 m north, heading home (south), a 0.5 m/s current towards ``flow_deg``
     and the 6 m/s wind from the north-east: the path brakes to rest at home, the rest channel
-    blends in (on station at 42 s). Measured: 0.20 m / 0.8 deg (0), 0.93 m / 7.5 deg (90),
-    0.27 m / 0.7 deg (180); the issue's bounds 1 m and 10 deg."""
+    blends in (on station at 42 s). Measured: 0.09 m / 0.2 deg (0), 0.30 m / 3.3 deg (90),
+    0.17 m / 2.0 deg (180); the issue's bounds 1 m and 10 deg."""
     env = Sum([GaussMarkovCurrent(mean_speed_mps=0.5, mean_direction_rad=math.radians(flow_deg)),
                Wind(6.0, math.pi / 4)])
     vane = weathervane_rad(load_composed("otter_hold_current").sitl.view.vessel, env)
