@@ -20,7 +20,9 @@ N_v, N_vv, N_rv, N_r, N_vr, N_rr = 0.03130, 3.95645, 0.130, -1.900, 0.080, -0.75
 def source_rates(u: float, v: float, r: float, tau_u: float, tau_r: float) -> np.ndarray:
     """(u_dot, v_dot, r_dot) of the source's model."""
     m11, m22, m23 = M[0, 0], M[1, 1], M[1, 2]
-    c = np.array([[0.0, 0.0, -m22 * v - m23 * r], [0.0, 0.0, m11 * u], [m22 * v + m23 * r, -m11 * u, 0.0]])
+    c = np.array(
+        [[0.0, 0.0, -m22 * v - m23 * r], [0.0, 0.0, m11 * u], [m22 * v + m23 * r, -m11 * u, 0.0]]
+    )
     d11 = -X_u - X_uu * abs(u) - X_uuu * u * u
     d22 = -Y_v - Y_vv * abs(v) - Y_rv * abs(r)
     d23 = -Y_r - Y_vr * abs(v) - Y_rr * abs(r)
@@ -34,6 +36,10 @@ def source_rates(u: float, v: float, r: float, tau_u: float, tau_r: float) -> np
 def test_the_plant_is_the_source_model():
     hull = Hull(load_vessel("cybership2"))
     rng = np.random.default_rng(7)
-    for u, v, r, tau_u, tau_r in rng.uniform([-0.5, -0.3, -0.5, -5, -0.5], [1.2, 0.3, 0.5, 8, 0.5], (200, 5)):
+    for u, v, r, tau_u, tau_r in rng.uniform(
+        [-0.5, -0.3, -0.5, -5, -0.5], [1.2, 0.3, 0.5, 8, 0.5], (200, 5)
+    ):
         got = hull.derivative(0.0, [0.0, 0.0, 0.3, u, v, r], tau_u, tau_r)[3:]
-        assert got == pytest.approx(source_rates(u, v, r, tau_u, tau_r), rel=1e-6, abs=1e-6)  # the file rounds X_uuu / X_u to 8.1193
+        assert got == pytest.approx(
+            source_rates(u, v, r, tau_u, tau_r), rel=1e-6, abs=1e-6
+        )  # the file rounds X_uuu / X_u to 8.1193

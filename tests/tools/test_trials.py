@@ -19,8 +19,19 @@ from tools.trials.suite import resolve, surge_drag
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_otter_trials.json").read_text())
 #: keys that describe the run rather than the hull
-RUN_KEYS = {"dt_s", "substeps", "source", "environment", "definition", "rudder_equivalent", "criterion", "unit",
-            "sweep", "side", "passed"}
+RUN_KEYS = {
+    "dt_s",
+    "substeps",
+    "source",
+    "environment",
+    "definition",
+    "rudder_equivalent",
+    "criterion",
+    "unit",
+    "sweep",
+    "side",
+    "passed",
+}
 
 
 @pytest.fixture(scope="module")
@@ -35,17 +46,34 @@ def otter_trials(tmp_path_factory):
 def test_writes_json_figures_and_recording(otter_trials, capsys):
     out, data = otter_trials
     names = {p.name for p in out.iterdir()}
-    for key in ("turning_starboard_full", "turning_port_full", "turning_starboard_half", "turning_port_half",
-                "pull_out_starboard_full", "zigzag_10", "zigzag_20", "reverse_spiral", "stopping"):
+    for key in (
+        "turning_starboard_full",
+        "turning_port_full",
+        "turning_starboard_half",
+        "turning_port_half",
+        "pull_out_starboard_full",
+        "zigzag_10",
+        "zigzag_20",
+        "reverse_spiral",
+        "stopping",
+    ):
         assert f"{key}.png" in names
         assert (out / f"{key}.png").stat().st_size > 10_000
     assert (out / "trials.rrd").stat().st_size > 10_000
     cli = rerun_cli()
-    if cli is not None:   # a complete recording, with its footer
-        done = subprocess.run([str(cli), "rrd", "verify", str(out / "trials.rrd")], capture_output=True, text=True,
-                              timeout=120)
+    if cli is not None:  # a complete recording, with its footer
+        done = subprocess.run(
+            [str(cli), "rrd", "verify", str(out / "trials.rrd")],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert done.returncode == 0, done.stderr
-    assert data["vessel"] == "otter" and data["length_m"] == 2.0 and data["environment"] == "calm water"
+    assert (
+        data["vessel"] == "otter"
+        and data["length_m"] == 2.0
+        and data["environment"] == "calm water"
+    )
     assert data["delta_per_rudder_deg"] == pytest.approx(1 / 35)
     assert [t["differential"] for t in data["turning_circles"]] == [1.0, -1.0, 0.5, -0.5]
     assert [z["angle_deg"] for z in data["zigzags"]] == [10.0, 20.0]
@@ -65,13 +93,17 @@ def test_otter_figures(otter_trials):
     assert full["tactical_diameter_m"] == pytest.approx(9.68, abs=0.05)
     assert full["advance_m"] == pytest.approx(6.91, abs=0.05)
     assert full["speed_loss"] == pytest.approx(0.522, abs=0.005)
-    assert d["turning_circles"][1]["tactical_diameter_m"] == pytest.approx(full["tactical_diameter_m"])  # symmetric
+    assert d["turning_circles"][1]["tactical_diameter_m"] == pytest.approx(
+        full["tactical_diameter_m"]
+    )  # symmetric
     zz10 = d["zigzags"][0]
     assert zz10["first_overshoot_deg"] == pytest.approx(5.94, abs=0.1)
     assert zz10["second_overshoot_deg"] == pytest.approx(6.35, abs=0.1)
     for p in d["pull_outs"]:
         assert abs(p["residual_yaw_rate_degps"]) == pytest.approx(12.92, abs=0.05)
-        assert math.copysign(1.0, p["residual_yaw_rate_degps"]) == math.copysign(1.0, p["differential"])
+        assert math.copysign(1.0, p["residual_yaw_rate_degps"]) == math.copysign(
+            1.0, p["differential"]
+        )
     assert d["reverse_spiral"]["hysteresis_width"] == pytest.approx(0.206, abs=0.005)
     assert d["stopping"]["track_reach_m"] == pytest.approx(1.46, abs=0.03)
 
@@ -108,15 +140,20 @@ def test_agrees_with_the_trials_on_the_reference_reduction(otter_trials):
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
-    for argv, words in ((["trials", "no_such_boat"], "unknown vessel or scenario 'no_such_boat'"),
-                        (["trials", "otter", "--differential", "1.5"], "--differential must be in [-1, 1]"),
-                        (["trials", "otter", "--differential", "0"], "--differential must be in [-1, 1]"),
-                        (["trials", "otter", "--speed", "-1"], "--speed must be a speed > 0"),
-                        (["trials", "otter", "--speed", "9"], "above the top speed"),
-                        (["trials", str(tmp_path / "missing.toml")], "no such file")):
+    for argv, words in (
+        (["trials", "no_such_boat"], "unknown vessel or scenario 'no_such_boat'"),
+        (["trials", "otter", "--differential", "1.5"], "--differential must be in [-1, 1]"),
+        (["trials", "otter", "--differential", "0"], "--differential must be in [-1, 1]"),
+        (["trials", "otter", "--speed", "-1"], "--speed must be a speed > 0"),
+        (["trials", "otter", "--speed", "9"], "above the top speed"),
+        (["trials", str(tmp_path / "missing.toml")], "no such file"),
+    ):
         assert main(argv + ["--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith("usv trials: error: ") and words in err[0], (argv, err)
+        assert len(err) == 1 and err[0].startswith("usv trials: error: ") and words in err[0], (
+            argv,
+            err,
+        )
 
 
 def test_a_scenario_brings_its_environment_and_time_step():

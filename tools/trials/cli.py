@@ -19,16 +19,40 @@ from .suite import approach_command, resolve, trials_of
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("target", metavar="VESSEL_OR_SCENARIO",
-                   help="a shipped vessel (calm water) or scenario (its vessel and environment), or a .toml path")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="output folder (default: out/trials/NAME)")
-    p.add_argument("--speed", type=float, default=None, metavar="MPS",
-                   help="approach speed [m/s] (default: the IMO test condition, 85 %% of the maximum propeller power)")
-    p.add_argument("--differential", type=float, default=1.0, metavar="D",
-                   help="differential of the full turning circles, in [-1, 1] (default 1: the IMO 35 deg); "
-                        "the half circles use D/2")
-    p.add_argument("--dt", type=float, default=None, metavar="S",
-                   help="plant time step [s] (default: the scenario's, or 0.02 for a vessel)")
+    p.add_argument(
+        "target",
+        metavar="VESSEL_OR_SCENARIO",
+        help="a shipped vessel (calm water) or scenario (its vessel and environment), or a .toml path",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default: out/trials/NAME)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=None,
+        metavar="MPS",
+        help="approach speed [m/s] (default: the IMO test condition, 85 %% of the maximum propeller power)",
+    )
+    p.add_argument(
+        "--differential",
+        type=float,
+        default=1.0,
+        metavar="D",
+        help="differential of the full turning circles, in [-1, 1] (default 1: the IMO 35 deg); "
+        "the half circles use D/2",
+    )
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        metavar="S",
+        help="plant time step [s] (default: the scenario's, or 0.02 for a vessel)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--no-rerun", action="store_true", help="skip the Rerun recording")
 
@@ -47,12 +71,18 @@ def check(args: argparse.Namespace) -> None:
 def main(args: argparse.Namespace) -> int:
     check(args)
     water = resolve(args.target, args.dt)
-    approach_command(water, args.speed)   # a speed the boat cannot make fails here, before any output
+    approach_command(
+        water, args.speed
+    )  # a speed the boat cannot make fails here, before any output
     out: Path = args.out if args.out is not None else Path("out/trials") / Path(args.target).stem
     out.mkdir(parents=True, exist_ok=True)
     print(f"usv trials: {water.source} in {water.environment} -> {out}", file=sys.stderr)
-    trials = trials_of(water, args.speed, args.differential,
-                      progress=lambda what: print(f"usv trials: {what}", file=sys.stderr))
+    trials = trials_of(
+        water,
+        args.speed,
+        args.differential,
+        progress=lambda what: print(f"usv trials: {what}", file=sys.stderr),
+    )
     write_json(trials, out / "trials.json")
     if not args.no_figures:
         write_figures(trials, out)

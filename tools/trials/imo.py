@@ -16,7 +16,7 @@ class Criterion:
     value: Optional[float]
     limit: float
     unit: str
-    passed: Optional[bool]   # None: the figure is missing (the manoeuvre did not get there)
+    passed: Optional[bool]  # None: the figure is missing (the manoeuvre did not get there)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -24,7 +24,9 @@ class Criterion:
     def line(self) -> str:
         verdict = {True: "PASS", False: "FAIL", None: "n/a "}[self.passed]
         value = "-" if self.value is None else f"{self.value:.2f}"
-        return f"{verdict}  {self.criterion}: {value} {self.unit} (limit {self.limit:.2f} {self.unit})"
+        return (
+            f"{verdict}  {self.criterion}: {value} {self.unit} (limit {self.limit:.2f} {self.unit})"
+        )
 
 
 def zigzag10_limits(l_over_v_s: float) -> tuple[float, float]:
@@ -40,10 +42,16 @@ def _judge(name: str, value: Optional[float], limit: float, unit: str) -> Criter
     return Criterion(name, value, limit, unit, None if value is None else bool(value <= limit))
 
 
-def criteria(length_m: float, speed_mps: float, advance_m: dict[str, Optional[float]],
-             tactical_m: dict[str, Optional[float]], initial_turning_distance_m: Optional[float],
-             zz10: tuple[Optional[float], Optional[float]], zz20_first_deg: Optional[float],
-             track_reach_m: Optional[float]) -> list[Criterion]:
+def criteria(
+    length_m: float,
+    speed_mps: float,
+    advance_m: dict[str, Optional[float]],
+    tactical_m: dict[str, Optional[float]],
+    initial_turning_distance_m: Optional[float],
+    zz10: tuple[Optional[float], Optional[float]],
+    zz20_first_deg: Optional[float],
+    track_reach_m: Optional[float],
+) -> list[Criterion]:
     """Every criterion as pass/fail: ``advance_m``/``tactical_m`` per side of the full-differential
     turning circles, the 10/10 overshoots ``zz10``, the 20/20 first overshoot, the stopping track reach."""
     L = length_m
@@ -52,12 +60,20 @@ def criteria(length_m: float, speed_mps: float, advance_m: dict[str, Optional[fl
         out.append(_judge(f"turning circle ({side}): advance <= 4.5 L", adv, 4.5 * L, "m"))
     for side, td in tactical_m.items():
         out.append(_judge(f"turning circle ({side}): tactical diameter <= 5 L", td, 5.0 * L, "m"))
-    out.append(_judge("initial turning: 10 deg of heading at delta = 10/35 within 2.5 L travelled",
-                      initial_turning_distance_m, 2.5 * L, "m"))
+    out.append(
+        _judge(
+            "initial turning: 10 deg of heading at delta = 10/35 within 2.5 L travelled",
+            initial_turning_distance_m,
+            2.5 * L,
+            "m",
+        )
+    )
     lv = L / speed_mps
     first, second = zigzag10_limits(lv)
     out.append(_judge(f"10/10 zig-zag: first overshoot (L/V = {lv:.2f} s)", zz10[0], first, "deg"))
-    out.append(_judge(f"10/10 zig-zag: second overshoot (L/V = {lv:.2f} s)", zz10[1], second, "deg"))
+    out.append(
+        _judge(f"10/10 zig-zag: second overshoot (L/V = {lv:.2f} s)", zz10[1], second, "deg")
+    )
     out.append(_judge("20/20 zig-zag: first overshoot", zz20_first_deg, 25.0, "deg"))
     out.append(_judge("stopping: track reach <= 15 L", track_reach_m, 15.0 * L, "m"))
     return out

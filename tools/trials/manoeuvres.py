@@ -202,7 +202,9 @@ class PullOut:
     trace: Trace = field(repr=False)
 
 
-def turning_circle(make_boat: BoatFactory, n_a: float, delta: float) -> tuple[TurningCircle, PullOut]:
+def turning_circle(
+    make_boat: BoatFactory, n_a: float, delta: float
+) -> tuple[TurningCircle, PullOut]:
     """Turning circle at ``delta`` (until 540 deg of heading change or ``TURN_MAX_S``), then
     the pull-out: the differential removed for ``PULL_OUT_S``."""
     run = Run(make_boat, n_a)
@@ -217,25 +219,40 @@ def turning_circle(make_boat: BoatFactory, n_a: float, delta: float) -> tuple[Tu
     i180 = _crossing(tr, "heading_change_deg", 180.0 * sign)
     advance = transfer = tactical = t90 = t180 = None
     if i90 is not None:
-        advance, transfer, t90 = _at(tr, "along_m", i90), abs(_at(tr, "lateral_m", i90)), _at(tr, "t_s", i90)
+        advance, transfer, t90 = (
+            _at(tr, "along_m", i90),
+            abs(_at(tr, "lateral_m", i90)),
+            _at(tr, "t_s", i90),
+        )
     if i180 is not None:
         tactical, t180 = abs(_at(tr, "lateral_m", i180)), _at(tr, "t_s", i180)
-    steady = dict(steady_diameter_m=None, steady_yaw_rate_degps=None, steady_speed_mps=None, speed_loss=None,
-                  drift_angle_deg=None)
+    steady = dict(
+        steady_diameter_m=None,
+        steady_yaw_rate_degps=None,
+        steady_speed_mps=None,
+        speed_loss=None,
+        drift_angle_deg=None,
+    )
     if i180 is not None and sign * tr.heading_change_deg[-1] >= 540.0:
         w = slice(int(math.ceil(i180)), len(tr.t_s))  # the last full turn, 180 -> 540 deg
         u, v, r = (np.asarray(getattr(tr, k)[w]) for k in ("u_mps", "v_mps", "r_degps"))
         speed = float(np.mean(np.hypot(u, v)))
         rate = float(np.mean(r))
-        steady = dict(steady_diameter_m=2.0 * speed / abs(rate * DEG), steady_yaw_rate_degps=rate,
-                      steady_speed_mps=speed, speed_loss=1.0 - speed / run.speed0_mps,
-                      drift_angle_deg=float(np.mean(np.degrees(np.arctan2(v, u)))))
+        steady = dict(
+            steady_diameter_m=2.0 * speed / abs(rate * DEG),
+            steady_yaw_rate_degps=rate,
+            steady_speed_mps=speed,
+            speed_loss=1.0 - speed / run.speed0_mps,
+            drift_angle_deg=float(np.mean(np.degrees(np.arctan2(v, u)))),
+        )
     side = "starboard" if delta > 0 else "port"
-    tc = TurningCircle(side, delta, run.speed0_mps, advance, transfer, tactical, t90, t180, trace=tr, **steady)
-    r_release = run.boat.state[5] / DEG   # the pull-out: the same boat, its trace from the release
+    tc = TurningCircle(
+        side, delta, run.speed0_mps, advance, transfer, tactical, t90, t180, trace=tr, **steady
+    )
+    r_release = run.boat.state[5] / DEG  # the pull-out: the same boat, its trace from the release
     for _ in range(run.steps(PULL_OUT_S)):
         run.step(0.0)
-    residual = float(np.mean(run.trace.r_degps[-run.steps(5.0):]))
+    residual = float(np.mean(run.trace.r_degps[-run.steps(5.0) :]))
     return tc, PullOut(side, delta, r_release, residual, run.trace)
 
 
@@ -270,14 +287,14 @@ def zigzag(make_boat: BoatFactory, n_a: float, angle_deg: float) -> ZigZag:
         run.step(sign * delta)
         psi = run.heading_change_deg()
         if executes:
-            extreme = max(extreme, -sign * psi)   # beyond the last execute, towards it
+            extreme = max(extreme, -sign * psi)  # beyond the last execute, towards it
         if sign * psi >= angle_deg:
             if executes:
                 peaks.append(extreme - angle_deg)
             executes.append(len(run.trace.t_s) - 1)
             sign = -sign
             extreme = -math.inf
-            if len(executes) == 4:   # three overshoots known, two periods
+            if len(executes) == 4:  # three overshoots known, two periods
                 break
     tr = run.trace
     # peaks[i]: the overshoot after execute i, known at execute i + 1
@@ -322,8 +339,8 @@ def reverse_spiral(make_boat: BoatFactory, n_a: float, r_full_degps: float) -> R
     r_full = abs(r_full_degps) * DEG
     targets = list(np.linspace(0.9 * r_full, -0.9 * r_full, SPIRAL_POINTS))
     sweep = [(t, "down") for t in targets] + [(t, "up") for t in targets[::-1][1:]]
-    kp = 2.0 / r_full                 # delta per rad/s: full differential at half the full rate's error
-    ti = 4.0                          # integral time [s]
+    kp = 2.0 / r_full  # delta per rad/s: full differential at half the full rate's error
+    ti = 4.0  # integral time [s]
     dt = run.boat.dt_s
     integ = 0.0
     points = []
@@ -338,12 +355,18 @@ def reverse_spiral(make_boat: BoatFactory, n_a: float, r_full_degps: float) -> R
             run.step(cmd)
             ds.append(cmd)
             rs.append(run.boat.state[5])
-        points.append(SpiralPoint(target / DEG, float(np.mean(rs[-n_mean:])) / DEG, float(np.mean(ds[-n_mean:])),
-                                  direction))
+        points.append(
+            SpiralPoint(
+                target / DEG,
+                float(np.mean(rs[-n_mean:])) / DEG,
+                float(np.mean(ds[-n_mean:])),
+                direction,
+            )
+        )
     down = sorted((p for p in points if p.sweep == "down"), key=lambda p: p.yaw_rate_degps)
     width = 0.0
     for i, p in enumerate(down):
-        for q in down[i + 1:]:
+        for q in down[i + 1 :]:
             width = max(width, p.differential - q.differential)
     return ReverseSpiral(points, width, run.trace)
 
@@ -378,11 +401,18 @@ def stopping(make_boat: BoatFactory, n_a: float) -> Stopping:
     i = _crossing(tr, "u_mps", 0.0)
     if i is None:
         return Stopping(run.speed0_mps, None, None, None, None, tr)
-    return Stopping(run.speed0_mps, _at(tr, "along_m", i), _at(tr, "path_m", i), _at(tr, "lateral_m", i),
-                    _at(tr, "t_s", i), tr)
+    return Stopping(
+        run.speed0_mps,
+        _at(tr, "along_m", i),
+        _at(tr, "path_m", i),
+        _at(tr, "lateral_m", i),
+        _at(tr, "t_s", i),
+        tr,
+    )
 
 
 # -- the approach ----------------------------------------------------------------------------
+
 
 def test_speed_command(port: ThrusterSpec, stbd: ThrusterSpec) -> float:
     """The IMO test condition's propeller speed: 85 % of the maximum propeller power
@@ -390,8 +420,9 @@ def test_speed_command(port: ThrusterSpec, stbd: ThrusterSpec) -> float:
     return TEST_POWER_FRACTION ** (1.0 / 3.0) * min(port.n_max_radps, stbd.n_max_radps)
 
 
-def command_for_speed(port: ThrusterSpec, stbd: ThrusterSpec, surge_drag_N: Callable[[float], float],
-                      speed_mps: float) -> float:
+def command_for_speed(
+    port: ThrusterSpec, stbd: ThrusterSpec, surge_drag_N: Callable[[float], float], speed_mps: float
+) -> float:
     """The propeller speed (both) whose thrust balances the calm-water surge drag at
     ``speed_mps`` (``surge_drag_N(u)``, the resistance at steady straight motion)."""
     if not (speed_mps > 0.0 and math.isfinite(speed_mps)):
@@ -403,5 +434,7 @@ def command_for_speed(port: ThrusterSpec, stbd: ThrusterSpec, surge_drag_N: Call
         for _ in range(60):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if 0.5 * surge_drag_N(mid) <= top else (lo, mid)
-        raise TrialError(f"an approach speed of {speed_mps:g} m/s is above the top speed, {lo:.2f} m/s at full ahead")
+        raise TrialError(
+            f"an approach speed of {speed_mps:g} m/s is above the top speed, {lo:.2f} m/s at full ahead"
+        )
     return max(math.sqrt(thrust / port.k_pos), math.sqrt(thrust / stbd.k_pos))

@@ -30,8 +30,10 @@ def twin_thrusters(vessel: VesselModel) -> tuple[ThrusterSpec, ThrusterSpec]:
     exactly two, one each side."""
     th = vessel.thrusters
     if len(th) != 2 or not (th[0].y_m < 0.0 < th[1].y_m):
-        raise TrialError(f"vessel {vessel.name}: the trials steer by differential thrust and need two thrusters, "
-                         f"port (y < 0) first and starboard (y > 0) second")
+        raise TrialError(
+            f"vessel {vessel.name}: the trials steer by differential thrust and need two thrusters, "
+            f"port (y < 0) first and starboard (y > 0) second"
+        )
     return th[0], th[1]
 
 
@@ -62,8 +64,14 @@ def raw_command(spec: ThrusterSpec, n_radps: float) -> int:
 class PlantBoat:
     """The project's plant core under propeller speed commands (module docstring)."""
 
-    def __init__(self, vessel: VesselModel, dt_s: float, environment: Environment | None = None,
-                 substeps: int = 1, state: Sequence[float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        vessel: VesselModel,
+        dt_s: float,
+        environment: Environment | None = None,
+        substeps: int = 1,
+        state: Sequence[float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    ) -> None:
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise TrialError(f"the time step must be > 0, got {dt_s!r}")
         self.vessel = vessel

@@ -20,7 +20,7 @@ from core.recording_sink import RecordingConfig, RecordingSink  # noqa: E402
 from .suite import Trials  # noqa: E402
 
 MAX_POINTS = 3000  # per line of a figure (smooth signals: a stride keeps their shape)
-GAP_S = 5.0   # recording: simulated seconds between two manoeuvres on the sim_time timeline
+GAP_S = 5.0  # recording: simulated seconds between two manoeuvres on the sim_time timeline
 
 
 def write_json(trials: Trials, path: Path) -> dict:
@@ -61,8 +61,13 @@ def figure(title: str, key: str, trace: dict, trials: Trials) -> Figure:
     if key == "reverse_spiral":
         for sweep, style in (("down", "o-"), ("up", "s--")):
             pts = [p for p in trials.spiral.points if p.sweep == sweep]
-            d.plot([p.differential for p in pts], [p.yaw_rate_degps for p in pts], style, ms=4,
-                   label=f"sweep {sweep}")
+            d.plot(
+                [p.differential for p in pts],
+                [p.yaw_rate_degps for p in pts],
+                style,
+                ms=4,
+                label=f"sweep {sweep}",
+            )
         d.set_xlabel("differential delta")
         d.set_ylabel("steady yaw rate [deg/s]")
         d.set_title(f"hysteresis width {trials.spiral.hysteresis_width:.3f}")
@@ -95,18 +100,31 @@ def write_recording(trials: Trials, path: Path) -> None:
     differential under ``PATHS.trial(key, ...)``, an event at each order, the IMO lines as
     events and ``trials.json`` as a document."""
     vessel = trials.header["vessel"]
-    cfg = RecordingConfig(path=path, process="trials", blueprint=False, write_footer=True,
-                          meta_extra={"vessel": vessel, "source": trials.header.get("source")})
+    cfg = RecordingConfig(
+        path=path,
+        process="trials",
+        blueprint=False,
+        write_footer=True,
+        meta_extra={"vessel": vessel, "source": trials.header.get("source")},
+    )
     with RecordingSink(cfg) as sink:
         t0 = 0.0
         for key, title, trace in trials.manoeuvres():
             a = trace.arrays()
             sink.set_time(t0)
             sink.event(f"{title}: order")
-            sink.line_strips(PATHS.trial(key, "track"), [ned_to_map(np.column_stack([a["along_m"], a["lateral_m"]]))],
-                             static=True)
-            table = sink.series([PATHS.trial(key, "heading_change_deg"), PATHS.trial(key, "yaw_rate_degps"),
-                                 PATHS.trial(key, "differential")])
+            sink.line_strips(
+                PATHS.trial(key, "track"),
+                [ned_to_map(np.column_stack([a["along_m"], a["lateral_m"]]))],
+                static=True,
+            )
+            table = sink.series(
+                [
+                    PATHS.trial(key, "heading_change_deg"),
+                    PATHS.trial(key, "yaw_rate_degps"),
+                    PATHS.trial(key, "differential"),
+                ]
+            )
             stride = max(1, len(a["t_s"]) // 4000)
             for i in range(0, len(a["t_s"]), stride):
                 sink.set_time(t0 + a["t_s"][i])
@@ -122,25 +140,37 @@ def summary_lines(trials: Trials) -> list[str]:
     """The printed summary: the figures of each manoeuvre and the IMO lines."""
     h = trials.header
     ap = h["approach"]
-    out = [f"{h['vessel']} ({h.get('source', '')}, {h.get('environment', '')}, dt {h.get('dt_s', 0):g} s): "
-           f"approach {ap['speed_mps']:.3f} m/s at n = {ap['propeller_speed_radps']:.2f} rad/s",
-           "turning circles (delta, advance, transfer, tactical diameter, steady diameter [m], speed loss):"]
+    out = [
+        f"{h['vessel']} ({h.get('source', '')}, {h.get('environment', '')}, dt {h.get('dt_s', 0):g} s): "
+        f"approach {ap['speed_mps']:.3f} m/s at n = {ap['propeller_speed_radps']:.2f} rad/s",
+        "turning circles (delta, advance, transfer, tactical diameter, steady diameter [m], speed loss):",
+    ]
     for t in trials.turning:
-        out.append(f"  {t.side:9s} {t.differential:+.2f}  {_f(t.advance_m)} {_f(t.transfer_m)} "
-                   f"{_f(t.tactical_diameter_m)} {_f(t.steady_diameter_m)}  {_f(t.speed_loss, 3)}")
+        out.append(
+            f"  {t.side:9s} {t.differential:+.2f}  {_f(t.advance_m)} {_f(t.transfer_m)} "
+            f"{_f(t.tactical_diameter_m)} {_f(t.steady_diameter_m)}  {_f(t.speed_loss, 3)}"
+        )
     out.append("pull-out (yaw rate at release -> after 60 s [deg/s]):")
     for p in trials.pull_outs:
-        out.append(f"  {p.side:9s} {p.differential:+.2f}  {p.yaw_rate_at_release_degps:+.2f} -> "
-                   f"{p.residual_yaw_rate_degps:+.2f}")
+        out.append(
+            f"  {p.side:9s} {p.differential:+.2f}  {p.yaw_rate_at_release_degps:+.2f} -> "
+            f"{p.residual_yaw_rate_degps:+.2f}"
+        )
     out.append("zig-zag (first, second overshoot [deg], initial turning time [s], period [s]):")
     for z in trials.zigzags:
-        out.append(f"  {z.angle_deg:g}/{z.angle_deg:g}  {_f(z.first_overshoot_deg)} {_f(z.second_overshoot_deg)} "
-                   f"{_f(z.initial_turning_time_s)} {_f(z.period_s)}")
-    out.append(f"reverse spiral: {len(trials.spiral.points)} points, hysteresis width "
-               f"{trials.spiral.hysteresis_width:.3f} in delta")
+        out.append(
+            f"  {z.angle_deg:g}/{z.angle_deg:g}  {_f(z.first_overshoot_deg)} {_f(z.second_overshoot_deg)} "
+            f"{_f(z.initial_turning_time_s)} {_f(z.period_s)}"
+        )
+    out.append(
+        f"reverse spiral: {len(trials.spiral.points)} points, hysteresis width "
+        f"{trials.spiral.hysteresis_width:.3f} in delta"
+    )
     s = trials.stop
-    out.append(f"stopping: head reach {_f(s.head_reach_m)} m, track reach {_f(s.track_reach_m)} m, "
-               f"time {_f(s.time_to_stop_s)} s")
+    out.append(
+        f"stopping: head reach {_f(s.head_reach_m)} m, track reach {_f(s.track_reach_m)} m, "
+        f"time {_f(s.time_to_stop_s)} s"
+    )
     if trials.criteria:
         out.append("IMO MSC.137(76):")
         out += [f"  {c.line()}" for c in trials.criteria]
