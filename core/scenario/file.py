@@ -86,8 +86,8 @@ class Scenario:
         """``--tf`` if given, else ``t_final_s``; anything but a positive finite length is a
         ``ValueError`` naming the flag."""
         tf = float(tf_s) if tf_s is not None else self.t_final_s
-        if not (math.isfinite(tf) and tf > 0):
-            raise ValueError(f"--tf must be a positive number of seconds, got {tf_s}")
+        if not (math.isfinite(tf) and 0 < tf <= MAX_RUN_S):
+            raise ValueError(f"--tf must be a positive number of seconds up to {MAX_RUN_S:g}, got {tf_s}")
         return tf
 
     def _common(self) -> dict[str, Any]:
@@ -151,13 +151,18 @@ def read_scenario_data(name_or_path: str | Path) -> tuple[dict[str, Any], str, P
         raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
 
 
+#: the longest run a scenario or ``--tf`` may ask for (11.6 days; a run's log and the design
+#: rules' reference-speed scan grow with it, so a typo of a few zeros is refused, not run)
+MAX_RUN_S = 1.0e6
+
+
 @dataclass(frozen=True, slots=True)
 class RunFields:
     """The scenario's top-level scalars, declared once (docs/parameters.md)."""
 
     name: str = spec("", "", "Scenario name (default: the file's stem)")
     description: str = spec("", "", "One line for listings and reports")
-    t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0)
+    t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0, le=MAX_RUN_S)
     control_rate_hz: float = spec(50.0, "Hz", "Control loop rate (the autopilot's CTRL_RATE_HZ default)", gt=0.0)
     substeps: int = spec(1, "", "Integrator steps per control period", ge=1)
     steady_after_s: float = spec(200.0, "s", "Start of the steady window of the metrics")

@@ -50,6 +50,21 @@ def test_bad_field_is_named(tmp_path, extra, field):
         load_composed(path)
 
 
+def test_run_length_is_bounded(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(BASE.replace("t_final_s = 10.0", "t_final_s = 1e300"))  # was: compose scanned 1e300 s
+    with pytest.raises(ScenarioError, match="t_final_s"):
+        load_composed(path)
+
+
+def test_run_length_flag_is_bounded():
+    sc = load_scenario("paper_circle")
+    assert sc.run_length_s(1.0e6) == 1.0e6
+    for bad in (0.0, -1.0, 1.0e6 + 1.0, 1e300, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="--tf"):
+            sc.run_length_s(bad)
+
+
 def test_bad_trajectory_field(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(BASE.replace("radius_m = 50.0", "radius_m = -1.0"))
