@@ -662,6 +662,7 @@ class AutopilotRunner:
             "mavlink": dict(self.mav.stats),
             "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
+            "recording": self.sink.drop_counts(),
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),

@@ -7,7 +7,8 @@ and version), the default blueprint (``recording_blueprint``) and the map: the b
 hull, its trail, the reference point (:meth:`RecordingSink.map`, at most every
 ``map_every_s``), the desired path and waypoints (:meth:`RecordingSink.map_static`) and the
 current/wind arrows at the boat (:meth:`RecordingSink.map_arrows`, what the SITL knows). The
-hot loop pays a list append per step::
+hot loop pays a list append per step (and the map, at its rate, an operation handed to the
+sink's writer thread)::
 
     with RecordingSink(RecordingConfig(path=out / "autopilot.rrd", recording_id=rid, process="autopilot")) as sink:
         errors = sink.series([PATHS.x_e, PATHS.y_e])        # once: styling logged static
@@ -124,55 +125,61 @@ class RecordingSink(RerunSink):
         Logs ``/map/boat``, ``/map/hull``, a ``/map/trail`` segment from the previous
         update, and, when given, ``/map/target`` (NED point) and ``/map/current``,
         ``/map/wind`` (NED velocity vectors [m/s], drawn as arrows at the boat).
-        Returns True when it logged.
+        Returns True when it logged (the geometry is built by the writer).
         """
         if not self.enabled or self._t + TICK_EPS_S < self._next_map:
             return False
         self._next_map = next_tick(self._next_map, self._t, self.config.map_every_s)
+        self._submit(self._map_now, x_m, y_m, psi_rad, target, current, wind)
+        self.stats["map_updates"] += 1
+        return True
+
+    def _map_now(self, x_m: float, y_m: float, psi_rad: float, target, current, wind) -> None:
+        """(writer) One map update."""
         if not self._map_styled:
             self._style_map()
         # Geometry only, per update: radii/colours/labels are static (a styled Points2D row
         # costs ~100 us, a bare one ~28 us).
         p = (float(y_m), -float(x_m))
-        self.points(PATHS.boat, [p])
+        self._primitive(PATHS.boat, "Points2D", [p], False, {})
         c, s = math.cos(psi_rad), math.sin(psi_rad)
         hb = self._hull
         north = x_m + hb[:, 0] * c - hb[:, 1] * s
         east = y_m + hb[:, 0] * s + hb[:, 1] * c
-        self.line_strips(PATHS.hull, [np.column_stack([east, -north])])
+        self._primitive(PATHS.hull, "LineStrips2D", [np.column_stack([east, -north])], False, {})
         if self._trail_prev is not None:
-            self.line_strips(PATHS.trail, [[self._trail_prev, p]])
+            self._primitive(PATHS.trail, "LineStrips2D", [[self._trail_prev, p]], False, {})
         self._trail_prev = p
         if target is not None:
-            self.points(PATHS.target, [(float(target[1]), -float(target[0]))])
+            self._primitive(PATHS.target, "Points2D", [(float(target[1]), -float(target[0]))], False, {})
         self._arrows_at(p, current, wind)
-        self.stats["map_updates"] += 1
-        return True
 
     def map_arrows(self, x_m: float, y_m: float, *, current: tuple[float, float] | None = None,
                    wind: tuple[float, float] | None = None) -> None:
         """``/map/current`` and ``/map/wind`` (NED velocities [m/s]) as arrows at the boat
         (NED x north, y east) now, without the map's rate or styling."""
         if self.enabled:
-            self._arrows_at((float(y_m), -float(x_m)), current, wind)
+            self._submit(self._arrows_at, (float(y_m), -float(x_m)), current, wind)
 
     def _arrows_at(self, p: tuple[float, float], current, wind) -> None:
+        """(writer)"""
         cfg = self.config
         for path, vec, scale in ((PATHS.current, current, cfg.current_arrow_m_per_mps),
                                  (PATHS.wind, wind, cfg.wind_arrow_m_per_mps)):
             if vec is not None:
-                self.arrows(path, origins=[p], vectors=[(float(vec[1]) * scale, -float(vec[0]) * scale)])
+                self._arrows_now(path, [p], [(float(vec[1]) * scale, -float(vec[0]) * scale)], False, {})
 
     def _style_map(self) -> None:
+        """(writer) The map's static styling, before its first update."""
         cfg = self.config
-        self.points(PATHS.boat, radii=-5.0, colors=[BLUE], static=True)
-        self.line_strips(PATHS.hull, radii=-1.5, colors=[BLUE], static=True)
-        self.line_strips(PATHS.trail, radii=-1.0, colors=[ORANGE], static=True)
-        self.points(PATHS.target, radii=-4.0, colors=[BLACK], labels=["reference"], static=True)
-        self.arrows(PATHS.current, colors=[GREEN], labels=[f"current (x{cfg.current_arrow_m_per_mps:g} m per m/s)"],
-                    static=True)
-        self.arrows(PATHS.wind, colors=[PURPLE], labels=[f"wind (x{cfg.wind_arrow_m_per_mps:g} m per m/s)"],
-                    static=True)
+        self._primitive(PATHS.boat, "Points2D", None, True, dict(radii=-5.0, colors=[BLUE]))
+        self._primitive(PATHS.hull, "LineStrips2D", None, True, dict(radii=-1.5, colors=[BLUE]))
+        self._primitive(PATHS.trail, "LineStrips2D", None, True, dict(radii=-1.0, colors=[ORANGE]))
+        self._primitive(PATHS.target, "Points2D", None, True, dict(radii=-4.0, colors=[BLACK], labels=["reference"]))
+        self._arrows_now(PATHS.current, None, None, True,
+                         dict(colors=[GREEN], labels=[f"current (x{cfg.current_arrow_m_per_mps:g} m per m/s)"]))
+        self._arrows_now(PATHS.wind, None, None, True,
+                         dict(colors=[PURPLE], labels=[f"wind (x{cfg.wind_arrow_m_per_mps:g} m per m/s)"]))
         self._map_styled = True
 
     def map_static(self, *, reference: Iterable[Sequence[float]] | None = None,

@@ -22,9 +22,11 @@ import importlib
 import json
 import math
 import os
+import queue
 import shutil
 import socket
 import sys
+import threading
 import time
 import uuid
 import warnings
@@ -40,6 +42,8 @@ import numpy as np
 DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 Mode = Literal["file", "spawn", "connect", "off"]
+Writer = Literal["thread", "inline"]
+OnFull = Literal["wait", "drop"]
 
 GREY = (127, 127, 127)
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
@@ -68,7 +72,19 @@ class RerunConfig:
     mode: ``"file"`` (default) writes ``path``; ``"spawn"`` also starts a live viewer
     (``rerun`` next to the interpreter) and tees to it; ``"connect"`` tees to the gRPC
     ``url`` (a viewer or server, ``rerun+http://HOST:PORT/proxy``), the file still written;
-    ``"off"`` makes every call a no-op and writes nothing. A project names its recording
+    ``"off"`` makes every call a no-op and writes nothing.
+
+    writer: ``"thread"`` (default) makes every Rerun call on the sink's own thread: the
+    caller's methods hand an operation to a bounded queue (``queue_size``) and return. When
+    the writer has fallen that far behind, ``on_full`` decides: ``"wait"`` (default) blocks
+    the caller until there is room (nothing is lost: what a lockstep run needs, where the
+    recording is part of the result), ``"drop"`` drops the operation and counts it in
+    ``stats["dropped"]`` (and its rows in ``["dropped_rows"]``): what a real-time loop
+    needs, which must never wait for its recording. ``close()`` hands over the rest and
+    waits for all of it (nothing is lost at a clean stop). While that thread runs, the interpreter's GIL switch interval is
+    ``switch_interval_s`` (process-wide, restored at close; CPython's 5 ms default would let
+    the writer hold the caller up to 5 ms). ``"inline"``: every call on the caller's thread,
+    as the same operations in the same order (the recordings are the same). A project names its recording
     (``application_id``, timelines, ``events_path``, ``meta_prefix``, ``series_styles``) in a
     subclass of defaults.
     """
@@ -86,6 +102,10 @@ class RerunConfig:
     spawn_port: int = 9876
     connect_timeout_s: float = 1.0      # TCP probe of a connect/spawn URL before teeing to it
     close_timeout_s: float = 5.0
+    writer: Writer = "thread"           # "thread": Rerun calls on the sink's own thread; "inline": the caller's
+    queue_size: int = 1024              # operations the writer thread may fall behind by
+    on_full: OnFull = "wait"            # a full queue: "wait" for room (nothing lost), "drop" (counted)
+    switch_interval_s: float | None = 0.0005  # the interpreter's GIL switch interval while a writer thread runs
     application_id: str = "recording"
     time_name: str = "time"             # the duration timeline set_time stamps
     wall_time_name: str = "wall_time"   # the timestamp timeline (with wall_time)
@@ -106,6 +126,14 @@ class RerunConfig:
                 raise ValueError(f"rerun: {name} must be a finite number > 0, got {v!r}")
         if self.max_rows < 1:
             raise ValueError("rerun: max_rows must be >= 1")
+        if self.writer not in ("thread", "inline"):
+            raise ValueError(f"rerun: writer must be thread or inline, got {self.writer!r}")
+        if self.on_full not in ("wait", "drop"):
+            raise ValueError(f"rerun: on_full must be wait or drop, got {self.on_full!r}")
+        if isinstance(self.queue_size, bool) or not isinstance(self.queue_size, int) or self.queue_size < 1:
+            raise ValueError(f"rerun: queue_size must be an integer >= 1, got {self.queue_size!r}")
+        if self.switch_interval_s is not None and not (0 < self.switch_interval_s <= 0.1):
+            raise ValueError(f"rerun: switch_interval_s must be in (0, 0.1] s or None, got {self.switch_interval_s!r}")
         if self.path is not None and not isinstance(self.path, Path):
             object.__setattr__(self, "path", Path(self.path))
         if not self.process or "/" in self.process:
@@ -169,7 +197,7 @@ def _scalar_field(pa, path: str):
 class SeriesTable:
     """Per-step scalars of several entities sampled together; ``append`` is the hot call."""
 
-    __slots__ = ("_sink", "paths", "group", "_fields", "_list_fields", "_rows", "_t", "_wall", "_max")
+    __slots__ = ("_sink", "paths", "group", "_fields", "_list_fields", "_rows", "_t", "_wall", "_max", "_width")
 
     def __init__(self, sink: "RerunSink", paths: Sequence[str], fields: list, max_rows: int,
                  group: str | None = None) -> None:
@@ -183,6 +211,7 @@ class SeriesTable:
         self._t: list[float] = []
         self._wall: list[float] | None = [] if sink.config.wall_time else None
         self._max = max_rows
+        self._width = len(self.paths)
 
     def append(self, values: Sequence[float]) -> None:
         """One row (len(paths) floats, NaN = no sample) at the sink's current time."""
@@ -198,13 +227,19 @@ class SeriesTable:
         return len(self._rows)
 
     def flush(self) -> None:
+        """Hand the buffered rows to the writer (one Arrow record batch). A row of the wrong
+        length is a ``ValueError`` here, on the caller's thread."""
         if not self._rows:
             return
         rows, t, wall = self._rows, self._t, self._wall
         self._rows, self._t = [], []
         if wall is not None:
             self._wall = []
-        self._sink._send_table(self, rows, t, wall)
+        k = self._width
+        for r in rows:
+            if len(r) != k:
+                raise ValueError(f"rerun: rows of table {self.paths} must have {k} values, got a row of {len(r)}")
+        self._sink._submit(self._sink._send_table, self, rows, t, wall)
 
 
 class _NullTable:
@@ -232,6 +267,13 @@ class RerunSink:
     ``<meta_prefix>/<process>/end`` and closes the file. A subclass says what the meta
     document holds (:meth:`meta_document`) and which blueprint goes with the file
     (:meth:`blueprint`); ``config_class`` is the config its keyword arguments build.
+
+    Two halves: the caller's methods (``set_time``, the tables' ``append``, ``points``,
+    ``event``, ...) keep the time and the buffers and submit operations; the writer
+    (``config.writer``: the sink's thread, or inline) runs each operation with the
+    recording stream at the time it was submitted. A subclass's own operations are methods
+    run through :meth:`_submit` that log with the writer's primitives (``_primitive``,
+    ``_arrows_now``, ``_log_now``), never with the caller's.
     """
 
     config_class: type[RerunConfig] = RerunConfig
@@ -244,15 +286,24 @@ class RerunSink:
         self.recording_id = cfg.recording_id or new_recording_id()
         self._t = 0.0
         self._wall = math.nan
+        self._op_t = 0.0            # the writer's: the time of the operation it runs
+        self._op_wall = math.nan
         self._tables: list[SeriesTable] = []
         self._single: dict[str, SeriesTable] = {}
         self._hlines: dict[str, float] = {}
         self._next_flush = -math.inf
         self._styled: set[str] = set()
-        self.stats = {"rows": 0, "flushes": 0, "batches": 0, "events": 0}
+        self.stats = {"rows": 0, "flushes": 0, "batches": 0, "events": 0, "dropped": 0, "dropped_rows": 0,
+                      "waits": 0, "errors": 0}
+        #: the first exception an operation raised on the writer thread (counted in ``errors``)
+        self.last_error: str | None = None
         self.live: str | None = None   # the gRPC URL teed to, if any
         self.closed = False
+        self._open = False             # operations are accepted (enabled and not closing)
         self._rec = None
+        self._queue: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
+        self._switch_interval: float | None = None   # the interpreter's, to restore at close
         if not cfg.enabled:
             return
         rr = _import_rerun()
@@ -300,6 +351,15 @@ class RerunSink:
                 rec.flush(timeout_sec=cfg.close_timeout_s)
             except Exception:  # noqa: BLE001 - a slow live sink; the file gets it at the next tick
                 pass
+        if cfg.writer == "thread":
+            self._queue = queue.Queue(maxsize=cfg.queue_size)
+            self._thread = threading.Thread(target=self._writer_loop, name=f"rerun-writer-{cfg.process}",
+                                            daemon=True)
+            if cfg.switch_interval_s is not None:
+                self._switch_interval = sys.getswitchinterval()
+                sys.setswitchinterval(min(self._switch_interval, cfg.switch_interval_s))
+            self._thread.start()
+        self._open = True
         if live_note := (f"live view at {url}" if url else None):
             self.event(live_note, level="DEBUG")
 
@@ -353,12 +413,24 @@ class RerunSink:
 
     @property
     def enabled(self) -> bool:
-        return self._rec is not None
+        return self._open
 
     @property
     def buffered_rows(self) -> int:
         """Rows waiting in the per-step tables (bounded by max_rows per table)."""
         return sum(len(tb) for tb in self._tables)
+
+    @property
+    def pending_operations(self) -> int:
+        """Operations handed to the writer thread and not yet run (0 inline)."""
+        return self._queue.qsize() if self._queue is not None else 0
+
+    def drop_counts(self) -> dict[str, int]:
+        """What the writer lost or cost the caller so far: operations and rows dropped (a full
+        queue, ``on_full="drop"``), waits for room (``"wait"``), failed operations."""
+        st = self.stats
+        return {"dropped": st["dropped"], "dropped_rows": st["dropped_rows"], "waits": st["waits"],
+                "errors": st["errors"]}
 
     def __enter__(self) -> "RerunSink":
         return self
@@ -366,12 +438,73 @@ class RerunSink:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    # -- the writer -------------------------------------------------------------------------
+
+    def _submit(self, fn: Any, *args: Any) -> None:
+        """Run ``fn(*args)`` on the writer at the current time (inline: now). Arguments are
+        handed over: the caller must not mutate them afterwards. A full queue waits or
+        drops the operation (``config.on_full``; counted)."""
+        q = self._queue
+        if q is None:
+            self._op_t, self._op_wall = self._t, self._wall
+            fn(*args)
+            return
+        try:
+            q.put_nowait((fn, args, self._t, self._wall))
+        except queue.Full:
+            if self.config.on_full == "wait" and self._submit_wait(fn, *args, timeout_s=self.config.close_timeout_s):
+                self.stats["waits"] += 1
+                return
+            self.stats["dropped"] += 1
+            if fn == self._send_table:
+                self.stats["dropped_rows"] += len(args[1])
+
+    def _submit_wait(self, fn: Any, *args: Any, timeout_s: float) -> bool:
+        """Like :meth:`_submit`, but waits up to ``timeout_s`` for room (close: nothing is
+        dropped unless the writer is stuck); False if it could not be handed over."""
+        q = self._queue
+        if q is None:
+            self._submit(fn, *args)
+            return True
+        if not (self._thread is not None and self._thread.is_alive()):
+            return False
+        try:
+            q.put((fn, args, self._t, self._wall), timeout=timeout_s)
+            return True
+        except queue.Full:
+            return False
+
+    def _writer_loop(self) -> None:
+        q = self._queue
+        assert q is not None
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            fn, args, self._op_t, self._op_wall = item
+            try:
+                fn(*args)
+            except Exception as exc:  # noqa: BLE001 - one bad operation must not end the recording
+                self.stats["errors"] += 1
+                if self.last_error is None:
+                    self.last_error = f"{type(exc).__name__}: {exc}"
+
+    def drain(self, timeout_s: float | None = None) -> bool:
+        """Wait until every operation submitted so far has been run (True), or ``timeout_s``
+        has passed (False). Immediate inline and on a disabled sink."""
+        if self._queue is None or not self._open:
+            return True
+        done = threading.Event()
+        if not self._submit_wait(done.set, timeout_s=timeout_s if timeout_s is not None else self.config.close_timeout_s):
+            return False
+        return done.wait(timeout_s)
+
     # -- time -------------------------------------------------------------------------------
 
     def set_time(self, t_s: float, wall_s: float | None = None) -> None:
         """Current simulated time [s] (and wall time, epoch s; default ``time.time()`` when
         ``wall_time`` is on). Flushes the tables every ``flush_every_s``."""
-        if self._rec is None:
+        if not self._open:
             return
         self._t = t_s
         if self.config.wall_time:
@@ -382,11 +515,12 @@ class RerunSink:
             self._next_flush = next_tick(self._next_flush, t_s, self.config.flush_every_s)
 
     def _stamp(self) -> None:
+        """(writer) The recording stream's time: the running operation's."""
         rec = self._rec
         cfg = self.config
-        rec.set_time(cfg.time_name, duration=self._t)
-        if cfg.wall_time and math.isfinite(self._wall):
-            rec.set_time(cfg.wall_time_name, timestamp=self._wall)
+        rec.set_time(cfg.time_name, duration=self._op_t)
+        if cfg.wall_time and math.isfinite(self._op_wall):
+            rec.set_time(cfg.wall_time_name, timestamp=self._op_wall)
 
     # -- per-step scalars -------------------------------------------------------------------
 
@@ -403,7 +537,7 @@ class RerunSink:
         for p in paths:
             if not p.startswith("/"):
                 raise ValueError(f"rerun: entity paths start with '/', got {p!r}")
-        if self._rec is None:
+        if not self._open:
             return _NullTable(paths)
         for i, p in enumerate(paths):
             name = names[i] if names is not None else None
@@ -422,12 +556,12 @@ class RerunSink:
         if not path.startswith("/"):
             raise ValueError(f"rerun: entity paths start with '/', got {path!r}")
         names = [str(n) for n in names]
-        if self._rec is None:
+        if not self._open:
             return _NullTable(names)
         if path not in self._styled:
             cols = [list(c) for c in colors] if colors is not None else \
                 [list(PALETTE[i % len(PALETTE)]) for i in range(len(names))]
-            self._rec.log(path, self._rr.SeriesLines(names=names, colors=cols), static=True)
+            self._submit(self._log_now, path, "SeriesLines", {"names": names, "colors": cols}, True)
             self._styled.add(path)
         pa = self._pa
         fld = _scalar_field(pa, path)
@@ -439,7 +573,7 @@ class RerunSink:
     def scalar(self, path: str, value: float) -> None:
         """One scalar at the current time (a one-column table per path; less cheap than a
         table row of many)."""
-        if self._rec is None:
+        if not self._open:
             return
         tb = self._single.get(path)
         if tb is None:
@@ -450,20 +584,21 @@ class RerunSink:
               color: Sequence[int] | None = None) -> None:
         """A constant (e.g. a force limit): one point now and one at every flush, so the
         time-series view draws a horizontal line over the run."""
-        if self._rec is None:
+        if not self._open:
             return
         self._style(path, name, color if color is not None else GREY, 0)
         self._hlines[path] = float(value)
-        self._log_hlines()
+        self._submit(self._log_hlines, dict(self._hlines))
 
     def _style(self, path: str, name: str | None, color, i: int) -> None:
         if path in self._styled:
             return
         d_name, d_color = self.config.series_styles.get(path, (self.series_name(path), PALETTE[i % len(PALETTE)]))
-        self._rec.log(path, self._rr.SeriesLines(names=name or d_name, colors=[color or d_color]), static=True)
+        self._submit(self._log_now, path, "SeriesLines", {"names": name or d_name, "colors": [color or d_color]}, True)
         self._styled.add(path)
 
     def _send_table(self, tb: SeriesTable, rows: list, t: list, wall: list | None) -> None:
+        """(writer) One table's rows as one Arrow record batch."""
         pa = self._pa
         try:
             vals = np.asarray(rows, dtype=np.float64)
@@ -505,58 +640,75 @@ class RerunSink:
         self._rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields)))
         self.stats["batches"] += 1
 
-    def _log_hlines(self) -> None:
-        if not self._hlines:
+    def _log_hlines(self, hlines: Mapping[str, float]) -> None:
+        """(writer) One point of every constant line now."""
+        if not hlines:
             return
         self._stamp()
-        for p, v in self._hlines.items():
+        for p, v in hlines.items():
             self._rec.log(p, self._rr.Scalars(v))
 
     def flush(self) -> None:
         """Send the buffered rows now (also every ``flush_every_s`` and at close)."""
-        if self._rec is None:
+        if not self._open:
             return
         for tb in self._tables:
             tb.flush()
-        self._log_hlines()
+        if self._hlines:
+            self._submit(self._log_hlines, dict(self._hlines))
         self.stats["flushes"] += 1
 
     # -- events and arbitrary entities ------------------------------------------------------
 
     def event(self, text: str, level: str = "INFO", *, t_s: float | None = None) -> None:
         """A text event on ``/events`` at the current (or given) simulated time, now."""
-        if self._rec is None:
+        if not self._open:
             return
+        self._submit(self._event_now, str(text), level, t_s)
+        self.stats["events"] += 1
+
+    def _event_now(self, text: str, level: str, t_s: float | None) -> None:
         self._stamp()
         if t_s is not None:
             self._rec.set_time(self.config.time_name, duration=t_s)
-        self._rec.log(self.config.events_path, self._rr.TextLog(str(text), level=level))
-        self.stats["events"] += 1
+        self._rec.log(self.config.events_path, self._rr.TextLog(text, level=level))
 
     def log(self, path: str, entity: Any, *, static: bool = False) -> None:
         """Any Rerun archetype at the current time (or static): not for per-step use."""
-        if self._rec is None:
+        if not self._open:
             return
+        self._submit(self._log_entity, path, entity, static)
+
+    def _log_entity(self, path: str, entity: Any, static: bool) -> None:
         if not static:
             self._stamp()
         self._rec.log(path, entity, static=static)
+
+    def _log_now(self, path: str, archetype: str, fields: dict, static: bool) -> None:
+        """(writer) ``rr.<archetype>(**fields)`` at ``path``."""
+        self._log_entity(path, getattr(self._rr, archetype)(**fields), static)
 
     # -- 2D primitives ----------------------------------------------------------------------
 
     def points(self, path: str, positions: Any = None, *, static: bool = False, **style: Any) -> None:
         """``Points2D`` at ``positions`` ((N, 2)); ``positions=None``: the style only (radii,
         colors, labels), e.g. static once so that per-update rows carry geometry only."""
-        self._primitive(path, "Points2D", positions, static, style)
+        if self._open:
+            self._submit(self._primitive, path, "Points2D", positions, static, style)
 
     def line_strips(self, path: str, strips: Any = None, *, static: bool = False, **style: Any) -> None:
         """``LineStrips2D`` of ``strips`` (a list of (N, 2)); ``strips=None``: the style only."""
-        self._primitive(path, "LineStrips2D", strips, static, style)
+        if self._open:
+            self._submit(self._primitive, path, "LineStrips2D", strips, static, style)
 
     def arrows(self, path: str, origins: Any = None, vectors: Any = None, *, static: bool = False,
                **style: Any) -> None:
         """``Arrows2D`` from ``origins`` along ``vectors``; both None: the style only."""
-        if self._rec is None:
-            return
+        if self._open:
+            self._submit(self._arrows_now, path, origins, vectors, static, style)
+
+    def _arrows_now(self, path: str, origins: Any, vectors: Any, static: bool, style: dict) -> None:
+        """(writer) ``Arrows2D``; both None: the style only."""
         if origins is None and vectors is None:
             self._primitive(path, "Arrows2D", None, static, style)
             return
@@ -565,8 +717,7 @@ class RerunSink:
         self._rec.log(path, self._rr.Arrows2D(origins=origins, vectors=vectors, **style), static=static)
 
     def _primitive(self, path: str, archetype: str, data: Any, static: bool, style: dict) -> None:
-        if self._rec is None:
-            return
+        """(writer) ``rr.<archetype>(data, **style)``; ``data=None``: the style only."""
         cls = getattr(self._rr, archetype)
         if not static:
             self._stamp()
@@ -575,28 +726,62 @@ class RerunSink:
     # -- close ------------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Flush, write the end marker, close the file (and the live connection). Idempotent."""
+        """Flush, write the end marker, close the file (and the live connection). Idempotent.
+        With a writer thread: every operation submitted before is run first (waiting up to
+        ``close_timeout_s`` for room in the queue and again for the thread to finish)."""
         if self.closed:
             return
         self.closed = True
         rec = self._rec
         if rec is None:
             return
+        timeout = self.config.close_timeout_s
         try:
-            self.flush()
-            end = {"closed": True, "t_last_s": self._t, **self.stats,
-                   "closed_utc": utc_now()}
-            if self.meta_path is not None:
-                rec.log(self.meta_path + "/end",
-                        self._rr.TextDocument(json.dumps(end), media_type="text/plain"), static=True)
             try:
-                rec.flush(timeout_sec=self.config.close_timeout_s)
-            except Exception as e:  # noqa: BLE001 - a gone viewer must not lose the file
-                warnings.warn(f"rerun: flush did not complete ({e}); the file sink is closed regardless",
+                self.flush()
+            finally:
+                self._open = False
+            if not self._submit_wait(self._finish, timeout_s=timeout):
+                self.stats["dropped"] += 1
+                warnings.warn("rerun: the writer thread did not take the end of the recording; it is cut short",
                               RuntimeWarning, stacklevel=2)
+            self._stop_writer(timeout)
         finally:
-            rec.disconnect()
-            self._rec = None
+            if self._queue is None or self._thread is None or not self._thread.is_alive():
+                rec.disconnect()
+                self._rec = None
+            if self.last_error is not None:
+                warnings.warn(f"rerun: {self.stats['errors']} operation(s) failed on the writer thread; the first: "
+                              f"{self.last_error}", RuntimeWarning, stacklevel=2)
+
+    def _stop_writer(self, timeout_s: float) -> None:
+        thread = self._thread
+        if thread is None:
+            return
+        try:
+            self._queue.put(None, timeout=timeout_s)
+        except queue.Full:
+            pass
+        thread.join(timeout_s)
+        if thread.is_alive():
+            warnings.warn(f"rerun: the writer thread did not finish within {timeout_s:g} s", RuntimeWarning,
+                          stacklevel=3)
+        if self._switch_interval is not None:
+            sys.setswitchinterval(self._switch_interval)
+            self._switch_interval = None
+
+    def _finish(self) -> None:
+        """(writer) The end marker (with the counters) and the stream's last flush."""
+        rec = self._rec
+        end = {"closed": True, "t_last_s": self._op_t, **self.stats, "closed_utc": utc_now()}
+        if self.meta_path is not None:
+            rec.log(self.meta_path + "/end",
+                    self._rr.TextDocument(json.dumps(end), media_type="text/plain"), static=True)
+        try:
+            rec.flush(timeout_sec=self.config.close_timeout_s)
+        except Exception as e:  # noqa: BLE001 - a gone viewer must not lose the file
+            warnings.warn(f"rerun: flush did not complete ({e}); the file sink is closed regardless",
+                          RuntimeWarning, stacklevel=2)
 
 
 def _import_rerun():

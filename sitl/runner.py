@@ -349,6 +349,7 @@ class SitlRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "mavlink": dict(self.mav.stats),
+            "recording": self.sink.drop_counts(),
         }
         if self.battery is not None:
             bat = self.battery

@@ -134,6 +134,9 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
     if s is not None:
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
+    # what the processes' recording writers dropped (a real-time loop never waits for them)
+    doc["recording_drops"] = {name: part["recording"] for name, part in (("autopilot", ap), ("sitl", s))
+                              if part is not None and "recording" in part}
     if ap is not None:
         doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
                             "navigation": ap.get("navigation"), "trust": ap.get("trust")}

@@ -108,6 +108,83 @@ def test_roundtrip_600s(tmp_path, capsys):
               f"load {load_s:.2f} s; {out['stats']}")
 
 
+def _chunk_rows(path: Path) -> dict[str, list]:
+    """Every entity's rows in a file, chunk layout aside: per entity path, the sorted rows of
+    (column name, value) without the row ids (and the meta documents without their wall
+    times); what two writers of the same operations must both have written."""
+    import json
+
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        chunks = list(RrdReader(path).stream().to_chunks())
+    rows: dict[str, list] = {}
+    for c in chunks:
+        if c.entity_path == "/__properties":        # the recording's start (wall) time
+            continue
+        table = c.to_record_batch().to_pylist()
+        for row in table:
+            row.pop("rerun.controls.RowId", None)
+            if c.entity_path.startswith("/meta/"):
+                doc = json.loads(row["TextDocument:text"][0])
+                for key in ("started_utc", "closed_utc"):
+                    doc.pop(key, None)
+                row["TextDocument:text"] = doc
+            rows.setdefault(c.entity_path, []).append(repr(sorted(row.items())))
+    return {k: sorted(v) for k, v in rows.items()}
+
+
+def test_writer_thread_writes_what_the_inline_writer_writes(tmp_path):
+    """The same operations give the same rows, whether Rerun is called on the sink's own
+    thread (the default: nothing on the caller's) or on the caller's."""
+    rid = new_recording_id()
+    threaded, _ = _write_run(tmp_path / "thread.rrd", 60.0, recording_id=rid, writer="thread")
+    inline, _ = _write_run(tmp_path / "inline.rrd", 60.0, recording_id=rid, writer="inline")
+    a, b = _chunk_rows(tmp_path / "thread.rrd"), _chunk_rows(tmp_path / "inline.rrd")
+    assert set(a) == set(b) and {PATHS.x_e, PATHS.hull, PATHS.events, "/meta/autopilot/end"} <= set(a)
+    for path in a:
+        assert a[path] == b[path], path
+    assert len(a[PATHS.x_e]) == 3000 + 1 and len(a[PATHS.trail]) == 299 + 1   # samples + the static style
+    assert threaded["stats"]["dropped"] == 0
+
+
+def test_a_full_queue_drops_and_counts_or_waits(tmp_path):
+    """on_full="drop": a writer that cannot keep up costs the caller nothing and loses
+    operations, counted in the stats and the end marker; "wait" (the default) loses none.
+    Either way close() runs everything handed over and is idempotent."""
+    import threading
+
+    for on_full in ("drop", "wait"):
+        path = tmp_path / f"{on_full}.rrd"
+        gate = threading.Event()
+        sink = RecordingSink(path=path, queue_size=8, on_full=on_full, max_rows=10)
+        tb = sink.series([PATHS.loop_period])
+        sink._submit(gate.wait)                       # the writer is stuck until the gate opens
+        if on_full == "wait":
+            threading.Timer(0.3, gate.set).start()    # opens while the caller waits for room
+        a = time.perf_counter()
+        for k in range(200):
+            sink.set_time(k * DT)
+            tb.append((float(k),))
+            sink.event(f"e{k}") if k % 20 == 0 else None
+        held = time.perf_counter() - a
+        gate.set()
+        sink.close()
+        sink.close()
+        rec = load_recording(path)
+        if on_full == "drop":
+            assert held < 0.25                         # never waited for the writer
+            dropped = sink.stats["dropped"]
+            assert dropped > 0 and sink.stats["dropped_rows"] > 0 and rec.ends["usv"]["dropped"] == dropped
+            assert len(rec[PATHS.loop_period]) == 200 - sink.stats["dropped_rows"]
+        else:
+            assert held >= 0.2 and sink.stats["dropped"] == 0 and sink.stats["waits"] > 0
+            assert len(rec[PATHS.loop_period]) == 200 and len(rec.events) == 10
+        assert rec.complete and not sink.enabled
+        sink.event("after close")                      # a no-op, as on a disabled sink
+
+
 def test_forced_flush_bounds_buffer_without_time(tmp_path):
     with RecordingSink(path=tmp_path / "a.rrd", max_rows=64) as sink:
         tb = sink.series(["/loop/period"])
