@@ -13,6 +13,7 @@ from pathlib import Path
 
 
 from drivers.can_bus import open_bus
+from drivers.dronecan_codec import DECODED_DTIDS, message_filters
 from drivers.mavlink_link import MavlinkLink, passphrase_key
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
@@ -23,6 +24,7 @@ from core.process_args import add_process_arguments, can_config, check_speedup
 from .gcs.router import requires_signature
 
 from .clock import LockstepClock, WallClock
+from .navigation.estimator import MESSAGES as NAV_MESSAGES
 from .runner import AutopilotRunner
 
 
@@ -62,17 +64,23 @@ def main(args: argparse.Namespace) -> int:
     rr_cfg = config_from_args(args, process="autopilot",
                               default_path=(args.out / "autopilot.rrd") if args.out is not None else None,
                               wall_time=not args.lockstep, n_thrusters=len(view.thrusters),
+                              # real time: the loop never waits for its recording (a writer that
+                              # falls behind drops, counted); lockstep: nothing is lost
+                              on_full="wait" if args.lockstep else "drop",
                               meta_extra={"scenario": view.name, "controller": args.controller or view.controller,
                                           "t_final_s": args.tf or view.t_final_s, "steady_after_s": view.steady_after_s,
                                           "control_rate_hz": view.control_rate_hz,
                                           "mode": "lockstep" if args.lockstep else "realtime"})
     with contextlib.ExitStack() as stack:
-        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1))
+        # what it reads is decoded, nothing else; the estimator keeps the state (no pymavlink bookkeeping)
+        mav = stack.enter_context(MavlinkLink(args.mavlink, source_system=1, source_component=1, bookkeeping=False))
+        mav.accept_only((*NAV_MESSAGES, "HEARTBEAT"))
         if sc.config.nav_require_signed:
             # pymavlink checks the signatures (a wrong one is dropped); unsigned messages are let
             # through to the estimator, which refuses and counts them (docs/trust.md)
             mav.enable_signing(passphrase_key(sc.config.signing_passphrase), lambda _name: False)
         bus = stack.enter_context(open_bus(can_config(args)))
+        bus.set_filters(message_filters(DECODED_DTIDS))   # what it decodes (in the kernel on SocketCAN)
         sink = stack.enter_context(RecordingSink(rr_cfg))
         gcs = tlog = None
         if args.gcs and args.gcs != "none":

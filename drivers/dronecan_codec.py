@@ -81,6 +81,21 @@ RAW_COMMAND_DTID: int = _RAW_COMMAND.default_dtid
 ESC_STATUS_DTID: int = _ESC_STATUS.default_dtid
 NODE_STATUS_DTID: int = _NODE_STATUS.default_dtid
 BATTERY_INFO_DTID: int = _BATTERY_INFO.default_dtid
+#: the data types :class:`Decoder` decodes (any other frame it counts and drops)
+DECODED_DTIDS = (RAW_COMMAND_DTID, ESC_STATUS_DTID, NODE_STATUS_DTID, BATTERY_INFO_DTID)
+
+
+def message_filters(dtids) -> list[dict]:
+    """python-can receive filters (``bus.set_filters``) that pass only message frames of
+    these data types, from any node: what a reader that decodes only them needs to see. A
+    DroneCAN message frame's 29-bit id is priority (5) | data type id (16) | service flag
+    (1) | source node (7): the mask keeps the type and the flag (0, a message). SocketCAN
+    applies them in the kernel; python-can's own interfaces (virtual, udp_multicast) before
+    a frame is returned; a remote (python-can-remote) client ignores them."""
+    return [{"can_id": (int(d) & 0xFFFF) << 8, "can_mask": (0xFFFF << 8) | 0x80, "extended": True}
+            for d in sorted(set(dtids))]
+
+
 #: BatteryInfo.status_flags bits (DSDL constants).
 _BATTERY_CONSTANTS = {c.name: int(c.value) for c in _BATTERY_INFO.constants}
 BATTERY_STATUS_FLAG_IN_USE = _BATTERY_CONSTANTS["STATUS_FLAG_IN_USE"]

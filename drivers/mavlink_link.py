@@ -23,10 +23,14 @@ every datagram is parsed on its own: pymavlink keeps an incomplete packet at the
 a datagram in its buffer and would glue the next datagram (often a valid message) onto
 it; this link discards such a truncated tail (counted in ``stats["bad_data"]`` and
 ``stats["truncated"]``) before reading the next datagram, since MAVLink over UDP never
-splits a packet across datagrams. A datagram that is exactly one frame (the usual case)
-goes straight to pymavlink's ``decode``, skipping the parser's byte-buffer framing, with
-the same result and parser state (see ``_parse_datagram``); pymavlink's connection
-bookkeeping (``post_message``) runs for every message as before.
+splits a packet across datagrams. A datagram that is a clean sequence of frames (the usual
+case: one ``send`` or ``send_many`` is one datagram) is cut into frames by their headers
+and each goes straight to pymavlink's ``decode``, skipping the parser's byte-by-byte
+framing, with the same result and parser state (``_split_datagram``; anything else goes
+through ``parse_char``); pymavlink's connection bookkeeping (``post_message``) runs for
+every message as before. ``accept_only`` skips the frames a reader does not use by their
+message id, before any decoding. ``recv`` waits on the socket itself (a blocking wait with
+a deadline); ``fileno`` and ``pending`` let one ``selectors`` wait cover several links.
 """
 
 from __future__ import annotations
@@ -39,7 +43,8 @@ import socket  # noqa: E402
 import struct  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import Any, Callable, Sequence  # noqa: E402
+from collections import deque  # noqa: E402
+from typing import Any, Callable, Iterable, Sequence  # noqa: E402
 
 from pymavlink import mavutil  # noqa: E402
 
@@ -53,6 +58,13 @@ _HEADER_LEN_V1 = 6
 _HEADER_LEN_V2 = 10
 _IFLAG_SIGNED = 0x01
 _SIGNATURE_LEN = 13
+
+#: what ``_poll`` returns for a datagram whose frames ``accept_only`` all left out
+_FILTERED = object()
+
+
+def _no_bookkeeping(msg: Any) -> None:  # noqa: ARG001 - post_message's place when it is off
+    return None
 
 
 def passphrase_key(passphrase: str) -> bytes:
@@ -92,14 +104,19 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
 class MavlinkLink:
     """One MAVLink 2 connection with counters; a context manager.
 
+    ``bookkeeping=False`` skips pymavlink's ``post_message`` on UDP (its last message per
+    type and system, packet-loss counts, the ``_timestamp`` of each message): a third of the
+    receive cost, for a link whose reader keeps its own state (the autopilot's navigation).
+
     ``stats``: ``sent``, ``received`` (good messages returned by ``recv``), ``bad_data``
     (BAD_DATA from the parser plus discarded truncated UDP tails), ``truncated``,
     ``unknown`` (well-framed messages whose id the dialect does not define; skipped),
-    ``io_errors`` (transport errors swallowed by ``recv``).
+    ``filtered`` (frames :meth:`accept_only` left out, never decoded), ``io_errors``
+    (transport errors swallowed by ``recv``).
     """
 
     def __init__(self, url: str, *, source_system: int = 1, source_component: int = 1,
-                 dialect: str = "ardupilotmega", baud: int = 115200) -> None:
+                 dialect: str = "ardupilotmega", baud: int = 115200, bookkeeping: bool = True) -> None:
         if not isinstance(url, str) or not url:
             raise ValueError(f"MAVLink url must be a non-empty string, got {url!r}")
         for name, val in (("source_system", source_system), ("source_component", source_component)):
@@ -107,7 +124,7 @@ class MavlinkLink:
                 raise ValueError(f"{name} must be an integer in [0, 255], got {val!r}")
         self.url = url
         self.stats: dict[str, int] = {"sent": 0, "received": 0, "bad_data": 0, "truncated": 0,
-                                      "unknown": 0, "io_errors": 0}
+                                      "unknown": 0, "filtered": 0, "io_errors": 0}
         self.last_error: BaseException | None = None
         self._conn = mavutil.mavlink_connection(url, baud=baud, source_system=source_system,
                                                 source_component=source_component, dialect=dialect)
@@ -116,6 +133,10 @@ class MavlinkLink:
         self._parser_cls: type | None = None
         self._dialect: Any = None
         self._closed = False
+        self._ready: deque = deque()        # decoded messages of the last datagram, not yet returned
+        self._accept: frozenset[int] | None = None   # accept_only's message ids (None: all)
+        # pymavlink's per-message connection bookkeeping (UDP; a stream transport always runs it)
+        self._post = self._conn.post_message if bookkeeping else _no_bookkeeping
 
     # -- properties ---------------------------------------------------------------------
 
@@ -196,34 +217,73 @@ class MavlinkLink:
 
     # -- receiving ----------------------------------------------------------------------
 
+    def accept_only(self, names: Iterable[str] | None) -> None:
+        """Decode only these messages (names of the dialect, e.g. ``"ATTITUDE"``); every
+        other well-framed UDP frame is skipped by its header's message id before it is
+        decoded or checked, and counted in ``stats["filtered"]``. ``None``: decode all
+        (the default). For a link whose reader uses only a few messages (the autopilot's
+        navigation input); an unknown name is a ``ValueError``. On stream transports
+        (TCP, serial) everything is decoded as before."""
+        if names is None:
+            self._accept = None
+            return
+        ids = set()
+        for name in names:
+            msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}", None)
+            if not isinstance(name, str) or not isinstance(msg_id, int):
+                raise ValueError(f"accept_only: {name!r} is not a message of the dialect")
+            ids.add(msg_id)
+        self._accept = frozenset(ids)
+
+    def fileno(self) -> int:
+        """The transport's file descriptor (for a ``selectors`` wait over several links and
+        buses); a link may hold decoded messages already (:meth:`pending`), which no
+        readiness of the descriptor shows."""
+        return self._conn.fd
+
+    def pending(self) -> bool:
+        """True when :meth:`recv` has messages (or bytes) already read from the transport."""
+        return bool(self._ready) or self._conn.mav.buf_len() > 0
+
     def recv(self, timeout_s: float = 0.0) -> Any | None:
         """The next good message, waiting up to ``timeout_s``; ``None`` if there is none.
 
-        Never raises on received data: BAD_DATA and unknown ids are counted and skipped;
+        The wait blocks on the transport's descriptor until data comes or the deadline
+        passes (no polling). Never raises on received data: BAD_DATA and unknown ids are
+        counted and skipped, and so are the frames :meth:`accept_only` leaves out;
         transport errors are counted in ``io_errors`` (``last_error`` keeps the last one).
         """
         if self._closed:
             return None
-        monotonic = time.monotonic
-        deadline = monotonic() + max(0.0, float(timeout_s))
+        ready = self._ready
         stats = self.stats
+        if ready:   # the rest of the last datagram, decoded already
+            stats["received"] += 1
+            return ready.popleft()
+        monotonic = time.monotonic
+        deadline = None
         while True:
             msg = self._poll()
             if msg is None:
                 now = monotonic()
+                if deadline is None:
+                    deadline = now + max(0.0, float(timeout_s))
                 if now >= deadline or self._closed:
                     return None
                 self._wait(deadline - now)
                 continue
-            kind = msg.get_type()
-            if kind == "BAD_DATA":
-                stats["bad_data"] += 1
-            elif kind.startswith("UNKNOWN_"):
-                stats["unknown"] += 1
-            else:
-                stats["received"] += 1
-                return msg
-            if monotonic() - deadline > DRAIN_LIMIT_S:
+            if msg is not _FILTERED:
+                kind = msg.get_type()
+                if kind == "BAD_DATA":
+                    stats["bad_data"] += 1
+                elif kind.startswith("UNKNOWN_"):
+                    stats["unknown"] += 1
+                else:
+                    stats["received"] += 1
+                    return msg
+            if deadline is None:
+                deadline = monotonic() + max(0.0, float(timeout_s))
+            elif monotonic() - deadline > DRAIN_LIMIT_S:
                 return None
 
     def _poll(self) -> Any | None:
@@ -231,11 +291,14 @@ class MavlinkLink:
         try:
             if not self._datagram:
                 return conn.recv_msg()
+            ready = self._ready
+            if ready:
+                return ready.popleft()
             mav = conn.mav
             if mav.buf_len() > 0:
                 msg = mav.parse_char(b"")  # messages still buffered from the last datagram
                 if msg is not None:
-                    conn.post_message(msg)
+                    self._post(msg)
                     return msg
                 if mav.buf_len() > 0:  # an incomplete packet at the end of that datagram
                     self._discard_parser_buffer(mav)
@@ -247,18 +310,86 @@ class MavlinkLink:
             if conn.first_byte:
                 conn.auto_mavlink_version(data)
                 mav = conn.mav  # auto_mavlink_version may replace the parser
-            msg = self._parse_datagram(mav, data)
-            if msg is not None:
-                conn.post_message(msg)
-            return msg
+            msgs = self._split_datagram(mav, data)
+            if msgs is None:   # not a clean sequence of frames: pymavlink's parser does it all
+                msg = self._parse_datagram(mav, data)
+                if msg is not None:
+                    self._post(msg)
+                return msg
+            if not msgs:
+                return _FILTERED
+            post = self._post
+            for msg in msgs:
+                post(msg)
+            if len(msgs) > 1:
+                ready.extend(msgs[1:])
+            return msgs[0]
         except Exception as exc:  # noqa: BLE001 - a link must outlive anything it receives
             self.stats["io_errors"] += 1
             self.last_error = exc
+            self._ready.clear()
             try:
                 self._discard_parser_buffer(conn.mav)
             except Exception:  # noqa: BLE001
                 pass
             return None
+
+    def _split_datagram(self, mav: Any, data: bytes) -> list | None:
+        """The messages of a datagram that is a clean sequence of MAVLink frames, each
+        decoded by pymavlink's ``decode`` (the same messages, counters and parser state as
+        ``parse_char`` over the datagram), frames :meth:`accept_only` leaves out skipped by
+        their header's message id before any decoding (counted in ``stats["filtered"]``);
+        None for anything else (garbage, a truncated frame, unknown incompatibility flags,
+        a parser with a callback or not in robust mode), which goes to ``parse_char``."""
+        n = len(data)
+        if n < 3 or not mav.robust_parsing or mav.callback is not None:
+            return None
+        dialect = self._dialect_of(mav)
+        if dialect is None:
+            return None
+        accept = self._accept
+        frames = []
+        i = 0
+        while i < n:
+            magic = data[i]
+            if magic == _MARKER_V2:
+                if i + _HEADER_LEN_V2 > n:
+                    return None
+                header_len = _HEADER_LEN_V2
+                flags = data[i + 2]
+                if flags & ~_IFLAG_SIGNED:   # parse_char's BAD_DATA path, with its own message
+                    return None
+                length = data[i + 1] + header_len + 2 + (_SIGNATURE_LEN if flags & _IFLAG_SIGNED else 0)
+                msg_id = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+            elif magic == _MARKER_V1:
+                if i + _HEADER_LEN_V1 > n:
+                    return None
+                header_len = _HEADER_LEN_V1
+                length = data[i + 1] + header_len + 2
+                msg_id = data[i + 5]
+            else:
+                return None
+            if i + length > n:
+                return None
+            frames.append((i, length, header_len, msg_id))
+            i += length
+        out = []
+        for start, length, header_len, msg_id in frames:
+            mav.total_bytes_received += length
+            mav.have_prefix_error = False
+            mav.expected_length = header_len + 2
+            mav.total_packets_received += 1
+            if accept is not None and msg_id not in accept:
+                self.stats["filtered"] += 1
+                continue
+            mbuf = bytearray(data[start:start + length])
+            try:
+                msg = mav.decode(mbuf)
+            except dialect.MAVError as reason:
+                msg = dialect.MAVLink_bad_data(mbuf, reason.message)
+                mav.total_receive_errors += 1
+            out.append(msg)
+        return out
 
     def _parse_datagram(self, mav: Any, data: bytes) -> Any | None:
         """``mav.parse_char(data)`` for a parser whose buffer is empty.
@@ -324,7 +455,7 @@ class MavlinkLink:
 
     def _wait(self, remaining_s: float) -> None:
         try:
-            self._conn.select(min(remaining_s, 0.1))
+            self._conn.select(remaining_s)
         except Exception as exc:  # noqa: BLE001
             self.stats["io_errors"] += 1
             self.last_error = exc

@@ -7,6 +7,7 @@ import argparse
 
 
 from drivers.can_bus import open_bus
+from drivers.dronecan_codec import RAW_COMMAND_DTID, message_filters
 from drivers.mavlink_link import MavlinkLink
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
@@ -35,9 +36,11 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag().install()
     rr_cfg = config_from_args(args, process="sitl",
                               default_path=(args.out / "sitl.rrd") if args.out is not None else None,
-                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.view.vessel.thrusters))
+                              wall_time=not args.lockstep, blueprint=False, n_thrusters=len(sc.view.vessel.thrusters),
+                              on_full="wait" if args.lockstep else "drop")   # as the autopilot's (autopilot/cli.py)
     with MavlinkLink(args.mavlink, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
             open_bus(can_config(args)) as bus, RecordingSink(rr_cfg) as sink:
+        bus.set_filters(message_filters([RAW_COMMAND_DTID]))   # the ESCs read commands only
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf, sink=sink)
         return runner.run()

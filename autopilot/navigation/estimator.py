@@ -106,6 +106,13 @@ def _num(msg: Any, name: str) -> float:
     return x
 
 
+#: the messages the autopilot reads from its navigation source (the estimator's, the
+#: ``SYSTEM_TIME`` lockstep clock, ``GPS_RAW_INT`` passed on to the ground station); the
+#: navigation link decodes only these and the source's ``HEARTBEAT`` (input all the same:
+#: the source-silence failsafe)
+MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "HIGHRES_IMU", "SYSTEM_TIME", "GPS_RAW_INT")
+
+
 class NavEstimator:
     """State machine from received navigation messages to ``Measurement`` (module doc)."""
 

@@ -786,3 +786,33 @@ def test_decoder_reused_values_survive_deserialize_errors():
     assert decoder.feed(bad_ts) is None and decoder.stats["internal_error"] == 1
     (msg,) = feed_all(decoder, good)
     assert msg.cmd == (1, -2, 3) and dispositions_add_up(decoder)
+
+
+def test_message_filters_pass_only_the_listed_message_types():
+    """python-can's filters from message_filters: a bus reading only RawCommand (the SITL's
+    ESCs) sees no status, no node status, no service frame, whatever the source node."""
+    from drivers.dronecan_codec import DECODED_DTIDS, message_filters
+
+    channel = f"filters-{uuid.uuid4()}"
+    with can.Bus(interface="virtual", channel=channel) as tx, can.Bus(interface="virtual", channel=channel) as rx, \
+            can.Bus(interface="virtual", channel=channel) as every:
+        rx.set_filters(message_filters([RAW_COMMAND_DTID]))
+        every.set_filters(message_filters(DECODED_DTIDS))
+        sent = (encode_raw_command([100, -100], 10, 0) + encode_raw_command([5, 5], 33, 1)
+                + encode_esc_status(0, 1000, 12.0, 1.0, 300.0, 50, 0, 20, 0) + encode_node_status(1, 0, 0, 0, 20, 0))
+        service = can.Message(arbitration_id=(RAW_COMMAND_DTID & 0xFF) << 16 | 0x80 | 10, data=b"\xc0",
+                              is_extended_id=True)
+        unknown = can.Message(arbitration_id=(1000 << 8) | 10, data=b"\xc0", is_extended_id=True)
+        for f in (*sent, service, unknown):
+            tx.send(f)
+
+        def drain(bus):
+            got = []
+            while (m := bus.recv(0.05)) is not None:
+                got.append(m)
+            return got
+
+        got = drain(rx)
+        assert [(m.arbitration_id >> 8) & 0xFFFF for m in got] == [RAW_COMMAND_DTID, RAW_COMMAND_DTID]
+        assert {m.arbitration_id & 0x7F for m in got} == {10, 33}
+        assert len(drain(every)) == len(sent)   # the decoder's four types; neither the service nor the unknown frame

@@ -83,6 +83,14 @@ def test_recv_timeout_returns_none(udp_pair):
     assert server.recv(0.0) is None
 
 
+def _drain(link: MavlinkLink) -> None:
+    """Read until the link's socket is empty (and nothing is left decoded)."""
+    import select
+
+    while select.select([link], [], [], 0.0)[0] or link.pending():
+        link.recv(0.0)
+
+
 def test_1000_garbage_datagrams_are_counted_and_do_not_raise(udp_pair):
     server, client, port = udp_pair
     rng = random.Random(1234)
@@ -95,9 +103,8 @@ def test_1000_garbage_datagrams_are_counted_and_do_not_raise(udp_pair):
                 data[0] = 0xFD if i % 20 == 0 else 0xFE
             raw.sendto(bytes(data), (HOST, port))
             sent += 1
-            if i % 50 == 49:  # let the receiver keep up (loopback buffers are finite)
-                while server.recv(0.0) is not None:
-                    pass
+            if i % 50 == 49:  # let the receiver keep up (loopback buffers are finite): drain the socket
+                _drain(server)   # (recv(0.0) alone stops after DRAIN_LIMIT_S of garbage on a busy machine)
         # a valid message after the garbage still gets through
         client.send(_boat_heartbeat(client))
         hb = _recv_type(server, "HEARTBEAT")
@@ -264,6 +271,87 @@ def test_parse_datagram_equals_parse_char():
         assert n > 1000 and ref.total_receive_errors > 0
     finally:
         link.close()
+
+
+def test_split_datagram_equals_parse_char():
+    """A datagram of several frames (the SITL's burst) cut by the link and decoded frame by
+    frame gives parse_char's messages and parser state; anything but clean frames is left
+    to parse_char (None)."""
+    ml = mavutil.mavlink
+    rng = random.Random(0xFE)
+    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
+    try:
+        ref, fast = ml.MAVLink(None), ml.MAVLink(None)
+        ref.robust_parsing = fast.robust_parsing = True
+        singles = [d for d in _datagrams(rng, ml) if d]
+        split = 0
+        for i in range(3000):
+            data = b"".join(rng.choice(singles) for _ in range(rng.randint(1, 6))) if i else singles[0]
+            got = link._split_datagram(fast, data)
+            if got is None:
+                continue
+            want = [ref.parse_char(data)]
+            while want[-1] is not None:
+                want.append(ref.parse_char(b""))
+            assert [_norm(m) for m in got] == [_norm(m) for m in want[:-1]], data.hex()
+            assert _parser_state(fast) == _parser_state(ref), data.hex()
+            split += 1
+        assert split > 500 and ref.total_receive_errors > 0 and ref.signing.sig_count > 0
+    finally:
+        link.close()
+
+
+def test_accept_only_skips_frames_before_decoding_and_a_selector_waits_on_the_link(udp_pair):
+    import selectors
+
+    server, client, port = udp_pair
+    enc = client.mav
+    burst = [enc.heartbeat_encode(6, 8, 0, 0, 4), enc.attitude_encode(1, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0),
+             enc.param_request_list_encode(1, 1), enc.system_time_encode(0, 20)]
+    with pytest.raises(ValueError, match="NOT_A_MESSAGE"):
+        server.accept_only(["ATTITUDE", "NOT_A_MESSAGE"])
+    server.accept_only(["ATTITUDE", "SYSTEM_TIME"])
+    with selectors.DefaultSelector() as sel:
+        sel.register(server, selectors.EVENT_READ)
+        assert sel.select(0.05) == [] and not server.pending()
+        client.send_many(burst)                       # one datagram of four frames
+        assert [k.fileobj for k, _ in sel.select(2.0)] == [server]
+        got = [server.recv(0.0).get_type()]
+        assert server.pending() and sel.select(0.0) == []   # the rest is decoded, the socket empty
+        got.append(server.recv(0.0).get_type())
+    assert got == ["ATTITUDE", "SYSTEM_TIME"] and server.recv(0.0) is None and not server.pending()
+    assert server.stats["filtered"] == 2 and server.stats["received"] == 2 and server.stats["bad_data"] == 0
+    client.send(burst[2])                              # a datagram of a filtered frame only
+    assert server.recv(0.2) is None and server.stats["filtered"] == 3
+    server.accept_only(None)
+    client.send_many(burst)
+    assert [_recv_type(server, k, 1.0).get_type() for k in ("HEARTBEAT", "ATTITUDE")] == ["HEARTBEAT", "ATTITUDE"]
+
+
+def test_without_bookkeeping_the_messages_are_the_same():
+    """bookkeeping=False skips pymavlink's post_message: the same messages, no per-system state."""
+    port = free_udp_port()
+    with MavlinkLink(f"udpin:{HOST}:{port}", bookkeeping=False) as lean, \
+            MavlinkLink(f"udpout:{HOST}:{port}", source_system=7, source_component=220) as tx:
+        tx.send_many([tx.mav.attitude_encode(5, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0), tx.mav.system_time_encode(0, 5)])
+        got = [_recv_type(lean, "ATTITUDE"), lean.recv(0.5)]
+        assert [m.get_type() for m in got] == ["ATTITUDE", "SYSTEM_TIME"] and got[0].time_boot_ms == 5
+        assert got[0].get_srcSystem() == 7 and lean.connection.sysid_state.get(7) is None
+
+
+def test_recv_blocks_on_the_socket_until_its_deadline(udp_pair):
+    """recv(timeout) waits on the socket, not in a polling loop: a silent half second costs
+    (almost) no CPU, and a message that comes ends the wait at once."""
+    import threading
+
+    server, client, port = udp_pair
+    c0, t0 = time.process_time(), time.monotonic()
+    assert server.recv(0.5) is None
+    assert time.monotonic() - t0 >= 0.5 and time.process_time() - c0 < 0.05
+    threading.Timer(0.1, lambda: client.send(client.mav.system_time_encode(0, 1))).start()
+    t0 = time.monotonic()
+    msg = server.recv(5.0)
+    assert msg is not None and msg.get_type() == "SYSTEM_TIME" and time.monotonic() - t0 < 2.0
 
 
 def test_parse_datagram_defers_to_parse_char_with_a_callback_or_strict_parsing():
