@@ -65,12 +65,27 @@ class VehicleState:
     geofence_bits: tuple[int, int, int] = (0, 0, 0)
 
 
+#: stream ``i`` (in ``TelemetryRates`` order) starts ``i * STAGGER_S`` after the first call, so
+#: that streams of different rates do not fall due together: at a 50 Hz control step at most
+#: two messages are due in one step (all ten at once every second without it)
+STAGGER_S = 0.02
+#: at most this many stream messages per call; the rest stay due for the next call (a
+#: ground station that asks for high rates cannot make one control step long)
+MAX_PER_CALL = 3
+
+
 class Telemetry:
+    """The streams: ``due(now_s, state)`` gives the messages due. Each stream keeps its rate
+    on the time it is fed; the streams are staggered (``STAGGER_S``) and a call builds at
+    most ``MAX_PER_CALL`` of them (taken in turn), so the telemetry's cost is spread evenly
+    over the control steps that call it rather than bunched into some of them."""
+
     def __init__(self, mav, home: Home, rates: TelemetryRates | None = None) -> None:
         self.mav = mav
         self.home = home
         self.rates = dict((k, getattr(rates or TelemetryRates(), k)) for k in TelemetryRates.__slots__)
-        self._next: dict[str, float] = {k: 0.0 for k in self.rates}
+        self._next: dict[str, float] | None = None    # due times, from the first call's time
+        self._turn = 0                                 # the stream a crowded call starts with
         self.boot_s: float | None = None
 
     def set_rate(self, name: str, rate_hz: float) -> bool:
@@ -84,11 +99,18 @@ class Telemetry:
         """The messages due at ``now_s`` for state ``st``."""
         if self.boot_s is None:
             self.boot_s = now_s
+        nxt = self._next
+        if nxt is None:
+            nxt = self._next = {k: now_s + i * STAGGER_S for i, k in enumerate(self.rates)}
+        due = [name for name, rate in self.rates.items() if rate > 0.0 and now_s + 1e-9 >= nxt[name]]
+        if len(due) > MAX_PER_CALL:   # crowded: in turn, the others at the next call
+            names = list(self.rates)
+            due.sort(key=lambda name: (names.index(name) - self._turn) % len(names))
+            self._turn = (names.index(due[MAX_PER_CALL - 1]) + 1) % len(names)
+            del due[MAX_PER_CALL:]
         out = []
-        for name, rate in self.rates.items():
-            if rate <= 0.0 or now_s + 1e-9 < self._next[name]:
-                continue
-            self._next[name] = max(self._next[name] + 1.0 / rate, now_s)
+        for name in due:
+            nxt[name] = max(nxt[name] + 1.0 / self.rates[name], now_s)
             msg = self.build(name, now_s, st)
             if msg is not None:
                 out.append(msg)
