@@ -1,6 +1,7 @@
-"""The build: pure Python by default; ``USV_COMPILE=1`` also compiles the hot-path modules
-(``core/native.py``'s list) with mypyc from their own ``.py`` sources, each extension
-optional (no compiler: a warning and the pure-Python modules). docs/performance.md."""
+"""The build: the hot-path modules (``core/native.py``'s list) compiled with mypyc from their
+own ``.py`` sources where the machine has a C compiler and the Python headers, each
+extension optional (a failed compile: the pure-Python modules); ``USV_COMPILE=0``: pure
+Python only. build_support/native_build.py, docs/performance.md."""
 
 import os
 import sys
@@ -9,13 +10,6 @@ from setuptools import setup
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "build_support"))
 
-ext_modules = []
-if os.environ.get("USV_COMPILE", "") == "1":
-    try:
-        from native_build import compiled_extensions
+from native_build import setup_arguments  # noqa: E402
 
-        ext_modules = compiled_extensions()
-    except ImportError as exc:
-        print(f"USV_COMPILE=1 but mypyc is not importable ({exc}): the pure-Python modules only", file=sys.stderr)
-
-setup(ext_modules=ext_modules)
+setup(**setup_arguments())

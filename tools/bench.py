@@ -2,6 +2,8 @@
 
 - ``controller_step_us``: median time of one controller step, per controller, measured
   over ``--steps`` steps of the paper scenario's closed loop (inputs are real states);
+- ``mavlink_receive_us``: median CPU time (this thread) to receive one step's sensor burst
+  (the SITL's five messages, one datagram) through the autopilot's navigation link;
 - ``inprocess_realtime_factor``: simulated seconds per wall second of the in-process
   runner on the paper scenario (controller ``asmc``), including logging, and
   ``inprocess_realtime_factor_cpu`` the same per CPU second of the process (what a loaded
@@ -12,14 +14,17 @@
   (``SYSTEM_TIME``, sent right after the step's sensor messages) to its ``RawCommand``
   handed to the CAN bus, median and p99;
 - ``realtime_loop``: a ``--realtime`` run of ``--realtime-tf`` seconds: the autopilot's
-  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns;
+  loop period p50/p99 and ``jitter_p99_s`` (p99 of ``|period - T|``), overruns, missed
+  steps, step time p50/p99, and the operations the recording writers dropped;
 - ``lockstep_realtime_factor_no_rerun`` and ``rerun_logging_slowdown``: the lockstep run
   again with ``--no-rerun``, and the relative slowdown Rerun logging costs (target < 0.2);
 - ``realtime_memory_mb``: the autopilot's resident memory every 10 simulated seconds of a
-  x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length);
-- ``compiled_cores``: whether the hot-path modules (``core.native.COMPILED_MODULES``) are
-  the compiled extensions of an opted-in build (``USV_COMPILE=1``, docs/performance.md),
-  and any extension older than its ``.py`` (stale: rebuild or delete it);
+  x10 real-time run of ``--memory-tf`` seconds (flat: no growth with run length), with that
+  run's missed steps, steady maximum tracking error and recording drops;
+- ``compiled_cores``: whether the hot-path modules (``core.native.COMPILED_MODULES``) run
+  as their compiled extensions (built by default where there is a C compiler,
+  docs/performance.md), and why not (``why_not``; ``stale``: sources edited since the build,
+  which then run as pure Python);
 - ``sweep``: ``usv sweep``'s local engine on ``--sweep-cases`` cases of ``--sweep-tf`` s
   (default 16 of 600 s: the Monte Carlo's cases; short cases measure start-up and the last
   case's tail, not the engine) (asmc, the initial position varied), workers started and
@@ -48,7 +53,7 @@ import statistics
 import time
 
 from core.interface import Measurement
-from core.native import COMPILED_MODULES
+from core.native import COMPILED_MODULES, compiled_status
 from sitl.dynamics import Hull
 from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO
@@ -61,20 +66,16 @@ TARGETS = {"controller_step_us": 20.0, "inprocess_realtime_factor": 1000.0, "loc
 
 
 def compiled_cores() -> dict:
-    """Which hot-path modules are imported as compiled extensions, and the stale ones (an
-    extension whose ``.py`` was modified after it was built: Python still imports the
-    extension, so the edit is not running)."""
+    """Which hot-path modules are imported as compiled extensions, and why not all
+    (``core.native.compiled_status``: a pure-Python install, stale sources after an edit,
+    a partial build, ``USV_PURE_PYTHON=1``)."""
     suffixes = tuple(importlib.machinery.EXTENSION_SUFFIXES)
-    compiled, stale = [], []
-    for name in COMPILED_MODULES:
-        path = Path(getattr(importlib.import_module(name), "__file__", None) or "")
-        if path.name.endswith(suffixes):
-            compiled.append(name)
-            source = path.with_name(name.rsplit(".", 1)[-1] + ".py")
-            if source.exists() and source.stat().st_mtime > path.stat().st_mtime + 1.0:
-                stale.append(name)
+    compiled = [name for name in COMPILED_MODULES
+                if (getattr(importlib.import_module(name), "__file__", None) or "").endswith(suffixes)]
+    status = compiled_status()
     return {"in_use": len(compiled) == len(COMPILED_MODULES), "compiled": len(compiled),
-            "of": len(COMPILED_MODULES), "stale": stale}
+            "of": len(COMPILED_MODULES), "stale": status["stale"], "why_not": None if status["in_use"] else
+            status["reason"]}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -210,17 +211,61 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
             rt = Path(tmp) / "realtime"
             if usv(["run", scenario, "--realtime", "--tf", repr(realtime_tf), "--out", str(rt)]) != 0:
                 raise RuntimeError(f"the real-time run failed: see {rt}")
-            loop = json.loads((rt / "summary.json").read_text())["loop"]
+            rs = json.loads((rt / "summary.json").read_text())
+            loop = rs["loop"]
             out["realtime_loop"] = {k: loop[k] for k in ("rate_hz", "steps", "overruns", "missed", "period_p50_s",
-                                                         "period_p99_s", "jitter_p99_s")}
+                                                         "period_p99_s", "jitter_p99_s", "step_p50_s", "step_p99_s")}
+            out["realtime_loop"]["recording_drops"] = _drops(rs)
             if speedup_long_tf > 0:
                 long = Path(tmp) / "realtime-long"
                 if usv(["run", scenario, "--realtime", "--speedup", "10", "--tf", repr(speedup_long_tf),
                         "--out", str(long)]) != 0:
                     raise RuntimeError(f"the long real-time run failed: see {long}")
                 rss = json.loads((long / "autopilot.json").read_text())["rss_mb"]
-                out["realtime_memory_mb"] = {"t_s": [round(t, 1) for t, _ in rss], "rss_mb": [round(m, 1) for _, m in rss]}
+                ls = json.loads((long / "summary.json").read_text())
+                out["realtime_memory_mb"] = {"t_s": [round(t, 1) for t, _ in rss], "rss_mb": [round(m, 1) for _, m in rss],
+                                             "steps": ls["loop"]["steps"], "missed": ls["loop"]["missed"],
+                                             "steady_max_error_m": ls.get("steady_max_error_m"),
+                                             "recording_drops": _drops(ls)}
     return out
+
+
+def _drops(summary: dict) -> int:
+    """Operations the run's recording writers dropped (a real-time loop never waits for them)."""
+    return sum(part.get("dropped", 0) for part in (summary.get("recording_drops") or {}).values())
+
+
+def mavlink_receive_us(bursts: int = 2000) -> float:
+    """Median CPU time [us] to receive one step's sensor burst (the SITL's five messages in
+    one datagram, as ``sitl.sensors`` sends them) through the autopilot's navigation link:
+    the socket read, framing, decoding and pymavlink's bookkeeping."""
+    import select
+    import socket
+
+    from drivers.mavlink_link import MavlinkLink, free_udp_port
+    from autopilot.navigation.estimator import MESSAGES
+
+    port = free_udp_port()
+    with MavlinkLink(f"udpin:127.0.0.1:{port}", bookkeeping=False) as rx, MavlinkLink(f"udpout:127.0.0.1:{port}", source_component=220) as tx, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
+        rx.accept_only((*MESSAGES, "HEARTBEAT"))
+        m = tx.mav
+        data = b"".join(x.pack(m) for x in (
+            m.global_position_int_encode(1000, 634305000, 103951000, 0, 0, 900, 0, 0, 9000),
+            m.attitude_encode(1000, 0.0, 0.0, 0.5, 0.0, 0.0, 0.1),
+            m.highres_imu_encode(1_000_000, 0.1, 0.2, 9.8, 0, 0, 0.1, 0, 0, 0, 0, 0, 0, 0, 0),
+            m.gps_raw_int_encode(1_000_000, 3, 634305000, 103951000, 0, 80, 120, 900, 0, 12),
+            m.system_time_encode(0, 1000)))
+        clock = time.thread_time_ns
+        samples = []
+        for _ in range(bursts):
+            raw.sendto(data, ("127.0.0.1", port))
+            select.select([rx], [], [], 1.0)   # arrived: the wait is not the figure
+            t0 = clock()
+            while (msg := rx.recv(0.0)) is not None and msg.get_type() != "SYSTEM_TIME":
+                pass
+            samples.append(clock() - t0)
+    return statistics.median(samples) / 1000.0
 
 
 def main(args: argparse.Namespace) -> int:
@@ -239,6 +284,7 @@ def main(args: argparse.Namespace) -> int:
         "scenario": sc.name,
         "control_rate_hz": sc.control_rate_hz,
         "controller_step_us": step,
+        "mavlink_receive_us": round(mavlink_receive_us(), 1),
         "inprocess_realtime_factor": round(args.tf / wall, 1),
         "inprocess_realtime_factor_cpu": round(args.tf / cpu, 1),
         "compiled_cores": compiled_cores(),

@@ -1,5 +1,7 @@
-"""The compiled cores (``USV_COMPILE=1``, mypyc) give the pure-Python modules' numbers bit
-for bit: both trees run the same probe in a fresh interpreter and print the same text.
+"""The compiled cores (mypyc; built by default where there is a compiler) give the
+pure-Python modules' numbers bit for bit: both trees run the same probe in a fresh
+interpreter and print the same text; after an edit to a compiled core's source the tree
+runs its pure-Python modules (the guard of core/native.py), with the same numbers.
 
 The probe covers the paper loop (both asmc variants, every logged array hashed), the laws
 at their edges (NaN, saturation, the dead zone, absurd inputs), exceptions included, and
@@ -91,11 +93,18 @@ show("hull_nan", hull.step, 0.0, [1.0, 2.0, nan, 3.0, 0.2, 0.05], 100.0, -20.0, 
 """
 
 
-def _probe(tree: Path) -> str:
+def _probe(tree: Path, pure: bool = False, stderr: list | None = None) -> str:
+    """The probe's output in a fresh interpreter on ``tree``; ``pure``: the pure-Python
+    modules even where the tree has the compiled ones (``USV_PURE_PYTHON=1``)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    env.pop("USV_PURE_PYTHON", None)
+    if pure:
+        env["USV_PURE_PYTHON"] = "1"
     out = subprocess.run([sys.executable, "-c", PROBE], cwd=tree, env=env, capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
+    if stderr is not None:
+        stderr.append(out.stderr)
     return out.stdout
 
 
@@ -106,14 +115,26 @@ def test_compiled_cores_give_the_pure_python_numbers(tmp_path):
         pytest.skip("no C compiler: the build installs the pure-Python modules")
     tree = tmp_path / "tree"
     for package in ("autopilot", "sitl", "core", "tools", "drivers", "build_support"):
-        shutil.copytree(ROOT / package, tree / package, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
-    build = ("import sys; sys.path.insert(0, 'build_support'); from native_build import compiled_extensions; "
-             "from setuptools import setup; setup(name='usv_cores_test', ext_modules=compiled_extensions(), "
+        shutil.copytree(ROOT / package, tree / package,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.so", "native_sources.json"))
+    build = ("import sys; sys.path.insert(0, 'build_support'); from native_build import BuildCores, "
+             "compiled_extensions; from setuptools import setup; setup(name='usv_cores_test', "
+             "ext_modules=compiled_extensions(), cmdclass={'build_ext': BuildCores}, "
              "script_args=['build_ext', '--inplace', '-q'])")
     out = subprocess.run([sys.executable, "-c", build], cwd=tree, capture_output=True, text=True, timeout=1200)
     assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
 
-    compiled, pure = _probe(tree), _probe(ROOT)
+    compiled, pure = _probe(tree), _probe(ROOT, pure=True)
     assert compiled.splitlines()[0] == f"compiled {len(COMPILED_MODULES)}"  # every core built, none fell back
     assert pure.splitlines()[0] == "compiled 0"
     assert compiled.splitlines()[1:] == pure.splitlines()[1:]
+
+    # an edited core (as in an editable install) is never shadowed by its stale extension:
+    # every core runs from its .py, with one warning, until the next build
+    source = tree / "autopilot" / "control" / "surge_law.py"
+    source.write_text(source.read_text() + "\n# edited after the build\n")
+    err: list = []
+    edited = _probe(tree, stderr=err)
+    assert edited.splitlines()[0] == "compiled 0" and edited.splitlines()[1:] == pure.splitlines()[1:]
+    assert "the compiled cores are not used: 1 source(s) changed since the build (autopilot.control.surge_law)" \
+        in err[0] and err[0].count("compiled cores are not used") == 1
