@@ -50,7 +50,7 @@ from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
-from core.process_args import clock_name
+from core.process_args import clock_name, loop_cpu_s
 
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
@@ -260,6 +260,7 @@ class AutopilotRunner:
         self._auto_armed = not self.cfg.start_armed
         self._speed_changes = 0
         self._esc_status_wall = -math.inf
+        self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
         self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
@@ -604,6 +605,7 @@ class AutopilotRunner:
         silent_logged = False
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
+        self._cpu0 = loop_cpu_s()
         while not (self.stop is not None and self.stop.stop):
             msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
             if msg is not None:
@@ -663,6 +665,7 @@ class AutopilotRunner:
             "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "recording": self.sink.drop_counts(),
+            "loop_cpu_s": loop_cpu_s(self._cpu0),
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),

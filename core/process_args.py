@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -47,6 +48,16 @@ def clock_name(lockstep: bool, speedup: float | None) -> str:
     if lockstep:
         return "lockstep" if speedup is None else f"lockstep, paced at x{speedup:g}"
     return f"real time x{1.0 if speedup is None else speedup:g}"
+
+
+def loop_cpu_s(since: dict | None = None) -> dict:
+    """CPU seconds of this process and of the calling (control) thread; with ``since`` (an
+    earlier result), what was spent after it: a process's loop's cost, repeatable on a
+    busy machine where wall time is not (``process`` includes the recording writer thread)."""
+    now = {"process": time.process_time(), "control_thread": time.thread_time()}
+    if since is None:
+        return now
+    return {k: now[k] - since[k] for k in now}
 
 
 def can_config(args: argparse.Namespace) -> CanConfig:

@@ -312,7 +312,7 @@ class MavlinkLink:
                 mav = conn.mav  # auto_mavlink_version may replace the parser
             msgs = self._split_datagram(mav, data)
             if msgs is None:   # not a clean sequence of frames: pymavlink's parser does it all
-                msg = self._parse_datagram(mav, data)
+                msg = mav.parse_char(data)
                 if msg is not None:
                     self._post(msg)
                 return msg
@@ -390,46 +390,6 @@ class MavlinkLink:
                 mav.total_receive_errors += 1
             out.append(msg)
         return out
-
-    def _parse_datagram(self, mav: Any, data: bytes) -> Any | None:
-        """``mav.parse_char(data)`` for a parser whose buffer is empty.
-
-        A datagram that is exactly one MAVLink frame (the usual case: one ``send`` is one
-        datagram) goes straight to pymavlink's ``decode``, with the parser state and
-        counters left as ``parse_char`` leaves them (its framing step, by the frame's own
-        length, would hand ``decode`` the same bytes). Anything else -- several frames,
-        a truncated one, garbage, unknown incompatibility flags, a parser with a callback
-        or not in robust mode -- goes through ``parse_char`` itself.
-        """
-        n = len(data)
-        if n < 3 or not mav.robust_parsing or mav.callback is not None:
-            return mav.parse_char(data)
-        magic = data[0]
-        if magic == _MARKER_V2:
-            header_len = _HEADER_LEN_V2
-            flags = data[2]
-            if flags & ~_IFLAG_SIGNED:  # parse_char's BAD_DATA path, with its own message
-                return mav.parse_char(data)
-            expected = data[1] + header_len + 2 + (_SIGNATURE_LEN if flags & _IFLAG_SIGNED else 0)
-        elif magic == _MARKER_V1:
-            header_len = _HEADER_LEN_V1
-            expected = data[1] + header_len + 2
-        else:
-            return mav.parse_char(data)
-        dialect = self._dialect_of(mav)
-        if expected != n or dialect is None:
-            return mav.parse_char(data)
-        mav.total_bytes_received += n
-        mav.have_prefix_error = False
-        mav.expected_length = header_len + 2
-        mbuf = bytearray(data)
-        try:
-            msg = mav.decode(mbuf)
-        except dialect.MAVError as reason:
-            msg = dialect.MAVLink_bad_data(mbuf, reason.message)
-            mav.total_receive_errors += 1
-        mav.total_packets_received += 1
-        return msg
 
     def _dialect_of(self, mav: Any) -> Any:
         """The dialect module of a parser (its MAVError and MAVLink_bad_data), else None."""

@@ -47,7 +47,7 @@ from drivers.mavlink_link import MavlinkLink
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.signals import StopFlag
-from core.process_args import check_speedup, clock_name
+from core.process_args import check_speedup, clock_name, loop_cpu_s
 
 from .battery import Battery, propulsion_power_W
 from .dynamics import Hull
@@ -105,6 +105,7 @@ class SitlRunner:
         self._rr_battery = self.sink.series([PATHS.battery_voltage, PATHS.battery_current, PATHS.battery_soc]) \
             if self.battery is not None else None
         self.wait_s = 0.0
+        self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
         self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
                          "foreign_commands": 0}
 
@@ -244,6 +245,7 @@ class SitlRunner:
         tau_u = tau_r = 0.0
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
+        self._cpu0 = loop_cpu_s()
         wall0 = self._pace_origin = time.monotonic()
         self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, {clock_name(self.lockstep, self.speedup)}")
         k_done = -1
@@ -350,6 +352,7 @@ class SitlRunner:
             "can_decoder_last_error": self.decoder.last_error,
             "mavlink": dict(self.mav.stats),
             "recording": self.sink.drop_counts(),
+            "loop_cpu_s": loop_cpu_s(self._cpu0),
         }
         if self.battery is not None:
             bat = self.battery

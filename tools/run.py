@@ -137,6 +137,11 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
     # what the processes' recording writers dropped (a real-time loop never waits for them)
     doc["recording_drops"] = {name: part["recording"] for name, part in (("autopilot", ap), ("sitl", s))
                               if part is not None and "recording" in part}
+    # CPU per step of each process's loop [us]: its control thread's, and the process's (+ recording writer)
+    doc["cpu_us_per_step"] = {name: {k: round(1e6 * v / steps, 1) for k, v in part["loop_cpu_s"].items()}
+                              for name, part, steps in (("autopilot", ap, (ap or {}).get("loop", {}).get("steps")),
+                                                        ("sitl", s, (s or {}).get("steps")))
+                              if part is not None and part.get("loop_cpu_s") and steps}
     if ap is not None:
         doc["autopilot"] = {"mavlink": ap["mavlink"], "can_decoder": ap["can_decoder"], "events": ap["events"],
                             "navigation": ap.get("navigation"), "trust": ap.get("trust")}

@@ -245,60 +245,37 @@ def _datagrams(rng, ml):
             yield bytes([rng.choice([0xFD, 0xFE])]) + bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 4)))
 
 
-def test_parse_datagram_equals_parse_char():
+@pytest.fixture()
+def parsers():
+    """A link, and two robust pymavlink parsers: the reference and the link's."""
     ml = mavutil.mavlink
-    rng = random.Random(0xFD)
-    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
-    try:
-        ref, fast = ml.MAVLink(None), ml.MAVLink(None)
-        ref.robust_parsing = fast.robust_parsing = True
-        n = 0
-        for data in _datagrams(rng, ml):
-            if not data:
-                continue
-            want = ref.parse_char(data)
-            got = link._parse_datagram(fast, data)
-            assert _norm(got) == _norm(want), data.hex()
-            assert _parser_state(fast) == _parser_state(ref), data.hex()
-            while True:  # drain what is left alike (several frames in one datagram)
-                a, b = ref.parse_char(b""), fast.parse_char(b"")
-                assert _norm(a) == _norm(b)
-                if a is None:
-                    break
-            ref.buf, ref.buf_index, ref.expected_length = bytearray(), 0, ml.HEADER_LEN_V1 + 2
-            fast.buf, fast.buf_index, fast.expected_length = bytearray(), 0, ml.HEADER_LEN_V1 + 2
-            n += 1
-        assert n > 1000 and ref.total_receive_errors > 0
-    finally:
-        link.close()
+    ref, fast = ml.MAVLink(None), ml.MAVLink(None)
+    ref.robust_parsing = fast.robust_parsing = True
+    with MavlinkLink(f"udpin:{HOST}:{free_udp_port()}") as link:
+        yield link, ref, fast
 
 
-def test_split_datagram_equals_parse_char():
+def test_split_datagram_equals_parse_char(parsers):
     """A datagram of several frames (the SITL's burst) cut by the link and decoded frame by
     frame gives parse_char's messages and parser state; anything but clean frames is left
     to parse_char (None)."""
     ml = mavutil.mavlink
     rng = random.Random(0xFE)
-    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
-    try:
-        ref, fast = ml.MAVLink(None), ml.MAVLink(None)
-        ref.robust_parsing = fast.robust_parsing = True
-        singles = [d for d in _datagrams(rng, ml) if d]
-        split = 0
-        for i in range(3000):
-            data = b"".join(rng.choice(singles) for _ in range(rng.randint(1, 6))) if i else singles[0]
-            got = link._split_datagram(fast, data)
-            if got is None:
-                continue
-            want = [ref.parse_char(data)]
-            while want[-1] is not None:
-                want.append(ref.parse_char(b""))
-            assert [_norm(m) for m in got] == [_norm(m) for m in want[:-1]], data.hex()
-            assert _parser_state(fast) == _parser_state(ref), data.hex()
-            split += 1
-        assert split > 500 and ref.total_receive_errors > 0 and ref.signing.sig_count > 0
-    finally:
-        link.close()
+    link, ref, fast = parsers
+    singles = [d for d in _datagrams(rng, ml) if d]
+    split = 0
+    for i in range(3000):
+        data = b"".join(rng.choice(singles) for _ in range(rng.randint(1, 6))) if i else singles[0]
+        got = link._split_datagram(fast, data)
+        if got is None:
+            continue
+        want = [ref.parse_char(data)]
+        while want[-1] is not None:
+            want.append(ref.parse_char(b""))
+        assert [_norm(m) for m in got] == [_norm(m) for m in want[:-1]], data.hex()
+        assert _parser_state(fast) == _parser_state(ref), data.hex()
+        split += 1
+    assert split > 500 and ref.total_receive_errors > 0 and ref.signing.sig_count > 0
 
 
 def test_accept_only_skips_frames_before_decoding_and_a_selector_waits_on_the_link(udp_pair):
@@ -354,24 +331,17 @@ def test_recv_blocks_on_the_socket_until_its_deadline(udp_pair):
     assert msg is not None and msg.get_type() == "SYSTEM_TIME" and time.monotonic() - t0 < 2.0
 
 
-def test_parse_datagram_defers_to_parse_char_with_a_callback_or_strict_parsing():
+def test_split_datagram_leaves_a_parser_with_a_callback_or_strict_parsing_to_parse_char():
     ml = mavutil.mavlink
     enc = ml.MAVLink(None, srcSystem=3, srcComponent=4)
     data = enc.attitude_encode(7, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0).pack(enc)
-    link = MavlinkLink(f"udpin:{HOST}:{free_udp_port()}")
-    try:
-        seen = []
+    with MavlinkLink(f"udpin:{HOST}:{free_udp_port()}") as link:
         mav = ml.MAVLink(None)
         mav.robust_parsing = True
-        mav.set_callback(lambda m: seen.append(m))
-        msg = link._parse_datagram(mav, data)
-        assert msg.get_type() == "ATTITUDE" and seen == [msg]
-        strict = ml.MAVLink(None)
-        assert link._parse_datagram(strict, data).time_boot_ms == 7
-        with pytest.raises(ml.MAVError):
-            link._parse_datagram(strict, b"\x01\x02\x03")  # strict pymavlink raises; the link's _poll catches
-    finally:
-        link.close()
+        assert [m.time_boot_ms for m in link._split_datagram(mav, data)] == [7]
+        mav.set_callback(lambda m: None)
+        assert link._split_datagram(mav, data) is None
+        assert link._split_datagram(ml.MAVLink(None), data) is None   # strict: parse_char raises on garbage
 
 
 def test_two_frames_in_one_datagram_and_connection_bookkeeping(udp_pair):
