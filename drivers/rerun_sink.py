@@ -420,11 +420,6 @@ class RerunSink:
         """Rows waiting in the per-step tables (bounded by max_rows per table)."""
         return sum(len(tb) for tb in self._tables)
 
-    @property
-    def pending_operations(self) -> int:
-        """Operations handed to the writer thread and not yet run (0 inline)."""
-        return self._queue.qsize() if self._queue is not None else 0
-
     def drop_counts(self) -> dict[str, int]:
         """What the writer lost or cost the caller so far: operations and rows dropped (a full
         queue, ``on_full="drop"``), waits for room (``"wait"``), failed operations."""
@@ -488,16 +483,6 @@ class RerunSink:
                 self.stats["errors"] += 1
                 if self.last_error is None:
                     self.last_error = f"{type(exc).__name__}: {exc}"
-
-    def drain(self, timeout_s: float | None = None) -> bool:
-        """Wait until every operation submitted so far has been run (True), or ``timeout_s``
-        has passed (False). Immediate inline and on a disabled sink."""
-        if self._queue is None or not self._open:
-            return True
-        done = threading.Event()
-        if not self._submit_wait(done.set, timeout_s=timeout_s if timeout_s is not None else self.config.close_timeout_s):
-            return False
-        return done.wait(timeout_s)
 
     # -- time -------------------------------------------------------------------------------
 

@@ -72,6 +72,9 @@ STAGGER_S = 0.02
 #: at most this many stream messages per call; the rest stay due for the next call (a
 #: ground station that asks for high rates cannot make one control step long)
 MAX_PER_CALL = 3
+#: streams kept in phase with another (at equal rates they go out in the same call): both
+#: report the battery reading, and a ground station shows them side by side
+IN_PHASE = {"BATTERY_STATUS": "SYS_STATUS"}
 
 
 class Telemetry:
@@ -101,9 +104,10 @@ class Telemetry:
             self.boot_s = now_s
         nxt = self._next
         if nxt is None:
-            nxt = self._next = {k: now_s + i * STAGGER_S for i, k in enumerate(self.rates)}
+            slots = [k for k in self.rates if k not in IN_PHASE]
+            nxt = self._next = {k: now_s + slots.index(IN_PHASE.get(k, k)) * STAGGER_S for k in self.rates}
         due = [name for name, rate in self.rates.items() if rate > 0.0 and now_s + 1e-9 >= nxt[name]]
-        if len(due) > MAX_PER_CALL:   # crowded: in turn, the others at the next call
+        if len(due) > MAX_PER_CALL:   # crowded: in turn (a stream in phase may go apart), the rest next call
             names = list(self.rates)
             due.sort(key=lambda name: (names.index(name) - self._turn) % len(names))
             self._turn = (names.index(due[MAX_PER_CALL - 1]) + 1) % len(names)
