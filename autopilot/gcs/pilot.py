@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.guidance.path import WaypointPath
+from autopilot.guidance.path import ProfiledPath, WaypointPath
 from autopilot.guidance.trajectory import StraightLine, Trajectory
 from autopilot.modes import IDLE, Demand, ModeInputs, mode as find_mode
 
@@ -22,7 +22,7 @@ __all__ = ["Demand", "Pilot"]
 class Pilot:
     def __init__(self, scenario_trajectory: Trajectory, home, *, speed_mps: float, turn_radius_m: float,
                  accel_mps2: float = 0.5, acceptance_radius_m: float = 2.0, loiter_radius_m: float = 20.0,
-                 manual_thrust_N: float = 100.0, manual_yaw_Nm: float = 50.0) -> None:
+                 manual_thrust_N: float = 100.0, manual_yaw_Nm: float = 50.0, hold_heading_deg: float = -1.0) -> None:
         self.scenario_trajectory = scenario_trajectory
         self.home = home
         self.speed_mps = speed_mps
@@ -32,8 +32,12 @@ class Pilot:
         self.loiter_radius_m = loiter_radius_m
         self.manual_thrust_N = manual_thrust_N
         self.manual_yaw_Nm = manual_yaw_Nm
+        #: NAV_HOLD_HDG: < 0 weathervane on station, else the fixed heading [deg]
+        self.hold_heading_deg = hold_heading_deg
         self.mission: tuple = ()
         self.start_seq = 0
+        #: home (NED): where a mission's NAV_RETURN_TO_LAUNCH ends (the vehicle's, MAV_CMD_DO_SET_HOME)
+        self.home_xy: tuple[float, float] = (0.0, 0.0)
         self.scenario_t0: float | None = None
         #: the reference being tracked, what defines it (``replan``) and when it started
         self.reference: Trajectory | None = None
@@ -71,7 +75,7 @@ class Pilot:
         return MissionReference(
             self.mission if items is None else tuple(items), self.home, speed_mps=self.cruise_speed_mps, min_turn_radius_m=self.turn_radius_m,
             accel_mps2=self.accel_mps2, default_acceptance_radius_m=self.acceptance_radius_m,
-            default_loiter_radius_m=self.loiter_radius_m, start_xy_m=tuple(start_xy),
+            default_loiter_radius_m=self.loiter_radius_m, start_xy_m=tuple(start_xy), home_xy_m=self.home_xy,
             start_seq=self.start_seq if start_seq is None else int(start_seq), start_speed_mps=start_speed_mps)
 
     @property
@@ -112,25 +116,36 @@ class Pilot:
         """Track ``reference`` at ``now_s`` on its clock (started at ``t0``, default ``self.t0``)."""
         return Demand("track", self.reference.sample(now_s - (self.t0 if t0 is None else t0)))
 
-    def path(self, start, end) -> Trajectory:
-        """A straight path at ``speed_mps`` from ``start`` to ``end`` (a point when they meet)."""
+    def path(self, start, end, speed_mps: float = 0.0) -> Trajectory:
+        """A straight path from ``start`` to ``end`` (a point when they meet), from the boat's
+        ``speed_mps`` to ``cruise_speed_mps`` and braking to rest at ``end`` at ``accel_mps2``."""
         if math.hypot(end[0] - start[0], end[1] - start[1]) < 1e-3:
             return StraightLine(end[0], end[1], 0.0, 0.0)
-        return WaypointPath([start, end], self.cruise_speed_mps, self.turn_radius_m)
+        return ProfiledPath(WaypointPath([start, end], self.cruise_speed_mps, self.turn_radius_m), self.accel_mps2,
+                            speed_mps)
 
     # -- every step -------------------------------------------------------------------------
 
     def decide(self, now_s: float, position, mode: str, armed: bool, *, hold_xy=None, guided_xy=None,
                rtl_xy=(0.0, 0.0), manual=(0.0, 0.0), psi_rad: float = 0.0, speed_mps: float = 0.0,
-               surge_N: float = 0.0) -> Demand:
+               surge_N: float = 0.0, station_heading_rad: float = math.nan) -> Demand:
         if not armed:
             self._key = None
             return IDLE
         m = find_mode(mode)
         if m is None:
             return IDLE
-        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual, psi_rad, speed_mps, surge_N)
+        inputs = ModeInputs(tuple(position), hold_xy, guided_xy, rtl_xy, manual, psi_rad, speed_mps, surge_N,
+                            station_heading_rad)
         return m.update(self, now_s, inputs)
+
+    def station_heading(self, inputs: ModeInputs) -> float:
+        """The heading to keep on station [rad]: the ground station's (CONDITION_YAW), else
+        NAV_HOLD_HDG's fixed one, else NaN (weathervane)."""
+        if inputs.station_heading_rad == inputs.station_heading_rad:
+            return inputs.station_heading_rad
+        h = self.hold_heading_deg
+        return math.atan2(math.sin(math.radians(h)), math.cos(math.radians(h))) if h >= 0.0 else math.nan
 
     def current_item(self, now_s: float) -> int | None:
         """The mission item being executed (AUTO with a mission), else None."""

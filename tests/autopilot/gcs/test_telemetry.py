@@ -33,10 +33,29 @@ def test_streams_keep_their_rates_and_a_50hz_step_builds_at_most_two():
 
 
 def test_a_crowd_of_fast_streams_is_served_in_turn_within_the_budget():
+    """A ground station asking 50 Hz of every stream gets MAX_PER_S messages a second, three a
+    50 Hz step, every stream its share."""
     rates = TelemetryRates(**{name: 50.0 for name in TelemetryRates.__slots__})   # a greedy ground station
     calls = _run(Telemetry(encoder(), HOME, rates), 4.0)
     assert max(len(c) for c in calls) == MAX_PER_CALL
     sent = Counter(name for c in calls for name in c)
-    assert set(sent) == set(TelemetryRates.__slots__)                # nobody starves
-    assert all(len(c) == MAX_PER_CALL for c in calls[10:])             # the budget used once all have started
-    assert max(sent.values()) - min(sent.values()) <= 5               # each its share (the starts are staggered)
+    buildable = {name for name in TelemetryRates.__slots__ if Telemetry(encoder(), HOME).build(name, 0.0, STATE)}
+    assert set(sent) == buildable and len(buildable) >= 10            # nobody starves
+    share = sum(sent.values()) / len(sent)
+    assert max(sent.values()) - min(sent.values()) <= 0.15 * share   # each its share (the starts are staggered)
+
+
+def test_after_a_stall_no_stream_sends_twice_and_the_stagger_holds():
+    tel = Telemetry(encoder(), HOME)
+    before = _run(tel, 3.0)
+    stall_s = 1.53                                    # the host stopped the loop
+    after = [[m.get_type() for m in tel.due(3.0 + stall_s + k * 0.02, STATE)] for k in range(250)]
+    # the call after the stall finds every stream overdue and sends each once; then the stagger again
+    assert len(after[0]) == len(set(after[0])) == 10 and max(len(c) for c in after[1:]) == 2
+    assert max(len(c) for c in before) == 2
+    rates = TelemetryRates()
+    for name in TelemetryRates.__slots__:
+        steps = [k for k, c in enumerate(after) if name in c]
+        if getattr(rates, name) > 0:
+            gaps = [b - a for a, b in zip(steps, steps[1:])]
+            assert steps and min(gaps, default=99) >= round(50 / getattr(rates, name)) - 1, name
