@@ -72,18 +72,44 @@ class VehicleState:
     home: Any = None
 
 
+#: stream ``i`` (in ``TelemetryRates`` order) starts ``i * STAGGER_S`` after the first call, so
+#: that streams of different rates do not fall due together: at a 50 Hz control step at most
+#: two messages are due in one step (all ten at once every second without it)
+STAGGER_S = 0.02
+#: at most this many stream messages a second, and per call at least MAX_PER_CALL (3 in a
+#: 50 Hz step); the rest stay due for the next call, in turn: a ground station that asks for
+#: high rates cannot make a control step long, and a caller at a low rate is not held back
+MAX_PER_S = 150.0
+MAX_PER_CALL = 3
+#: streams kept in phase with another (at equal rates they go out in the same call): both
+#: report the battery reading, and a ground station shows them side by side
+IN_PHASE = {"BATTERY_STATUS": "SYS_STATUS"}
+
+
 class Telemetry:
+    """The streams: ``due(now_s, state)`` gives the messages due. Each stream keeps its rate
+    on the time it is fed; the streams are staggered (``STAGGER_S``) and the messages built
+    are bounded (``MAX_PER_S``, at least ``MAX_PER_CALL`` a call; taken in turn), so the
+    telemetry's cost is spread evenly over the control steps that call it rather than
+    bunched into some of them."""
+
     def __init__(self, mav, home: Home, rates: TelemetryRates | None = None) -> None:
         self.mav = mav
         self.home = home
         self.rates = dict((k, getattr(rates or TelemetryRates(), k)) for k in TelemetryRates.__slots__)
-        self._next: dict[str, float] = {k: 0.0 for k in self.rates}
+        self._next: dict[str, float] | None = None    # due times, from the first call's time
+        self._turn = 0                                 # the stream a crowded call starts with
+        self._asked: set[str] = set()                  # streams just turned on: due at the next call
+        self._last_s: float | None = None              # the last call's time (the budget)
         self.boot_s: float | None = None
 
     def set_rate(self, name: str, rate_hz: float) -> bool:
-        """Change one stream's rate (0 stops it); False for a stream this vehicle has not."""
+        """Change one stream's rate (0 stops it); False for a stream this vehicle has not. A
+        stream turned on goes out at the next call, then at its rate."""
         if name not in self.rates or not (rate_hz >= 0.0 and math.isfinite(rate_hz)):
             return False
+        if rate_hz > 0.0 and self.rates[name] <= 0.0:
+            self._asked.add(name)
         self.rates[name] = rate_hz
         return True
 
@@ -91,14 +117,31 @@ class Telemetry:
         """The messages due at ``now_s`` for state ``st``."""
         if self.boot_s is None:
             self.boot_s = now_s
+        nxt = self._next
+        if nxt is None:
+            slots = [k for k in self.rates if k not in IN_PHASE]
+            nxt = self._next = {k: now_s + slots.index(IN_PHASE.get(k, k)) * STAGGER_S for k in self.rates}
+        if self._asked:
+            for name in self._asked:
+                nxt[name] = now_s
+            self._asked.clear()
+        due = [name for name, rate in self.rates.items() if rate > 0.0 and now_s + 1e-9 >= nxt[name]]
+        budget = MAX_PER_CALL if self._last_s is None else \
+            max(MAX_PER_CALL, math.ceil(MAX_PER_S * (now_s - self._last_s) - 1e-6))
+        self._last_s = now_s
+        if len(due) > budget:   # crowded: in turn (a stream in phase may go apart), the rest next call
+            names = list(self.rates)
+            due.sort(key=lambda name: (names.index(name) - self._turn) % len(names))
+            self._turn = (names.index(due[budget - 1]) + 1) % len(names)
+            del due[budget:]
         out = []
-        for name, rate in self.rates.items():
-            if rate <= 0.0 or now_s + 1e-9 < self._next[name]:
-                continue
+        for name in due:
             # on time: the next slot; more than a period late (a stream just turned on, a stall):
-            # from now, so a late stream never sends twice in a row to catch up
-            period = 1.0 / rate
-            self._next[name] = self._next[name] + period if self._next[name] > now_s - period else now_s + period
+            # the first slot of its own grid a period from now, so a late stream never sends twice
+            # in a row to catch up, and keeps its place in the stagger
+            period = 1.0 / self.rates[name]
+            late = now_s - nxt[name]
+            nxt[name] += period if late < period else period * math.ceil((late + period) / period)
             msg = self.build(name, now_s, st)
             if msg is not None:
                 out.append(msg)
