@@ -669,6 +669,12 @@ class RerunSink:
             self._stamp()
         self._rec.log(path, entity, static=static)
 
+    def document(self, path: str, text: str, *, static: bool = True) -> None:
+        """A plain-text ``TextDocument`` (static by default): a report beside the data."""
+        if not self._open:
+            return
+        self._submit(self._log_now, path, "TextDocument", {"text": str(text), "media_type": "text/plain"}, static)
+
     def _log_now(self, path: str, archetype: str, fields: dict, static: bool) -> None:
         """(writer) ``rr.<archetype>(**fields)`` at ``path``."""
         self._log_entity(path, getattr(self._rr, archetype)(**fields), static)

@@ -44,8 +44,9 @@ def test_admissible_needs_all_three():
 
 
 def test_an_otter_circle_in_process_is_flown_admissibly():
-    """asmc_extended on otter_circle, 90 s: measured max |r| 0.093 rad/s, demand p99 0.12,
-    never at the yaw limit, no reversal, 52 Wh/km; bounds with a margin."""
+    """asmc_extended on otter_circle, 90 s: measured max |r| 0.078 rad/s, demand p99 0.15,
+    never at the yaw limit, no reversal, 53 Wh/km (on the Otter file before it was made the
+    reference model's reduction: 0.093, 0.11, 52); bounds with a margin."""
     sc = load_scenario("otter_circle")
     log = run_inprocess(sc, "asmc_extended", t_final_s=90.0)
     f = flight.from_runlog(log, sc.vessel, sc.steady_after_s)
@@ -53,4 +54,4 @@ def test_an_otter_circle_in_process_is_flown_admissibly():
     assert 0.05 < f["max_abs_r_radps"] < 0.15 and f["yaw_rate_demand_p99_radps"] < 0.2
     assert f["yaw_at_limit_fraction"] == 0.0 and f["reversals_per_s"] == 0.0
     assert 30.0 < f["energy_Wh_per_km"] < 80.0 and f["admissible"]
-    assert math.isclose(f["r_max_radps"], 0.352)
+    assert math.isclose(f["r_max_radps"], 0.349)
