@@ -50,7 +50,7 @@ from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.tlog import TlogWriter
 from core.metrics import TrackingMetrics, steady_start
-from core.process_args import clock_name
+from core.process_args import clock_name, loop_cpu_s
 
 from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
@@ -103,6 +103,7 @@ def _pilot_settings(configs) -> dict:
     g, man = configs.guidance, configs.manual
     return dict(speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m, accel_mps2=g.accel_mps2,
                 acceptance_radius_m=g.acceptance_radius_m, loiter_radius_m=g.loiter_radius_m,
+                hold_heading_deg=g.hold_heading_deg,
                 manual_thrust_N=man.thrust_max_N, manual_yaw_Nm=man.yaw_max_Nm)
 
 
@@ -264,6 +265,7 @@ class AutopilotRunner:
         self.outside = OutsideChanges()
         self._speed_changes = 0
         self._esc_status_wall = -math.inf
+        self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
         self._log_static()
 
     # -- helpers ---------------------------------------------------------------------------
@@ -579,7 +581,9 @@ class AutopilotRunner:
                                    hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                                    manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
                                    speed_mps=math.hypot(meas.u_mps, meas.v_mps) if meas is not None else 0.0,
-                                   surge_N=self._surge_N)
+                                   surge_N=self._surge_N,
+                                   station_heading_rad=vm.station_heading_rad if vm.station_heading_rad is not None
+                                   else math.nan)
         self._gcs_send(self.station.progress(self.pilot.current_item(now_s), self.pilot.take_reached(now_s),
                                              complete=self.pilot.mission_complete))
         for t_ev, text in self.pilot.drain_events():
@@ -669,6 +673,7 @@ class AutopilotRunner:
         silent_logged = False
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
+        self._cpu0 = loop_cpu_s()
         while not (self.stop is not None and self.stop.stop):
             msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
             if msg is not None:
@@ -731,6 +736,8 @@ class AutopilotRunner:
             "gcs_seen": self.gcs_seen.summary(),
             "outside_inputs": self.outside.summary(),
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
+            "recording": self.sink.drop_counts(),
+            "loop_cpu_s": loop_cpu_s(self._cpu0),
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "navigation": dict(self.estimator.stats),

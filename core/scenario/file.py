@@ -86,8 +86,8 @@ class Scenario:
         """``--tf`` if given, else ``t_final_s``; anything but a positive finite length is a
         ``ValueError`` naming the flag."""
         tf = float(tf_s) if tf_s is not None else self.t_final_s
-        if not (math.isfinite(tf) and tf > 0):
-            raise ValueError(f"--tf must be a positive number of seconds, got {tf_s}")
+        if not (math.isfinite(tf) and 0 < tf <= MAX_RUN_S):
+            raise ValueError(f"--tf must be a positive number of seconds up to {MAX_RUN_S:g}, got {tf_s}")
         return tf
 
     def _common(self) -> dict[str, Any]:
@@ -111,7 +111,8 @@ class Scenario:
                              force_box=vs.force_box(), thrusters=vs.thrusters, controller=self.controller,
                              controller_table=self.controller_table, trajectory_table=self.trajectory_table,
                              settings_table=self.autopilot_table, design=design,
-                             nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")))
+                             nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")),
+                             r_max_radps=vs.r_max_radps)
 
     def sitl_view(self) -> SitlView:
         """What the SITL reads: the true vessel, the environment, sensors, start state."""
@@ -150,13 +151,18 @@ def read_scenario_data(name_or_path: str | Path) -> tuple[dict[str, Any], str, P
         raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
 
 
+#: the longest run a scenario or ``--tf`` may ask for (11.6 days; a run's log and the design
+#: rules' reference-speed scan grow with it, so a typo of a few zeros is refused, not run)
+MAX_RUN_S = 1.0e6
+
+
 @dataclass(frozen=True, slots=True)
 class RunFields:
     """The scenario's top-level scalars, declared once (docs/parameters.md)."""
 
     name: str = spec("", "", "Scenario name (default: the file's stem)")
     description: str = spec("", "", "One line for listings and reports")
-    t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0)
+    t_final_s: float = spec(600.0, "s", "Run length t_f of eq (53)", gt=0.0, le=MAX_RUN_S)
     control_rate_hz: float = spec(50.0, "Hz", "Control loop rate (the autopilot's CTRL_RATE_HZ default: 1 to 200 Hz)",
                                   ge=1.0, le=200.0)
     substeps: int = spec(1, "", "Integrator steps per control period", ge=1)
@@ -231,16 +237,17 @@ def _design(src: str, table: dict[str, Any]) -> tuple[float, float] | None:
     return d.disturbance_u_N, d.disturbance_r_Nm
 
 
-def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) -> Scenario:
+def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None, vessel: VesselModel | None = None) -> Scenario:
     """Validate the top level and the shared parts of a scenario's TOML dict and build it.
-    The processes' own tables are checked when each builds its part (``tools.compose``)."""
+    The processes' own tables are checked when each builds its part (``tools.compose``).
+    ``vessel``: the hull itself (a generated one, ``tools.hull_family``) in place of ``[vessel]``."""
     for key in data:
         if key not in _TOP:
             raise ScenarioError(f"{src}: unknown field {key!r} (known: {', '.join(sorted(_TOP))})")
     for key in _TABLES:
         if not isinstance(data.get(key, {}), dict):
             raise ScenarioError(f"{src}: [{key}] must be a table")
-    vessel_tab = data.get("vessel", {})
+    vessel_tab = data.get("vessel", {}) if vessel is None else {"model": vessel.name}
     for key in vessel_tab if isinstance(vessel_tab, dict) else ():
         if key != "model":
             raise ScenarioError(f"{src}: unknown field [vessel].{key} (known: model)")
@@ -258,10 +265,11 @@ def scenario_from_data(data: dict[str, Any], src: str, base_dir: Path | None) ->
     sub = {k: autopilot.pop(k) for k in _AUTOPILOT_SUBTABLES if k in autopilot}
     run = RunFields(**{"name": Path(src).stem,
                        **_fields(src, RunFields, {k: data[k] for k in _SCALARS if k in data})})
-    try:
-        vessel = load_vessel(model_ref)
-    except VesselFileError as exc:
-        raise ScenarioError(f"{src}: [vessel].model {vessel_tab['model']!r}: {exc}") from None
+    if vessel is None:
+        try:
+            vessel = load_vessel(model_ref)
+        except VesselFileError as exc:
+            raise ScenarioError(f"{src}: [vessel].model {vessel_tab['model']!r}: {exc}") from None
     return Scenario(
         name=run.name,
         description=run.description,

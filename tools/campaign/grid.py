@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 
 METRICS = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+#: how each case was flown (``tools.flight``; ``admissible`` 1 or 0): columns of results.csv
+FLIGHT_METRICS = ("max_abs_r_radps", "yaw_rate_demand_p99_radps", "yaw_at_limit_fraction", "reversals_per_s",
+                  "energy_Wh", "admissible")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _OPS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
 
@@ -63,6 +66,12 @@ class Axis:
     @classmethod
     def parse(cls, text: str) -> "Axis":
         key, rest = _split(text, "--set")
+        span = re.fullmatch(r"\s*(\d+)\.\.(\d+)\s*", rest)
+        if span:                               # A..B: the integers A to B
+            a, b = int(span.group(1)), int(span.group(2))
+            if b < a:
+                raise SweepError(f"--set {key}: empty range {rest.strip()!r}")
+            return cls(key, tuple(range(a, b + 1)))
         values = tuple(parse_value(v, f"--set {key}") for v in rest.split(",")) if rest.strip() else ()
         if not values:
             raise SweepError(f"--set {key}: empty grid (no values)")
