@@ -30,13 +30,14 @@ needs ``pip install 'usv-asmc[bound]'`` (casadi). Reference and figures: docs/bo
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from drivers import json_files
 
 
 @dataclass(frozen=True)
@@ -307,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     res = solve(both, args.window, args.t0, args.intervals, args.substeps, r_max_radps=args.r_max, reverse=args.reverse,
                 verbose=args.verbose)
-    print(json.dumps(res.as_dict(), indent=2))
+    print(json_files.dumps(res.as_dict(), indent=2))
     return 0
 
 

@@ -45,8 +45,8 @@ USV_CASES = [
     (["run", "--speedup", "0"], "--speedup must be a positive number, got 0.0"),
     (["run", "--speedup", "nan"], "--speedup must be a positive number, got nan"),
     (["run", "--controller", "nope"], "unknown controller 'nope' (known: asmc"),
-    (["run", "--tf", "-1"], "--tf must be a positive number of seconds, got -1.0"),
-    (["run", "--tf", "inf"], "--tf must be a positive number of seconds, got inf"),
+    (["run", "--tf", "-1"], "--tf must be a positive number of seconds up to 1e+06, got -1.0"),
+    (["run", "--tf", "inf"], "--tf must be a positive number of seconds up to 1e+06, got inf"),
     (["run", "--out", "{d}/a_file"], "--out {d}/a_file is a file, not a folder"),
     (["run", "--wall-timeout", "0"], "--wall-timeout must be a positive number of seconds, got 0"),
     (["run", "--viewer", "bogus"], "--viewer takes 'spawn', 'connect URL' or 'web"),
@@ -73,7 +73,7 @@ USV_CASES = [
     (["review", "{d}/missing.rrd"], "{d}/missing.rrd: no such file"),
     (["review", "{d}/bad.rrd"], "{d}/bad.rrd: not a Rerun .rrd file"),
     (["review", "{d}/bad.rrd", "--web", "x"], "--web: a port is a number, got 'x'"),
-    (["reproduce", "--tf", "nan"], "--tf must be a positive number of seconds, got nan"),
+    (["reproduce", "--tf", "nan"], "--tf must be a positive number of seconds up to 1e+06, got nan"),
     (["reproduce", "--out", "{d}/a_file"], "--out {d}/a_file is a file, not a folder"),
     (["sweep", "nosuch"], "unknown scenario 'nosuch'"),
     (["sweep", "--set", "x"], "--set: expected KEY=..., got 'x'"),
@@ -271,7 +271,7 @@ def _merge(text: str, extra: str) -> str:
 
 TABLE_CASES = [
     ("bogus_key = 1", "unknown field 'bogus_key' (known: autopilot, "),
-    ("t_final_s = -5.0", "t_final_s must be > 0, got -5.0"),
+    ("t_final_s = -5.0", "t_final_s must be in (0, 1e+06], got -5.0"),
     ("steady_after_s = -1.0", "steady_after_s must be >= 0, got -1.0"),
     ("control_rate_hz = 1000.0", "control_rate_hz must be in [1, 200]"),
     ('[vessel]\nmodel = "nosuch"', "[vessel].model 'nosuch': unknown vessel 'nosuch'"),

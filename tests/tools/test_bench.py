@@ -32,7 +32,7 @@ def test_the_in_process_figures(capsys):
         v > 0 for v in doc["controller_step_us"].values()
     )
     assert doc["inprocess_realtime_factor"] > 0 and doc["inprocess_realtime_factor_cpu"] > 0
-    assert set(doc["compiled_cores"]) == {"in_use", "compiled", "of", "stale"}
+    assert set(doc["compiled_cores"]) == {"in_use", "compiled", "of", "stale", "why_not"}
     assert (
         doc["scenario"] == "paper_circle"
         and doc["control_rate_hz"] == 50.0

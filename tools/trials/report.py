@@ -4,7 +4,6 @@ printed summary. Keys and layout: docs/trials.md."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +15,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from core.recording import PATHS, ned_to_map  # noqa: E402
 from core.recording_sink import RecordingConfig, RecordingSink  # noqa: E402
+from drivers import json_files  # noqa: E402
 
 from .suite import Trials  # noqa: E402
 
@@ -25,7 +25,7 @@ GAP_S = 5.0  # recording: simulated seconds between two manoeuvres on the sim_ti
 
 def write_json(trials: Trials, path: Path) -> dict:
     data = trials.as_dict()
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    path.write_text(json_files.dumps(data, indent=1) + "\n")
     return data
 
 
@@ -133,7 +133,7 @@ def write_recording(trials: Trials, path: Path) -> None:
         sink.set_time(t0)
         for c in trials.criteria:
             sink.event(f"IMO {c.line()}", level="INFO" if c.passed else "WARN")
-        sink.document(PATHS.trial("summary", "trials_json"), json.dumps(trials.as_dict(), indent=1))
+        sink.document(PATHS.trial("summary", "trials_json"), json_files.dumps(trials.as_dict(), indent=1))
 
 
 def summary_lines(trials: Trials) -> list[str]:
