@@ -30,7 +30,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import gc
-import json
 import math
 import operator
 import os
@@ -46,6 +45,7 @@ from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL,
                                     BatteryInfo, Decoder, EscStatus, TransferIdCounter, encode_node_status,
                                     encode_raw_command)
 from drivers.mavlink_link import MavlinkLink
+from drivers import json_files
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from drivers.tlog import TlogWriter
@@ -56,6 +56,7 @@ from . import failsafe
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .geofence import Geofence, load_fence_file
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
+from .gcs.mission_items import MISSION_TYPE_MISSION
 from .allocation import TwinThrusterAllocator
 from .battery_monitor import BatteryMonitor
 from .reversal_guard import ReversalGuard
@@ -65,6 +66,7 @@ from .params.apply import apply_changes, build_param_table
 from .params.configs import effective_configs
 from .params.files import load_params, save_params
 from .gcs.identity import uid_for
+from .modes import mode as find_mode
 from .gcs.pilot import Pilot
 from .gcs.sensor_status import gps_raw_of
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
@@ -74,6 +76,7 @@ from .gcs.router import requires_signature
 from .gcs.vehicle import VehicleContext, vehicle_settings
 from .navigation.estimator import NavEstimator
 from .navigation.trust import NavTrust
+from .outside import GcsSeen, OutsideChanges, VehicleMark
 from .setup import AutopilotSetup
 from core.scheduler import FixedRateSchedule, steps_per_period
 
@@ -126,11 +129,11 @@ def load_mission_file(path: Path) -> tuple:
     try:
         items = load_mission(path).items
     except (MissionFileError, OSError) as exc:
-        raise ValueError(f"mission {path}: {exc}") from None
+        raise ValueError(f"--mission {exc}") from None      # the file's own message names it (and the line)
     # the limits the ground-station link enforces, so a file that loads here is installed there
     ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
-        raise ValueError(f"mission {path}: {message}")
+        raise ValueError(f"--mission {path}: {message}")
     load_fence_file(path)     # a .plan's fence and rally points: checked here too
     return tuple(items)
 
@@ -236,7 +239,7 @@ class AutopilotRunner:
                 self._event(0.0, f"parameters from {param_file}: {report.summary()}")
             self._apply_params(0.0)
         self.pilot = Pilot(self.trajectory, home, **_pilot_settings(self.param_configs))
-        self.geofence = Geofence(home, self.param_configs.fence)
+        self.geofence = Geofence(home, self.param_configs.fence, rally=self.param_configs.rally)
         mission = load_mission_file(mission_file) if mission_file is not None else ()
         # without a link the services still run (modes, failsafes, events); its telemetry
         # streams, which nobody would receive, are off
@@ -254,6 +257,12 @@ class AutopilotRunner:
             self.pilot.set_mission(mission)
             self._event(0.0, f"mission of {len(mission)} item{'s' if len(mission) != 1 else ''} from {mission_file}")
         self._auto_armed = not self.cfg.start_armed
+        self._xy: tuple[float, float] | None = None      # the boat's last estimated position (NED)
+        self._start_checked = True                         # False from the first fix to its AUTO check
+        self.station.missions.acceptance = self._upload_refusal
+        #: who was heard on the ground-station link, and what outside inputs changed (summary.json)
+        self.gcs_seen = GcsSeen()
+        self.outside = OutsideChanges()
         self._speed_changes = 0
         self._esc_status_wall = -math.inf
         self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
@@ -329,6 +338,8 @@ class AutopilotRunner:
     def _context(self, meas) -> VehicleContext:
         fresh = meas is not None and self.failsafe is None
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        if meas is not None:
+            self._xy = (x, y)
         fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True,
                               escs_reporting=time.monotonic() - self._esc_status_wall < 2.0,
@@ -336,10 +347,45 @@ class AutopilotRunner:
                               battery_low=self.battery_monitor.low_reason,
                               battery_critical=self.battery_monitor.critical_reason,
                               fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
+                              rally_include_home=fence.rally.include_home,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
                               if fence.active and meas is not None else None,
                               goal_refusal=functools.partial(fence.goal_refusal, (x, y))
                               if fence.active and meas is not None else None)
+
+    def _check_start_in_auto(self, now_s: float, meas) -> None:
+        """A scenario that starts in AUTO flies what AUTO's entry would have checked: with the
+        fence on, a mission (or the scenario's trajectory) that leaves it is not flown: HOLD."""
+        vm = self.station.vehicle
+        for text in self.geofence.sync(self.station.missions):
+            self._event(now_s, text, announce=False)
+        if vm.mode != "AUTO" or not self.geofence.active or meas is None:
+            return
+        if self.pilot.mission:
+            why = self._mission_fence_refusal((meas.x_m, meas.y_m), None)
+        else:
+            why = self.geofence.trajectory_refusal(self.trajectory, self.t_final_s)
+        if why is not None:
+            vm.set_mode("HOLD", now_s, self._context(meas), reason=f"AUTO refused at the start: {why}", force=True)
+            self._event(now_s, f"Fence: AUTO refused at the start: {why}")
+
+    def _upload_refusal(self, items, mission_type: int) -> str | None:
+        """A mission uploaded while AUTO flies would replace the one flown at once: refused
+        (MAV_MISSION_DENIED) when its planned reference from where the boat is leaves the fence."""
+        if mission_type != MISSION_TYPE_MISSION or not items or self.station.vehicle.mode != "AUTO" or not self.geofence.active \
+                or self._xy is None:
+            return None
+        why = self.geofence.mission_refusal(self.pilot.plan_mission(self._xy, 0, items=items),
+                                            self.station.missions.numbering.offset)
+        return None if why is None else f"Mission refused in AUTO: {why}"
+
+    def _mark(self) -> VehicleMark:
+        """What an outside input can change, now (``autopilot.outside``)."""
+        vm, st = self.station.vehicle, self.station
+        return VehicleMark(vm.mode, vm.armed, st.missions.changed, st.param_service.stats["sets_accepted"],
+                           vm.guided_seq, vm.speed_changes, bool(getattr(self.gcs, "signing", False)),
+                           vm.stats["manual_inputs"] if find_mode(vm.mode).uses_sticks else None,
+                           vm.stats["gcs_losses"])
 
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
         """Why the active mission (the station's: an upload in this step counts), planned from
@@ -383,25 +429,19 @@ class AutopilotRunner:
                 if (msg := self.gcs.recv(0.0)) is None:
                     break
                 self.counters["gcs_received"] = self.counters.get("gcs_received", 0) + 1
+                self.gcs_seen.heard(msg, now_s)
                 if self.tlog is not None:
                     self.tlog.write(msg)
-                if msg.get_type() == "SETUP_SIGNING":
-                    # it reached us: signing was off, or it was signed with the key in force
-                    if getattr(msg, "target_system", 1) in (0, 1):
-                        self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
-                        self._event(now_s, "MAVLink signing enabled by the ground station")
-                    continue
-                try:
-                    replies = self.station.handle(msg, now_s, ctx, v)
-                except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
-                    n = self.counters["gcs_handler_errors"] = self.counters.get("gcs_handler_errors", 0) + 1
-                    if n == 1:
-                        self._event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
-                    continue
-                self._gcs_send(replies)
+                before = self._mark()
+                self._gcs_message(msg, now_s, ctx, v)
+                self.outside.compare(before, self._mark(), now_s,
+                                     f"system {msg.get_srcSystem()} ({msg.get_type()})")
         # the same services run without a link (modes, failsafes, events); _gcs_send drops
-        # what they would send
+        # what they would send. A link failsafe can only trip once a ground station was heard.
+        before = self._mark() if self.station.vehicle.gcs_seen else None
         self._gcs_send(self.station.poll(now_s, ctx, v))
+        if before is not None and (after := self._mark()).link_failsafes != before.link_failsafes:
+            self.outside.compare(before, after, now_s, "ground-station link failsafe")
         ev = self.station.drain_events()
         for t_ev, text in ev.texts:
             self._event(t_ev, text, announce=False)  # the services announced them already
@@ -415,6 +455,23 @@ class AutopilotRunner:
         if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
             self._speed_changes = vm.speed_changes
             self.pilot.command_speed(vm.speed_mps, now_s)
+
+    def _gcs_message(self, msg, now_s: float, ctx, v) -> None:
+        """One message of the ground-station link: handled, its replies sent."""
+        if msg.get_type() == "SETUP_SIGNING":
+            # it reached us: signing was off, or it was signed with the key in force
+            if getattr(msg, "target_system", 1) in (0, 1):
+                self.gcs.enable_signing(bytes(msg.secret_key), requires_signature)
+                self._event(now_s, "MAVLink signing enabled by the ground station")
+            return
+        try:
+            replies = self.station.handle(msg, now_s, ctx, v)
+        except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
+            n = self.counters["gcs_handler_errors"] = self.counters.get("gcs_handler_errors", 0) + 1
+            if n == 1:
+                self._event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
+            return
+        self._gcs_send(replies)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""
@@ -433,7 +490,7 @@ class AutopilotRunner:
             self.estimator.max_age_s = self.cfg.nav_timeout_s
             self.estimator.accel_offsets_mps2 = self.cfg.accel_offsets_mps2
             if getattr(self, "geofence", None) is not None:
-                self.geofence.settings = new.fence
+                self.geofence.settings, self.geofence.rally = new.fence, new.rally
             # a parameter file is applied in __init__, before the pilot and the station exist
             # (they are then built from these configs)
             for obj, settings in ((getattr(self, "pilot", None), _pilot_settings),
@@ -476,6 +533,7 @@ class AutopilotRunner:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
         vm = self.station.vehicle
         action = self.cfg.can_conflict_action
+        before = self._mark()
         if action == "hold":
             result, _ = vm.set_mode("HOLD", now_s, self._context(self.estimator.measurement(now_s)),
                                     reason=reason, force=True)
@@ -484,6 +542,7 @@ class AutopilotRunner:
             done = "disarmed" if vm.armed else "already disarmed"
             vm.disarm(now_s, reason)
         self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
+        self.outside.compare(before, self._mark(), now_s, f"CAN ({reason})")
         # a second kind of conflict while one holds is the same failsafe: an event, not an entry
         self._fs_can.update(now_s, failsafe.can_conflict.name, reason)
         self._failsafe_event(now_s, failsafe.can_conflict.name, f"FAILSAFE: {reason}: {done}")
@@ -502,10 +561,14 @@ class AutopilotRunner:
         if hit is None and self.t_start is None:
             self.t_start = now_s
             self._event(now_s, "first navigation fix: reference starts")
+            self._start_checked = False
         self._set_failsafe(now_s, hit)
         for text, severity in self._fs_texts.due(now_s):
             self._gcs_send(self.station.text(text[:200], severity))
         self._apply_params(now_s)
+        if not self._start_checked:
+            self._start_checked = True
+            self._check_start_in_auto(now_s, meas)
         self.battery_monitor.update(now_s, self.param_configs.battery)
         ctx = self._context(meas)
         vm = self.station.vehicle
@@ -668,6 +731,10 @@ class AutopilotRunner:
             "events": self.events,
             "mavlink": dict(self.mav.stats),
             "gcs": dict(self.gcs.stats) if self.gcs is not None else None,
+            "gcs_url": getattr(self.gcs, "url", None),
+            "gcs_local_address": getattr(self.gcs, "local_address", None),
+            "gcs_seen": self.gcs_seen.summary(),
+            "outside_inputs": self.outside.summary(),
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "recording": self.sink.drop_counts(),
             "loop_cpu_s": loop_cpu_s(self._cpu0),
@@ -692,5 +759,5 @@ class AutopilotRunner:
                             reference_wall=np.frombuffer(self.reference_wall, dtype=float).reshape(-1, 4),
                             loop_period_s=np.asarray(self.schedule.periods_s),
                             loop_step_s=np.asarray(self.schedule.durations_s))
-        (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
+        json_files.write(self.out_dir / "autopilot.json", self.summary())
 

@@ -10,9 +10,10 @@ Everything is read from where it is declared: the files of ``core/scenarios/`` a
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
+
+from drivers import json_files
 
 KINDS = ("scenarios", "vessels", "controllers", "trajectories")
 
@@ -117,5 +118,5 @@ def format_listing(found: dict[str, list[dict[str, Any]]]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     found = listing((args.kind,) if args.kind else KINDS)
-    sys.stdout.write((json.dumps(found, indent=2) if args.json else format_listing(found)) + "\n")
+    sys.stdout.write((json_files.dumps(found) if args.json else format_listing(found)) + "\n")
     return 0

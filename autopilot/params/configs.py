@@ -21,7 +21,7 @@ from core.interface import ForceBox, NominalModel
 
 from autopilot.battery_monitor import BatteryFailsafe
 from autopilot.config import AutopilotConfig
-from autopilot.geofence import FenceSettings
+from autopilot.geofence import FenceSettings, RallySettings
 from autopilot.control import registry
 from autopilot.gcs.arming import ArmingSettings
 from autopilot.gcs.rc_input import RC_CHANNELS, RcChannel, RcInput
@@ -47,7 +47,7 @@ SETTINGS_MEMBERS: Mapping[str, type] = {"box": ForceBox, "autopilot": AutopilotC
                                         "manual": ManualLimits, "battery": BatteryFailsafe, "fence": FenceSettings,
                                         "arming": ArmingSettings, "rc": RcInput,
                                         **{f"rc{n}": RcChannel for n in range(1, RC_CHANNELS + 1)},
-                                        "compass": CompassSettings}
+                                        "compass": CompassSettings, "rally": RallySettings}
 
 
 def _post_init(self: Any) -> None:

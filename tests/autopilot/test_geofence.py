@@ -82,6 +82,24 @@ def test_sync_follows_the_plans_and_reports_changes():
     assert g.rally_xy == (pytest.approx((10.0, 0.0), abs=1e-6), pytest.approx((0.0, 20.0), abs=1e-6))
 
 
+def test_rtl_target_with_rally_incl_home():
+    """ArduPilot's calc_best_rally_or_home_location: with RALLY_INCL_HOME the rally point only
+    when strictly nearer than home (a tie: home); without rally points RTL goes home; home is
+    wherever the vehicle has it (DO_SET_HOME moves it)."""
+    from autopilot.geofence import RallySettings
+    from autopilot.modes.rtl import rtl_target
+
+    rally_xy, home = ((10.0, 0.0),), (0.0, 0.0)
+    assert rtl_target((5.0, 0.0), (), home, True) == home
+    assert rtl_target((5.0, 0.0), rally_xy, home, True) == home                 # a tie: home
+    assert rtl_target((5.1, 0.0), rally_xy, home, True) == (10.0, 0.0)
+    assert rtl_target((1.0, 0.0), rally_xy, home, False) == (10.0, 0.0)        # RALLY_INCL_HOME 0
+    assert rtl_target((1.0, 0.0), rally_xy, (30.0, 0.0), True) == (10.0, 0.0)  # a home moved away
+    assert RallySettings().include_home is True                                  # Rover's default
+    with pytest.raises(ValueError, match="include_home"):
+        RallySettings(include_home=2)
+
+
 def test_sys_status_geofence_bits():
     bit = mavlink.MAV_SYS_STATUS_GEOFENCE
     assert geofence().sys_status_bits(False) == (bit, bit, bit)
