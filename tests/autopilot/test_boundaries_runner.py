@@ -20,13 +20,10 @@ from autopilot.runner import AutopilotRunner  # noqa: E402
 from autopilot.setup import autopilot_setup  # noqa: E402
 from core.scenario import load_scenario  # noqa: E402
 from drivers.can_bus import CanConfig, open_bus  # noqa: E402
+from fakes import RecordingLink  # noqa: E402
 
 ENC = mavlink2.MAVLink(None, srcSystem=1, srcComponent=220)
 T_FIX = 10.0
-
-
-class _NoMav:
-    stats: dict = {}
 
 
 def _wire(msg):
@@ -42,7 +39,7 @@ def setup():
 def runner(setup):
     bus = open_bus(CanConfig("virtual", f"props-{uuid.uuid4().hex}"))
     events: list[str] = []
-    r = AutopilotRunner(setup, _NoMav(), bus, LockstepClock(), log=events.append)
+    r = AutopilotRunner(setup, RecordingLink(), bus, LockstepClock(), log=events.append)
     r.test_events = events
     yield r
     bus.shutdown()

@@ -21,6 +21,7 @@ from drivers.dronecan_codec import (Decoder, RawCommand, encode_esc_status, enco
                                     encode_raw_command)
 from sitl.sensors import SensorConfig, SensorSuite
 
+from fakes import RecordingLink
 from test_nav_trust import ENC, _fix, paper_circle, wire
 
 OWN, ESC, ROGUE = 10, 20, 42
@@ -131,10 +132,6 @@ def test_can_remote_does_not_echo_a_clients_own_frames_but_delivers_a_rogues():
 
 # -- the runner, in-process on a virtual bus -------------------------------------------------
 
-class _NoMav:
-    stats: dict = {}
-
-
 class Harness:
     """The autopilot runner's loop (``run``) driven step by step, with the SITL's messages."""
 
@@ -144,7 +141,7 @@ class Harness:
         self.cfg = _virtual()
         self.bus = open_bus(self.cfg)
         self.events = []
-        self.runner = AutopilotRunner(sc, _NoMav(), self.bus, LockstepClock(), log=self.events.append)
+        self.runner = AutopilotRunner(sc, RecordingLink(), self.bus, LockstepClock(), log=self.events.append)
         self.suite = SensorSuite(SensorConfig(nav_rate_hz=50.0, imu_rate_hz=50.0))
         self.k = 0
 

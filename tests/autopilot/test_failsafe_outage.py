@@ -9,7 +9,6 @@ import dataclasses
 import time
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.clock import LockstepClock
 from autopilot.runner import AutopilotRunner
@@ -18,32 +17,11 @@ from core.scenario import load_scenario
 from drivers.can_bus import open_bus
 from sitl.sensors import SensorConfig, SensorSuite
 
+from fakes import RecordingLink
 from test_can_trust import OWN, _cmd, _virtual
 from test_nav_trust import ENC, paper_circle, wire
 
 NAV = ("GLOBAL_POSITION_INT", "ATTITUDE")
-
-
-class _NoMav:
-    stats: dict = {}
-
-
-class FakeGcs:
-    """A ground-station link that keeps what the autopilot sends and sends nothing."""
-
-    def __init__(self) -> None:
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-        self.sent: list = []
-        self.stats: dict = {}
-
-    def send(self, msg) -> None:
-        self.sent.append(msg)
-
-    def recv(self, timeout_s=0.0):
-        return None
-
-    def texts(self) -> list[str]:
-        return [m.text for m in self.sent if m.get_type() == "STATUSTEXT"]
 
 
 class Rig:
@@ -53,8 +31,8 @@ class Rig:
         self.can = _virtual()
         self.bus = open_bus(self.can)
         self.log: list[str] = []
-        self.gcs = FakeGcs()
-        self.runner = AutopilotRunner(sc, _NoMav(), self.bus, LockstepClock(), log=self.log.append, gcs=self.gcs)
+        self.gcs = RecordingLink()
+        self.runner = AutopilotRunner(sc, RecordingLink(), self.bus, LockstepClock(), log=self.log.append, gcs=self.gcs)
         self.suite = SensorSuite(SensorConfig(nav_rate_hz=50.0, imu_rate_hz=50.0))
         self.k = 0
 

@@ -14,14 +14,15 @@ from autopilot.gcs.mavlink_enums import ROVER_MODES
 from autopilot.gcs.mission_items import MissionItem
 from core.geodesy import geodetic_from_ned
 
-from test_failsafe_outage import FakeGcs, Rig
+from fakes import RecordingLink
+from test_failsafe_outage import Rig
 from test_nav_trust import wire
 
 GCS = (255, 190)
 GEOFENCE = mavlink2.MAV_SYS_STATUS_GEOFENCE
 
 
-class TalkingGcs(FakeGcs):
+class TalkingGcs(RecordingLink):
     """A fake ground-station link whose messages the test queues."""
 
     def __init__(self) -> None:

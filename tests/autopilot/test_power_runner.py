@@ -19,7 +19,8 @@ from drivers.dronecan_codec import BATTERY_STATUS_FLAG_IN_USE, encode_battery_in
 
 from mavlink_wire import GCS, VEHICLE, carry, encoder
 from test_can_trust import ESC, _esc
-from test_failsafe_outage import NAV, FakeGcs, Rig
+from fakes import RecordingLink
+from test_failsafe_outage import NAV, Rig
 from test_nav_trust import paper_circle, wire
 
 M = mavlink2
@@ -29,7 +30,7 @@ BATTERY_BIT = M.MAV_SYS_STATUS_SENSOR_BATTERY
 GPS_BIT = M.MAV_SYS_STATUS_SENSOR_GPS
 
 
-class InboxGcs(FakeGcs):
+class InboxGcs(RecordingLink):
     """The fake link, plus messages a ground station sends (parsed as the vehicle would)."""
 
     def __init__(self) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 
@@ -99,7 +100,7 @@ def test_home_accepts_limits_and_is_frozen():
     for args in ((90.0, 180.0), (-90.0, -180.0), (0.0, 0.0, -50.0)):
         Home(*args)
     home = Home(1.0, 2.0)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         home.lat0_deg = 3.0  # type: ignore[misc]
 
 

@@ -777,7 +777,7 @@ def test_decoder_reused_values_survive_deserialize_errors():
     good = encode_raw_command([1, -2, 3], 10, 1)
     # a RawCommand payload of 1 byte passes no length check; force the deserialiser to fail
     spec = decoder._types[RAW_COMMAND_DTID]
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="Not enough bits"):
         spec.fields(b"\x01")
     (msg,) = feed_all(decoder, good)
     assert msg.cmd == (1, -2, 3)

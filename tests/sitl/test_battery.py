@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.battery import BatterySpec, battery_from_table
 from core.fields import ConfigError
@@ -14,6 +13,8 @@ from core.vessel import VesselFileError, load_vessel, vessel_from_dict
 from drivers.dronecan_codec import BATTERY_INFO_DTID, BatteryInfo, Decoder, encode_battery_info
 from sitl.battery import Battery, propulsion_power_W
 from sitl.sensors import SensorConfig, SensorSuite
+
+from fakes import RecordingBus, RecordingLink
 
 SPEC = BatterySpec(cells_series=13, capacity_Ah=20.0, internal_resistance_ohm=0.05, hotel_power_W=10.0)
 
@@ -105,37 +106,13 @@ def test_battery_info_round_trips_through_the_decoder():
 # -- the SITL publishes them ----------------------------------------------------------------
 
 
-class _Bus:
-    def __init__(self) -> None:
-        self.sent = []
-
-    def recv(self, timeout=None):  # noqa: ARG002
-        return None
-
-    def send(self, frame) -> None:
-        self.sent.append(frame)
-
-
-class _Link:
-    def __init__(self) -> None:
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-        self.sent = []
-        self.stats = {}
-
-    def send(self, msg) -> None:
-        self.sent.append(msg)
-
-    def send_many(self, msgs) -> None:
-        self.sent.extend(msgs)
-
-
 def test_sitl_sends_battery_info_and_gps_raw_int():
     from core.scenario import load_scenario
     from sitl.runner import SitlRunner
     from sitl.setup import sitl_setup
 
     setup = sitl_setup(load_scenario("paper_circle").sitl_view())
-    bus, link = _Bus(), _Link()
+    bus, link = RecordingBus(), RecordingLink()
     runner = SitlRunner(setup, link, bus, lockstep=False, speedup=1000.0, t_final_s=2.0, log=lambda line: None)
     assert runner.run() == 0
     dec = Decoder()

@@ -56,10 +56,11 @@ def trusted(**kw) -> NavEstimator:
     return NavEstimator(HOME, max_age_s=0.5, extrapolate=True, trust=NavTrust(TrustLimits(source=SOURCE, **kw)))
 
 
-def fly(est, truth, t_end_s, cfg=SensorConfig(home=HOME), dt_s=0.02, attack=None):
-    """Run the honest source for ``t_end_s``; ``attack(t, link)`` may add messages each step.
-    Returns the link and the largest distance of the estimate from the truth."""
-    suite, link = SensorSuite(cfg), Link(est, dt_s)
+def fly(est, truth, t_end_s, cfg=None, dt_s=0.02, attack=None):
+    """Run the honest source for ``t_end_s`` (``cfg`` default: the sensors at HOME);
+    ``attack(t, link)`` may add messages each step. Returns the link and the largest
+    distance of the estimate from the truth."""
+    suite, link = SensorSuite(cfg or SensorConfig(home=HOME)), Link(est, dt_s)
     worst = 0.0
     for k in range(int(round(t_end_s / dt_s)) + 1):
         t = k * dt_s
