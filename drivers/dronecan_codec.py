@@ -9,7 +9,15 @@ Carried on the bus:
 - ``uavcan.protocol.NodeStatus`` (341): every node's 1 Hz heartbeat;
 - ``uavcan.equipment.power.BatteryInfo`` (1092): a power module's battery report
   (voltage, current, state of charge, remaining energy), what ArduPilot reads with
-  ``BATT_MONITOR = 8`` (DroneCAN-BatteryInfo).
+  ``BATT_MONITOR = 8`` (DroneCAN-BatteryInfo);
+- ``usv.actuator.GeneralisedForceCommand`` (20310, this project's vendor-specific type,
+  ``drivers/dsdl/usv/``): ``float64 surge_N, yaw_Nm`` for a vessel whose actuator is ideal
+  (the paper's plant has no thrusters: tau enters eq (4) directly).
+
+``received_*`` (end of the file) give the decoded message a receiver gets from the frames of
+the matching ``encode_*``, without the frames: the same checks and clamps, floats through
+the same float16/float64 conversions of ``dronecan``. An in-process run carries them
+(``tools/loopback.py``); the tests compare each with :class:`Decoder` on real frames.
 
 Serialisation, the 29-bit CAN id, the tail bytes, the frame split and the multi-frame transfer
 CRC all come from the ``dronecan`` package: its DSDL types and ``dronecan.transport.Transfer``
@@ -40,15 +48,18 @@ check all of this against dronecan's own encoder and decoder.
 from __future__ import annotations
 
 import math
+import struct
 import threading
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Literal, Sequence
 
 import can
 import dronecan
-from dronecan.dsdl import ArrayType, CompoundType, PrimitiveType
+from dronecan.dsdl import ArrayType, CompoundType, PrimitiveType, parse_namespaces
 from dronecan.dsdl.common import crc16_from_bytes
-from dronecan.transport import Transfer, bits_from_bytes, bytes_from_bits
+from dronecan.transport import (CompoundValue, Transfer, bits_from_bytes, bytes_from_bits, cast, f16_from_f32,
+                                f32_from_f16)
 
 try:  # the C CRC-16 that pymavlink depends on; same polynomial, init, no reflection
     from fastcrc.crc16 import ibm_3740 as _fast_crc16_ccitt
@@ -77,10 +88,25 @@ _ESC_STATUS = dronecan.uavcan.equipment.esc.Status
 _NODE_STATUS = dronecan.uavcan.protocol.NodeStatus
 _BATTERY_INFO = dronecan.uavcan.equipment.power.BatteryInfo
 
+
+def _vendor_type(full_name: str) -> CompoundType:
+    """One of this project's DSDL types (``drivers/dsdl/usv``), parsed with dronecan's own
+    parser and given its transfer CRC and value constructor as ``dronecan.load_dsdl`` does
+    (without replacing dronecan's global namespace)."""
+    root = Path(__file__).resolve().parent / "dsdl" / "usv"
+    dtype = next(t for t in parse_namespaces([str(root)]) if t.full_name == full_name)
+    dtype.base_crc = crc16_from_bytes(struct.pack("<Q", dtype.get_data_type_signature()))
+    dtype._instantiate = lambda *args, **kwargs: CompoundValue(dtype, *args, **kwargs)
+    return dtype
+
+
+_FORCE_COMMAND = _vendor_type("usv.actuator.GeneralisedForceCommand")
+
 RAW_COMMAND_DTID: int = _RAW_COMMAND.default_dtid
 ESC_STATUS_DTID: int = _ESC_STATUS.default_dtid
 NODE_STATUS_DTID: int = _NODE_STATUS.default_dtid
 BATTERY_INFO_DTID: int = _BATTERY_INFO.default_dtid
+FORCE_COMMAND_DTID: int = _FORCE_COMMAND.default_dtid
 #: BatteryInfo.status_flags bits (DSDL constants).
 _BATTERY_CONSTANTS = {c.name: int(c.value) for c in _BATTERY_INFO.constants}
 BATTERY_STATUS_FLAG_IN_USE = _BATTERY_CONSTANTS["STATUS_FLAG_IN_USE"]
@@ -296,6 +322,13 @@ def encode_raw_command(
     [-8191, 8191]; a non-finite value raises ValueError. Up to 4 ESCs fit one frame; more
     make a multi-frame transfer (with the transfer CRC in front).
     """
+    payload = _raw_command_payload(_raw_command_values(cmds))
+    return _frames(payload, RAW_COMMAND_DTID, _RAW_COMMAND_SIGNATURE, _RAW_COMMAND_CRC,
+                   source_node_id, transfer_id, priority)
+
+
+def _raw_command_values(cmds: Sequence[float]) -> tuple[int, ...]:
+    """The RawCommand values ``encode_raw_command`` sends for ``cmds`` (rounded, saturated)."""
     try:
         values = list(cmds)
     except TypeError:
@@ -305,6 +338,9 @@ def encode_raw_command(
     clamped = []
     isfinite = math.isfinite
     for i, v in enumerate(values):  # _clamped_int(f"cmds[{i}]", v, -8191, 8191), inlined
+        if type(v) is int and -RAW_COMMAND_MAX <= v <= RAW_COMMAND_MAX:   # the allocator's
+            clamped.append(v)
+            continue
         try:
             f = float(v)
         except (TypeError, ValueError):
@@ -313,9 +349,7 @@ def encode_raw_command(
             raise ValueError(f"cmds[{i}] must be finite, got {v!r}")
         clamped.append(RAW_COMMAND_MAX if f >= RAW_COMMAND_MAX else
                        -RAW_COMMAND_MAX if f <= -RAW_COMMAND_MAX else round(f))
-    payload = _raw_command_payload(tuple(clamped))
-    return _frames(payload, RAW_COMMAND_DTID, _RAW_COMMAND_SIGNATURE, _RAW_COMMAND_CRC,
-                   source_node_id, transfer_id, priority)
+    return tuple(clamped)
 
 
 def encode_esc_status(
@@ -337,14 +371,8 @@ def encode_esc_status(
     saturated to +-65504), ``power_rating_pct`` in percent (uint7, saturated to [0, 127]),
     ``error_count`` (uint32, saturated). ``esc_index`` is 0..31. Non-finite values raise.
     """
-    esc_index = _check_int("esc_index", esc_index, 0, 31)
-    # validated in the order of the fields' keyword arguments before (the first bad one raises)
-    error_count_i = max(0, min(0xFFFFFFFF, _as_int("error_count", error_count)))
-    voltage_f = _finite_float("voltage", voltage)
-    current_f = _finite_float("current", current)
-    temperature_f = _finite_float("temperature_K", temperature_K)
-    rpm_i = _clamped_int("rpm", rpm, -(1 << 17), (1 << 17) - 1)
-    pct_i = _clamped_int("power_rating_pct", power_rating_pct, 0, 127)
+    esc_index, error_count_i, voltage_f, current_f, temperature_f, rpm_i, pct_i = _esc_status_values(
+        esc_index, rpm, voltage, current, temperature_K, power_rating_pct, error_count)
     entry = _scratch.status.get(esc_index)
     if entry is None:
         entry = (_ESC_STATUS(), {})
@@ -368,6 +396,21 @@ def encode_esc_status(
                    source_node_id, transfer_id, priority)
 
 
+def _esc_status_values(esc_index: int, rpm: float, voltage: float, current: float, temperature_K: float,
+                       power_rating_pct: float, error_count: int) -> tuple[int, int, float, float, float, int, int]:
+    """``encode_esc_status``'s checked and saturated fields: ``(esc_index, error_count,
+    voltage, current, temperature_K, rpm, power_rating_pct)``."""
+    esc_index = _check_int("esc_index", esc_index, 0, 31)
+    # validated in the order of the fields' keyword arguments before (the first bad one raises)
+    error_count_i = max(0, min(0xFFFFFFFF, _as_int("error_count", error_count)))
+    voltage_f = _finite_float("voltage", voltage)
+    current_f = _finite_float("current", current)
+    temperature_f = _finite_float("temperature_K", temperature_K)
+    rpm_i = _clamped_int("rpm", rpm, -(1 << 17), (1 << 17) - 1)
+    pct_i = _clamped_int("power_rating_pct", power_rating_pct, 0, 127)
+    return esc_index, error_count_i, voltage_f, current_f, temperature_f, rpm_i, pct_i
+
+
 def encode_node_status(
     uptime_sec: int,
     health: int,
@@ -383,14 +426,8 @@ def encode_node_status(
     ``uptime_sec`` in seconds (uint32, saturated), ``health`` 0..3 (HEALTH_*), ``mode`` 0..7
     (MODE_*), ``sub_mode`` 0..7, ``vendor_specific_status_code`` 0..65535.
     """
-    uptime_sec = _as_int("uptime_sec", uptime_sec)
-    if uptime_sec < 0:
-        raise ValueError(f"uptime_sec must be >= 0, got {uptime_sec}")
-    uptime_sec = min(0xFFFFFFFF, uptime_sec)
-    health = _check_int("health", health, 0, 3)
-    mode = _check_int("mode", mode, 0, 7)
-    sub_mode = _check_int("sub_mode", sub_mode, 0, 7)
-    vendor = _check_int("vendor_specific_status_code", vendor_specific_status_code, 0, 0xFFFF)
+    uptime_sec, health, mode, sub_mode, vendor = _node_status_values(uptime_sec, health, mode,
+                                                                     vendor_specific_status_code, sub_mode)
     entry = _scratch.node
     if entry is None:
         entry = _scratch.node = (_NODE_STATUS(), {})
@@ -409,6 +446,20 @@ def encode_node_status(
         raise
     return _frames(payload, NODE_STATUS_DTID, _NODE_STATUS_SIGNATURE, _NODE_STATUS_CRC,
                    source_node_id, transfer_id, priority)
+
+
+def _node_status_values(uptime_sec: int, health: int, mode: int, vendor_specific_status_code: int,
+                        sub_mode: int) -> tuple[int, int, int, int, int]:
+    """``encode_node_status``'s checked fields: ``(uptime_sec, health, mode, sub_mode, vendor)``."""
+    uptime_sec = _as_int("uptime_sec", uptime_sec)
+    if uptime_sec < 0:
+        raise ValueError(f"uptime_sec must be >= 0, got {uptime_sec}")
+    uptime_sec = min(0xFFFFFFFF, uptime_sec)
+    health = _check_int("health", health, 0, 3)
+    mode = _check_int("mode", mode, 0, 7)
+    sub_mode = _check_int("sub_mode", sub_mode, 0, 7)
+    vendor = _check_int("vendor_specific_status_code", vendor_specific_status_code, 0, 0xFFFF)
+    return uptime_sec, health, mode, sub_mode, vendor
 
 
 def encode_battery_info(
@@ -436,6 +487,25 @@ def encode_battery_info(
     uint8, ``model_instance_id`` uint32, ``model_name`` at most 31 ASCII bytes.
     ``hours_to_full_charge`` is 0 (not charging). Non-finite values raise.
     """
+    floats, soc, flags, health, bid, instance, name = _battery_info_values(
+        voltage_V, current_A, temperature_K, remaining_capacity_Wh, full_charge_capacity_Wh, state_of_charge_pct,
+        status_flags, battery_id, model_instance_id, average_power_10sec_W, state_of_health_pct, model_name)
+    value = _BATTERY_INFO(
+        temperature=floats["temperature_K"], voltage=floats["voltage_V"], current=floats["current_A"],
+        average_power_10sec=floats["average_power_10sec_W"], remaining_capacity_wh=floats["remaining_capacity_Wh"],
+        full_charge_capacity_wh=floats["full_charge_capacity_Wh"], hours_to_full_charge=0.0, status_flags=flags,
+        state_of_health_pct=health, state_of_charge_pct=soc, state_of_charge_pct_stdev=0, battery_id=bid,
+        model_instance_id=instance, model_name=list(name))
+    return _frames(_serialize(value), BATTERY_INFO_DTID, _BATTERY_INFO_SIGNATURE, _BATTERY_INFO.base_crc,
+                   source_node_id, transfer_id, priority)
+
+
+def _battery_info_values(voltage_V: float, current_A: float, temperature_K: float, remaining_capacity_Wh: float,
+                         full_charge_capacity_Wh: float, state_of_charge_pct: float, status_flags: int,
+                         battery_id: int, model_instance_id: int, average_power_10sec_W: float,
+                         state_of_health_pct: int, model_name: str) -> tuple:
+    """``encode_battery_info``'s checked fields: ``(floats by name, soc, flags, health,
+    battery_id, model_instance_id, model_name bytes)``."""
     floats = {name: _finite_float(name, v) for name, v in (
         ("voltage_V", voltage_V), ("current_A", current_A), ("temperature_K", temperature_K),
         ("remaining_capacity_Wh", remaining_capacity_Wh), ("full_charge_capacity_Wh", full_charge_capacity_Wh),
@@ -448,14 +518,21 @@ def encode_battery_info(
     name = model_name.encode("ascii")
     if len(name) > 31:
         raise ValueError(f"model_name must be at most 31 bytes, got {len(name)}")
-    value = _BATTERY_INFO(
-        temperature=floats["temperature_K"], voltage=floats["voltage_V"], current=floats["current_A"],
-        average_power_10sec=floats["average_power_10sec_W"], remaining_capacity_wh=floats["remaining_capacity_Wh"],
-        full_charge_capacity_wh=floats["full_charge_capacity_Wh"], hours_to_full_charge=0.0, status_flags=flags,
-        state_of_health_pct=health, state_of_charge_pct=soc, state_of_charge_pct_stdev=0, battery_id=bid,
-        model_instance_id=instance, model_name=list(name))
-    return _frames(_serialize(value), BATTERY_INFO_DTID, _BATTERY_INFO_SIGNATURE, _BATTERY_INFO.base_crc,
-                   source_node_id, transfer_id, priority)
+    return floats, soc, flags, health, bid, instance, name
+
+
+def encode_generalised_force_command(
+    surge_N: float,
+    yaw_Nm: float,
+    source_node_id: int,
+    transfer_id: int,
+    priority: int = DEFAULT_RAW_COMMAND_PRIORITY,
+) -> list[can.Message]:
+    """Frames of one ``usv.actuator.GeneralisedForceCommand`` transfer (two float64: three
+    frames). Non-finite values raise."""
+    value = _FORCE_COMMAND(surge_N=_finite_float("surge_N", surge_N), yaw_Nm=_finite_float("yaw_Nm", yaw_Nm))
+    return _frames(_serialize(value), FORCE_COMMAND_DTID, _FORCE_COMMAND.get_data_type_signature(),
+                   _FORCE_COMMAND.base_crc, source_node_id, transfer_id, priority)
 
 
 class TransferIdCounter:
@@ -541,6 +618,20 @@ class BatteryInfo(DecodedMessage):
     model_name: str
 
 
+@dataclass(frozen=True, kw_only=True)
+class GeneralisedForceCommand(DecodedMessage):
+    """``usv.actuator.GeneralisedForceCommand``: the forces an ideal actuator applies."""
+
+    kind: Literal["force_command"] = field(default="force_command", init=False)
+    surge_N: float
+    yaw_Nm: float
+
+    @property
+    def cmd(self) -> tuple[float, float]:
+        """``(surge_N, yaw_Nm)``: the command an actuator obeys, as ``RawCommand.cmd``."""
+        return (self.surge_N, self.yaw_Nm)
+
+
 def _valid_payload_lengths(dtype: CompoundType) -> frozenset[int]:
     """Byte lengths that some value of ``dtype`` serialises to (tail array optimisation on).
 
@@ -582,6 +673,10 @@ def _esc_status_fields(value: Any) -> dict[str, Any]:
         "power_rating_pct": int(value.power_rating_pct),
         "error_count": int(value.error_count),
     }
+
+
+def _force_command_fields(value: Any) -> dict[str, Any]:
+    return {"surge_N": float(value.surge_N), "yaw_Nm": float(value.yaw_Nm)}
 
 
 def _node_status_fields(value: Any) -> dict[str, Any]:
@@ -669,8 +764,8 @@ class Decoder:
     with the wrong toggle is dropped without dropping the transfer (a duplicate frame does no
     harm).
 
-    Memory is bounded: only the four known types are buffered, at most one partial transfer
-    per (node, type) (127 x 4), each at most its type's largest payload; a partial transfer
+    Memory is bounded: only the five known types are buffered, at most one partial transfer
+    per (node, type) (127 x 5), each at most its type's largest payload; a partial transfer
     with no frame for ``transfer_timeout_s`` is dropped. Time is ``now_s`` when given to
     ``feed``, else the frame's ``timestamp`` (seconds, any clock used consistently).
     """
@@ -686,6 +781,7 @@ class Decoder:
             ESC_STATUS_DTID: _TypeSpec(_ESC_STATUS, EscStatus, _esc_status_fields, 256),
             NODE_STATUS_DTID: _TypeSpec(_NODE_STATUS, NodeStatus, _node_status_fields, 0),
             BATTERY_INFO_DTID: _TypeSpec(_BATTERY_INFO, BatteryInfo, _battery_info_fields, 0),
+            FORCE_COMMAND_DTID: _TypeSpec(_FORCE_COMMAND, GeneralisedForceCommand, _force_command_fields, 0),
         }
         self._partials: dict[tuple[int, int], _PartialTransfer] = {}
         self._stats: dict[str, int] = {name: 0 for name in EVENT_COUNTERS + FRAME_DISPOSITIONS}
@@ -838,3 +934,122 @@ class Decoder:
         except Exception as exc:  # noqa: BLE001 - dronecan raises assorted errors on odd payloads
             self.last_error = f"{spec.cls.__name__}: {type(exc).__name__}: {exc}"
             return "deserialize_error", None
+
+
+# ---------------------------------------------------------------------------------------------
+# Received without frames: what a Decoder returns for the frames of the matching encode_*
+
+
+def _float_as(dtype: CompoundType, name: str) -> Callable[[float], float]:
+    """The value a float field of ``dtype`` carries: ``dronecan``'s cast and float16/float64
+    conversion (``PrimitiveValue.value``'s setter and getter)."""
+    ptype = next(f.type for f in dtype.fields if f.name == name)
+    if ptype.bitlen == 16:
+        return lambda v: f32_from_f16(f16_from_f32(cast(v, ptype)))
+    if ptype.bitlen == 64:
+        return lambda v: float(cast(v, ptype))
+    raise ValueError(f"{dtype.full_name}.{name}: a {ptype.bitlen}-bit float")
+
+
+_ESC_F16 = tuple(_float_as(_ESC_STATUS, n) for n in ("voltage", "current", "temperature"))
+_BATTERY_F16 = {n: _float_as(_BATTERY_INFO, d) for n, d in (
+    ("voltage_V", "voltage"), ("current_A", "current"), ("temperature_K", "temperature"),
+    ("average_power_10sec_W", "average_power_10sec"), ("remaining_capacity_Wh", "remaining_capacity_wh"),
+    ("full_charge_capacity_Wh", "full_charge_capacity_wh"))}
+_FORCE_F64 = tuple(_float_as(_FORCE_COMMAND, n) for n in ("surge_N", "yaw_Nm"))
+
+
+def _header(source_node_id: Any, transfer_id: Any, priority: Any, timestamp_s: float) -> dict[str, Any]:
+    return {"source_node_id": _header_int("source_node_id", source_node_id, 1, 127),
+            "transfer_id": _header_int("transfer_id", transfer_id, 0, 31),
+            "priority": _header_int("priority", priority, 0, 31), "timestamp_s": float(timestamp_s)}
+
+
+def received_raw_command(cmds: Sequence[float], source_node_id: int, transfer_id: int,
+                         priority: int = DEFAULT_RAW_COMMAND_PRIORITY, timestamp_s: float = 0.0) -> RawCommand:
+    """The ``RawCommand`` decoded from ``encode_raw_command(cmds, ...)``'s frames."""
+    return RawCommand(cmd=_raw_command_values(cmds), **_header(source_node_id, transfer_id, priority, timestamp_s))
+
+
+def received_generalised_force_command(surge_N: float, yaw_Nm: float, source_node_id: int, transfer_id: int,
+                                       priority: int = DEFAULT_RAW_COMMAND_PRIORITY,
+                                       timestamp_s: float = 0.0) -> GeneralisedForceCommand:
+    """The ``GeneralisedForceCommand`` decoded from ``encode_generalised_force_command``'s frames."""
+    fu, fr = _FORCE_F64
+    return GeneralisedForceCommand(surge_N=fu(_finite_float("surge_N", surge_N)),
+                                   yaw_Nm=fr(_finite_float("yaw_Nm", yaw_Nm)),
+                                   **_header(source_node_id, transfer_id, priority, timestamp_s))
+
+
+def received_esc_status(esc_index: int, rpm: float, voltage: float, current: float, temperature_K: float,
+                        power_rating_pct: float, error_count: int, source_node_id: int, transfer_id: int,
+                        priority: int = DEFAULT_ESC_STATUS_PRIORITY, timestamp_s: float = 0.0) -> EscStatus:
+    """The ``EscStatus`` decoded from ``encode_esc_status(...)``'s frames."""
+    idx, errors, v, i, temp, rpm_i, pct = _esc_status_values(esc_index, rpm, voltage, current, temperature_K,
+                                                             power_rating_pct, error_count)
+    fv, fi, ft = _ESC_F16
+    return EscStatus(esc_index=idx, rpm=rpm_i, voltage=fv(v), current=fi(i), temperature_K=ft(temp),
+                     power_rating_pct=pct, error_count=errors,
+                     **_header(source_node_id, transfer_id, priority, timestamp_s))
+
+
+def received_node_status(uptime_sec: int, health: int, mode: int, vendor_specific_status_code: int,
+                         source_node_id: int, transfer_id: int, sub_mode: int = 0,
+                         priority: int = DEFAULT_NODE_STATUS_PRIORITY, timestamp_s: float = 0.0) -> NodeStatus:
+    """The ``NodeStatus`` decoded from ``encode_node_status(...)``'s frames."""
+    up, health, mode, sub, vendor = _node_status_values(uptime_sec, health, mode, vendor_specific_status_code,
+                                                        sub_mode)
+    return NodeStatus(uptime_sec=up, health=health, mode=mode, sub_mode=sub, vendor_specific_status_code=vendor,
+                      **_header(source_node_id, transfer_id, priority, timestamp_s))
+
+
+def received_battery_info(voltage_V: float, current_A: float, temperature_K: float, remaining_capacity_Wh: float,
+                          full_charge_capacity_Wh: float, state_of_charge_pct: float, status_flags: int,
+                          battery_id: int, model_instance_id: int, source_node_id: int, transfer_id: int,
+                          average_power_10sec_W: float = 0.0,
+                          state_of_health_pct: int = BATTERY_STATE_OF_HEALTH_UNKNOWN, model_name: str = "",
+                          priority: int = DEFAULT_BATTERY_INFO_PRIORITY, timestamp_s: float = 0.0) -> BatteryInfo:
+    """The ``BatteryInfo`` decoded from ``encode_battery_info(...)``'s frames."""
+    floats, soc, flags, health, bid, instance, name = _battery_info_values(
+        voltage_V, current_A, temperature_K, remaining_capacity_Wh, full_charge_capacity_Wh, state_of_charge_pct,
+        status_flags, battery_id, model_instance_id, average_power_10sec_W, state_of_health_pct, model_name)
+    return BatteryInfo(**{k: _BATTERY_F16[k](v) for k, v in floats.items()}, status_flags=flags,
+                       state_of_health_pct=health, state_of_charge_pct=soc, battery_id=bid,
+                       model_instance_id=instance, model_name=name.decode("ascii", "replace"),
+                       **_header(source_node_id, transfer_id, priority, timestamp_s))
+
+
+# ---------------------------------------------------------------------------------------------
+# A transfer to publish, either transport
+
+
+@dataclass(frozen=True, slots=True)
+class Publication:
+    """One transfer a node publishes: its data type id and the arguments of its
+    ``encode_*`` / ``received_*`` before ``(source_node_id, transfer_id)``. A bus sends
+    :func:`frames_of` it, an in-process link hands on :func:`received_of` it."""
+
+    dtid: int
+    args: tuple
+    node_id: int
+    kwargs: dict = field(default_factory=dict)
+
+
+#: data type id -> (encode_*, received_*): the same arguments, the frames or what they decode to
+CODECS: dict[int, tuple[Callable[..., Any], Callable[..., Any]]] = {
+    RAW_COMMAND_DTID: (encode_raw_command, received_raw_command),
+    FORCE_COMMAND_DTID: (encode_generalised_force_command, received_generalised_force_command),
+    ESC_STATUS_DTID: (encode_esc_status, received_esc_status),
+    NODE_STATUS_DTID: (encode_node_status, received_node_status),
+    BATTERY_INFO_DTID: (encode_battery_info, received_battery_info),
+}
+
+
+def frames_of(pub: Publication, transfer_id: int) -> list[can.Message]:
+    """The frames of ``pub`` with ``transfer_id``."""
+    return CODECS[pub.dtid][0](*pub.args, pub.node_id, transfer_id, **pub.kwargs)
+
+
+def received_of(pub: Publication, transfer_id: int) -> DecodedMessage:
+    """What a :class:`Decoder` returns for ``frames_of(pub, transfer_id)``."""
+    return CODECS[pub.dtid][1](*pub.args, pub.node_id, transfer_id, **pub.kwargs)

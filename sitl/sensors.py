@@ -49,11 +49,10 @@ on does not change the samples of another:
 * dropouts: each sampled message is lost with ``dropout_probability`` (counted in
   ``stats["dropped"]``).
 
-Messages are built by a pymavlink ``MAVLink`` encoder of the MAVLink 2 ``ardupilotmega``
-dialect (``pymavlink.dialects.v20.ardupilotmega``, the module ``mavutil.mavlink`` is
-once ``drivers.mavlink_link`` has set MAVLink 2; imported directly here so this module
-does not depend on pymavlink's process-wide dialect state). ``MavlinkLink.send`` re-packs
-them with the link's own ids and sequence numbers.
+Messages are records (``drivers.mavlink_records``: the values a receiver decodes, float
+fields already float32, the sender ``source``), cheap to build and handed as they are to an
+in-process autopilot (``tools/loopback.py``); ``MavlinkLink.send`` packs them with the link's
+own ids and sequence numbers, losslessly.
 """
 
 from __future__ import annotations
@@ -67,6 +66,7 @@ from typing import Any, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
+from drivers.mavlink_records import SITL_SOURCE, Attitude, GlobalPositionInt, GpsRawInt, HighresImu, f32
 from core.fields import check_fields, spec
 from core.geodesy import DEFAULT_HOME, Home, geodetic_from_ned
 
@@ -81,6 +81,8 @@ _UINT16_MAX = 65535
 _INT16 = 32767
 _INT32 = 2**31 - 1
 _EPS_S = 1e-9
+#: the navigation models a scenario's ``[sensors] model`` names (``sitl/nav_source.py``)
+NAV_MODELS = ("gnss_ins", "state")
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +92,9 @@ class SensorConfig:
 
     home: Home = spec(DEFAULT_HOME, "deg, deg, m", "Origin of the NED plane: lat0_deg, lon0_deg, h0_m "
                       "(WGS-84); a scenario gives it in [home]")
+    model: str = spec("gnss_ins", "", "The navigation source: gnss_ins (GLOBAL_POSITION_INT, ATTITUDE, HIGHRES_IMU, "
+                      "GPS_RAW_INT) or state (ideal full-state feedback at nav_rate_hz: the true state as float64, "
+                      "docs/campaigns.md)", choices=NAV_MODELS)
     nav_rate_hz: float = spec(10.0, "Hz", "GLOBAL_POSITION_INT and ATTITUDE rate", gt=0.0)
     imu_rate_hz: float = spec(50.0, "Hz", "HIGHRES_IMU rate", gt=0.0)
     position_noise_std_m: float = spec(0.0, "m", "White noise on north and east position, each", ge=0.0)
@@ -142,9 +147,12 @@ class SensorSuite:
     ``sample``); ``pending`` is the number held back by latency.
     """
 
-    def __init__(self, config: SensorConfig | None = None) -> None:
+    def __init__(self, config: SensorConfig | None = None, source: tuple[int, int] = SITL_SOURCE) -> None:
         self.config = config if config is not None else SensorConfig()
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        #: the sender the records name (the SITL's link sends as it)
+        self.source = (int(source[0]), int(source[1]))
+        #: packs records in tests and tools (the links use their own)
+        self.mav = mavlink2.MAVLink(None, srcSystem=self.source[0], srcComponent=self.source[1])
         seed = self.config.seed
         # one stream per quantity (str seeds are hashed with SHA-512: stable across runs)
         self._rng_pos = random.Random(f"{seed}:position")
@@ -264,16 +272,16 @@ class SensorSuite:
         vx = -_INT16 - 1 if vx < -_INT16 - 1 else (_INT16 if vx > _INT16 else vx)
         vy = round(ve * 100.0)
         vy = -_INT16 - 1 if vy < -_INT16 - 1 else (_INT16 if vy > _INT16 else vy)
-        return self.mav.global_position_int_encode(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg)
+        return GlobalPositionInt(self._time_boot_ms(t_s), lat, lon, alt, rel, vx, vy, 0, hdg_cdeg, self.source)
 
     def with_gps_raw(self, msgs: list[Any]) -> list[Any]:
         """``msgs`` with a ``GPS_RAW_INT`` after each ``GLOBAL_POSITION_INT`` (module doc)."""
-        if not any(m.id == _GPI_ID for m in msgs):
+        if not any(m.get_msgId() == _GPI_ID for m in msgs):
             return msgs
         out: list[Any] = []
         for m in msgs:
             out.append(m)
-            if m.id == _GPI_ID:
+            if m.get_msgId() == _GPI_ID:
                 out.append(self.gps_raw_int(m))
         return out
 
@@ -288,18 +296,17 @@ class SensorSuite:
         speed_cms = math.hypot(gpi.vx, gpi.vy)
         cog = _UINT16_MAX if speed_cms < 10.0 else int(round(math.degrees(math.atan2(gpi.vy, gpi.vx)) % 360.0 * 100.0)) % 36000
         h_acc = _clamp_int(1000.0 * cfg.position_noise_std_m, 0, 2**32 - 1)
-        return self.mav.gps_raw_int_encode(
+        return GpsRawInt(
             gpi.time_boot_ms * 1000, cfg.gnss_fix_type, gpi.lat, gpi.lon, gpi.alt,
             _clamp_int(100.0 * cfg.gnss_hdop, 0, _UINT16_MAX - 1), _clamp_int(100.0 * cfg.gnss_vdop, 0, _UINT16_MAX - 1),
             _clamp_int(speed_cms, 0, _UINT16_MAX - 1), cog, cfg.gnss_satellites,
-            alt_ellipsoid=gpi.alt, h_acc=h_acc, v_acc=h_acc,
-            vel_acc=_clamp_int(1000.0 * cfg.velocity_noise_std_mps, 0, 2**32 - 1), hdg_acc=0, yaw=0)
+            gpi.alt, h_acc, h_acc, _clamp_int(1000.0 * cfg.velocity_noise_std_mps, 0, 2**32 - 1), 0, 0, self.source)
 
     def _attitude(self, t_s: float, psi_meas_rad: float, r_radps: float) -> Any:
         yaw = wrap_pi(psi_meas_rad)
         std = self.config.gyro_noise_std_radps
         yawspeed = r_radps + (self._rng_rate.gauss(0.0, std) if std > 0.0 else 0.0)
-        return self.mav.attitude_encode(self._time_boot_ms(t_s), 0.0, 0.0, yaw, 0.0, 0.0, yawspeed)
+        return Attitude(self._time_boot_ms(t_s), 0.0, 0.0, f32(yaw), 0.0, 0.0, f32(yawspeed), self.source)
 
     def _highres_imu(self, t_s: float, u_mps: float, v_mps: float, r_radps: float,
                      u_dot: float, v_dot: float) -> Any:
@@ -317,5 +324,5 @@ class SensorSuite:
             zacc = -G0_MPS2 + bz + 0.0
         std_g = cfg.gyro_noise_std_radps
         zgyro = r_radps + (self._rng_gyro.gauss(0.0, std_g) if std_g > 0.0 else 0.0)
-        return self.mav.highres_imu_encode(int(round(t_s * 1e6)), xacc, yacc, zacc, 0.0, 0.0, zgyro,
-                                           0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, _IMU_FIELDS, 0)
+        return HighresImu(int(round(t_s * 1e6)), f32(xacc), f32(yacc), f32(zacc), 0.0, 0.0, f32(zgyro),
+                          0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, _IMU_FIELDS, 0, self.source)

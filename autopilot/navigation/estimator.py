@@ -106,6 +106,22 @@ def _num(msg: Any, name: str) -> float:
     return x
 
 
+def is_foreign(msg: Any, source: tuple[int, int] | None, trust: NavTrust | None) -> bool:
+    """True if ``msg`` is not from ``source`` (a ``trust`` notes the sender); False without a
+    source. A message without a sender is malformed (``_Reject``)."""
+    if source is None:
+        return False
+    try:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+    except Exception:  # noqa: BLE001
+        raise _Reject("malformed") from None
+    if src == source:
+        return False
+    if trust is not None:
+        trust.foreign_senders.add(src)
+    return True
+
+
 class NavEstimator:
     """State machine from received navigation messages to ``Measurement`` (module doc)."""
 
@@ -187,17 +203,7 @@ class NavEstimator:
 
     def is_foreign(self, msg: Any) -> bool:
         """True if ``msg`` is not from ``source`` (a trust notes the sender); False without a source."""
-        if self.source is None:
-            return False
-        try:
-            src = (msg.get_srcSystem(), msg.get_srcComponent())
-        except Exception:  # noqa: BLE001
-            raise _Reject("malformed") from None
-        if src == self.source:
-            return False
-        if self.trust is not None:
-            self.trust.foreign_senders.add(src)
-        return True
+        return is_foreign(msg, self.source, self.trust)
 
     def _check_order(self, kind: str, stamp_s: float) -> None:
         last = self._stamp_s.get(kind)

@@ -493,9 +493,12 @@ class _ReferenceSuite(SensorSuite):
 
 
 def _fields(m):
-    """A message's type and field values, floats by their bits (NaN, -0.0 exact)."""
-    vals = [struct.pack("<d", v) if isinstance(v, float) else (type(v), v) for v in
-            (getattr(m, name) for name in m.get_fieldnames())]
+    """A message's type and field values as a receiver decodes them (floats through float32,
+    what the wire does to the reference's; the records carry them so), by their bits (NaN,
+    -0.0 exact)."""
+    names = m.get_fieldnames() if hasattr(m, "get_fieldnames") else m._fields[:-1]
+    vals = [struct.pack("<f", v) if isinstance(v, float) else (type(v), v) for v in
+            (getattr(m, name) for name in names)]
     return m.get_type(), vals
 
 
