@@ -12,9 +12,11 @@ import time
 
 
 class LockstepClock:
-    """Simulated time, advanced by the SITL's ticks."""
+    """Simulated time, advanced by the SITL's ticks (``SYSTEM_TIME.time_boot_ms``: a
+    millisecond's resolution, so a deadline is due half a millisecond early)."""
 
     lockstep = True
+    tolerance_s = 0.5e-3
 
     def __init__(self) -> None:
         self.t_s = -math.inf
@@ -33,6 +35,7 @@ class WallClock:
     """Monotonic wall time since start, times ``speedup``."""
 
     lockstep = False
+    tolerance_s = None   # the schedule's own (float noise)
 
     def __init__(self, speedup: float = 1.0) -> None:
         self.speedup = float(speedup)

@@ -70,7 +70,7 @@ class ForceCommand:
 
 def make_command(view, node_id: int) -> ThrusterCommand | ForceCommand:
     """The command stage of the vessel's actuator (``AutopilotView.actuator``)."""
-    if getattr(view, "actuator", "thrusters") == ForceCommand.kind:
+    if view.actuator == ForceCommand.kind:
         return ForceCommand(node_id)
     if not view.thrusters:
         raise ValueError(f"vessel {view.vessel_name} has no [[thrusters]] to allocate to")

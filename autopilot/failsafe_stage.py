@@ -97,13 +97,14 @@ class FailsafeStage:
         self._can.update(now_s, failsafe.can_conflict.name, reason)
         self.failsafe_event(now_s, failsafe.can_conflict.name, text)
 
-    def conflict_cleared(self, now_s: float, condition: str | None, hold_s: float) -> None:
-        """End the CAN conflict once nothing offending has been seen for ``hold_s``."""
+    def conflict_cleared(self, now_s: float, monitor) -> None:
+        """End the CAN conflict once nothing offending has been on the bus for the
+        ``monitor``'s ``hold_s`` (``can_monitor.CanMonitor``)."""
         if self._can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
-                now_s, can_conflict=condition), self.limits()) is None:
+                now_s, can_conflict=monitor.condition(now_s)), self.limits()) is None:
             ev = self._can.update(now_s, None)
             self.failsafe_event(now_s, ev.name, f"{ev.name} cleared after {ev.duration_s:.2f} s (nothing "
-                                                f"offending on CAN for {hold_s:g} s)", ending=True)
+                                                f"offending on CAN for {monitor.hold_s:g} s)", ending=True)
 
     @property
     def suppressed(self) -> int:

@@ -73,7 +73,7 @@ class AutopilotRunner:
                                       gcs=gcs, tlog=tlog, param_file=param_file, mission_file=mission_file,
                                       log=self.log, wall_s=time.monotonic())
         self.sink = self.pipeline.sink
-        self.schedule = FixedRateSchedule(scenario.dt_s, 0.0)
+        self.schedule = FixedRateSchedule(scenario.dt_s, 0.0, tolerance_s=getattr(clock, "tolerance_s", None))
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
         self.latency_s: list[float] = []

@@ -35,6 +35,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from core.interface import Controller
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from core.metrics import steady_start
@@ -90,7 +91,7 @@ def load_mission_file(path: Path) -> tuple:
 
 
 class AutopilotStep:
-    def __init__(self, setup: AutopilotSetup, controller: str | None = None, *, keep_rows: bool = True,
+    def __init__(self, setup: AutopilotSetup, controller: str | Controller | None = None, *, keep_rows: bool = True,
                  t_final_s: float | None = None, sink: RecordingSink | None = None, gcs=None, tlog=None,
                  param_file: Path | None = None, mission_file: Path | None = None,
                  log: Callable[[str], None] | None = None, wall_s: float = 0.0) -> None:
@@ -105,9 +106,11 @@ class AutopilotStep:
         self.modes: ModeStage | None = None
         self.command = make_command(view, self.cfg.node_id)
         self.n_esc = self.command.n_esc
-        self.control = ControlStage(setup.make_controller(controller))
+        # a name (None: the scenario's), or a controller object (a tool's wrapper of one)
+        ctrl = setup.make_controller(controller) if controller is None or isinstance(controller, str) else controller
+        self.control = ControlStage(ctrl)
         self.trajectory = setup.make_trajectory()
-        self.nav = NavigationIntake(view.home, self.cfg, getattr(view, "nav_model", "gnss_ins"), self.event, wall_s)
+        self.nav = NavigationIntake(view.home, self.cfg, view.nav_model, self.event, wall_s)
         self.can = CanIntake(self.cfg, self.n_esc)
         self.failsafes = FailsafeStage(self.cfg, self.event, self._text)
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
@@ -118,7 +121,7 @@ class AutopilotStep:
         self.steady_after_s = steady_start(view.steady_after_s, self.t_final_s)
         self.recorder = Recorder(self.n_esc, self.steady_after_s, keep_rows, self.sink)
         self.params = ParameterStage(effective_configs(
-            controller or view.controller, model=view.model, box=view.force_box,
+            ctrl.name, model=view.model, box=view.force_box,
             controller_table=view.controller_table, smc_gains=setup.smc_gains(), autopilot=self.cfg,
             trajectory=self.trajectory, control_rate_hz=view.control_rate_hz), param_file, self.event)
         if param_file is not None:
@@ -204,7 +207,7 @@ class AutopilotStep:
         """Each new CAN conflict's event and action; the conflict's end once the bus is quiet."""
         for t_s, reason in self.can.take_conflicts():
             self._can_conflict(t_s, reason, wall_s)
-        self.failsafes.conflict_cleared(now_s, self.can.monitor.condition(now_s), self.can.monitor.hold_s)
+        self.failsafes.conflict_cleared(now_s, self.can.monitor)
 
     def _can_conflict(self, now_s: float, reason: str, wall_s: float) -> None:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""

@@ -28,10 +28,16 @@ def steps_per_period(period_s: float, dt_s: float) -> int:
 
 
 class FixedRateSchedule:
-    def __init__(self, period_s: float, t0_s: float = 0.0, window: int = 1 << 16) -> None:
+    """``tolerance_s``: a deadline is due this much early (default ``1e-9 T``, float noise); a
+    clock with a resolution (the lockstep tick's millisecond) gives half of it, so a period
+    that is no whole number of milliseconds still steps at the tick of its deadline."""
+
+    def __init__(self, period_s: float, t0_s: float = 0.0, window: int = 1 << 16,
+                 tolerance_s: float | None = None) -> None:
         if not (period_s > 0.0 and math.isfinite(period_s)):
             raise ValueError("schedule: period_s must be a finite number > 0")
         self.period_s = float(period_s)
+        self.tolerance_s = 1e-9 * self.period_s if tolerance_s is None else float(tolerance_s)
         self.t0_s = float(t0_s)
         self.steps = 0
         self.overruns = 0
@@ -48,7 +54,7 @@ class FixedRateSchedule:
 
     def due(self, now_s: float) -> bool:
         """True when the next step's deadline has come (small float tolerance)."""
-        return now_s >= self.next_deadline_s - 1e-9 * self.period_s
+        return now_s >= self.next_deadline_s - self.tolerance_s
 
     def complete(self, start_s: float, end_s: float) -> None:
         """Record a step that started at ``start_s`` and ended at ``end_s``."""

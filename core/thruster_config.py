@@ -9,7 +9,7 @@ Optional (default): ``x_m`` (0), ``deadband`` (0, fraction of full command),
 ``thermal_time_constant_s`` (120). The order of the tables is the ESC index order of the
 RawCommand array.
 
-The shipped layouts are in the vessel files themselves (``core/vessels/cybership2_paper.toml``,
+The shipped layouts are in the vessel files themselves (``core/vessels/cybership2_paper_twin.toml``,
 ``core/vessels/otter.toml``), with the arithmetic that justifies them in their comments.
 """
 

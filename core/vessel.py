@@ -2,8 +2,16 @@
 
 ``VesselModel`` holds the 3-DOF rigid-body-plus-added-mass inertia, linear damping, the
 uncertain ("unmodeled") terms of eq (51), the generalised force limits of eq (2), the
-thrusters (``core.thruster_config``) and the battery (``core.battery``). A second vessel is
-a second file, not new code.
+actuator and the battery (``core.battery``). A second vessel is a second file, not new code.
+
+The actuator is declared once: ``[[thrusters]]`` (``core.thruster_config``: the ESCs and
+propellers the SITL simulates and the autopilot allocates to), or ``[actuator] type =
+"generalised_force"``: an ideal actuator that applies the commanded ``(tau_u, tau_r)`` at
+once within ``[limits]`` (eq 2), as the paper's plant does (tau enters eq (4) directly).
+Both runners use the same model (``sitl/actuators.py``, ``autopilot/command.py``).
+
+``base = "NAME"`` (a shipped vessel or a ``.toml`` path) starts from that file: its tables,
+field by field, under this file's; an actuator declared here replaces the base's.
 """
 
 from __future__ import annotations
@@ -17,6 +25,10 @@ from typing import Any
 from core.battery import BatterySpec, battery_from_table
 from core.fields import ConfigError, check_fields, field_spec, kind_of, problem, spec
 from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
+
+
+#: what a vessel's actuator can be (module doc)
+ACTUATORS = ("thrusters", "generalised_force")
 
 
 class VesselFileError(ValueError):
@@ -53,9 +65,15 @@ class VesselModel:
     description: str = spec("", "", "One line for listings", key="description")
     thrusters: tuple = ()  # core.thrusters.ThrusterSpec, ESC index order ([[thrusters]], core.thruster_config)
     battery: BatterySpec | None = None  # [battery] (core.battery); None: no battery simulated or monitored
+    actuator: str = spec("thrusters", "", "The actuator: thrusters ([[thrusters]]) or generalised_force (ideal: "
+                         "the commanded forces at once within [limits], the paper's plant)",
+                         choices=ACTUATORS, key="actuator.type")
 
     def __post_init__(self) -> None:
         check_fields(self, f"vessel {self.name}")
+        if self.actuator == "generalised_force" and self.thrusters:
+            raise ValueError(f"vessel {self.name}: declare one actuator, [[thrusters]] or [actuator] "
+                             "type = \"generalised_force\"")
         if self.m22 * self.m33 - self.m23 * self.m32 <= 0:
             raise ValueError(f"vessel {self.name}: the sway-yaw inertia block must be positive definite")
 
@@ -68,19 +86,21 @@ class VesselModel:
         return ForceBox(self.tau_u_N[0], self.tau_u_N[1], self.tau_r_Nm[0], self.tau_r_Nm[1])
 
 
-_SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits")
+_SECTIONS = ("mass", "damping", "damping_quadratic", "coupling", "unmodeled", "limits", "actuator")
 
 
 def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel:
     """Build a vessel from parsed TOML, each field read where its declaration says
     (``FieldSpec.key``); every error names ``src`` and the field."""
-    known = {"name", "description", *_SECTIONS, "thrusters", "battery"}
+    known = {"name", "description", *_SECTIONS, "thrusters", "battery", "base"}
     for key in data:
         if key not in known:
             raise VesselFileError(f"{src}: unknown field {key!r} (known: {sorted(known)})")
     for section in _SECTIONS:
         if not isinstance(data.get(section, {}), dict):
             raise VesselFileError(f"{src}: [{section}] must be a table")
+    if "base" in data:
+        data = _with_base(data, src)
     values: dict[str, Any] = {"name": Path(src).stem}
     declared: dict[str, set[str]] = {}
     for f in dataclasses.fields(VesselModel):
@@ -124,6 +144,29 @@ def shipped_vessels() -> list[str]:
     return sorted(p.stem for p in VESSEL_DIR.glob("*.toml") if not p.stem.startswith("thrusters_"))
 
 
+def _with_base(data: dict[str, Any], src: str) -> dict[str, Any]:
+    """``data`` over its ``base`` vessel's (module doc): tables merged field by field, the
+    actuator (``[[thrusters]]`` or ``[actuator]``) the one this file declares, else the base's."""
+    ref = data["base"]
+    if not isinstance(ref, str):
+        raise VesselFileError(f"{src}: field base must name a vessel (or a .toml path), got {ref!r}")
+    parent = _read(ref, Path(src).parent if src.endswith(".toml") else None)[0]
+    if "base" in parent:
+        parent = _with_base(parent, str(ref))
+    merged = {k: v for k, v in parent.items() if k not in ("name", "description", "base")}
+    if "thrusters" in data or "actuator" in data:
+        merged.pop("thrusters", None)
+        merged.pop("actuator", None)
+    for key, value in data.items():
+        if key == "base":
+            continue
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
 def _thrusters(data: dict[str, Any], src: str) -> tuple:
     if "thrusters" not in data:
         return ()
@@ -143,7 +186,14 @@ def _battery(data: dict[str, Any], src: str) -> BatterySpec | None:
 
 def load_vessel(name_or_path: str | Path) -> VesselModel:
     """Load ``core/vessels/NAME.toml`` or a TOML file at a path."""
+    return vessel_from_dict(*_read(name_or_path))
+
+
+def _read(name_or_path: str | Path, base_dir: Path | None = None) -> tuple[dict[str, Any], str]:
+    """The TOML data of a vessel file and its name in messages (a relative path from ``base_dir``)."""
     path = Path(name_or_path)
+    if path.suffix == ".toml" and base_dir is not None and not path.is_absolute():
+        path = base_dir / path
     if path.suffix != ".toml":
         ref = VESSEL_DIR / f"{name_or_path}.toml"
         if not ref.is_file():
@@ -157,7 +207,6 @@ def load_vessel(name_or_path: str | Path) -> VesselModel:
         except UnicodeDecodeError as exc:
             raise VesselFileError(f"{path}: not a text file (byte at offset {exc.start} is not UTF-8)") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), src
     except tomllib.TOMLDecodeError as exc:
         raise VesselFileError(f"{src}: not valid TOML: {exc}") from None
-    return vessel_from_dict(data, src)

@@ -121,7 +121,7 @@ class IdealActuator:
 
 def make_actuator(vessel: Any, command_timeout_s: float) -> ThrusterActuator | IdealActuator:
     """The vessel's declared actuator (``VesselModel.actuator``)."""
-    if getattr(vessel, "actuator", "thrusters") == IdealActuator.kind:
+    if vessel.actuator == IdealActuator.kind:
         return IdealActuator(vessel.force_box(), command_timeout_s)
     if not vessel.thrusters:
         raise ValueError(f"vessel {vessel.name} has no [[thrusters]]: the SITL drives the hull through its ESCs")

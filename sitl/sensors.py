@@ -66,6 +66,7 @@ from typing import Any, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from core.angles import wrap_pi
+from core.scenario.views import NAV_MODELS
 from drivers.mavlink_records import SITL_SOURCE, Attitude, GlobalPositionInt, GpsRawInt, HighresImu, f32
 from core.fields import check_fields, spec
 from core.geodesy import DEFAULT_HOME, Home, geodetic_from_ned
@@ -81,8 +82,6 @@ _UINT16_MAX = 65535
 _INT16 = 32767
 _INT32 = 2**31 - 1
 _EPS_S = 1e-9
-#: the navigation models a scenario's ``[sensors] model`` names (``sitl/nav_source.py``)
-NAV_MODELS = ("gnss_ins", "state")
 
 
 @dataclass(frozen=True, slots=True)

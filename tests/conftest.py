@@ -7,13 +7,14 @@ import pytest
 
 
 class PaperRuns:
-    """The paper scenario (``paper_circle``, 600 s) run in-process, once per controller per
-    test session, on first use: ``runs.scenario``, ``runs["asmc"]``. Logs are shared: read only."""
+    """The paper's setting (``paper_ideal``: the paper circle, full-state feedback, the ideal
+    actuator; what ``usv reproduce`` runs; 600 s) run in process, once per controller per test
+    session, on first use: ``runs.scenario``, ``runs["asmc"]``. Logs are shared: read only."""
 
     def __init__(self) -> None:
         from core.scenario import load_scenario
 
-        self.scenario = load_scenario("paper_circle")
+        self.scenario = load_scenario("paper_ideal")
         self._logs: dict = {}
 
     def __getitem__(self, controller: str):

@@ -1,9 +1,13 @@
-"""The in-process closed loop: controller and plant cores in one process, no sockets.
+"""The in-process run: a scenario's SITL step and autopilot step in one process, joined by
+the in-memory link (``tools/loopback.py``) in the lockstep order of ``usv run``: the same
+stages (navigation source, navigation intake, failsafes, modes, controller, allocation,
+actuator, battery, hull), the same messages, the same numbers.
 
-For tests, batch studies and ``usv reproduce``. Each control period: sample the
-reference, form the measurement (the state plus the sway acceleration an ideal IMU
-would report under the input currently held), step the controller, then advance the plant
-over the period with the saturated input held (RK4, ``substeps``).
+For campaigns (``usv sweep``), ``usv reproduce``, tests and benchmarks. ``run_inprocess``
+returns the run's ``RunLog``: per autopilot step that tracked (its time, the state the SITL
+had then, the reference, the true disturbance, the controller's signals) and ``figures``,
+the ``summary.json`` figures of the same scenario's ``usv run --lockstep`` (the autopilot's
+tracking figures and the truth's, computed by the same code: docs/campaigns.md).
 """
 
 from __future__ import annotations
@@ -11,28 +15,35 @@ from __future__ import annotations
 import gc
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from itertools import chain
 from pathlib import Path
-from typing import Any, Callable, cast
+from typing import Any, Callable
 
 import numpy as np
 
-from core.interface import SIGNALS, Controller, Measurement, Reference
-from sitl.dynamics import Hull
+from autopilot.recorder import columns
+from autopilot.step import AutopilotStep
 from core import metrics
+from core.interface import SIGNALS, Controller, Reference
 from core.native import python_class
 from core.scenario import Scenario
-from core.vessel import VesselModel
+from sitl.step import SitlStep
+from tools import truth
 from tools.compose import Composed, compose
+from tools.loopback import Loopback
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
 assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
+_REF_COLUMNS = ("xd_m", "yd_m", "vxd_mps", "vyd_mps", "axd_mps2", "ayd_mps2")
+
+#: the figures of ``summary.json`` a run gives (``figures``): the autopilot's, then the truth's
+FIGURES = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+TRUTH_FIGURES = ("miac_x_m", "miac_y_m", "steady_max_error_m")
 
 
 @python_class
 @dataclass
 class RunLog:
-    """Every sample of one run, as arrays (one row per control step)."""
+    """Every tracking step of one run, as arrays (one row per control step that tracked)."""
 
     scenario: str
     controller: str
@@ -43,8 +54,12 @@ class RunLog:
     disturbance: np.ndarray    # (N, 3) true body-frame d_u [N], d_v [N], d_r [N m]
     signals: dict[str, np.ndarray] = field(default_factory=dict)  # ControlOutput fields
     diverged_at_s: float | None = None
+    #: the ``summary.json`` figures of this run (``FIGURES`` and ``truth``: ``TRUTH_FIGURES``, samples)
+    figures: dict[str, Any] = field(default_factory=dict)
 
     def summary(self, steady_after_s: float) -> dict[str, float]:
+        """The four figures from the logged arrays (``core.metrics.summary``: ``usv reproduce``'s
+        Table 3); ``figures`` are ``usv run``'s (the autopilot's running metrics)."""
         s = self.signals
         return metrics.summary(self.t_s, s["x_e_m"], s["y_e_m"], s["tau_cu_N"], s["tau_u_N"],
                                s["tau_cr_Nm"], s["tau_r_Nm"], steady_after_s)
@@ -64,59 +79,43 @@ class RunLog:
                        z["ref"], z["disturbance"], sig)
 
 
+def _quiet(line: str) -> None:
+    pass
+
+
 def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | None = None,
                   t_final_s: float | None = None,
                   progress: Callable[[float], None] | None = None) -> RunLog:
-    """Run ``scenario`` (optionally another controller or length) and return its log: the
-    autopilot's controller and trajectory on the SITL's hull and environment."""
+    """Run ``scenario`` (optionally another controller or length) in process (module doc)
+    and return its log."""
     both = scenario if isinstance(scenario, Composed) else compose(scenario)
-    ap, sim = both.autopilot, both.sitl
-    ctrl = controller if (controller is not None and not isinstance(controller, str)) else ap.make_controller(controller)
-    env = sim.make_environment()
-    hull = Hull(cast(VesselModel, sim.view.vessel), env)
-    traj = ap.make_trajectory()
-    dt = sim.view.dt_s
-    n = int(round((t_final_s if t_final_s is not None else sim.view.t_final_s) / dt)) + 1
-    x = list(sim.initial_state)
-    tau_u = tau_r = 0.0
-    # rows are kept as tuples and made arrays once at the end (cheaper than per-sample writes)
-    states, refs, dists, outs = [], [], [], []
-    forces_body, loads_at, rates, sample, step = env.forces_body, hull.loads, hull.rates, traj.sample, ctrl.step
-    # a controller that knows the vessel's thrusters (asmc_extended) has its command allocated
-    # as the two processes do; the others' forces are applied as commanded
-    realise = getattr(ctrl, "realised_forces", None)
-    diverged = None
-    every = max(1, n // 100)
-    substeps = sim.view.substeps
-    with _gc_paused():  # the loop makes no reference cycles; the collector would rescan the growing log
-        for k in range(n):
-            t = k * dt
-            ref = sample(t)
-            forces = forces_body(t, x)
-            loads = loads_at(t, x, forces)  # shared by the IMU's v_dot (input held) and the step's first stage
-            out = step(Measurement(x[0], x[1], x[2], x[3], x[4], x[5], rates(x, loads, tau_u, tau_r)[4]), ref)
-            states.append(x)
-            refs.append(ref)      # a Reference: REF_FIELDS first (the columns kept at the end)
-            dists.append(forces)
-            outs.append(out)      # a ControlOutput: SIGNALS, in order
-            tau_u, tau_r = out.tau_u_N, out.tau_r_Nm
-            if realise is not None:
-                tau_u, tau_r = realise(tau_u, tau_r)
-            x = hull.step(t, x, tau_u, tau_r, dt, substeps, loads)
-            x0, x1, x2, x3, x4, x5 = x
-            if not (-1e9 < x0 < 1e9 and -1e9 < x1 < 1e9 and -1e9 < x2 < 1e9 and -1e9 < x3 < 1e9
-                    and -1e9 < x4 < 1e9 and -1e9 < x5 < 1e9):  # also false for NaN
-                diverged = t + dt
-                break
-            if progress is not None and k % every == 0:
-                progress(t)
-    m = len(states)
-    t_arr = np.arange(n)[:m] * dt
-    sig = dict(zip(SIGNALS, _table(outs, len(SIGNALS)).T.copy()))
-    if progress is not None:
-        progress(t_arr[-1])
-    return RunLog(sim.view.name, ctrl.name, dt, t_arr, _table(states, 6), _table(refs, len(Reference._fields))[:, :6].copy(),
-                  _table(dists, 3), sig, diverged)
+    ap_setup, sim_setup = both.autopilot, both.sitl
+    tf = t_final_s if t_final_s is not None else sim_setup.view.t_final_s
+    autopilot = AutopilotStep(ap_setup, controller, keep_rows=True, t_final_s=tf, log=_quiet)
+    sitl = SitlStep(sim_setup)
+    dt = sim_setup.view.dt_s
+    n = int(round(tf / dt))
+    link = Loopback(sitl, autopilot, n)
+    with _gc_paused():  # the loop makes no reference cycles; the collector would rescan the growing logs
+        link.run(progress, max(1, (n + 1) // 100))
+    rec = autopilot.recorder
+    cols = columns(rec.n_esc)
+    data = rec.data()
+    plant = sitl.log.arrays()
+    figures: dict[str, Any] = {"t_start_s": autopilot.t_start, **autopilot.recorder.tracking.summary()}
+    figures["truth"] = (truth.from_arrays(cols, data, plant["t_s"], plant["state"], autopilot.t_start,
+                                          autopilot.steady_after_s) if autopilot.t_start is not None else None)
+    figures["failsafes"] = autopilot.failsafe_counts()
+    figures["failsafe_steps"] = autopilot.counters["failsafe_steps"]
+    ia, ib = truth.pair_times(data[:, 0], plant["t_s"])
+    idx = {c: i for i, c in enumerate(cols)}
+    t_arr = data[ia, 0]
+    sig = {name: data[ia, idx[f"sig_{name}"]].copy() for name in SIGNALS}
+    if progress is not None and len(plant["t_s"]):
+        progress(float(plant["t_s"][-1]))
+    return RunLog(sim_setup.view.name, autopilot.control.name, dt, t_arr.copy(), plant["state"][ib].copy(),
+                  data[ia][:, [idx[c] for c in _REF_COLUMNS]].copy(), plant["disturbance"][ib].copy(), sig,
+                  link.diverged_at_s, figures)
 
 
 @contextmanager
@@ -131,7 +130,3 @@ def _gc_paused():
             gc.enable()
 
 
-def _table(rows: list, width: int) -> np.ndarray:
-    """Rows of ``width`` floats as an ``(len(rows), width)`` array (a flat read: faster than
-    ``np.array`` on a list of named tuples)."""
-    return np.fromiter(chain.from_iterable(rows), float, len(rows) * width).reshape(len(rows), width)

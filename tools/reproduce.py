@@ -1,9 +1,15 @@
 """``usv reproduce [--tf SECONDS] [--out DIR]``: the paper's Table 3 and Figures 3-10.
 
-Runs the paper scenario in process for every registered controller
+Runs the paper's setting (``core/scenarios/paper_ideal.toml``: the paper circle with
+full-state feedback and the paper's ideal actuator) in process, through the one pipeline
+(``tools/inprocess.py``: the same stages as ``usv run``), for every registered controller
 (``autopilot.control.registry``: ``asmc``, ``asmc_corrected``, ``smc_baseline``,
-``los_pid``, in ``CTRL_TYPE`` order); prints the table and
-writes ``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``. Progress on stderr
+``los_pid``, ``asmc_extended``, in ``CTRL_TYPE`` order); prints the table and writes
+``DIR/table3.json``, ``DIR/table3.md`` and ``DIR/figNN_*.png``. A controller that allocates
+its own saturation to the vessel's thrusters (``VESSEL_OF``: ``asmc_extended``, whose
+realisable box is its thrusters') runs the same hull on its twin-thruster layout
+(instantaneous propellers without deadband: the steady-state allocation). The figures are
+``core.metrics.summary`` of the logged steps (eq 53, trapezoidal). Progress on stderr
 (``tools.progress``: a bar on a terminal, a line per tenth of ``t_f`` otherwise).
 """
 
@@ -20,10 +26,15 @@ from autopilot.control.registry import CONTROLLERS
 from core import metrics
 from tools.inprocess import RunLog, run_inprocess
 from tools.progress import RunProgress, WatchedController
-from core.scenario import DEFAULT_SCENARIO
-from tools.compose import load_composed
+from core.scenario import load_scenario
+from core.vessel import load_vessel
+from tools.compose import compose
 
 NAMES = CONTROLLERS
+#: the paper's setting: full-state feedback, the ideal actuator (docs/campaigns.md)
+SCENARIO = "paper_ideal"
+#: controllers that need the vessel's thrusters: the vessel they run on (the same hull)
+VESSEL_OF = {"asmc_extended": "cybership2_paper_twin"}
 #: Table 3 of the paper; the baseline there is "(Zhu et al., 2012)", ref. [28].
 PUBLISHED = {
     "asmc": {"miac_x_m": 0.318, "miac_y_m": 17.11},
@@ -39,7 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulation length t_f of eq (53) (default: the scenario's, 600 s)")
     p.add_argument("--out", type=Path, default=Path("out/reproduce"), metavar="DIR",
                    help="output folder (default: out/reproduce)")
-    p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=argparse.SUPPRESS)
+    p.add_argument("--scenario", default=SCENARIO, help=argparse.SUPPRESS)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
 
@@ -70,15 +81,19 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
         lines += ["", f"Ratio asmc / smc_baseline: x {100 * rt['x']:.1f} %, y {100 * rt['y']:.1f} % "
                       f"(published: {100 * PUBLISHED['ratio_asmc_to_baseline']['x']:.2f} %, "
                       f"{100 * PUBLISHED['ratio_asmc_to_baseline']['y']:.2f} %)."]
-    lines += ["", "Controllers:"] + [f"- `{n}`: {DESCRIPTIONS[n]}" for n in results]
+    lines += ["", "Controllers:"] + [f"- `{n}`: {DESCRIPTIONS[n]}" + (f" (on `{VESSEL_OF[n]}`: its thrusters)"
+                                                                     if n in VESSEL_OF else "") for n in results]
     lines += ["", "The published baseline is (Zhu et al., 2012), whose law is not available; `smc_baseline` is a "
-                  "reconstruction (docs/controller.md). MIAC is eq (53) over [0, t_f]."]
+                  "reconstruction (docs/controller.md). MIAC is eq (53) over [0, t_f]. The paper's setting: "
+                  f"`{SCENARIO}` (full-state feedback, the ideal actuator)."]
     return "\n".join(lines) + "\n"
 
 
 def main(args: argparse.Namespace) -> int:
-    both = load_composed(args.scenario)
-    sc = both.scenario
+    sc = load_scenario(args.scenario)
+    both = compose(sc)
+    scenarios = {name: compose(sc.with_overrides(vessel=load_vessel(VESSEL_OF[name]))) if name in VESSEL_OF else both
+                 for name in NAMES}
     tf = sc.run_length_s(args.tf)
     steady = metrics.steady_start(sc.steady_after_s, tf)
     out: Path = args.out
@@ -88,10 +103,11 @@ def main(args: argparse.Namespace) -> int:
     results: dict[str, dict[str, float]] = {}
     diverged: dict[str, float | None] = {}
     for name in NAMES:
-        ctrl = WatchedController(both.autopilot.make_controller(name))
+        run = scenarios[name]
+        ctrl = WatchedController(run.autopilot.make_controller(name))
         bar = RunProgress(tf, f"  {name:<15}")
         try:
-            log = run_inprocess(both, ctrl, t_final_s=tf, progress=lambda t: bar.update(t, ctrl.error_m))
+            log = run_inprocess(run, ctrl, t_final_s=tf, progress=lambda t: bar.update(t, ctrl.error_m))
         finally:
             bar.close()
         logs[name] = log

@@ -55,12 +55,16 @@ def from_logs(autopilot_npz, sitl_npz, t_start_s: float, steady_after_s: float) 
     state at the same simulated time (``sitl.npz``); times from ``t_start_s`` as the
     autopilot's own figures."""
     ap, sitl = np.load(autopilot_npz), np.load(sitl_npz)
-    cols = [str(c) for c in ap["columns"]]
-    data = ap["data"]
+    return from_arrays([str(c) for c in ap["columns"]], ap["data"], sitl["t_s"], sitl["state"], t_start_s,
+                       steady_after_s)
+
+
+def from_arrays(columns, data, sitl_t_s, sitl_state, t_start_s: float, steady_after_s: float) -> dict | None:
+    """:func:`from_logs` on the logs' arrays (an in-process run has them in memory)."""
+    cols = list(columns)
     t_ap = data[:, cols.index("t_s")]
-    ia, ib = pair_times(t_ap, sitl["t_s"])
-    state = sitl["state"]
-    return truth_figures(t_ap[ia] - t_start_s, state[ib, 0], state[ib, 1], data[ia, cols.index("xd_m")],
+    ia, ib = pair_times(t_ap, sitl_t_s)
+    return truth_figures(t_ap[ia] - t_start_s, sitl_state[ib, 0], sitl_state[ib, 1], data[ia, cols.index("xd_m")],
                          data[ia, cols.index("yd_m")], steady_after_s)
 
 

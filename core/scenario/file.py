@@ -111,7 +111,8 @@ class Scenario:
                              force_box=vs.force_box(), thrusters=vs.thrusters, controller=self.controller,
                              controller_table=self.controller_table, trajectory_table=self.trajectory_table,
                              settings_table=self.autopilot_table, design=design,
-                             nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")))
+                             nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")),
+                             nav_model=str(self.sensors_table.get("model", "gnss_ins")), actuator=vs.actuator)
 
     def sitl_view(self) -> SitlView:
         """What the SITL reads: the true vessel, the environment, sensors, start state."""

@@ -1,8 +1,10 @@
 """One view per process of a scenario: the part each process reads, nothing more.
 
 * ``AutopilotView``: home, the nominal model (the vessel file's nominal part), force box
-  and thrusters, the controller and its tables, the trajectory, the ``[autopilot]``
-  settings and ``RobustDesign``, what a robust controller (the SMC baseline) assumes known.
+  and actuator (thrusters, or the ideal generalised-force actuator), the navigation source
+  the boat has (``[sensors] model``), the controller and its tables, the trajectory, the
+  ``[autopilot]`` settings and ``RobustDesign``, what a robust controller (the SMC
+  baseline) assumes known.
 * ``SitlView``: the true vessel, environment, sensors, start state, ``[sitl]`` settings.
 
 Both share the run's timing and the home (``[home]``; ``[sensors].home`` in older files).
@@ -19,6 +21,11 @@ from typing import Any
 from core.geodesy import Home
 from core.interface import ForceBox, NominalModel
 from core.vessel import VesselModel
+
+
+#: the navigation sources a scenario's ``[sensors] model`` names: a GNSS/INS (the SITL's
+#: sensors, ``sitl/sensors.py``) or the ideal full-state source (``sitl/nav_source.py``)
+NAV_MODELS = ("gnss_ins", "state")
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,14 @@ class AutopilotView(_Run):
     design: RobustDesign = field(default_factory=RobustDesign)
     #: the navigation rate the scenario's ``[sensors]`` declare (None: the simulator's default)
     nav_rate_hz: float | None = None
+    #: the navigation source the boat has (``[sensors] model``): ``gnss_ins`` or ``state``
+    nav_model: str = "gnss_ins"
+
+    def __post_init__(self) -> None:
+        if self.nav_model not in NAV_MODELS:
+            raise ValueError(f"[sensors] model must be one of {', '.join(NAV_MODELS)}, got {self.nav_model!r}")
+    #: the vessel's actuator (``VesselModel.actuator``): ``thrusters`` or ``generalised_force``
+    actuator: str = "thrusters"
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from sitl.thrusters import EscEmulator, Thruster
 
 # (a) the paper's CyberShip II: must realise tau_u in [-250, 250] N, tau_r in [-450, 450] N m
 # (errata row 13). Corner: |T| = (250 + 450/0.5)/2 = 575 N <= 0.06 * 100^2 = 600 N.
-PAPER = load_thrusters("cybership2_paper")
+PAPER = load_thrusters("cybership2_paper_twin")
 OTTER = load_thrusters("otter")
 
 

@@ -117,7 +117,7 @@ t_final_s = 260.0
 control_rate_hz = 50.0
 steady_after_s = 200.0
 [vessel]
-model = "cybership2_paper"
+model = "cybership2_paper_twin"
 [environment]
 disturbance = "paper"
 [trajectory]

@@ -39,12 +39,16 @@ def paper_lockstep(tmp_path_factory):
     return runs
 
 
-def test_lockstep_matches_inprocess_runner(paper_lockstep, paper_runs):
-    """Acceptance: MIAC within 10 % of the in-process runner's for the same controller and rate."""
+def test_lockstep_matches_inprocess_runner(paper_lockstep):
+    """Acceptance: the in-process runner gives the lockstep run's figures to the last digit
+    (the one pipeline; tests/system/test_one_pipeline.py checks every scenario)."""
+    from tools.inprocess import run_inprocess
+
     s = _summary(paper_lockstep[0])
-    ref = paper_runs["asmc"].summary(200.0)
-    for key in ("miac_x_m", "miac_y_m"):
-        assert abs(s[key] - ref[key]) / ref[key] < 0.10, (key, s[key], ref[key])
+    ref = run_inprocess(load_scenario("paper_circle")).figures
+    for key in ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction"):
+        assert s[key] == ref[key], (key, s[key], ref[key])
+    assert s["truth"] == ref["truth"]
     assert s["steady_max_error_m"] < 1.0
     assert s["controller"] == "asmc" and s["scenario"] == "paper_circle" and s["t_final_s"] == 600.0
     assert s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}

@@ -18,12 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from core import metrics
 from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
 from tools.compose import Composed, compose
 
-from .grid import METRICS, Axis, Distribution, SweepError, environment_seeds
+from .grid import METRICS, TRUTH_METRICS, Axis, Distribution, SweepError, environment_seeds
 
 STATUSES = ("ok", "diverged", "failed")
 
@@ -123,29 +122,33 @@ def scenario_of(case: Case) -> Composed:
     return compose(scenario_from_data(copy.deepcopy(case.data), case.src, base))
 
 
+_NO_FIGURES = {m: math.nan for m in (*METRICS, *TRUTH_METRICS)}
+
+
 def run_case(case: Case) -> dict[str, Any]:
-    """Run one case in process: its metrics (as ``usv reproduce`` computes them), status
-    (``ok``, ``diverged``, ``failed``), a one-line message and ``wall_s``."""
+    """Run one case in process (``tools/inprocess.py``, the one pipeline): the figures its
+    ``usv run --lockstep`` writes to ``summary.json`` (the autopilot's and the truth's),
+    status (``ok``, ``diverged``, ``failed``), a one-line message and ``wall_s``."""
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"case_id": case.case_id, **{m: math.nan for m in METRICS}, "status": "ok", "message": ""}
+    row: dict[str, Any] = {"case_id": case.case_id, **_NO_FIGURES, "status": "ok", "message": ""}
     try:
-        both = scenario_of(case)
-        sc = both.scenario
-        log = run_inprocess(both)
+        log = run_inprocess(scenario_of(case))
         if log.diverged_at_s is not None:
             row.update(status="diverged", message=f"diverged at t={log.diverged_at_s:g} s")
         else:
-            row.update(log.summary(metrics.steady_start(sc.steady_after_s, sc.t_final_s)))
+            row.update({m: log.figures.get(m, math.nan) for m in METRICS})
+            truth = log.figures.get("truth") or {}
+            row.update({m: truth.get(m[len("truth_"):], math.nan) for m in TRUTH_METRICS})
     except Exception as exc:  # a case that raises is recorded; the sweep goes on
-        row.update({m: math.nan for m in METRICS}, status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
+        row.update(_NO_FIGURES, status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
     row["wall_s"] = time.perf_counter() - t0
     return row
 
 
 def failed_row(case: Case, message: str) -> dict[str, Any]:
     """The row of a case that never returned (its worker died)."""
-    return {"case_id": case.case_id, **{m: math.nan for m in METRICS}, "status": "failed",
-            "message": one_line(message), "wall_s": math.nan}
+    return {"case_id": case.case_id, **_NO_FIGURES, "status": "failed", "message": one_line(message),
+            "wall_s": math.nan}
 
 
 def one_line(text: str, limit: int = 300) -> str:

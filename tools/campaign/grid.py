@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 METRICS = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+#: the same figures from the simulator's truth (``summary.json`` ``truth``), reported beside them
+TRUTH_METRICS = ("truth_miac_x_m", "truth_miac_y_m", "truth_steady_max_error_m")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _OPS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
 

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from .cases import STATUSES, Case
-from .grid import METRICS, SweepError
+from .grid import METRICS, TRUTH_METRICS, SweepError
 
-RESULT_COLUMNS = ("controller", *METRICS, "status", "message", "wall_s")
+RESULT_COLUMNS = ("controller", *METRICS, *TRUTH_METRICS, "status", "message", "wall_s")
 
 
 def _cell(value: Any) -> Any:
@@ -67,7 +67,7 @@ class ResultStore:
                 raise SweepError(f"--resume: {self.csv_path} holds case {cid}, which this sweep does not have")
             if rec["status"] not in STATUSES or cid in rows:
                 continue
-            result = {m: _float(rec[m]) for m in METRICS}
+            result = {m: _float(rec[m]) for m in (*METRICS, *TRUTH_METRICS)}
             result.update(status=rec["status"], message=rec["message"], wall_s=_float(rec["wall_s"]))
             rows[cid] = self.row(cases[cid], result)
         return list(rows.values())

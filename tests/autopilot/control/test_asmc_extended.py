@@ -38,7 +38,7 @@ def test_rule_figures_for_the_shipped_vessels():
     assert g.U_top == pytest.approx(3.09, abs=0.01)         # 239.6 N against 77.55 U
     assert g.lam == pytest.approx(0.8 * (g.U_top - 1.8))
     assert g.omega_i == pytest.approx(1.0 / (4 * (0.02 + 0.1 + 0.1)))
-    paper = make_asmc_extended(load_vessel("cybership2_paper"), 0.02, reference_speed_mps=1.0)
+    paper = make_asmc_extended(load_vessel("cybership2_paper_twin"), 0.02, reference_speed_mps=1.0)
     assert paper.gains.U_top == pytest.approx(14.29, abs=0.01)
 
 

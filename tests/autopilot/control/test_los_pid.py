@@ -343,7 +343,7 @@ def test_anti_windup_rate_integrator_freezes_and_is_clamped():
 def test_closed_loop_paper_circle_converges():
     from tools.inprocess import run_inprocess
     from core.scenario import load_scenario
-    log = run_inprocess(load_scenario(), "los_pid")
+    log = run_inprocess(load_scenario("paper_ideal"), "los_pid")
     assert log.diverged_at_s is None and log.controller == "los_pid"
     s = log.summary(200.0)
     # measured at 600 s: miac_x 4.69 m, miac_y 9.39 m, steady max 2.87 m, saturated 0.0
@@ -357,7 +357,7 @@ def test_closed_loop_paper_circle_converges():
 def test_closed_loop_straight_line_converges_onto_the_line():
     from tools.inprocess import run_inprocess
     from core.scenario import load_scenario
-    sc = load_scenario()
+    sc = load_scenario("paper_ideal")   # the law itself: full-state feedback, the ideal actuator
     line = dataclasses.replace(sc, trajectory_table={"type": "line", "vx_mps": 2.0, "vy_mps": 0.0,
                                                      "x0_m": 0.0, "y0_m": 20.0}, t_final_s=200.0)
     log = run_inprocess(line, "los_pid")
