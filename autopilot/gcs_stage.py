@@ -3,7 +3,8 @@ sent. A pure core over a link object (``recv``/``send``; None: no ground station
 services still run and what they would send is dropped) and an optional ``.tlog``.
 
 ``step(now_s, ...)`` fills the telemetry state (``VehicleState``: mode, arming, navigation,
-reference, thruster commands, battery, GPS, fence bits), takes at most
+reference, thruster commands, battery, GPS, fence bits; with a link only: nothing else reads
+it), takes at most
 ``GCS_MESSAGES_PER_STEP`` messages from the link (a flood waits in the socket buffer and what
 overflows it is lost, not the loop's rate) and answers each (``gcs/station.py``: parameters,
 missions, commands and modes; SETUP_SIGNING turns signing on), streams what is due, and
@@ -56,19 +57,8 @@ class GcsStage:
         v = self.vehicle
         station = self.station
         vm = station.vehicle
-        v.t_s, v.raw, v.failsafe = now_s, raw, failsafe
-        v.armed, v.mode = vm.armed, vm.mode
-        v.prearm_ok, v.escs_ok = vm.armed or not vm.prearm_failures(ctx), escs_reporting
-        v.battery, v.battery_low = battery.state, battery.low_reason is not None
-        v.gps = gps
-        v.geofence_bits = self.geofence.sys_status_bits(ctx.fence_breach is not None)
-        if meas is not None:
-            v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
-                                                                    meas.v_mps, meas.r_radps)
-        if ref_row is not None:
-            v.xd_m, v.yd_m = ref_row[0], ref_row[1]
-            v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
-        if self.gcs is not None:
+        if self.gcs is not None:   # the telemetry state: only a link reads it (streams, requests)
+            self._fill(v, vm, now_s, meas, ctx, raw, ref_row, failsafe, battery, gps, escs_reporting)
             self._receive(now_s, ctx)
         # the same services run without a link (modes, failsafes, events); send drops
         # what they would send
@@ -83,6 +73,21 @@ class GcsStage:
         if vm.speed_changes != self._speed_changes:      # DO_CHANGE_SPEED (or a mode change ending it)
             self._speed_changes = vm.speed_changes
             self.pilot.command_speed(vm.speed_mps, now_s)
+
+    def _fill(self, v, vm, now_s: float, meas, ctx, raw, ref_row, failsafe: bool, battery, gps,
+              escs_reporting: bool) -> None:
+        v.t_s, v.raw, v.failsafe = now_s, raw, failsafe
+        v.armed, v.mode = vm.armed, vm.mode
+        v.prearm_ok, v.escs_ok = vm.armed or not vm.prearm_failures(ctx), escs_reporting
+        v.battery, v.battery_low = battery.state, battery.low_reason is not None
+        v.gps = gps
+        v.geofence_bits = self.geofence.sys_status_bits(ctx.fence_breach is not None)
+        if meas is not None:
+            v.x_m, v.y_m, v.psi_rad, v.u_mps, v.v_mps, v.r_radps = (meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps,
+                                                                    meas.v_mps, meas.r_radps)
+        if ref_row is not None:
+            v.xd_m, v.yd_m = ref_row[0], ref_row[1]
+            v.x_e_m, v.y_e_m = v.x_m - v.xd_m, v.y_m - v.yd_m
 
     def _receive(self, now_s: float, ctx) -> None:
         gcs, counters, v = self.gcs, self.counters, self.vehicle

@@ -14,25 +14,27 @@ Rerun rows. A pure core (the sink is the recording's seam).
 
 from __future__ import annotations
 
-import operator
 from array import array
 
 import numpy as np
 
-from core.interface import SIGNALS
+from core.interface import SIGNALS, ControlOutput, Measurement, Reference
 from core.metrics import TrackingMetrics
 from core.recording import PATHS, SIGNAL_PATHS
 from core.recording_sink import RecordingSink
 
-_signals_of = operator.attrgetter(*SIGNALS)   # ControlOutput -> its SIGNALS, in order
+#: a row's measurement (``Measurement``, in its order) and reference (``Reference``'s first six)
+MEAS_COLUMNS = ("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps", "v_dot_mps2")
+REF_COLUMNS = ("xd_m", "yd_m", "vxd_mps", "vyd_mps", "axd_mps2", "ayd_mps2")
+assert tuple(f for f in Measurement._fields) == MEAS_COLUMNS
+assert tuple(Reference._fields[:6]) == ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
+assert ControlOutput._fields == SIGNALS
 
 
 def columns(n_esc: int) -> list[str]:
     """The columns of ``autopilot.npz`` (``data``)."""
-    return (["t_s", "x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps", "v_dot_mps2",
-             "xd_m", "yd_m", "vxd_mps", "vyd_mps"] + [f"sig_{s}" for s in SIGNALS]
-            + [f"raw_{i}" for i in range(n_esc)] + [f"esc_rpm_{i}" for i in range(n_esc)]
-            + ["nav_age_s", "axd_mps2", "ayd_mps2"])
+    return (["t_s", *MEAS_COLUMNS, *REF_COLUMNS] + [f"sig_{s}" for s in SIGNALS]
+            + [f"raw_{i}" for i in range(n_esc)] + [f"esc_rpm_{i}" for i in range(n_esc)] + ["nav_age_s"])
 
 
 class Recorder:
@@ -56,16 +58,21 @@ class Recorder:
         """One tracking step (module doc); ``command`` the values sent (RawCommand or forces)."""
         self.tracking.add(t_from_fix_s, out.x_e_m, out.y_e_m, out.saturated)
         raw = command if self.n_esc else ()
-        if self.keep_rows:
-            self.rows.extend((now_s, meas.x_m, meas.y_m, meas.psi_rad, meas.u_mps, meas.v_mps, meas.r_radps,
-                              meas.v_dot_mps2, ref.x_m, ref.y_m, ref.vx_mps, ref.vy_mps, *_signals_of(out), *raw,
-                              *esc_rpm, age_s, ref.ax_mps2, ref.ay_mps2))
+        if self.keep_rows:   # the named tuples in their field order: the columns
+            rows = self.rows
+            rows.append(now_s)
+            rows.extend(meas)
+            rows.extend(ref[:6])
+            rows.extend(out)
+            rows.extend(raw)
+            rows.extend(esc_rpm)
+            rows.append(age_s)
         else:
             self.reference_wall.extend((now_s, wall_s, ref.x_m, ref.y_m))
         sink = self.sink
         if sink.enabled:
             sink.set_time(now_s)
-            self._rr_table.append((*_signals_of(out), *raw, *esc_rpm, age_s, period_s, overruns, ref.x_m, ref.y_m))
+            self._rr_table.append((*out, *raw, *esc_rpm, age_s, period_s, overruns, ref.x_m, ref.y_m))
             if sink.map_due():
                 sink.map(meas.x_m, meas.y_m, meas.psi_rad, target=(ref.x_m, ref.y_m))
 

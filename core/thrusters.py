@@ -44,6 +44,7 @@ enough for telemetry and battery-budget plausibility, not a motor model):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import MISSING, dataclass
 
@@ -123,8 +124,7 @@ class ThrusterSpec:
     # -- electrical model ---------------------------------------------------------------
     def ideal_power_W(self, thrust_N: float) -> float:
         """Momentum theory: ``P_i = |T|^1.5 / sqrt(2 rho A)``, ``A = pi D^2 / 4`` [W]."""
-        area = math.pi * self.propeller_diameter_m ** 2 / 4.0
-        return abs(thrust_N) ** 1.5 / math.sqrt(2.0 * RHO_WATER_KGPM3 * area)
+        return abs(thrust_N) ** 1.5 / _momentum_divisor(self.propeller_diameter_m)
 
     def electrical_power_W(self, thrust_N: float) -> float:
         """``P_e = P_i / efficiency`` [W]."""
@@ -137,6 +137,13 @@ class ThrusterSpec:
     @property
     def electrical_power_max_W(self) -> float:
         return self.electrical_power_W(max(self.thrust_max_N, -self.thrust_min_N))
+
+
+@functools.lru_cache(maxsize=64)
+def _momentum_divisor(diameter_m: float) -> float:
+    """``sqrt(2 rho A)``, ``A = pi D^2 / 4``: the momentum-theory divisor of a propeller."""
+    area = math.pi * diameter_m ** 2 / 4.0
+    return math.sqrt(2.0 * RHO_WATER_KGPM3 * area)
 
 
 def generalised_forces(thrusts_N: Sequence[float], specs: Sequence[ThrusterSpec]) -> tuple[float, float]:

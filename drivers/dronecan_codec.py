@@ -52,7 +52,7 @@ import struct
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Literal, NamedTuple, Sequence
 
 import can
 import dronecan
@@ -940,12 +940,51 @@ class Decoder:
 # Received without frames: what a Decoder returns for the frames of the matching encode_*
 
 
+_U32 = struct.Struct("=I")
+_F32 = struct.Struct("=f")
+_F16_MAGIC = _F32.unpack(_U32.pack(15 << 23))[0]
+_F16_INFTY_U = 31 << 23
+_F16_TO_F32: dict[int, float] = {}
+
+
+def f16_bits(x: float) -> int:
+    """``dronecan.transport.f16_from_f32(x)``, step for step on the same 32-bit words (its
+    ``Float32IntegerUnion`` packs them with ``struct``; libuavcan's rounding, ties away from
+    zero): the same bits for every input (tests/drivers/test_dronecan_received.py), in a
+    fraction of the time."""
+    u = _U32.unpack(_F32.pack(x))[0]
+    sign = u & 0x80000000
+    u ^= sign
+    if u >= 0x7F800000:                           # Inf or NaN
+        out = 0x7FFF if u > 0x7F800000 else 0x7C00
+    else:
+        u &= -4096                                # round_mask = ~0xFFF
+        u = _U32.unpack(_F32.pack(_F32.unpack(_U32.pack(u))[0] * _F16_MAGIC))[0]
+        u += 4096                                 # u -= round_mask
+        if u > _F16_INFTY_U:
+            u = _F16_INFTY_U
+        out = (u >> 13) & 0xFFFF
+    return out | (sign >> 16) & 0xFFFF
+
+
+def _f16_value(bits: int) -> float:
+    """``dronecan.transport.f32_from_f16(bits)`` (memoised: 65536 values at most)."""
+    v = _F16_TO_F32.get(bits)
+    if v is None:
+        v = _F16_TO_F32[bits] = f32_from_f16(bits)
+    return v
+
+
 def _float_as(dtype: CompoundType, name: str) -> Callable[[float], float]:
     """The value a float field of ``dtype`` carries: ``dronecan``'s cast and float16/float64
     conversion (``PrimitiveValue.value``'s setter and getter)."""
     ptype = next(f.type for f in dtype.fields if f.name == name)
     if ptype.bitlen == 16:
-        return lambda v: f32_from_f16(f16_from_f32(cast(v, ptype)))
+        lo, hi = ptype.value_range
+        if ptype.cast_mode != PrimitiveType.CAST_MODE_SATURATED:
+            raise ValueError(f"{dtype.full_name}.{name}: not a saturated float16")
+        # cast(): saturated to the value range (NaN passes: its comparisons are false)
+        return lambda v: _f16_value(f16_bits(hi if v > hi else (lo if v < lo else v)))
     if ptype.bitlen == 64:
         return lambda v: float(cast(v, ptype))
     raise ValueError(f"{dtype.full_name}.{name}: a {ptype.bitlen}-bit float")
@@ -1023,16 +1062,16 @@ def received_battery_info(voltage_V: float, current_A: float, temperature_K: flo
 # A transfer to publish, either transport
 
 
-@dataclass(frozen=True, slots=True)
-class Publication:
+class Publication(NamedTuple):
     """One transfer a node publishes: its data type id and the arguments of its
-    ``encode_*`` / ``received_*`` before ``(source_node_id, transfer_id)``. A bus sends
-    :func:`frames_of` it, an in-process link hands on :func:`received_of` it."""
+    ``encode_*`` / ``received_*`` before ``(source_node_id, transfer_id)`` (then ``kwargs``,
+    a mapping or None). A bus sends :func:`frames_of` it, an in-process link hands on
+    :func:`received_of` it."""
 
     dtid: int
     args: tuple
     node_id: int
-    kwargs: dict = field(default_factory=dict)
+    kwargs: Any = None
 
 
 #: data type id -> (encode_*, received_*): the same arguments, the frames or what they decode to
@@ -1047,9 +1086,9 @@ CODECS: dict[int, tuple[Callable[..., Any], Callable[..., Any]]] = {
 
 def frames_of(pub: Publication, transfer_id: int) -> list[can.Message]:
     """The frames of ``pub`` with ``transfer_id``."""
-    return CODECS[pub.dtid][0](*pub.args, pub.node_id, transfer_id, **pub.kwargs)
+    return CODECS[pub.dtid][0](*pub.args, pub.node_id, transfer_id, **(pub.kwargs or {}))
 
 
 def received_of(pub: Publication, transfer_id: int) -> DecodedMessage:
     """What a :class:`Decoder` returns for ``frames_of(pub, transfer_id)``."""
-    return CODECS[pub.dtid][1](*pub.args, pub.node_id, transfer_id, **pub.kwargs)
+    return CODECS[pub.dtid][1](*pub.args, pub.node_id, transfer_id, **(pub.kwargs or {}))

@@ -13,7 +13,7 @@ from numbers import Real
 from typing import Sequence
 
 from core.fields import is_integer
-from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec
+from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec, esc_speed_cmd, thrust_curve
 
 
 class Thruster:
@@ -22,6 +22,9 @@ class Thruster:
     def __init__(self, spec: ThrusterSpec, n_radps: float = 0.0) -> None:
         self.spec = spec
         self.n_radps = float(n_radps)
+        # the spec's figures read once (a frozen spec: they do not change)
+        self._esc = (spec.n_max_radps, -spec.n_min_radps, spec.deadband_raw)
+        self._lag: tuple[float, float] = (-1.0, 1.0)   # (dt_s, exp(-dt / T_n)) of the last step
 
     def step(self, cmd_raw: int, dt_s: float) -> float:
         """Hold ``cmd_raw`` for ``dt_s`` seconds; return the new speed [rad/s].
@@ -33,16 +36,21 @@ class Thruster:
         if not dt_s >= 0.0:
             raise ValueError(f"dt_s must be >= 0, got {dt_s!r}")
         sp = self.spec
-        n_cmd = sp.n_cmd_from_raw(cmd_raw)
+        n_max, n_min_abs, deadband = self._esc
+        # sp.n_cmd_from_raw(cmd_raw), its figures read once
+        n_cmd = esc_speed_cmd(max(-RAW_MAX, min(RAW_MAX, int(cmd_raw))), n_max, n_min_abs, deadband)
         if sp.time_constant_s <= 0.0:
             n = n_cmd
         else:
-            n = n_cmd + (self.n_radps - n_cmd) * math.exp(-dt_s / sp.time_constant_s)
+            if self._lag[0] != dt_s:
+                self._lag = (dt_s, math.exp(-dt_s / sp.time_constant_s))
+            n = n_cmd + (self.n_radps - n_cmd) * self._lag[1]
         self.n_radps = min(sp.n_max_radps, max(sp.n_min_radps, n))
         return self.n_radps
 
     def thrust_N(self) -> float:
-        return self.spec.thrust_from_n(self.n_radps)
+        sp = self.spec
+        return thrust_curve(self.n_radps, sp.k_pos, sp.k_neg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,6 +102,8 @@ class EscEmulator:
         self.timeout_count = 0
         self._errors = [0] * len(self.specs)
         self._temp_K = [AMBIENT_K] * len(self.specs)
+        self._thermal: tuple = (-1.0, ())    # (dt_s, exp(-dt / tau_th) per thruster) of the last step
+        self._thrusts = tuple(th.thrust_N() for th in self.thrusters)
 
     @property
     def last_command_s(self) -> float | None:
@@ -129,17 +139,25 @@ class EscEmulator:
     def step(self, now_s: float, dt_s: float) -> None:
         """Advance propellers and ESC temperatures by ``dt_s`` with the command at ``now_s``."""
         cmd = self.active_command(now_s)
+        if self._thermal[0] != dt_s:
+            self._thermal = (dt_s, tuple(math.exp(-dt_s / sp.thermal_time_constant_s) for sp in self.specs))
+        decay = self._thermal[1]
+        temp = self._temp_K
+        thrusts = []
         for i, (th, c) in enumerate(zip(self.thrusters, cmd)):
             th.step(c, dt_s)
             sp = th.spec
             thrust = th.thrust_N()
-            p_loss = sp.electrical_power_W(thrust) - sp.ideal_power_W(thrust)
+            thrusts.append(thrust)
+            p_ideal = sp.ideal_power_W(thrust)
+            p_loss = p_ideal / sp.efficiency - p_ideal        # electrical_power_W - ideal_power_W
             target = AMBIENT_K + sp.thermal_resistance_K_per_W * p_loss
-            a = math.exp(-dt_s / sp.thermal_time_constant_s)
-            self._temp_K[i] = target + (self._temp_K[i] - target) * a
+            temp[i] = target + (temp[i] - target) * decay[i]
+        self._thrusts = tuple(thrusts)
 
     def thrusts_N(self) -> tuple[float, ...]:
-        return tuple(th.thrust_N() for th in self.thrusters)
+        """The propellers' thrusts [N] (after the last ``step``)."""
+        return self._thrusts
 
     def status(self, i: int) -> EscStatus:
         """``uavcan.equipment.esc.Status`` figures of ESC ``i`` from the present state."""

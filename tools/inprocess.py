@@ -20,7 +20,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from autopilot.recorder import columns
+from autopilot.recorder import REF_COLUMNS, columns
 from autopilot.step import AutopilotStep
 from core import metrics
 from core.interface import SIGNALS, Controller, Reference
@@ -33,7 +33,6 @@ from tools.loopback import Loopback
 
 REF_FIELDS = ("x_m", "y_m", "vx_mps", "vy_mps", "ax_mps2", "ay_mps2")
 assert Reference._fields[:6] == REF_FIELDS  # the runner logs whole references and keeps these columns
-_REF_COLUMNS = ("xd_m", "yd_m", "vxd_mps", "vyd_mps", "axd_mps2", "ayd_mps2")
 
 #: the figures of ``summary.json`` a run gives (``figures``): the autopilot's, then the truth's
 FIGURES = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
@@ -114,7 +113,7 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     if progress is not None and len(plant["t_s"]):
         progress(float(plant["t_s"][-1]))
     return RunLog(sim_setup.view.name, autopilot.control.name, dt, t_arr.copy(), plant["state"][ib].copy(),
-                  data[ia][:, [idx[c] for c in _REF_COLUMNS]].copy(), plant["disturbance"][ib].copy(), sig,
+                  data[ia][:, [idx[c] for c in REF_COLUMNS]].copy(), plant["disturbance"][ib].copy(), sig,
                   link.diverged_at_s, figures)
 
 

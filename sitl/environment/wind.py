@@ -48,6 +48,7 @@ environment.md (CD_t 0.90, CD_lAF(0) 0.55, CD_lAF(pi) 0.80, delta 0.55) as a sta
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Sequence
 
@@ -58,22 +59,59 @@ from .current import GaussMarkov, _check_dt
 RHO_AIR_KG_M3 = 1.224
 
 
+class Blendermann:
+    """Blendermann's ``(C_X, C_Y, C_N)`` of one vessel at a relative-wind angle ``gamma`` [rad]
+    (module doc): the formulas with the vessel's constants formed once (each the value the
+    expressions give: the same bits), evaluated with ``math`` at each call. The hull asks for
+    the wind's force at every RK4 stage (the relative wind changes with the state), so this
+    is on the simulator's hot path."""
+
+    __slots__ = ("_cd", "_k", "_cd_t", "_lever0")
+
+    def __init__(self, A_Fw_m2: float, A_Lw_m2: float, L_m: float, s_L_m: float, CD_t: float,
+                 CD_lAF_bow: float, CD_lAF_stern: float, delta: float) -> None:
+        # per side (bow |gamma| <= pi/2, stern beyond): CD_lAF and 0.5 delta (1 - CD_l / CD_t)
+        self._cd = (CD_lAF_bow, CD_lAF_stern)
+        self._k = tuple(0.5 * delta * (1.0 - cd * A_Fw_m2 / A_Lw_m2 / CD_t) for cd in self._cd)
+        self._cd_t = CD_t
+        self._lever0 = s_L_m / L_m
+
+    def __call__(self, gamma_rad: float) -> tuple[float, float, float]:
+        ag = abs(gamma_rad)
+        side = 0 if ag <= 0.5 * math.pi else 1
+        s2 = math.sin(2.0 * gamma_rad)
+        den = 1.0 - self._k[side] * s2 * s2
+        cx = -self._cd[side] * math.cos(gamma_rad) / den
+        cy = self._cd_t * math.sin(gamma_rad) / den
+        cn = (self._lever0 - 0.18 * (ag - 0.5 * math.pi)) * cy
+        return cx, cy, cn
+
+
 def blendermann_coefficients(gamma_rad, A_Fw_m2: float, A_Lw_m2: float, L_m: float, s_L_m: float,
                              CD_t: float, CD_lAF_bow: float, CD_lAF_stern: float, delta: float):
     """``(C_X, C_Y, C_N)`` at relative-wind angle(s) ``gamma_rad`` (scalar or array; see the
     module docstring for the formulas and signs). Returns floats for a scalar input."""
+    b = Blendermann(A_Fw_m2, A_Lw_m2, L_m, s_L_m, CD_t, CD_lAF_bow, CD_lAF_stern, delta)
     g = np.asarray(gamma_rad, dtype=float)
-    ag = np.abs(g)
-    cd_laf = np.where(ag <= 0.5 * math.pi, CD_lAF_bow, CD_lAF_stern)
-    cd_l = cd_laf * A_Fw_m2 / A_Lw_m2
-    s2 = np.sin(2.0 * g)
-    den = 1.0 - 0.5 * delta * (1.0 - cd_l / CD_t) * s2 * s2
-    cx = -cd_laf * np.cos(g) / den
-    cy = CD_t * np.sin(g) / den
-    cn = (s_L_m / L_m - 0.18 * (ag - 0.5 * math.pi)) * cy
     if g.ndim == 0:
-        return float(cx), float(cy), float(cn)
+        return b(float(g))
+    cx, cy, cn = (np.array(c).reshape(g.shape) for c in zip(*(b(x) for x in g.ravel().tolist())))
     return cx, cy, cn
+
+
+@functools.lru_cache(maxsize=32)
+def _coefficient_bounds(args: tuple[float, ...]) -> tuple[float, float, float]:
+    """``max |C_X|, |C_Y|, |C_N|`` over all relative-wind angles for the coefficients ``args``
+    (``Wind.bound``): a 0.025 deg grid (0, +-pi/2, +-pi included), then a fine grid around
+    each maximum. The same for every wind of one vessel: computed once per process."""
+    gam = np.linspace(-math.pi, math.pi, 14401)
+    step = gam[1] - gam[0]
+    cmax = []
+    for i, c in enumerate(blendermann_coefficients(gam, *args)):
+        g0 = gam[int(np.argmax(np.abs(c)))]
+        fine = np.clip(np.linspace(g0 - step, g0 + step, 2001), -math.pi, math.pi)
+        cmax.append(max(float(np.max(np.abs(c))), float(np.max(np.abs(blendermann_coefficients(fine, *args)[i])))))
+    return cmax[0], cmax[1], cmax[2]
 
 
 class Wind:
@@ -127,6 +165,14 @@ class Wind:
         self._gust = GaussMarkov(self.gust_mu, self.gust_sigma_mps * math.sqrt(2.0 * self.gust_mu))
         self._rng = np.random.default_rng(seed)
         self._cmax: tuple[float, float, float] | None = None
+        self._blendermann = Blendermann(*self._coefficient_args())
+        d = self.direction_rad
+        self._dir = (d, math.cos(d), math.sin(d))
+        self._q = 0.5 * self.rho_air
+
+    def _coefficient_args(self) -> tuple[float, ...]:
+        return (self.A_Fw_m2, self.A_Lw_m2, self.L_m, self.s_L_m, self.CD_t, self.CD_lAF_bow, self.CD_lAF_stern,
+                self.delta)
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -159,9 +205,10 @@ class Wind:
         return (math.hypot(urw, vrw), -math.atan2(vrw, urw))
 
     def coefficients(self, gamma_rad):
-        """Blendermann ``(C_X, C_Y, C_N)`` of this vessel at ``gamma_rad``."""
-        return blendermann_coefficients(gamma_rad, self.A_Fw_m2, self.A_Lw_m2, self.L_m, self.s_L_m,
-                                        self.CD_t, self.CD_lAF_bow, self.CD_lAF_stern, self.delta)
+        """Blendermann ``(C_X, C_Y, C_N)`` of this vessel at ``gamma_rad`` (scalar or array)."""
+        if isinstance(gamma_rad, float):
+            return self._blendermann(gamma_rad)
+        return blendermann_coefficients(gamma_rad, *self._coefficient_args())
 
     def _tau(self, V_rw_mps: float, cx: float, cy: float, cn: float) -> tuple[float, float, float]:
         q = 0.5 * self.rho_air * V_rw_mps * V_rw_mps
@@ -169,12 +216,21 @@ class Wind:
 
     # -- Environment protocol -------------------------------------------------------------
     def forces_body(self, t_s: float, state: Sequence[float]) -> tuple[float, float, float]:
-        """``tau_wind = 0.5 rho V_rw^2 [C_X A_Fw, C_Y A_Lw, C_N A_Lw L]`` (N, N, N m)."""
-        V, gamma = self.relative_wind(state)
+        """``tau_wind = 0.5 rho V_rw^2 [C_X A_Fw, C_Y A_Lw, C_N A_Lw L]`` (N, N, N m), at every
+        RK4 stage (the relative wind is the state's): ``relative_wind``, the coefficients and
+        ``_tau`` as written above them, with what does not change within a step formed once."""
+        psi, u, v = state[2], state[3], state[4]
+        vw = self.speed_mps + self._gust.x
+        vw = vw if vw > 0.0 else 0.0                       # wind_speed_mps
+        a = self._dir[0] - psi                             # velocity_body(psi)
+        urw = u - -vw * math.cos(a)
+        vrw = v - -vw * math.sin(a)
+        V = math.hypot(urw, vrw)
         if V == 0.0:
             return (0.0, 0.0, 0.0)
-        cx, cy, cn = self.coefficients(gamma)
-        return self._tau(V, cx, cy, cn)
+        cx, cy, cn = self._blendermann(-math.atan2(vrw, urw))
+        q = self._q * V * V
+        return (q * cx * self.A_Fw_m2, q * cy * self.A_Lw_m2, q * cn * self.A_Lw_m2 * self.L_m)
 
     def advance(self, t_s: float, dt_s: float) -> None:
         """Exact Gauss-Markov step of the gust from ``t_s`` to ``t_s + dt_s``."""
@@ -188,14 +244,6 @@ class Wind:
         of ``V_mean + 3 gust_sigma`` (a ~99.9 % level: the Gauss-Markov gust is unbounded).
         The boat's own speed adds to ``V_rw`` and is not included."""
         if self._cmax is None:
-            # 0.025 deg grid (includes 0, +-pi/2, +-pi), then a fine grid around each maximum
-            gam = np.linspace(-math.pi, math.pi, 14401)
-            step = gam[1] - gam[0]
-            cmax = []
-            for i, c in enumerate(self.coefficients(gam)):
-                g0 = gam[int(np.argmax(np.abs(c)))]
-                fine = np.clip(np.linspace(g0 - step, g0 + step, 2001), -math.pi, math.pi)
-                cmax.append(max(float(np.max(np.abs(c))), float(np.max(np.abs(self.coefficients(fine)[i])))))
-            self._cmax = (cmax[0], cmax[1], cmax[2])
+            self._cmax = _coefficient_bounds(self._coefficient_args())
         v = self.speed_mps + 3.0 * self.gust_sigma_mps
         return self._tau(v, *self._cmax)

@@ -18,7 +18,6 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from core import metrics
 from tools.campaign.cases import Case, build_cases, case_id, read_scenario_data, run_case, set_key
 from tools.campaign.engines import LocalEngine, run_cases
 from tools.campaign.grid import Axis, Distribution, SweepError, Threshold
@@ -67,7 +66,7 @@ def test_one_cell_equals_run_inprocess_of_that_scenario(tmp_path):
     f.write_text(text.replace('disturbance = "paper"', 'disturbance = "paper"\ndisturbance_gain = 2.0'))
     sc = load_scenario(f)
     log = run_inprocess(sc, "los_pid", t_final_s=6.0)
-    want = log.summary(metrics.steady_start(sc.steady_after_s, 6.0))
+    want = {m: log.figures[m] for m in METRICS}   # the figures of its usv run --lockstep
     cell = [r for r in pq.read_table(out / "results.parquet").to_pylist()
             if r["controller"] == "los_pid" and r["environment.disturbance_gain"] == 2.0]
     assert len(cell) == 1
@@ -106,7 +105,10 @@ def test_resume_after_a_kill_completes_the_grid_without_duplicates(tmp_path):
 
 def test_a_failing_or_diverging_case_is_recorded_and_the_others_complete(tmp_path):
     # radius ~ N(5, 10) m: the first draw (13 m) is a circle, the third (-3.7 m) is not
+    # the robust design's bound declared: from a 1e15 disturbance the baseline's gains would be
+    # outside their parameters' ranges, and the autopilot would refuse to start (failed, not diverged)
     out = sweep(tmp_path, "mc", "--set", "trajectory.type=circle", "--set", "trajectory.speed_mps=1.0",
+                "--set", "autopilot.design.disturbance_u_N=10", "--set", "autopilot.design.disturbance_r_Nm=10",
                 "--set", "environment.disturbance_gain=1.0,1e15", "--samples", "4", "--seed", "0",
                 "--vary", "trajectory.radius_m=normal:5:10", "--tf", "2", "--workers", "2")
     got = list(rows(out).values())
