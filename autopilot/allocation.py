@@ -44,6 +44,8 @@ quantised commands at steady state (what the boat will get once the propellers s
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -54,6 +56,7 @@ from core.thrusters import RAW_MAX, ThrusterSpec, esc_speed_cmd, generalised_for
 _TOL = 1e-9
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class AllocationResult:
     """One allocation. ``raw`` ints in [-8191, 8191]; ``thrust_N`` the steady-state thrusts
@@ -215,7 +218,7 @@ class TwinThrusterAllocator:
         if not (math.isfinite(u) and math.isfinite(r)):
             return self._result([0] * len(self.specs), True)
         if self._twin is not None:
-            return self._allocate_twin(u, r)
+            return AllocationResult(*self._allocate_twin(u, r))
         r_lo, r_hi = self._r_range
         r_kept = _clip(r, r_lo, r_hi)
         rng = self.surge_range_N(r_kept)
@@ -229,11 +232,23 @@ class TwinThrusterAllocator:
         raw = [thrust_to_raw(s, t, self.zero_thrust_N) for s, t in zip(self.specs, thrusts)]
         return self._result(raw, limited)
 
-    def _allocate_twin(self, u: float, r: float) -> AllocationResult:
+    def raw_and_surge(self, tau_u_N: float, tau_r_Nm: float) -> tuple[tuple[int, ...], float]:
+        """``allocate``'s ``raw`` and ``achieved_tau_u_N`` (the control step's command and the
+        surge it realises), without building the result for two thrusters."""
+        if (self._twin is not None and type(tau_u_N) is float and type(tau_r_Nm) is float
+                and math.isfinite(tau_u_N) and math.isfinite(tau_r_Nm)):
+            res = self._allocate_twin(tau_u_N, tau_r_Nm)
+            return res[0], res[2]
+        full = self.allocate(tau_u_N, tau_r_Nm)
+        return full.raw, full.achieved_tau_u_N
+
+    def _allocate_twin(self, u: float, r: float) -> tuple[tuple[int, ...], tuple[float, ...], float, float, bool]:
         """``allocate`` for two thrusters with finite ``u, r``: the generic code unrolled,
-        operation for operation (so bit for bit the same result; the tests compare)."""
-        (a0, b0, lo0, hi0, kp0, kn0, nx0, nn0, db0, y0), \
-            (a1, b1, lo1, hi1, kp1, kn1, nx1, nn1, db1, y1) = self._twin
+        operation for operation (so bit for bit the same result; the tests compare): the
+        fields of its ``AllocationResult``."""
+        twin = self._twin
+        assert twin is not None   # allocate() takes this path only for two thrusters
+        (a0, b0, lo0, hi0, kp0, kn0, nx0, nn0, db0, y0), (a1, b1, lo1, hi1, kp1, kn1, nx1, nn1, db1, y1) = twin
         r_lo, r_hi = self._r_range
         r_kept = r_lo if r < r_lo else (r_hi if r > r_hi else r)
         # surge_range_N(r_kept)
@@ -269,7 +284,7 @@ class TwinThrusterAllocator:
         t1 = thrust_curve(esc_speed_cmd(c1, nx1, nn1, db1), kp1, kn1)
         tau_u = 0.0 + t0 + t1
         tau_r = 0.0 - y0 * t0 - y1 * t1
-        return AllocationResult((c0, c1), (t0, t1), tau_u, tau_r, limited)
+        return (c0, c1), (t0, t1), tau_u, tau_r, limited
 
 
 def _thrust_to_raw(t: float, zero_thrust_N: float, t_min: float, t_max: float, k_pos: float,

@@ -19,6 +19,8 @@ measures it); ``zero`` is the all-stop command. A non-finite demand never reache
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from drivers.dronecan_codec import FORCE_COMMAND_DTID, RAW_COMMAND_DTID, Publication
 
 from .allocation import TwinThrusterAllocator
@@ -26,7 +28,7 @@ from .reversal_guard import ReversalGuard
 
 
 class ThrusterCommand:
-    kind = "thrusters"
+    kind: ClassVar[str] = "thrusters"
 
     def __init__(self, thrusters, node_id: int) -> None:
         if not thrusters:
@@ -38,8 +40,7 @@ class ThrusterCommand:
         self.zero = (0,) * self.n_esc
 
     def allocate(self, tau_u_N: float, tau_r_Nm: float) -> tuple[tuple[int, ...], float]:
-        res = self.allocator.allocate(tau_u_N, tau_r_Nm)
-        return res.raw, res.achieved_tau_u_N
+        return self.allocator.raw_and_surge(tau_u_N, tau_r_Nm)
 
     def guard(self, values: tuple[int, ...], now_s: float, interval_s: float) -> tuple[int, ...]:
         return self.reversal_guard.apply(values, now_s, interval_s)
@@ -49,7 +50,7 @@ class ThrusterCommand:
 
 
 class ForceCommand:
-    kind = "generalised_force"
+    kind: ClassVar[str] = "generalised_force"
     n_esc = 0
     zero = (0.0, 0.0)
 

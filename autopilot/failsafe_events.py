@@ -133,6 +133,8 @@ class TextLimiter:
 
     def due(self, now_s: float) -> list[tuple[str, int]]:
         """The held texts that may go now, as (text, severity), each noting how many were held back."""
+        if not self._held:
+            return []
         out = []
         for key, (text, severity, n) in list(self._held.items()):
             if self._take(now_s, key):

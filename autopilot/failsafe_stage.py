@@ -16,8 +16,15 @@ from __future__ import annotations
 
 from typing import Callable
 
-from . import failsafe
+from typing import Any
+
+from .failsafe import (Failsafe, FailsafeInputs, FailsafeLimits, Response, can_conflict, failsafes, first, nav_stale,
+                       source_silent)
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
+from .gcs.mavlink_enums import Severity
+
+_INFO = int(getattr(Severity, "INFO"))
+_WARNING = int(getattr(Severity, "WARNING"))
 
 
 class FailsafeStage:
@@ -27,12 +34,11 @@ class FailsafeStage:
         self.send_text = send_text    # (text, severity): a STATUSTEXT to the ground station
         # the failsafes as events: the STOP one in force (from the wait for the first fix on,
         # not counted) and the CAN conflict; their counts and STATUSTEXT limit
-        self.counts = FailsafeCounts([f.name for f in failsafe.failsafes(failsafe.Response.STOP)]
-                                     + [failsafe.can_conflict.name])
-        self._stop = FailsafeSlot(self.counts, initial=(failsafe.nav_stale.name, "waiting for navigation"))
+        self.counts = FailsafeCounts([f.name for f in failsafes(Response.STOP)] + [can_conflict.name])
+        self._stop = FailsafeSlot(self.counts, initial=(nav_stale.name, "waiting for navigation"))
         self._can = FailsafeSlot(self.counts)
         self.texts = TextLimiter()
-        self._limits: tuple = (None, None)
+        self._limits: tuple[Any, FailsafeLimits] = (None, FailsafeLimits())
 
     def configure(self, cfg) -> None:
         """The settings in force (a parameter change): the timeouts."""
@@ -43,27 +49,24 @@ class FailsafeStage:
         """The reason of the STOP failsafe in force (its latest text), or None."""
         return self._stop.reason
 
-    def limits(self) -> failsafe.FailsafeLimits:
+    def limits(self) -> FailsafeLimits:
         """The STOP failsafes' limits from the settings in force (rebuilt when they change)."""
         cfg = self.cfg
         if self._limits[0] is not cfg:
-            self._limits = (cfg, failsafe.FailsafeLimits(nav_timeout_s=cfg.nav_timeout_s,
-                                                         source_timeout_s=cfg.source_timeout_s))
+            self._limits = (cfg, FailsafeLimits(nav_timeout_s=cfg.nav_timeout_s, source_timeout_s=cfg.source_timeout_s))
         return self._limits[1]
 
     def check(self, now_s: float, trust_condition: str | None, nav_age_s: float, nav_started: bool,
-              source_silence_s: float) -> tuple[failsafe.Failsafe, str] | None:
-        """The STOP failsafe in force at ``now_s`` (None: none); its events made."""
-        hit = failsafe.first(failsafe.FailsafeInputs(
-            now_s, nav_untrusted=trust_condition, nav_age_s=nav_age_s, nav_started=nav_started,
-            source_silence_s=source_silence_s), self.limits(), failsafe.Response.STOP)
-        return hit
+              source_silence_s: float) -> tuple[Failsafe, str] | None:
+        """The highest-priority STOP failsafe that trips at ``now_s``, with its reason (None: none)."""
+        return first(FailsafeInputs(now_s, nav_untrusted=trust_condition, nav_age_s=nav_age_s, nav_started=nav_started,
+                                    source_silence_s=source_silence_s), self.limits(), Response.STOP)
 
     def source_silent(self, source_silence_s: float) -> str | None:
         """The silent-source failsafe's reason for ``source_silence_s`` of wall time without input."""
-        return failsafe.source_silent(failsafe.FailsafeInputs(source_silence_s=source_silence_s), self.limits())
+        return source_silent(FailsafeInputs(source_silence_s=source_silence_s), self.limits())
 
-    def set(self, t_s: float, hit: tuple[failsafe.Failsafe, str] | None) -> None:
+    def set(self, t_s: float, hit: tuple[Failsafe, str] | None) -> None:
         """The STOP failsafe in force at ``t_s`` (``failsafe.first``), as events."""
         ev = self._stop.update(t_s, *((hit[0].name, hit[1]) if hit is not None else (None, None)))
         if ev is None:
@@ -78,10 +81,8 @@ class FailsafeStage:
 
     def failsafe_event(self, t_s: float, key: str, text: str, ending: bool = False) -> None:
         """A failsafe's event: logged and recorded always, its STATUSTEXT through the limiter."""
-        from .gcs.mavlink_enums import Severity
-
         self.event(t_s, text, False)
-        severity = Severity.INFO if ending else Severity.WARNING
+        severity = _INFO if ending else _WARNING
         if self.texts.offer(t_s, key, text, severity):
             self.send_text(text[:200], severity)
 
@@ -94,17 +95,18 @@ class FailsafeStage:
 
     def conflict(self, now_s: float, reason: str, text: str) -> None:
         """A CAN conflict (a second kind while one holds is the same failsafe: an event, not an entry)."""
-        self._can.update(now_s, failsafe.can_conflict.name, reason)
-        self.failsafe_event(now_s, failsafe.can_conflict.name, text)
+        self._can.update(now_s, can_conflict.name, reason)
+        self.failsafe_event(now_s, can_conflict.name, text)
 
     def conflict_cleared(self, now_s: float, monitor) -> None:
         """End the CAN conflict once nothing offending has been on the bus for the
         ``monitor``'s ``hold_s`` (``can_monitor.CanMonitor``)."""
-        if self._can.name is not None and failsafe.can_conflict(failsafe.FailsafeInputs(
+        if self._can.name is not None and can_conflict(FailsafeInputs(
                 now_s, can_conflict=monitor.condition(now_s)), self.limits()) is None:
             ev = self._can.update(now_s, None)
-            self.failsafe_event(now_s, ev.name, f"{ev.name} cleared after {ev.duration_s:.2f} s (nothing "
-                                                f"offending on CAN for {monitor.hold_s:g} s)", ending=True)
+            if ev is not None:
+                self.failsafe_event(now_s, ev.name, f"{ev.name} cleared after {ev.duration_s:.2f} s (nothing "
+                                                    f"offending on CAN for {monitor.hold_s:g} s)", ending=True)
 
     @property
     def suppressed(self) -> int:

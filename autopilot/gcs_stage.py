@@ -52,13 +52,14 @@ class GcsStage:
         """A STATUSTEXT to the ground station."""
         self.send(self.station.text(text, severity))
 
-    def step(self, now_s: float, meas, ctx, raw, ref_row, failsafe: bool, battery, gps, escs_reporting: bool) -> None:
+    def step(self, now_s: float, meas, ctx, raw, ref_row, failsafe: bool, battery, nav, escs_reporting: bool) -> None:
+        """``nav``: the navigation intake (its ``gps``, read with a link only)."""
         """Receive and answer the ground station, stream telemetry, take its changes (module doc)."""
         v = self.vehicle
         station = self.station
         vm = station.vehicle
         if self.gcs is not None:   # the telemetry state: only a link reads it (streams, requests)
-            self._fill(v, vm, now_s, meas, ctx, raw, ref_row, failsafe, battery, gps, escs_reporting)
+            self._fill(v, vm, now_s, meas, ctx, raw, ref_row, failsafe, battery, nav.gps, escs_reporting)
             self._receive(now_s, ctx)
         # the same services run without a link (modes, failsafes, events); send drops
         # what they would send

@@ -29,13 +29,17 @@ process never lets fall silent.
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import dataclasses
 import math
 import sys
 from pathlib import Path
 from typing import Callable
 
-from core.interface import Controller
+from typing import Any
+
+from core.interface import ControlOutput, Controller, Measurement
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from core.metrics import steady_start
@@ -48,9 +52,13 @@ from .failsafe_stage import FailsafeStage
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .gcs.identity import uid_for
 from .gcs.mavlink_enums import Severity
+
+_INFO = int(getattr(Severity, "INFO"))
+_WARNING = int(getattr(Severity, "WARNING"))
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates
+from .gcs.vehicle import VehicleContext
 from .gcs_stage import GcsStage
 from .geofence import Geofence, load_fence_file
 from .mode_stage import ModeStage, failsafe_settings, pilot_settings
@@ -61,6 +69,7 @@ from .recorder import Recorder
 from .setup import AutopilotSetup
 
 
+@python_class
 class _NullEncoder:
     """Stands in for a MAVLink encoder when there is no ground-station link: the services
     run (modes, arming, parameters from a file) but nothing is sent."""
@@ -154,7 +163,12 @@ class AutopilotStep:
 
     @property
     def pilot(self) -> Pilot:
-        return self.modes.pilot
+        return self._modes().pilot
+
+    def _modes(self) -> ModeStage:
+        modes = self.modes
+        assert modes is not None   # built at the end of __init__
+        return modes
 
     @property
     def failsafe(self) -> str | None:
@@ -166,7 +180,7 @@ class AutopilotStep:
         self.events.append((t_s, text))
         self.log(f"t={t_s:.2f} s: {text}")
         if announce and self.gcs is not None:
-            self.gcs.text(text[:200], Severity.WARNING if text.startswith("FAILSAFE") else Severity.INFO)
+            self.gcs.text(text[:200], _WARNING if text.startswith("FAILSAFE") else _INFO)
         self.sink.event(text, "WARN" if text.startswith("FAILSAFE") else "INFO", t_s=t_s if math.isfinite(t_s) else 0.0)
 
     def _text(self, text: str, severity: int) -> None:
@@ -212,7 +226,7 @@ class AutopilotStep:
     def _can_conflict(self, now_s: float, reason: str, wall_s: float) -> None:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
         action = self.cfg.can_conflict_action
-        done = self.modes.conflict_action(now_s, reason, action, self._context(self.nav.measurement(now_s), wall_s))
+        done = self._modes().conflict_action(now_s, reason, action, self._context(self.nav.measurement(now_s), wall_s))
         self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
         self.failsafes.conflict(now_s, reason, f"FAILSAFE: {reason}: {done}")
 
@@ -227,9 +241,9 @@ class AutopilotStep:
         """The source fell silent between steps (the runner then sends ``stop_command``)."""
         self.failsafes.set(now_s, (failsafe.source_silent, reason))
 
-    def _context(self, meas, wall_s: float):
-        return self.modes.context(meas, self.failsafe is None, self.can.escs_reporting(wall_s),
-                                  self.can.battery.low_reason)
+    def _context(self, meas: Measurement | None, wall_s: float) -> VehicleContext:
+        return self._modes().context(meas, self.failsafe is None, self.can.escs_reporting(wall_s),
+                                     self.can.battery.low_reason)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""
@@ -238,7 +252,7 @@ class AutopilotStep:
             return
         res, changed = applied
         if changed:
-            new = res.configs
+            new: Any = res.configs
             self.control.configure(new, self.view, res.controller_switched)
             self.cfg = new.autopilot
             self.nav.configure(self.cfg)
@@ -267,11 +281,12 @@ class AutopilotStep:
         battery.update(now_s, self.params.configs.battery)
         ctx = self._context(meas, wall_s)
         stopped = self.failsafe is not None
-        demand = self.modes.decide(now_s, meas, ctx, stopped, self._surge_N)
-        cmd = self.command
-        out = ref = None
-        if demand.kind == "track" and meas is not None:
-            ref = demand.reference
+        demand = self._modes().decide(now_s, meas, ctx, stopped, self._surge_N)
+        cmd: Any = self.command
+        out: ControlOutput | None = None
+        ref = demand.reference
+        values: Any
+        if demand.kind == "track" and meas is not None and ref is not None:
             out = self.control.step(meas, ref)
             values, self._surge_N = cmd.allocate(out.tau_u_N, out.tau_r_Nm)
         elif demand.kind == "manual":
@@ -286,11 +301,15 @@ class AutopilotStep:
         values = cmd.guard(values, now_s, demand.reversal_interval_s)
         send(cmd.publication(values))
         raw = values if self.n_esc else ()
-        ref_row = (ref.x_m, ref.y_m) if out is not None else None
-        self.gcs.step(now_s, meas, ctx, raw, ref_row, stopped, battery, nav.gps, ctx.escs_reporting)
+        tracked = out is not None and ref is not None and meas is not None
+        ref_row = (ref.x_m, ref.y_m) if tracked and ref is not None else None
+        gcs = self.gcs
+        assert gcs is not None
+        gcs.step(now_s, meas, ctx, raw, ref_row, stopped, battery, nav, ctx.escs_reporting)
         self.counters["steps"] += 1
-        if out is not None:
-            self.recorder.track(now_s, now_s - self.t_start, meas, ref, out, values, self.can.esc_rpm, age, wall_s,
+        t_start = self.t_start
+        if out is not None and ref is not None and meas is not None and t_start is not None:
+            self.recorder.track(now_s, now_s - t_start, meas, ref, out, values, self.can.esc_rpm, age, wall_s,
                                 period_s, overruns)
 
     def stop_command(self):

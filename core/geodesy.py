@@ -48,6 +48,8 @@ the ellipsoid by about ``s^2 / (2 R)`` (7.8 cm at 1 km, 7.8 m at 10 km).
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import functools
 import math
 from dataclasses import MISSING, dataclass
@@ -68,6 +70,7 @@ EP2 = E2 / (1.0 - E2)
 _MAX_ITER = 10
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class Home:
     """The origin of the local NED frame: WGS-84 latitude, longitude [deg], height [m].

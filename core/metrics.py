@@ -60,17 +60,19 @@ class TrackingMetrics:
         self.steady_after_s = float(steady_after_s)
         self.n = 0
         self.n_saturated = 0
-        self.t0 = self.t_last = None
+        self.t0: float | None = None
+        self.t_last: float | None = None
         self._ex = self._ey = 0.0
         self._ix = self._iy = 0.0
         self.steady_max_error_m = float("nan")
 
     def add(self, t_s: float, x_e_m: float, y_e_m: float, saturated: bool) -> None:
         ax, ay = abs(x_e_m), abs(y_e_m)
-        if self.t_last is None:
+        t_last = self.t_last
+        if t_last is None:
             self.t0 = t_s
         else:
-            h = t_s - self.t_last
+            h = t_s - t_last
             self._ix += 0.5 * h * (self._ex + ax)
             self._iy += 0.5 * h * (self._ey + ay)
         self.t_last, self._ex, self._ey = t_s, ax, ay
@@ -82,7 +84,8 @@ class TrackingMetrics:
                 self.steady_max_error_m = e
 
     def summary(self) -> dict[str, float]:
-        span = (self.t_last - self.t0) if self.n >= 2 else 0.0
+        t0, t1 = self.t0, self.t_last
+        span = (t1 - t0) if self.n >= 2 and t0 is not None and t1 is not None else 0.0
         return {
             "miac_x_m": self._ix / span if span > 0 else float("nan"),
             "miac_y_m": self._iy / span if span > 0 else float("nan"),

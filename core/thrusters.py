@@ -44,6 +44,8 @@ enough for telemetry and battery-budget plausibility, not a motor model):
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import functools
 import math
 from dataclasses import MISSING, dataclass
@@ -58,6 +60,7 @@ RHO_WATER_KGPM3 = 1025.0
 AMBIENT_K = 293.15
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class ThrusterSpec:
     """One fixed, forward-pointing propeller and its ESC.

@@ -19,7 +19,7 @@ bus, no clock.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any, ClassVar, Sequence
 
 from core.interface import ForceBox
 from core.thrusters import ThrusterSpec, generalised_forces
@@ -32,8 +32,8 @@ from .thrusters import EscEmulator
 class ThrusterActuator:
     """ESCs + propellers (``EscEmulator``) and their generalised forces."""
 
-    kind = "thrusters"
-    command_type = RawCommand
+    kind: ClassVar[str] = "thrusters"
+    command_type: ClassVar[type] = RawCommand
 
     def __init__(self, specs: Sequence[ThrusterSpec], command_timeout_s: float) -> None:
         self.specs = tuple(specs)
@@ -69,8 +69,8 @@ class IdealActuator:
     """The commanded generalised forces at once, within the force box (eq 2); zero after
     ``command_timeout_s`` without a command (or before the first)."""
 
-    kind = "generalised_force"
-    command_type = GeneralisedForceCommand
+    kind: ClassVar[str] = "generalised_force"
+    command_type: ClassVar[type] = GeneralisedForceCommand
     specs: tuple = ()
 
     def __init__(self, box: ForceBox, command_timeout_s: float) -> None:

@@ -57,6 +57,8 @@ own ids and sequence numbers, losslessly.
 
 from __future__ import annotations
 
+from core.native import python_class, subclassable
+
 import math
 import random
 from collections import deque
@@ -84,6 +86,7 @@ _INT32 = 2**31 - 1
 _EPS_S = 1e-9
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class SensorConfig:
     """Sensor parameters; the defaults are ideal sensors (no noise, latency or loss) at
@@ -139,6 +142,7 @@ class _Stream:
         return True
 
 
+@subclassable
 class SensorSuite:
     """Samples the true state into MAVLink messages (module doc for conventions).
 

@@ -46,6 +46,7 @@ class SitlStep:
         self.setup = setup
         view = setup.view
         vessel = view.vessel
+        assert vessel is not None   # a SITL's view always has its vessel
         self.cfg = cfg = setup.config
         self.dt = view.dt_s
         self.substeps = view.substeps

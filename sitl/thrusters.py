@@ -7,10 +7,12 @@ The thrust curve, geometry and generalised forces are in ``core/thrusters.py``.
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import math
 from dataclasses import dataclass
 from numbers import Real
-from typing import Sequence
+from typing import Any, Sequence
 
 from core.fields import is_integer
 from core.thrusters import AMBIENT_K, RAW_MAX, ThrusterSpec, esc_speed_cmd, thrust_curve
@@ -53,6 +55,7 @@ class Thruster:
         return thrust_curve(self.n_radps, sp.k_pos, sp.k_neg)
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class EscStatus:
     """Fields of ``uavcan.equipment.esc.Status`` (rpm signed, negative in reverse)."""
@@ -66,7 +69,9 @@ class EscStatus:
     power_rating_pct: int
 
 
-def _valid_raw(v: object) -> bool:
+def _valid_raw(v: Any) -> bool:
+    if type(v) is int:   # the common case (a decoded RawCommand's), before the ABC check
+        return -RAW_MAX <= v <= RAW_MAX
     return is_integer(v) and -RAW_MAX <= int(v) <= RAW_MAX
 
 

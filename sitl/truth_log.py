@@ -52,4 +52,4 @@ class TruthLog:
                 "esc_timed_out": rows[:, 12 + n] != 0.0, "last_command_s": rows[:, 13 + n].copy(), "wall_s": wall}
 
     def save(self, path: Path) -> None:
-        np.savez_compressed(path, **self.arrays())
+        np.savez_compressed(path, **self.arrays())  # type: ignore[arg-type]

@@ -62,14 +62,13 @@ class Loopback:
         sitl_tid, ap_tid = self.sitl_tid, self.autopilot_tid
         sent: list = []
         send = sent.append
-        feed, feed_can = ap.feed_mavlink, ap.feed_can
         n = self.n_steps
         for k in range(n + 1):
             t = k * dt
             clock = self.clock_s
             now = clock if clock > -math.inf else 0.0
             for msg in sitl.publish(k):
-                tick = feed(msg, now, t)
+                tick = ap.feed_mavlink(msg, now, t)
                 if tick is not None:
                     self.clock_s = clock = tick
             while schedule.due(clock):
@@ -79,11 +78,11 @@ class Loopback:
             now = clock if clock > -math.inf else 0.0
             hb = sitl.heartbeat(k)
             if hb is not None:
-                feed(hb, now, t)
+                ap.feed_mavlink(hb, now, t)
             pubs = sitl.feedback_due(k)
             if pubs:
                 for pub in pubs:
-                    feed_can(received_of(pub, sitl_tid.next(pub.dtid)), now, t)
+                    ap.feed_can(received_of(pub, sitl_tid.next(pub.dtid)), now, t)
             ap.after_can(now, t)
             if k == n:
                 sitl.finish(k)

@@ -44,6 +44,8 @@ clock) and ``GPS_RAW_INT`` (its reported accuracy) are taken as side information
 
 from __future__ import annotations
 
+from core.native import subclassable
+
 import math
 from typing import Any, NamedTuple
 
@@ -122,6 +124,7 @@ def is_foreign(msg: Any, source: tuple[int, int] | None, trust: NavTrust | None)
     return True
 
 
+@subclassable
 class NavEstimator:
     """State machine from received navigation messages to ``Measurement`` (module doc)."""
 
@@ -153,7 +156,7 @@ class NavEstimator:
         self.trust = trust
         if trust is not None:
             source = trust.limits.source
-        self.source = tuple(source) if source is not None else None
+        self.source: tuple[int, int] | None = (int(source[0]), int(source[1])) if source is not None else None
         self._handlers = {"GLOBAL_POSITION_INT": self._on_position, "ATTITUDE": self._on_attitude,
                           "HIGHRES_IMU": self._on_imu}
         if trust is not None:
@@ -263,10 +266,14 @@ class NavEstimator:
             raise _Reject(self.trust.reject(why, now_s))
 
     def _on_clock(self, msg: Any, now_s: float) -> None:
-        self.trust.note_clock(_num(msg, "time_boot_ms") * 1e-3, now_s)
+        trust = self.trust
+        if trust is not None:   # registered only with a trust
+            trust.note_clock(_num(msg, "time_boot_ms") * 1e-3, now_s)
 
     def _on_accuracy(self, msg: Any, now_s: float) -> None:
-        self.trust.note_accuracy(_num(msg, "h_acc") * 1e-3)
+        trust = self.trust
+        if trust is not None:
+            trust.note_accuracy(_num(msg, "h_acc") * 1e-3)
 
     # -- output --------------------------------------------------------------------------
 

@@ -42,7 +42,8 @@ class NavigationIntake:
         self._foreign_reported = 0
         self.last_input_wall = wall_s
         self.tick_wall = wall_s
-        self.gps: Any = None
+        self._gps: tuple[Any, float] | None = None     # the source's last GPS_RAW_INT, when received
+        self._gps_state: Any = None
 
     def configure(self, cfg) -> None:
         """The settings in force (a parameter change): the navigation timeout."""
@@ -68,8 +69,17 @@ class NavigationIntake:
                 self.tick_wall = wall_s
                 return msg.time_boot_ms / 1000.0
             if kind == "GPS_RAW_INT":   # the trusted source's: passed on to the GCS
-                self.gps = gps_raw_of(msg, now_s)
+                self._gps = (msg, now_s)
+                self._gps_state = None
         return None
+
+    @property
+    def gps(self) -> Any:
+        """The trusted source's last ``GPS_RAW_INT`` as the ground station is told it
+        (``gcs.sensor_status.gps_raw_of``, read when a link asks for it), or None."""
+        if self._gps_state is None and self._gps is not None:
+            self._gps_state = gps_raw_of(*self._gps)
+        return self._gps_state
 
     def measurement(self, now_s: float):
         return self.estimator.measurement(now_s)

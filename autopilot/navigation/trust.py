@@ -32,6 +32,8 @@ more rejections within ``reject_window_s``), else None. docs/trust.md.
 
 from __future__ import annotations
 
+from core.native import python_class
+
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -58,6 +60,7 @@ _TEXT = {"unsigned": "unsigned", "future": "time stamp ahead of the source's clo
          "frozen": "position frozen while the boat moves"}
 
 
+@python_class
 @dataclass(frozen=True, slots=True)
 class TrustLimits:
     """What a believable navigation source is (``[autopilot] nav_*`` fields)."""
