@@ -58,8 +58,7 @@ import can
 import dronecan
 from dronecan.dsdl import ArrayType, CompoundType, PrimitiveType, parse_namespaces
 from dronecan.dsdl.common import crc16_from_bytes
-from dronecan.transport import (CompoundValue, Transfer, bits_from_bytes, bytes_from_bits, cast, f16_from_f32,
-                                f32_from_f16)
+from dronecan.transport import CompoundValue, Transfer, bits_from_bytes, bytes_from_bits, cast
 
 try:  # the C CRC-16 that pymavlink depends on; same polynomial, init, no reflection
     from fastcrc.crc16 import ibm_3740 as _fast_crc16_ccitt
@@ -967,11 +966,20 @@ def f16_bits(x: float) -> int:
     return out | (sign >> 16) & 0xFFFF
 
 
-def _f16_value(bits: int) -> float:
-    """``dronecan.transport.f32_from_f16(bits)`` (memoised: 65536 values at most)."""
+_F16_SCALE = _F32.unpack(_U32.pack((254 - 15) << 23))[0]
+_F16_INF_NAN = _F32.unpack(_U32.pack((127 + 16) << 23))[0]
+
+
+def f16_value(bits: int) -> float:
+    """``dronecan.transport.f32_from_f16(bits)``, step for step on the same 32-bit words
+    (memoised: 65536 values at most; every one checked in tests/drivers/test_dronecan_received.py)."""
     v = _F16_TO_F32.get(bits)
     if v is None:
-        v = _F16_TO_F32[bits] = f32_from_f16(bits)
+        u = _U32.unpack(_F32.pack(_F32.unpack(_U32.pack((bits & 0x7FFF) << 13))[0] * _F16_SCALE))[0]
+        if _F32.unpack(_U32.pack(u))[0] >= _F16_INF_NAN:   # Inf and NaN survive
+            u |= 255 << 23
+        u |= (bits & 0x8000) << 16
+        v = _F16_TO_F32[bits] = _F32.unpack(_U32.pack(u))[0]
     return v
 
 
@@ -984,7 +992,7 @@ def _float_as(dtype: CompoundType, name: str) -> Callable[[float], float]:
         if ptype.cast_mode != PrimitiveType.CAST_MODE_SATURATED:
             raise ValueError(f"{dtype.full_name}.{name}: not a saturated float16")
         # cast(): saturated to the value range (NaN passes: its comparisons are false)
-        return lambda v: _f16_value(f16_bits(hi if v > hi else (lo if v < lo else v)))
+        return lambda v: f16_value(f16_bits(hi if v > hi else (lo if v < lo else v)))
     if ptype.bitlen == 64:
         return lambda v: float(cast(v, ptype))
     raise ValueError(f"{dtype.full_name}.{name}: a {ptype.bitlen}-bit float")

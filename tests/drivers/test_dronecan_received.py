@@ -12,8 +12,8 @@ import pytest
 from dronecan.transport import f16_from_f32, f32_from_f16
 
 from drivers.dronecan_codec import (BATTERY_INFO_DTID, ESC_STATUS_DTID, FORCE_COMMAND_DTID, NODE_STATUS_DTID,
-                                    RAW_COMMAND_DTID, CODECS, Decoder, Publication, f16_bits, frames_of,
-                                    received_of)
+                                    RAW_COMMAND_DTID, CODECS, Decoder, Publication, f16_bits, f16_value,
+                                    frames_of, received_of)
 
 
 def _decoded(pub: Publication, tid: int):
@@ -76,3 +76,10 @@ def test_f16_bits_is_dronecans_conversion():
         vals += [a, -a, mid, -mid, math.nextafter(mid, 0.0), math.nextafter(mid, math.inf)]
     vals += [rng.uniform(-7e4, 7e4) for _ in range(20000)]
     assert [f16_bits(v) for v in vals] == [f16_from_f32(v) for v in vals]
+
+
+def test_f16_value_is_dronecans_conversion_for_every_float16():
+    for h in range(1 << 16):
+        a, b = f16_value(h), f32_from_f16(h)
+        assert a == b or (math.isnan(a) and math.isnan(b)), hex(h)
+        assert math.copysign(1.0, a) == math.copysign(1.0, b), hex(h)
