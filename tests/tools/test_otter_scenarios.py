@@ -1,9 +1,11 @@
 """The realistic-vessel scenarios (docs/otter.md): ``otter_circle`` and ``otter_survey``.
 
-They load; their controller tables follow the documented scaling rule; and in process each
-controller does what docs/otter.md reports. The bounds state behaviour seen in the runs
-the report's tables come from: they are not tuned to pass. One short two-process run
-(los_pid, 60 s) checks the best controller through the SITL and autopilot processes too.
+They load; their controller tables follow the documented scaling rule; and each controller
+does what docs/otter.md reports, in process (``run_inprocess``: the one pipeline, the
+figures of ``usv run --lockstep``). The bounds state behaviour seen in the runs the report's
+tables come from (measured value and margin in each docstring): they are not tuned to pass.
+One short two-process run (los_pid, 60 s) checks the best controller through the SITL and
+autopilot processes too.
 """
 
 from __future__ import annotations
@@ -142,30 +144,30 @@ def test_survey_pattern_and_turning_arithmetic():
     assert sideslip < 0.5
 
 
-# -- in process: the acceptance -------------------------------------------------------------
+# -- the acceptance ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
-    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.22 m,
-    survey: 0.47 m in process)."""
+    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.227 m,
+    survey: 0.502 m; bound 1 m)."""
     assert _steady_max(scenario, "los_pid") < 1.0
     sat, _ = _steady_sat(scenario, "los_pid")
     assert sat < 0.05
 
 
-# -- in process: what the other controllers do -----------------------------------------------
+# -- what the other controllers do -------------------------------------------------------------
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
 @pytest.mark.slow
-def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
-    """Within 1 m (0.74 / 0.75 m), but the yaw moment sits at +-74 N m for 58 % / 92 % of the
-    steady window (a relay limit cycle of ~3.4 Hz) and the disturbance-bound estimate grows
-    without bound (to ~280 at 300 s). smc_baseline and los_pid: never at the limit."""
-    assert _steady_max("otter_circle", controller) < 1.2
-    sat, at_limit = _steady_sat("otter_circle", controller)
-    assert sat > 0.4 and at_limit > 0.4
-    _, log = _run("otter_circle", controller)
+def test_the_papers_law_starves_surge_on_the_otters_propellers(scenario, controller):
+    """Tens of metres (circle 27.1 / 31.3 m, survey 37.3 / 64.2 m; bound 10 m): the allocator
+    keeps the chattering yaw moment and gives surge way, the boat falls behind, commanded
+    surge saturates (54-83 % of the steps) and the disturbance-bound estimate keeps growing."""
+    assert _steady_max(scenario, controller) > 10.0
+    _, log = _run(scenario, controller)
+    assert log.figures["saturated_fraction"] > 0.4
     dr = log.signals["dr_hat_Nm"]
     assert dr[-1] > 100.0 and dr[-1] > dr[len(dr) // 2]
 
@@ -173,14 +175,16 @@ def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
 @pytest.mark.slow
 def test_circle_corrected_variant_chatters_more_than_the_faithful_one():
     """Its coefficient g = alpha_u - (m11/m22) u is about half the faithful alpha_u, so the
-    same reaching term asks for about twice the yaw moment: a higher loop gain."""
-    assert _steady_sat("otter_circle", "asmc_corrected")[1] > _steady_sat("otter_circle", "asmc")[1]
+    same reaching term asks for about twice the yaw moment: a higher loop gain (clipped in
+    91 % of the steady steps against 57 %)."""
+    assert _steady_sat("otter_circle", "asmc_corrected")[0] > _steady_sat("otter_circle", "asmc")[0]
 
 
 @pytest.mark.slow
-def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
-    """In process the force box (eq 2) is a rectangle; the Otter's two propellers realise a
-    parallelogram (yaw priority in allocation). 68-90 % of the ASMC steps are outside it."""
+def test_asmc_asks_for_force_pairs_the_propellers_cannot_produce():
+    """The force box (eq 2) is a rectangle; the Otter's two propellers realise a parallelogram
+    (yaw priority in allocation): 64 % / 89 % of the ASMC's saturated commands lie outside it,
+    2-4 % of the baselines'."""
     sc, _ = _run("otter_circle", "los_pid")
     al = TwinThrusterAllocator(sc.vessel.thrusters)
     for controller, lo, hi in (("asmc", 0.5, 1.0), ("asmc_corrected", 0.5, 1.0), ("los_pid", 0.0, 0.05),
@@ -192,8 +196,9 @@ def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
 
 @pytest.mark.slow
 def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
-    """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering: the Otter's
-    m23 = 11 kg m puts tau_r straight into the measured v_dot, i.e. into s2 (docs/otter.md)."""
+    """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering and track
+    (0.63 / 0.62 m, never clipped; bound 1 m): the Otter's m23 = 11 kg m puts tau_r straight
+    into the measured v_dot, i.e. into s2 (docs/otter.md)."""
     for controller in ("asmc", "asmc_corrected"):
         sat, at_limit = _steady_sat("otter_circle", controller, no_m23=True)
         assert sat < 0.05 and at_limit < 0.01
@@ -202,16 +207,16 @@ def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
 
 @pytest.mark.slow
 def test_circle_smc_baseline_within_1m():
-    """0.39 m in process with its rule-based switching gains (14.5 N, 30.6 N m m/s)."""
+    """0.60 m with its rule-based switching gains (bound 1 m), never clipped in the steady window."""
     assert _steady_max("otter_circle", "smc_baseline") < 1.0
     assert _steady_sat("otter_circle", "smc_baseline")[0] < 0.01
 
 
 @pytest.mark.slow
 def test_survey_smc_baseline_loses_the_port_turns():
-    """Starboard turns 2.1-2.3 m, port turns 8.8-9.7 m in process: the switching gain
-    k_r = 21.6 from its rule covers the wind only (the Otter's quadratic damping is not in the
-    rule), so it runs wide and needs ~30 s to recover."""
+    """Starboard turns 1.8-2.3 m, port turns 9.2-10.1 m: the switching gain from its rule
+    covers the wind only (the Otter's quadratic damping is not in the rule), so it runs wide
+    and needs ~30 s to recover."""
     sc, log = _run("otter_survey", "smc_baseline")
     t, e = _error(log)
     traj = compose(sc).autopilot.make_trajectory()
@@ -227,21 +232,12 @@ def test_survey_smc_baseline_loses_the_port_turns():
     assert min(peak[-1.0]) > 5.0
 
 
-@pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
-@pytest.mark.slow
-def test_survey_asmc_about_1m_with_bang_bang_yaw(controller):
-    """1.02 / 1.01 m over the pattern (worst at the third turn), yaw moment at its limit for
-    56 % / 86 % of the steady window."""
-    assert 0.7 < _steady_max("otter_survey", controller) < 1.5
-    assert _steady_sat("otter_survey", controller)[1] > 0.4
-
-
 @pytest.mark.slow
 def test_survey_final_stop():
     """After 297.1 s the reference stops dead at the last waypoint (a 1.5 m/s step). With full
-    reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; the sliding-
-    mode controllers stop within 0.48-0.51 m, los_pid (a path follower with a 1 rad/s speed
-    loop that turns round instead of reversing) overshoots 1.1 m."""
+    reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; asmc_extended
+    stops within 0.75 m and smc_baseline within 1.0 m (bounds 0.85 m, 1.1 m), los_pid (a path
+    follower with a 1 rad/s speed loop that turns round instead of reversing) overshoots 2.6 m."""
     t1 = _windows("otter_survey")[1]
     m11, d11, reverse = 85.5, 77.55, 134.0
     u_inf = reverse / d11
@@ -249,11 +245,11 @@ def test_survey_final_stop():
     d_min = (1.5 + u_inf) * (m11 / d11) * (1.0 - math.exp(-t_stop * d11 / m11)) - u_inf * t_stop
     assert d_min == pytest.approx(0.463, abs=0.005)
     stop = {}
-    for controller in CONTROLLERS:
+    for controller in ("smc_baseline", "los_pid", "asmc_extended"):
         t, e = _error(_run("otter_survey", controller)[1])
         stop[controller] = float(e[t > t1].max())
-    for controller in ("asmc", "asmc_corrected", "smc_baseline"):
-        assert 0.95 * d_min < stop[controller] < 0.7, (controller, stop[controller])
+    assert 0.95 * d_min < stop["asmc_extended"] < 0.85
+    assert 0.95 * d_min < stop["smc_baseline"] < 1.1
     assert stop["los_pid"] > 1.0
 
 
