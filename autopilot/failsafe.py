@@ -87,13 +87,13 @@ def failsafe(name: str, priority: int, response: Response) -> Callable[[Check], 
     return register
 
 
-_ORDER: dict[tuple[int, int, Response | None], tuple[Failsafe, ...]] = {}
+_ORDER: dict[tuple[int, str | None], tuple[Failsafe, ...]] = {}
 
 
 def failsafes(response: Response | None = None) -> tuple[Failsafe, ...]:
     """The registered failsafes in priority order (of one response, if given); sorted once per
-    registry state, not on every control step."""
-    key = (id(_FAILSAFES), len(_FAILSAFES), response)
+    registry state (registrations only add), not on every control step."""
+    key = (len(_FAILSAFES), None if response is None else response.value)
     order = _ORDER.get(key)
     if order is None:
         order = _ORDER[key] = tuple(f for f in sorted(_FAILSAFES.values(), key=lambda f: f.priority)

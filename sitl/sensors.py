@@ -79,7 +79,6 @@ G0_MPS2 = 9.80665
 _IMU_FIELDS = (mavlink2.HIGHRES_IMU_UPDATED_XACC | mavlink2.HIGHRES_IMU_UPDATED_YACC
                | mavlink2.HIGHRES_IMU_UPDATED_ZACC | mavlink2.HIGHRES_IMU_UPDATED_XGYRO
                | mavlink2.HIGHRES_IMU_UPDATED_YGYRO | mavlink2.HIGHRES_IMU_UPDATED_ZGYRO)
-_GPI_ID = mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 _UINT16_MAX = 65535
 _INT16 = 32767
 _INT32 = 2**31 - 1
@@ -279,12 +278,12 @@ class SensorSuite:
 
     def with_gps_raw(self, msgs: list[Any]) -> list[Any]:
         """``msgs`` with a ``GPS_RAW_INT`` after each ``GLOBAL_POSITION_INT`` (module doc)."""
-        if not any(m.get_msgId() == _GPI_ID for m in msgs):
+        if not any(type(m) is GlobalPositionInt for m in msgs):
             return msgs
         out: list[Any] = []
         for m in msgs:
             out.append(m)
-            if m.get_msgId() == _GPI_ID:
+            if type(m) is GlobalPositionInt:
                 out.append(self.gps_raw_int(m))
         return out
 

@@ -175,8 +175,9 @@ class NavEstimator:
 
     # -- input ---------------------------------------------------------------------------
 
-    def feed(self, msg: Any, now_s: float) -> bool:
+    def feed(self, msg: Any, now_s: float, from_source: bool = False) -> bool:
         """Take one received message at the caller's time ``now_s``; True if it was used.
+        ``from_source``: the caller has found it is the source's (``is_foreign`` false).
 
         Never raises: whatever ``msg`` is, a rejection only increments a counter.
         """
@@ -192,7 +193,7 @@ class NavEstimator:
             handler = self._handlers.get(kind) if isinstance(kind, str) else None
             if handler is None:
                 raise _Reject("ignored")
-            if self.source is not None and self.is_foreign(msg):
+            if not from_source and self.source is not None and self.is_foreign(msg):
                 raise _Reject("foreign")
             if self.trust is not None and (why := self.trust.signature_problem(msg)) is not None:
                 raise _Reject(self.trust.reject(why, float(now_s)))

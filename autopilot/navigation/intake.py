@@ -59,7 +59,7 @@ class NavigationIntake:
                 self.event(now_s, f"navigation from system {msg.get_srcSystem()} component "
                                   f"{msg.get_srcComponent()} ignored (the source is {est.source[0]}/{est.source[1]})")
             return None
-        used = est.feed(msg, now_s)
+        used = est.feed(msg, now_s, True)
         if not used and self.trust.signature_problem(msg) is not None:
             return None   # unsigned where signatures are required: not input, not the clock
         self.last_input_wall = wall_s

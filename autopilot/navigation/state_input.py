@@ -38,13 +38,14 @@ class StateInput:
     def is_foreign(self, msg: Any) -> bool:
         return is_foreign(msg, self.source, self.trust)
 
-    def feed(self, msg: Any, now_s: float) -> bool:
-        """Take one received message at ``now_s``; True if it was used. Never raises."""
+    def feed(self, msg: Any, now_s: float, from_source: bool = False) -> bool:
+        """Take one received message at ``now_s``; True if it was used (``from_source``: the
+        caller has found it is the source's). Never raises."""
         try:
             kind = msg.get_type()
             if kind not in ("V2_EXTENSION", "SYSTEM_TIME"):
                 raise _Reject("ignored")
-            if self.is_foreign(msg):
+            if not from_source and self.is_foreign(msg):
                 raise _Reject("foreign")
             if self.trust.signature_problem(msg) is not None:
                 raise _Reject(self.trust.reject("unsigned", now_s))
