@@ -163,11 +163,6 @@ class AsmcExtended:
         self.g_reg = max(self.gains.g0, abs(self.g_ref)) if self.one_sided else self.gains.g0
         self.reset()
 
-    def realised_forces(self, tau_u_N: float, tau_r_Nm: float) -> tuple[float, float]:
-        """What the vessel's thrusters make of the command (``tools.inprocess`` applies this,
-        so in-process runs allocate as the two processes do)."""
-        return self.sat.realised(tau_u_N, tau_r_Nm)
-
     def reset(self) -> None:
         self.state = ExtendedState(du_hat_N=self.gains.du0, dr_hat_Nm=self.gains.dr0)
         self.observer.reset()

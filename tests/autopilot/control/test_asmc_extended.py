@@ -92,15 +92,15 @@ def test_otter_circle_in_process_through_the_allocator():
     assert res.tau_r_at_limit < 0.10 and res.tau_r_sign_changes_per_s < 1.0
 
 
-def test_in_process_runs_allocate_through_the_vessel_allocator():
+def test_the_realisable_saturation_is_the_vessel_allocators():
     from autopilot.allocation import TwinThrusterAllocator
 
     ctl = make_asmc_extended(load_vessel("otter"), 0.02, reference_speed_mps=1.5)
     res = TwinThrusterAllocator(load_vessel("otter").thrusters).allocate(300.0, 10.0)
-    assert ctl.realised_forces(300.0, 10.0) == (res.achieved_tau_u_N, res.achieved_tau_r_Nm)
+    assert ctl.sat.realised(300.0, 10.0) == (res.achieved_tau_u_N, res.achieved_tau_r_Nm)
     assert res.achieved_tau_u_N < 240.0
     no_thrusters = make_asmc_extended(dataclasses.replace(load_vessel("otter"), thrusters=()), 0.02, 1.5)
-    assert no_thrusters.realised_forces(300.0, 10.0) == (300.0, 10.0)
+    assert no_thrusters.sat.realised(300.0, 10.0) == (300.0, 10.0)
 
 
 def test_steady_sideslip_balances_the_sway_equation():
