@@ -48,7 +48,7 @@ from core.native import python_class
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 from core.interface import ForceBox
 from core.thrusters import RAW_MAX, ThrusterSpec, esc_speed_cmd, generalised_forces, thrust_curve
@@ -207,9 +207,10 @@ class TwinThrusterAllocator:
         tu, tr = generalised_forces(thrust, self.specs)
         return AllocationResult(tuple(int(c) for c in raw), thrust, tu, tr, limited)
 
-    def allocate(self, tau_u_N: float, tau_r_Nm: float) -> AllocationResult:
+    def allocate(self, tau_u_N: Any, tau_r_Nm: Any) -> AllocationResult:
         """Commands realising ``(tau_u_N, tau_r_Nm)``, or the prioritised feasible
-        substitute (yaw kept, surge moved; see module docstring)."""
+        substitute (yaw kept, surge moved; see module docstring). Anything but two finite
+        numbers gives zero thrust, ``limited`` (typed ``Any``: the compiled build too)."""
         try:
             u = float(tau_u_N)
             r = float(tau_r_Nm)
@@ -232,7 +233,7 @@ class TwinThrusterAllocator:
         raw = [thrust_to_raw(s, t, self.zero_thrust_N) for s, t in zip(self.specs, thrusts)]
         return self._result(raw, limited)
 
-    def raw_and_surge(self, tau_u_N: float, tau_r_Nm: float) -> tuple[tuple[int, ...], float]:
+    def raw_and_surge(self, tau_u_N: Any, tau_r_Nm: Any) -> tuple[tuple[int, ...], float]:
         """``allocate``'s ``raw`` and ``achieved_tau_u_N`` (the control step's command and the
         surge it realises), without building the result for two thrusters."""
         if (self._twin is not None and type(tau_u_N) is float and type(tau_r_Nm) is float

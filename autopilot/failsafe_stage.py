@@ -23,8 +23,9 @@ from .failsafe import (Failsafe, FailsafeInputs, FailsafeLimits, Response, can_c
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
 from .gcs.mavlink_enums import Severity
 
-_INFO = int(getattr(Severity, "INFO"))
-_WARNING = int(getattr(Severity, "WARNING"))
+# the enum is built from pymavlink's table at import: its members are not visible to a type checker (mypyc)
+_INFO = int(getattr(Severity, "INFO"))  # noqa: B009
+_WARNING = int(getattr(Severity, "WARNING"))  # noqa: B009
 
 
 class FailsafeStage:

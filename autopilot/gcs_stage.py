@@ -67,6 +67,8 @@ class GcsStage:
         ev = station.drain_events()
         for t_ev, text in ev.texts:
             self.event(t_ev, text, False)  # the services announced them already
+        if ev.home_changed:        # a mission's NAV_RETURN_TO_LAUNCH goes to the new home
+            self.pilot.home_xy = vm.rtl_xy
         if ev.mission_changed:
             self.pilot.set_mission(station.missions.mission, station.missions.current_seq)
         for text in self.geofence.sync(station.missions):

@@ -10,7 +10,8 @@ pilot (``gcs/pilot.py``: the modes' references, missions) and the geofence.
   reference to track); mission progress to the ground station; the pilot's events and the
   mode change a mode asks for (AUTO's mission complete: HOLD);
 * ``conflict_action``: a CAN conflict's configured action (HOLD or disarm);
-* ``configure(configs)``: the guidance, manual and failsafe settings of the parameters.
+* ``configure(configs)``: the guidance, manual, failsafe, arming and RC settings of the
+  parameters (``gcs.vehicle.vehicle_settings``).
 """
 
 from __future__ import annotations
@@ -20,9 +21,7 @@ import functools
 import math
 from typing import Callable
 
-from .geofence import FENCE_ACTION_OF_PARAM
-from .gcs.link_failsafe import GCS_ACTION_OF_PARAM
-from .gcs.vehicle import VehicleContext
+from .gcs.vehicle import VehicleContext, vehicle_settings
 
 
 def pilot_settings(configs) -> dict:
@@ -30,14 +29,8 @@ def pilot_settings(configs) -> dict:
     g, man = configs.guidance, configs.manual
     return dict(speed_mps=g.speed_mps, turn_radius_m=g.turn_radius_m, accel_mps2=g.accel_mps2,
                 acceptance_radius_m=g.acceptance_radius_m, loiter_radius_m=g.loiter_radius_m,
+                hold_heading_deg=g.hold_heading_deg,
                 manual_thrust_N=man.thrust_max_N, manual_yaw_Nm=man.yaw_max_Nm)
-
-
-def failsafe_settings(configs) -> dict:
-    """The vehicle's ground-station-loss and low-battery failsafes from the parameters (its attribute names)."""
-    gf = configs.gcs_failsafe
-    return dict(gcs_timeout_s=gf.timeout_s, gcs_action=GCS_ACTION_OF_PARAM[gf.action],
-                battery_action=configs.battery.action, fence_action=FENCE_ACTION_OF_PARAM[configs.fence.action])
 
 
 class ModeStage:
@@ -51,20 +44,23 @@ class ModeStage:
         self._auto_armed = not start_armed
 
     def configure(self, configs) -> None:
-        for obj, settings in ((self.pilot, pilot_settings), (self.station.vehicle, failsafe_settings)):
+        for obj, settings in ((self.pilot, pilot_settings), (self.station.vehicle, vehicle_settings)):
             for key, value in settings(configs).items():
                 setattr(obj, key, value)
         self.geofence.settings = configs.fence
 
-    def context(self, meas, nav_ok: bool, escs_reporting: bool, battery_low: str | None) -> VehicleContext:
+    def context(self, meas, nav_ok: bool, escs_reporting: bool, battery_low: str | None,
+                battery_critical: str | None = None) -> VehicleContext:
         fresh = meas is not None and nav_ok
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
         fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True, escs_reporting=escs_reporting,
                               x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
-                              battery_low=battery_low,
+                              battery_low=battery_low, battery_critical=battery_critical,
                               fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
+                              if fence.active and meas is not None else None,
+                              goal_refusal=functools.partial(fence.goal_refusal, (x, y))
                               if fence.active and meas is not None else None)
 
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
@@ -74,7 +70,8 @@ class ModeStage:
         if not missions.mission:
             return None
         seq = missions.current_seq if start_seq is None else start_seq
-        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission))
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission),
+                                             missions.numbering.offset)
 
     def decide(self, now_s: float, meas, ctx: VehicleContext, stopped: bool, surge_N: float):
         """The demand of this step (module doc); ``stopped``: a STOP failsafe holds."""
@@ -89,7 +86,9 @@ class ModeStage:
                               hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                               manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
                               speed_mps=math.hypot(meas.u_mps, meas.v_mps) if meas is not None else 0.0,
-                              surge_N=surge_N)
+                              surge_N=surge_N,
+                              station_heading_rad=vm.station_heading_rad if vm.station_heading_rad is not None
+                              else math.nan)
         self.send(self.station.progress(pilot.current_item(now_s), pilot.take_reached(now_s),
                                         complete=pilot.mission_complete))
         for t_ev, text in pilot.drain_events():

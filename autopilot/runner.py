@@ -31,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from core.process_args import clock_name
+from core.process_args import clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from core.scheduler import FixedRateSchedule, steps_per_period
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
@@ -82,6 +82,7 @@ class AutopilotRunner:
         self._rss_every = int(round(10.0 / scenario.dt_s))   # a memory sample every 10 s
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
         self._last_step_wall: float | None = None
+        self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
 
     # -- what the tests and tools read (the step's) -------------------------------------------
 
@@ -217,6 +218,7 @@ class AutopilotRunner:
         silent_logged = False
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
+        self._cpu0 = loop_cpu_s()
         while not (self.stop is not None and self.stop.stop):
             msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
             if msg is not None:
@@ -266,6 +268,8 @@ class AutopilotRunner:
             "mavlink": dict(self.mav.stats),
             "gcs": dict(gcs.stats) if gcs is not None else None,
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
+            "recording": self.sink.drop_counts(),
+            "loop_cpu_s": loop_cpu_s(self._cpu0),
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             **{k: doc[k] for k in ("navigation", "battery", "trust")},

@@ -52,21 +52,22 @@ from .failsafe_stage import FailsafeStage
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .gcs.identity import uid_for
 from .gcs.mavlink_enums import Severity
-
-_INFO = int(getattr(Severity, "INFO"))
-_WARNING = int(getattr(Severity, "WARNING"))
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates
-from .gcs.vehicle import VehicleContext
+from .gcs.vehicle import VehicleContext, vehicle_settings
 from .gcs_stage import GcsStage
 from .geofence import Geofence, load_fence_file
-from .mode_stage import ModeStage, failsafe_settings, pilot_settings
+from .mode_stage import ModeStage, pilot_settings
 from .navigation.intake import NavigationIntake
 from .params.configs import effective_configs
 from .params.stage import ParameterStage
 from .recorder import Recorder
 from .setup import AutopilotSetup
+
+# the enum is built from pymavlink's table at import: its members are not visible to a type checker (mypyc)
+_INFO = int(getattr(Severity, "INFO"))  # noqa: B009
+_WARNING = int(getattr(Severity, "WARNING"))  # noqa: B009
 
 
 @python_class
@@ -147,7 +148,7 @@ class AutopilotStep:
         self.station = GroundStation(gcs.mav if gcs is not None else _NullEncoder(), home, self.params.table,
                                      rates=None if gcs is not None else no_streams,
                                      initial_mode=self.cfg.start_mode, mission=mission,
-                                     uid=uid_for(view.vessel_name), **failsafe_settings(configs))
+                                     uid=uid_for(view.vessel_name), **vehicle_settings(configs))
         self.modes = ModeStage(self.station, pilot, geofence, self.cfg.start_armed, self.event, self._send_gcs)
         self.gcs = GcsStage(self.station, pilot, geofence, gcs, tlog, self.n_esc, self.event, self.counters)
         if mission_file is not None:       # a .plan's geoFence and rallyPoints
@@ -243,7 +244,7 @@ class AutopilotStep:
 
     def _context(self, meas: Measurement | None, wall_s: float) -> VehicleContext:
         return self._modes().context(meas, self.failsafe is None, self.can.escs_reporting(wall_s),
-                                     self.can.battery.low_reason)
+                                     self.can.battery.low_reason, self.can.battery.critical_reason)
 
     def _apply_params(self, now_s: float) -> None:
         """Parameter changes take effect here, at a step boundary (reset rules: docs/parameters.md)."""

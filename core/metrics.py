@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +67,7 @@ class TrackingMetrics:
         self._ix = self._iy = 0.0
         self.steady_max_error_m = float("nan")
 
-    def add(self, t_s: float, x_e_m: float, y_e_m: float, saturated: bool) -> None:
+    def add(self, t_s: float, x_e_m: float, y_e_m: float, saturated: Any) -> None:
         ax, ay = abs(x_e_m), abs(y_e_m)
         t_last = self.t_last
         if t_last is None:

@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from core.process_args import check_speedup, clock_name
+from core.process_args import check_speedup, clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
 from drivers.mavlink_link import MavlinkLink
@@ -71,6 +71,7 @@ class SitlRunner:
         self.n_steps = int(round((t_final_s if t_final_s is not None else scenario.t_final_s) / self.dt))
         self.autopilot_present = lockstep
         self.wait_s = 0.0
+        self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
         self.counters = {"commands": 0, "lockstep_timeouts": 0, "free_running_steps": 0, "can_frames_in": 0,
                          "foreign_commands": 0}
 
@@ -158,6 +159,7 @@ class SitlRunner:
         n = self.n_steps
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
+        self._cpu0 = loop_cpu_s()
         wall0 = self._pace_origin = time.monotonic()
         self.log(f"{sc.name}: {sc.vessel.name}, {n} steps of {dt:g} s, {clock_name(self.lockstep, self.speedup)}")
         k_done = -1
@@ -220,6 +222,8 @@ class SitlRunner:
             "can_decoder": dict(self.decoder.stats),
             "can_decoder_last_error": self.decoder.last_error,
             "mavlink": dict(self.mav.stats),
+            "recording": self.sink.drop_counts(),
+            "loop_cpu_s": loop_cpu_s(self._cpu0),
         }
         self.log(f"done: {summary['t_final_s']:.2f} s simulated in {wall:.2f} s, "
                  f"{counters['commands']} commands, {self.decoder.stats.get('malformed', 0)} malformed CAN frames")

@@ -57,7 +57,7 @@ own ids and sequence numbers, losslessly.
 
 from __future__ import annotations
 
-from core.native import python_class, subclassable
+from core.native import mypyc_attr, python_class
 
 import math
 import random
@@ -141,7 +141,7 @@ class _Stream:
         return True
 
 
-@subclassable
+@mypyc_attr(allow_interpreted_subclasses=True)   # a test's reference copy subclasses it
 class SensorSuite:
     """Samples the true state into MAVLink messages (module doc for conventions).
 
@@ -174,13 +174,14 @@ class SensorSuite:
     def pending(self) -> int:
         return len(self._queue)
 
-    def sample(self, t_s: float, state: Sequence[float], accel_body: Sequence[float]) -> list[Any]:
+    def sample(self, t_s: float, state: Sequence[Any], accel_body: Sequence[Any]) -> list[Any]:
         """Messages released at simulated time ``t_s`` (seconds since boot, >= 0, not
         decreasing) for the true ``state = [x_m, y_m, psi_rad, u_mps, v_mps, r_radps]``
         and body accelerations ``accel_body = (u_dot_mps2, v_dot_mps2)``.
 
         Raises ``ValueError`` on a non-finite or malformed input (a diverged simulation
-        must not turn into plausible sensor data).
+        must not turn into plausible sensor data); the inputs are typed ``Any`` so that the
+        compiled build converts and refuses them as the pure-Python one does.
         """
         t_s = float(t_s)
         isfinite = math.isfinite

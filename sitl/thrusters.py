@@ -115,8 +115,9 @@ class EscEmulator:
         """Simulated time of the last accepted command (None before the first)."""
         return self._last_cmd_s
 
-    def command(self, raw_values: Sequence[int], now_s: float) -> bool:
-        """Accept or reject one RawCommand (see class doc); return whether accepted."""
+    def command(self, raw_values: Any, now_s: Any) -> bool:
+        """Accept or reject one RawCommand (see class doc); return whether accepted (the
+        inputs typed ``Any``: the compiled build refuses what the pure-Python one does)."""
         try:
             ok = (len(raw_values) == len(self.specs)
                   and all(_valid_raw(v) for v in raw_values)

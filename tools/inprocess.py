@@ -7,7 +7,8 @@ For campaigns (``usv sweep``), ``usv reproduce``, tests and benchmarks. ``run_in
 returns the run's ``RunLog``: per autopilot step that tracked (its time, the state the SITL
 had then, the reference, the true disturbance, the controller's signals) and ``figures``,
 the ``summary.json`` figures of the same scenario's ``usv run --lockstep`` (the autopilot's
-tracking figures and the truth's, computed by the same code: docs/campaigns.md).
+tracking figures, the truth's and how it was flown, ``flight``, computed by the same code:
+docs/campaigns.md).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from core.interface import SIGNALS, Controller, Reference
 from core.native import python_class
 from core.scenario import Scenario
 from sitl.step import SitlStep
-from tools import truth
+from tools import flight, truth
 from tools.compose import Composed, compose
 from tools.loopback import Loopback
 
@@ -104,6 +105,9 @@ def run_inprocess(scenario: Scenario | Composed, controller: str | Controller | 
     figures: dict[str, Any] = {"t_start_s": autopilot.t_start, **autopilot.recorder.tracking.summary()}
     figures["truth"] = (truth.from_arrays(cols, data, plant["t_s"], plant["state"], autopilot.t_start,
                                           autopilot.steady_after_s) if autopilot.t_start is not None else None)
+    battery = sitl.summary().get("battery") or {}
+    figures["flight"] = flight.from_arrays(cols, data, autopilot.t_start, autopilot.steady_after_s, plant["t_s"],
+                                           plant["state"], battery.get("drawn_Wh"), sim_setup.view.vessel)
     figures["failsafes"] = autopilot.failsafe_counts()
     figures["failsafe_steps"] = autopilot.counters["failsafe_steps"]
     ia, ib = truth.pair_times(data[:, 0], plant["t_s"])

@@ -13,7 +13,6 @@ exactly, so a grid of ``n_u * n_v * n_r`` nodes costs ``n_u + n_v + n_r`` expone
 
 from __future__ import annotations
 
-import math
 from math import exp
 from dataclasses import dataclass
 from typing import Callable
@@ -52,6 +51,10 @@ class GaussianGrid:
 
     def __post_init__(self) -> None:
         check_fields(self, "rbf")
+        for name in ("width_u", "width_v", "width_r"):  # the law divides by the square
+            w = getattr(self, name)
+            if not w * w > 0.0:
+                raise ValueError(f"rbf: {name} must be > 0 with a square above zero, got {w!r}")
 
     @property
     def n_nodes(self) -> int:

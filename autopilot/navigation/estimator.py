@@ -10,7 +10,9 @@ Sources, the latest accepted message of each:
   vertical datum of ``home.h0_m``; a datum offset ``dh`` shifts x, y by only
   ``dh * s / R``.)
 * ``ATTITUDE``: ``psi_rad = yaw`` wrapped into (-pi, pi], ``r_radps = yawspeed``.
-* ``HIGHRES_IMU``: ``yacc`` (body, starboard) and ``zgyro``.
+* ``HIGHRES_IMU``: ``yacc`` (body, starboard) less the accelerometer calibration's
+  ``INS_ACCOFFS_Y`` (``accel_offsets_mps2``; the x and z offsets calibrate axes nothing here
+  uses) and ``zgyro``.
 
 Derived (body-frame velocity by rotating the NED velocity with the ATTITUDE heading)::
 
@@ -44,7 +46,7 @@ clock) and ``GPS_RAW_INT`` (its reported accuracy) are taken as side information
 
 from __future__ import annotations
 
-from core.native import subclassable
+from core.native import mypyc_attr
 
 import math
 from typing import Any, NamedTuple
@@ -108,6 +110,13 @@ def _num(msg: Any, name: str) -> float:
     return x
 
 
+#: the messages the autopilot reads from its navigation source (the estimator's, the
+#: ``SYSTEM_TIME`` lockstep clock, ``GPS_RAW_INT`` passed on to the ground station); the
+#: navigation link decodes only these and the source's ``HEARTBEAT`` (input all the same:
+#: the source-silence failsafe)
+MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "HIGHRES_IMU", "SYSTEM_TIME", "GPS_RAW_INT")
+
+
 def is_foreign(msg: Any, source: tuple[int, int] | None, trust: NavTrust | None) -> bool:
     """True if ``msg`` is not from ``source`` (a ``trust`` notes the sender); False without a
     source. A message without a sender is malformed (``_Reject``)."""
@@ -124,15 +133,16 @@ def is_foreign(msg: Any, source: tuple[int, int] | None, trust: NavTrust | None)
     return True
 
 
-@subclassable
+@mypyc_attr(allow_interpreted_subclasses=True)   # a test's reference copy subclasses it
 class NavEstimator:
     """State machine from received navigation messages to ``Measurement`` (module doc)."""
 
-    def __init__(self, home: Home, *, max_age_s: float = 1.0, require_imu: bool = True,
+    def __init__(self, home: Any, *, max_age_s: float = 1.0, require_imu: bool = True,
                  max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
                  max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
                  reorder_window_s: float = 5.0, source: tuple[int, int] | None = None,
-                 extrapolate: bool = False, trust: NavTrust | None = None) -> None:
+                 extrapolate: bool = False, trust: NavTrust | None = None,
+                 accel_offsets_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         #: carry position and heading from their fix to ``now_s`` and take the yaw rate
         #: from the fresher of ATTITUDE and the IMU gyro (``measurement``)
         self.extrapolate = bool(extrapolate)
@@ -143,7 +153,7 @@ class NavEstimator:
                           ("max_accel_mps2", max_accel_mps2), ("reorder_window_s", reorder_window_s)):
             if not (isinstance(val, (int, float)) and val > 0.0):
                 raise ValueError(f"navigation: {name} must be > 0, got {val!r}")
-        self.home = home
+        self.home: Home = home
         self.max_age_s = float(max_age_s)
         self.require_imu = bool(require_imu)
         self.max_range_m = float(max_range_m)
@@ -151,6 +161,9 @@ class NavEstimator:
         self.max_yaw_rate_radps = float(max_yaw_rate_radps)
         self.max_accel_mps2 = float(max_accel_mps2)
         self.reorder_window_s = float(reorder_window_s)
+        #: the accelerometer's calibration (``INS_ACCOFFS_X/Y/Z``), subtracted from HIGHRES_IMU's
+        #: acceleration before use (only the sway axis, y, is used: v_dot)
+        self.accel_offsets_mps2 = accel_offsets_mps2
         if trust is not None and source is not None:
             raise ValueError("navigation: give the source in the trust's limits, not both")
         self.trust = trust
@@ -175,11 +188,13 @@ class NavEstimator:
 
     # -- input ---------------------------------------------------------------------------
 
-    def feed(self, msg: Any, now_s: float, from_source: bool = False) -> bool:
+    def feed(self, msg: Any, now_s: Any, from_source: bool = False) -> bool:
         """Take one received message at the caller's time ``now_s``; True if it was used.
         ``from_source``: the caller has found it is the source's (``is_foreign`` false).
 
-        Never raises: whatever ``msg`` is, a rejection only increments a counter.
+        Never raises: whatever ``msg`` (or ``now_s``) is, a rejection only increments a
+        counter. (``home`` and ``now_s`` are typed ``Any`` so that the compiled build checks
+        them as the pure-Python one does, with a ``ValueError`` or a count.)
         """
         try:
             if type(now_s) is not float and not is_number(now_s):
@@ -251,7 +266,7 @@ class NavEstimator:
 
     def _on_imu(self, msg: Any, now_s: float) -> None:
         stamp_s = _num(msg, "time_usec") * 1e-6
-        yacc, zgyro = _num(msg, "yacc"), _num(msg, "zgyro")
+        yacc, zgyro = _num(msg, "yacc") - self.accel_offsets_mps2[1], _num(msg, "zgyro")
         if abs(yacc) > self.max_accel_mps2 or abs(zgyro) > self.max_yaw_rate_radps:
             raise _Reject("out_of_range")
         self._check_order("imu", stamp_s)

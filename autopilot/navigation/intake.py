@@ -24,9 +24,16 @@ from typing import Any, Callable
 
 from autopilot.gcs.sensor_status import gps_raw_of
 
+from . import estimator, state_input
 from .estimator import NavEstimator
 from .state_input import StateInput
 from .trust import NavTrust
+
+
+def source_messages(model: str) -> tuple[str, ...]:
+    """The messages the reader of a ``[sensors] model`` source takes (what the navigation link
+    decodes, with the source's ``HEARTBEAT``)."""
+    return state_input.MESSAGES if model == "state" else estimator.MESSAGES
 
 
 class NavigationIntake:
@@ -37,7 +44,7 @@ class NavigationIntake:
             self.estimator: Any = StateInput(max_age_s=cfg.nav_timeout_s, trust=self.trust)
         else:
             self.estimator = NavEstimator(home, max_age_s=cfg.nav_timeout_s, extrapolate=cfg.nav_extrapolate,
-                                          trust=self.trust)
+                                          trust=self.trust, accel_offsets_mps2=cfg.accel_offsets_mps2)
         self.event = event or (lambda t_s, text: None)
         self._foreign_reported = 0
         self.last_input_wall = wall_s
@@ -46,8 +53,11 @@ class NavigationIntake:
         self._gps_state: Any = None
 
     def configure(self, cfg) -> None:
-        """The settings in force (a parameter change): the navigation timeout."""
+        """The settings in force (a parameter change): the navigation timeout, the
+        accelerometer's calibration (``INS_ACCOFFS_*``: the estimator's; full-state feedback has no IMU)."""
         self.estimator.max_age_s = cfg.nav_timeout_s
+        if isinstance(self.estimator, NavEstimator):
+            self.estimator.accel_offsets_mps2 = cfg.accel_offsets_mps2
 
     def feed(self, msg: Any, now_s: float, wall_s: float) -> float | None:
         """Take one message (module doc); the source's clock [s] if it is its tick, else None."""

@@ -24,6 +24,11 @@ from .estimator import _Reject, is_foreign
 from .trust import NavTrust
 
 
+#: the messages the autopilot reads from a full-state source (the state, the ``SYSTEM_TIME``
+#: lockstep clock); the navigation link decodes only these and the source's ``HEARTBEAT``
+MESSAGES = ("V2_EXTENSION", "SYSTEM_TIME")
+
+
 class StateInput:
     def __init__(self, *, max_age_s: float, trust: NavTrust) -> None:
         if not max_age_s > 0.0:
@@ -43,7 +48,7 @@ class StateInput:
         caller has found it is the source's). Never raises."""
         try:
             kind = msg.get_type()
-            if kind not in ("V2_EXTENSION", "SYSTEM_TIME"):
+            if kind not in MESSAGES:
                 raise _Reject("ignored")
             if not from_source and self.is_foreign(msg):
                 raise _Reject("foreign")

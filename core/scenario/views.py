@@ -75,12 +75,14 @@ class AutopilotView(_Run):
     nav_rate_hz: float | None = None
     #: the navigation source the boat has (``[sensors] model``): ``gnss_ins`` or ``state``
     nav_model: str = "gnss_ins"
+    #: the vessel's actuator (``VesselModel.actuator``): ``thrusters`` or ``generalised_force``
+    actuator: str = "thrusters"
+    #: the vessel file's admissible yaw rate ``[limits] r_max_radps`` (inf: not stated)
+    r_max_radps: float = float("inf")
 
     def __post_init__(self) -> None:
         if self.nav_model not in NAV_MODELS:
             raise ValueError(f"[sensors] model must be one of {', '.join(NAV_MODELS)}, got {self.nav_model!r}")
-    #: the vessel's actuator (``VesselModel.actuator``): ``thrusters`` or ``generalised_force``
-    actuator: str = "thrusters"
 
 
 @dataclass(frozen=True)

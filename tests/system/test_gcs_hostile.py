@@ -91,8 +91,10 @@ class Attacker(threading.Thread):
         with MavlinkLink(f"udpin:127.0.0.1:{self.port}", source_system=255, source_component=190) as gs:
             self.recv(gs, "HEARTBEAT")
             home = Home(63.4305, 10.3951, 0.0)
-            pts = [geodetic_from_ned(20.0, 0.0, 0.0, home), geodetic_from_ned(20.0, 20.0, 0.0, home)]
-            gs.send(gs.mav.mission_count_encode(1, 1, 2, 0))
+            # home in item 0 (the vehicle is ArduPilot), then two waypoints
+            pts = [geodetic_from_ned(0.0, 0.0, 0.0, home), geodetic_from_ned(20.0, 0.0, 0.0, home),
+                   geodetic_from_ned(20.0, 20.0, 0.0, home)]
+            gs.send(gs.mav.mission_count_encode(1, 1, len(pts), 0))
             for _ in pts:
                 req = self.recv(gs, "MISSION_REQUEST_INT")
                 lat, lon, _ = pts[req.seq]
@@ -143,7 +145,7 @@ def test_flood_leaves_rate_mission_and_parameters(tmp_path):
     print(f"\nhostile: {att.sent} frames in {att.blast_s:.1f} s; link {ap['gcs']}; loop {loop}")
     assert att.sent == N_FRAMES
     assert att.before == att.after and len(att.before) >= 80
-    assert att.mission_before == att.mission_after and len(att.mission_before) == 2
+    assert att.mission_before == att.mission_after and len(att.mission_before) == 3      # home + 2
     # the autopilot read the flood itself (pymavlink counts a frame it rejects; random bytes
     # with no start marker are skipped without a count, and what overflowed the socket
     # buffer the kernel dropped)

@@ -1,5 +1,6 @@
 """One pipeline: an in-process run (``tools/inprocess.py``, what ``usv sweep`` runs per case)
-gives the ``summary.json`` figures of the same scenario's lockstep run through the wires,
+gives the ``summary.json`` figures (the autopilot's, the truth's, ``flight``) of the same
+scenario's lockstep run through the wires,
 to the last digit, for every shipped scenario and every registered controller.
 
 The quick check runs the two real runners (``SitlRunner``, ``AutopilotRunner``) in two
@@ -31,6 +32,7 @@ from drivers.mavlink_link import MavlinkLink, free_udp_port
 from drivers.signals import StopFlag
 from pymavlink import mavutil
 from sitl.runner import SitlRunner
+from tools import flight
 from tools import run as usv_run
 from tools.compose import compose
 from tools.inprocess import FIGURES, TRUTH_FIGURES, run_inprocess
@@ -85,6 +87,11 @@ def assert_same_figures(doc: dict, figures: dict) -> None:
     if truth is not None:
         for key in (*TRUTH_FIGURES, "samples"):
             assert _same(truth[key], mine[key]), ("truth", key, truth[key], mine[key])
+    flown, mine = doc.get("flight"), figures["flight"]
+    assert (flown is None) == (mine is None), (flown, mine)
+    if flown is not None:
+        for key in flight.KEYS:
+            assert _same(flown[key], mine[key]), ("flight", key, flown[key], mine[key])
 
 
 SCENARIOS = shipped_scenarios()

@@ -1,11 +1,11 @@
 """The realistic-vessel scenarios (docs/otter.md): ``otter_circle`` and ``otter_survey``.
 
 They load; their controller tables follow the documented scaling rule; and each controller
-does what docs/otter.md reports, in process (``run_inprocess``: the one pipeline, the
-figures of ``usv run --lockstep``). The bounds state behaviour seen in the runs the report's
-tables come from (measured value and margin in each docstring): they are not tuned to pass.
-One short two-process run (los_pid, 60 s) checks the best controller through the SITL and
-autopilot processes too.
+does what docs/otter.md reports, in process (``run_inprocess``: the one pipeline, the figures
+of ``usv run --lockstep`` to the last digit: 10 Hz GNSS/INS, allocation, propellers). The
+bounds state behaviour seen in the runs the report's tables come from (measured value and
+margin in each docstring): they are not tuned to pass. One short two-process run (los_pid,
+60 s) checks the best controller through the SITL and autopilot processes too.
 """
 
 from __future__ import annotations
@@ -20,13 +20,15 @@ import pytest
 
 from autopilot.allocation import TwinThrusterAllocator
 from autopilot.control.asmc import AsmcParams
+from autopilot.control.registry import make_controller
 from tools.cli import main as usv
 from tools.inprocess import run_inprocess
 from core.scenario import load_scenario
 from tools.compose import compose, load_composed
+from sitl.dynamics import Hull
 
 SCENARIOS = ("otter_circle", "otter_survey")
-CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid", "asmc_extended")
 
 
 @functools.lru_cache(maxsize=None)
@@ -90,7 +92,10 @@ def test_asmc_parameters_follow_the_documented_scaling_rule():
     p = ap.make_controller("asmc").params
     vs = load_scenario("otter_circle").vessel
     kV, kT = 2.0 / 9.0, 1.0
-    kmu, kmr = vs.m11 / 25.8, vs.m33 / 2.76
+    # the rule was applied once, at the yaw inertia the vessel file had then (41.44 kg m^2; the
+    # reference's 42.65 is 2.9 % more): the gains were left as designed (docs/otter.md)
+    kmu, kmr = vs.m11 / 25.8, 41.44 / 2.76
+    assert vs.m33 == pytest.approx(41.44 * 1.029, rel=1e-3)
     kFu, kG, kA = kmu * kV / kT, kmr * kV / kT**2, kV / kT
     expected = {
         "lam": p0.lam * kV, "big_m": 2.0**2, "gamma1": p0.gamma1, "gamma2": p0.gamma2,
@@ -130,27 +135,41 @@ def test_survey_pattern_and_turning_arithmetic():
     assert 0.0 < sc.t_final_s - traj.duration_s <= 5.0          # ends just past the pattern
     x0 = both.sitl.initial_state
     assert math.hypot(*x0[:2]) < 5.0 and x0[3:] == (0.0, 0.0, 0.0)
-    # the turn is within the Otter's turning ability (docs/otter.md, "Survey")
+    # the turn is within the Otter's turning ability (docs/otter.md, "Survey"): the plant's own
+    # steady turn at U = 1.5 m/s, r = U / R = 0.15 rad/s (sway balance solved for v)
     vs = sc.vessel
     U, R = traj.speed_mps, traj.turn_radius_m
-    r = U / R
-    steady_yaw_moment = vs.d33 * r + vs.d33_quad * r * r                      # 16.7 N m
+    v, tau_u, tau_r = steady_turn(vs, U, U / R)
+    assert v == pytest.approx(-0.096, abs=0.001)                               # sideslip, 3.7 deg
+    assert tau_r == pytest.approx(10.0, abs=0.05) and tau_u == pytest.approx(118.4, abs=0.1)
     al = TwinThrusterAllocator(vs.thrusters)
     tau_u_cruise = vs.d11 * (U + 0.2)                                         # against the current
-    lo, hi = al.surge_range_N(steady_yaw_moment)
+    lo, hi = al.surge_range_N(tau_r)
     assert lo <= tau_u_cruise <= hi                                           # feasible together
-    assert steady_yaw_moment < 0.5 * 0.395 * (2 * 119.8 - tau_u_cruise)       # < half of what is left
-    sideslip = math.sqrt(vs.m11 * U * r / vs.d22_quad)                        # 0.31 m/s
-    assert sideslip < 0.5
+    assert tau_r < 0.5 * 0.395 * (2 * 119.8 - tau_u_cruise)                   # < half of what is left
+    # the circle's turn (1.8 m/s, R = 30 m) needs a small negative moment: unstable hull
+    assert steady_turn(vs, 1.8, 0.06)[2] == pytest.approx(-1.26, abs=0.05)
 
 
-# -- the acceptance ----------------------------------------------------------------------------
+def steady_turn(vs, u: float, r: float) -> tuple[float, float, float]:
+    """``(v, tau_u, tau_r)`` of the plant's steady turn at ``(u, r)`` in calm water."""
+    hull = Hull(vs)
+    lo, hi = -1.0, 1.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if hull.loads(0.0, (0, 0, 0, u, mid, r), (0.0, 0.0, 0.0))[6] > 0.0 else (lo, mid)
+    loads = hull.loads(0.0, (0, 0, 0, u, lo, r), (0.0, 0.0, 0.0))
+    return lo, -loads[4], -loads[7]
+
+
+# -- the acceptance ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
-    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.227 m,
-    survey: 0.502 m; bound 1 m)."""
+    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.165 m,
+    survey: 0.393 m; bound 1 m), its commands clipped in under 5 % of the steady steps
+    (measured 0 % and 1.0 %)."""
     assert _steady_max(scenario, "los_pid") < 1.0
     sat, _ = _steady_sat(scenario, "los_pid")
     assert sat < 0.05
@@ -162,33 +181,27 @@ def test_best_controller_stays_within_1m_after_convergence(scenario):
 @pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
 @pytest.mark.slow
 def test_the_papers_law_starves_surge_on_the_otters_propellers(scenario, controller):
-    """Tens of metres (circle 27.1 / 31.3 m, survey 37.3 / 64.2 m; bound 10 m): the allocator
-    keeps the chattering yaw moment and gives surge way, the boat falls behind, commanded
-    surge saturates (54-83 % of the steps) and the disturbance-bound estimate keeps growing."""
-    assert _steady_max(scenario, controller) > 10.0
+    """Tens of metres (circle 64.6 / 62.0 m, survey 43.1 / 42.7 m; bound 30 m): the yaw moment
+    chatters at its limit (56-73 % of the steady window), the allocator keeps it and gives surge
+    way, the boat falls behind, commanded surge saturates (91-95 % of the steps; bound 85 %) and
+    the disturbance-bound estimate keeps growing (210-224 at 300 s)."""
+    assert _steady_max(scenario, controller) > 30.0
     _, log = _run(scenario, controller)
-    assert log.figures["saturated_fraction"] > 0.4
+    assert log.figures["saturated_fraction"] > 0.85
+    assert _steady_sat(scenario, controller)[1] > 0.4
     dr = log.signals["dr_hat_Nm"]
     assert dr[-1] > 100.0 and dr[-1] > dr[len(dr) // 2]
 
 
 @pytest.mark.slow
-def test_circle_corrected_variant_chatters_more_than_the_faithful_one():
-    """Its coefficient g = alpha_u - (m11/m22) u is about half the faithful alpha_u, so the
-    same reaching term asks for about twice the yaw moment: a higher loop gain (clipped in
-    91 % of the steady steps against 57 %)."""
-    assert _steady_sat("otter_circle", "asmc_corrected")[0] > _steady_sat("otter_circle", "asmc")[0]
-
-
-@pytest.mark.slow
 def test_asmc_asks_for_force_pairs_the_propellers_cannot_produce():
     """The force box (eq 2) is a rectangle; the Otter's two propellers realise a parallelogram
-    (yaw priority in allocation): 64 % / 89 % of the ASMC's saturated commands lie outside it,
-    2-4 % of the baselines'."""
+    (yaw priority in allocation): 96 % / 98 % of the ASMC's box-saturated commands lie outside
+    it (bound 90 %), 3 % of los_pid's and 5 % of smc_baseline's (lost on this hull; bounds 5 %, 7 %)."""
     sc, _ = _run("otter_circle", "los_pid")
     al = TwinThrusterAllocator(sc.vessel.thrusters)
-    for controller, lo, hi in (("asmc", 0.5, 1.0), ("asmc_corrected", 0.5, 1.0), ("los_pid", 0.0, 0.05),
-                               ("smc_baseline", 0.0, 0.05)):
+    for controller, lo, hi in (("asmc", 0.9, 1.0), ("asmc_corrected", 0.9, 1.0), ("los_pid", 0.0, 0.05),
+                               ("smc_baseline", 0.0, 0.07)):
         s = _run("otter_circle", controller)[1].signals
         infeasible = np.mean([not al.is_feasible(u, r) for u, r in zip(s["tau_u_N"][::10], s["tau_r_Nm"][::10])])
         assert lo <= infeasible <= hi, (controller, infeasible)
@@ -196,48 +209,38 @@ def test_asmc_asks_for_force_pairs_the_propellers_cannot_produce():
 
 @pytest.mark.slow
 def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
-    """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering and track
-    (0.63 / 0.62 m, never clipped; bound 1 m): the Otter's m23 = 11 kg m puts tau_r straight
-    into the measured v_dot, i.e. into s2 (docs/otter.md)."""
-    for controller in ("asmc", "asmc_corrected"):
+    """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering: the Otter's
+    m23 = 12.25 kg m puts tau_r straight into the measured v_dot, i.e. into s2 (docs/otter.md).
+    Without the relay the faithful law runs wider (1.94 m; bound 2.2 m), the corrected one
+    holds 0.82 m (bound 0.9 m), propellers and 10 Hz navigation included."""
+    for controller, bound in (("asmc", 2.2), ("asmc_corrected", 0.9)):
         sat, at_limit = _steady_sat("otter_circle", controller, no_m23=True)
         assert sat < 0.05 and at_limit < 0.01
-        assert _steady_max("otter_circle", controller, no_m23=True) < 1.0
+        assert _steady_max("otter_circle", controller, no_m23=True) < bound
 
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
-def test_circle_smc_baseline_within_1m():
-    """0.60 m with its rule-based switching gains (bound 1 m), never clipped in the steady window."""
-    assert _steady_max("otter_circle", "smc_baseline") < 1.0
-    assert _steady_sat("otter_circle", "smc_baseline")[0] < 0.01
-
-
-@pytest.mark.slow
-def test_survey_smc_baseline_loses_the_port_turns():
-    """Starboard turns 1.8-2.3 m, port turns 9.2-10.1 m: the switching gain from its rule
-    covers the wind only (the Otter's quadratic damping is not in the rule), so it runs wide
-    and needs ~30 s to recover."""
-    sc, log = _run("otter_survey", "smc_baseline")
-    t, e = _error(log)
-    traj = compose(sc).autopilot.make_trajectory()
-    v = traj.speed_mps
-    segs = traj._segments
-    turns = [(segs[i].t0_s, segs[i + 1].t0_s + segs[i + 1].length_m / v, segs[i].turn)
-             for i in range(len(segs) - 1) if segs[i].kind == "arc" and segs[i + 1].kind == "arc"]
-    assert len(turns) == 4
-    peak = {+1.0: [], -1.0: []}
-    for a, b, turn in turns:
-        peak[turn].append(float(e[(t >= a) & (t < b + 20.0)].max()))
-    assert max(peak[+1.0]) < 3.0
-    assert min(peak[-1.0]) > 5.0
+def test_smc_baseline_is_lost_by_the_munk_moment_in_its_model(scenario):
+    """53.8 m (circle) and 80.0 m (survey; bound 20 m): its nominal model carries the
+    reference's Munk moment (yaw coupling "uv"), which its yaw law cancels from the measured
+    sway velocity; the same law with the model's coupling "none" on the same hull holds
+    3.30 m and 1.44 m (bounds 3.6 m, 1.6 m; docs/otter.md)."""
+    assert _steady_max(scenario, "smc_baseline") > 20.0
+    sc = load_scenario(scenario)
+    nominal = dataclasses.replace(sc.vessel.nominal_model(), yaw_coupling="none")
+    ctl = make_controller("smc_baseline", nominal, sc.vessel.force_box(), sc.dt_s, sc.controller_table,
+                          compose(sc).autopilot.smc_gains())
+    log = run_inprocess(sc, ctl)
+    assert log.figures["steady_max_error_m"] < {"otter_circle": 3.6, "otter_survey": 1.6}[scenario]
 
 
 @pytest.mark.slow
 def test_survey_final_stop():
     """After 297.1 s the reference stops dead at the last waypoint (a 1.5 m/s step). With full
     reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; asmc_extended
-    stops within 0.75 m and smc_baseline within 1.0 m (bounds 0.85 m, 1.1 m), los_pid (a path
-    follower with a 1 rad/s speed loop that turns round instead of reversing) overshoots 2.6 m."""
+    stops within 0.79 m (bound 0.87 m), los_pid (a path follower with a 1 rad/s speed loop that
+    turns round instead of reversing) overshoots 2.79 m (bound: above 2 m)."""
     t1 = _windows("otter_survey")[1]
     m11, d11, reverse = 85.5, 77.55, 134.0
     u_inf = reverse / d11
@@ -245,12 +248,11 @@ def test_survey_final_stop():
     d_min = (1.5 + u_inf) * (m11 / d11) * (1.0 - math.exp(-t_stop * d11 / m11)) - u_inf * t_stop
     assert d_min == pytest.approx(0.463, abs=0.005)
     stop = {}
-    for controller in ("smc_baseline", "los_pid", "asmc_extended"):
+    for controller in ("los_pid", "asmc_extended"):
         t, e = _error(_run("otter_survey", controller)[1])
         stop[controller] = float(e[t > t1].max())
-    assert 0.95 * d_min < stop["asmc_extended"] < 0.85
-    assert 0.95 * d_min < stop["smc_baseline"] < 1.1
-    assert stop["los_pid"] > 1.0
+    assert 0.95 * d_min < stop["asmc_extended"] < 0.87, stop
+    assert stop["los_pid"] > 2.0, stop
 
 
 # -- one short run through the two processes -------------------------------------------------
@@ -266,3 +268,15 @@ def test_two_process_los_pid_on_the_otter_circle(tmp_path):
     assert s["sitl"]["counters"]["commands"] == 3000 and s["failsafe_steps"] == 0
     assert s["steady_after_s"] == 30.0
     assert s["steady_max_error_m"] < 1.0
+
+
+@pytest.mark.parametrize("name", ["otter_gcs", "otter_circle", "otter_survey", "paper_circle"])
+def test_a_shipped_boats_accelerometer_calibration_is_its_simulated_imus_bias(name):
+    """INS_ACCOFFS_* (the autopilot's ``accel_offset_*_mps2``) calibrate the simulated IMU: a
+    shipped scenario states both, equal, as a calibrated boat has them (otter_gcs, the one a
+    ground station connects to, has a biased IMU, so QGroundControl's accelerometer check
+    reads a real calibration; the others an unbiased one)."""
+    c = load_composed(name)
+    assert c.autopilot.config.accel_offsets_mps2 == tuple(c.sitl.sensors.accel_bias_mps2)
+    if name == "otter_gcs":
+        assert any(c.autopilot.config.accel_offsets_mps2)

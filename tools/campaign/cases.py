@@ -22,7 +22,7 @@ from tools.inprocess import run_inprocess
 from core.scenario import DEFAULT_SCENARIO, ScenarioError, read_scenario_data, scenario_from_data  # noqa: F401 (the one import point)
 from tools.compose import Composed, compose
 
-from .grid import METRICS, TRUTH_METRICS, Axis, Distribution, SweepError, environment_seeds
+from .grid import FLIGHT_METRICS, METRICS, TRUTH_METRICS, Axis, Distribution, SweepError, environment_seeds
 
 STATUSES = ("ok", "diverged", "failed")
 
@@ -117,17 +117,31 @@ def describe(case: Case) -> str:
 
 
 def scenario_of(case: Case) -> Composed:
-    """The case's scenario, composed for both processes (every table checked)."""
-    base = None if case.base_dir is None else Path(case.base_dir)
-    return compose(scenario_from_data(copy.deepcopy(case.data), case.src, base))
+    """The case's scenario, composed for both processes (every table checked); a
+    ``[hull_family]`` table is expanded into its generated hull first (``tools.hull_family``)."""
+    return compose(build_scenario(case.data, case.src, None if case.base_dir is None else Path(case.base_dir)))
 
 
-_NO_FIGURES = {m: math.nan for m in (*METRICS, *TRUTH_METRICS)}
+def build_scenario(data: dict[str, Any], src: str, base_dir: Path | None):
+    """``scenario_from_data`` of a copy of ``data``, its ``[hull_family]`` expanded first."""
+    data, vessel = copy.deepcopy(data), None
+    if "hull_family" in data:
+        from tools.hull_family import scenario_data
+
+        try:
+            data, vessel = scenario_data(data)
+        except ValueError as exc:
+            raise ScenarioError(f"{src}: {exc}") from None
+    return scenario_from_data(data, src, base_dir, vessel=vessel)
+
+
+_NO_FIGURES = {m: math.nan for m in (*METRICS, *TRUTH_METRICS, *FLIGHT_METRICS)}
 
 
 def run_case(case: Case) -> dict[str, Any]:
     """Run one case in process (``tools/inprocess.py``, the one pipeline): the figures its
-    ``usv run --lockstep`` writes to ``summary.json`` (the autopilot's and the truth's),
+    ``usv run --lockstep`` writes to ``summary.json`` (the autopilot's, the truth's and how it
+    was flown: ``flight``),
     status (``ok``, ``diverged``, ``failed``), a one-line message and ``wall_s``."""
     t0 = time.perf_counter()
     row: dict[str, Any] = {"case_id": case.case_id, **_NO_FIGURES, "status": "ok", "message": ""}
@@ -139,6 +153,8 @@ def run_case(case: Case) -> dict[str, Any]:
             row.update({m: log.figures.get(m, math.nan) for m in METRICS})
             truth = log.figures.get("truth") or {}
             row.update({m: truth.get(m[len("truth_"):], math.nan) for m in TRUTH_METRICS})
+            fl = log.figures.get("flight") or {}
+            row.update({m: math.nan if fl.get(m) is None else float(fl[m]) for m in FLIGHT_METRICS})
     except Exception as exc:  # a case that raises is recorded; the sweep goes on
         row.update(_NO_FIGURES, status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
     row["wall_s"] = time.perf_counter() - t0
