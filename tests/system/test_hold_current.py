@@ -22,9 +22,10 @@ pytestmark = [pytest.mark.slow, pytest.mark.processes]
 
 SHIPPED_LINE = "mean_direction_rad = 0.0"
 #: flow direction clockwise of the bow [deg] -> (max distance [m], max heading error [deg]) from 60 s,
-#: measured (branch isolation, 22 December 2026; a change to the Otter's hull moves them: measure again)
-MEASURED = {0: (0.1829415598376852, 2.7686511679383545), 90: (0.6793890425986775, 4.265557964473935),
-            180: (0.04741455120424564, 0.0), 270: (0.6793890425982145, 4.265557964473963)}
+#: measured on the Otter as its reference has it (docs/hull_model.md), 22 December 2026; a change to
+#: the Otter's hull moves them: measure again
+MEASURED = {0: (0.2527065040236325, 1.4084150623110305), 90: (0.6549259105810937, 3.074602532419538),
+            180: (0.046440167324883944, 0.0), 270: (0.6549259105807349, 3.074602532419566)}
 MARGIN = 0.10
 
 

@@ -89,10 +89,15 @@ def test_every_figure_in_a_few_steps(capsys):
         "period_p50_s",
         "period_p99_s",
         "jitter_p99_s",
+        "step_p50_s",
+        "step_p99_s",
+        "recording_drops",
         "pace_error",
     }
     assert rt["steps"] > 0 and _number(rt["pace_error"])
-    assert len(doc["realtime_memory_mb"]["t_s"]) == len(doc["realtime_memory_mb"]["rss_mb"]) >= 1
+    mem = doc["realtime_memory_mb"]
+    assert len(mem["t_s"]) == len(mem["rss_mb"]) >= 1
+    assert {"steps", "missed", "steady_max_error_m", "recording_drops"} <= set(mem) and mem["steps"] > 0
     flood = doc["gcs_flood"]
     assert (
         flood["frames_sent"] == 300 and flood["bad_data"] > 0 and 0 < flood["steps_fraction"] <= 1.0
