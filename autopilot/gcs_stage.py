@@ -9,7 +9,9 @@ it), takes at most
 overflows it is lost, not the loop's rate) and answers each (``gcs/station.py``: parameters,
 missions, commands and modes; SETUP_SIGNING turns signing on), streams what is due, and
 brings the services' changes to the pilot and the geofence (a new mission or current item,
-DO_CHANGE_SPEED). Everything on the link goes to the ``.tlog``.
+DO_CHANGE_SPEED). Everything on the link goes to the ``.tlog``; who was heard (``seen``)
+and what each outside message or link failsafe changed (``outside``, by ``mark`` before and
+after) go to ``summary.json`` (``autopilot/outside.py``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from typing import Any, Callable
 
 from .gcs.router import requires_signature
 from .gcs.telemetry import VehicleState
+from .modes import mode as find_mode
+from .outside import GcsSeen, OutsideChanges, VehicleMark
 
 #: at most this many ground-station messages are taken per control step
 GCS_MESSAGES_PER_STEP = 64
@@ -35,6 +39,18 @@ class GcsStage:
         self.event = event or (lambda *a, **k: None)
         self.counters = counters if counters is not None else {}
         self._speed_changes = 0
+        #: who was heard on the ground-station link, and what outside inputs changed (summary.json)
+        self.seen = GcsSeen()
+        self.outside = OutsideChanges()
+
+    def mark(self) -> VehicleMark:
+        """What an outside input can change, now (``autopilot.outside``)."""
+        vm, st = self.station.vehicle, self.station
+        mode = find_mode(vm.mode)
+        return VehicleMark(vm.mode, vm.armed, st.missions.changed, st.param_service.stats["sets_accepted"],
+                           vm.guided_seq, vm.speed_changes, bool(getattr(self.gcs, "signing", False)),
+                           vm.stats["manual_inputs"] if mode is not None and mode.uses_sticks else None,
+                           vm.stats["gcs_losses"])
 
     def send(self, msgs) -> None:
         if self.gcs is None:
@@ -62,8 +78,11 @@ class GcsStage:
             self._fill(v, vm, now_s, meas, ctx, raw, ref_row, failsafe, battery, nav.gps, escs_reporting)
             self._receive(now_s, ctx)
         # the same services run without a link (modes, failsafes, events); send drops
-        # what they would send
+        # what they would send. A link failsafe can only trip once a ground station was heard.
+        before = self.mark() if vm.gcs_seen else None
         self.send(station.poll(now_s, ctx, v))
+        if before is not None and (after := self.mark()).link_failsafes != before.link_failsafes:
+            self.outside.compare(before, after, now_s, "ground-station link failsafe")
         ev = station.drain_events()
         for t_ev, text in ev.texts:
             self.event(t_ev, text, False)  # the services announced them already
@@ -98,22 +117,30 @@ class GcsStage:
             if (msg := gcs.recv(0.0)) is None:
                 break
             counters["gcs_received"] = counters.get("gcs_received", 0) + 1
+            self.seen.heard(msg, now_s)
             if self.tlog is not None:
                 self.tlog.write(msg)
-            if msg.get_type() == "SETUP_SIGNING":
-                # it reached us: signing was off, or it was signed with the key in force
-                if getattr(msg, "target_system", 1) in (0, 1):
-                    gcs.enable_signing(bytes(msg.secret_key), requires_signature)
-                    self.event(now_s, "MAVLink signing enabled by the ground station")
-                continue
-            try:
-                replies = self.station.handle(msg, now_s, ctx, v)
-            except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
-                n = counters["gcs_handler_errors"] = counters.get("gcs_handler_errors", 0) + 1
-                if n == 1:
-                    self.event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
-                continue
-            self.send(replies)
+            before = self.mark()
+            self._message(msg, now_s, ctx, v)
+            self.outside.compare(before, self.mark(), now_s, f"system {msg.get_srcSystem()} ({msg.get_type()})")
+
+    def _message(self, msg, now_s: float, ctx, v) -> None:
+        """One message of the ground-station link: handled, its replies sent."""
+        gcs, counters = self.gcs, self.counters
+        if msg.get_type() == "SETUP_SIGNING":
+            # it reached us: signing was off, or it was signed with the key in force
+            if getattr(msg, "target_system", 1) in (0, 1):
+                gcs.enable_signing(bytes(msg.secret_key), requires_signature)
+                self.event(now_s, "MAVLink signing enabled by the ground station")
+            return
+        try:
+            replies = self.station.handle(msg, now_s, ctx, v)
+        except Exception as exc:  # noqa: BLE001 - a message we failed to handle must not stop the boat
+            n = counters["gcs_handler_errors"] = counters.get("gcs_handler_errors", 0) + 1
+            if n == 1:
+                self.event(now_s, f"ground-station message {msg.get_type()} not handled: {exc!r} (counted)")
+            return
+        self.send(replies)
 
     @property
     def link(self) -> Any:

@@ -21,7 +21,6 @@ in lockstep stops the thrusters at once (the step's failsafe; docs/failsafes.md)
 from __future__ import annotations
 
 import gc
-import json
 import math
 import os
 import sys
@@ -36,6 +35,7 @@ from core.recording_sink import RecordingSink
 from core.scheduler import FixedRateSchedule, steps_per_period
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     Publication, TransferIdCounter, frames_of)
+from drivers import json_files
 from drivers.mavlink_link import MavlinkLink
 from drivers.tlog import TlogWriter
 
@@ -267,6 +267,9 @@ class AutopilotRunner:
             "events": doc["events"],
             "mavlink": dict(self.mav.stats),
             "gcs": dict(gcs.stats) if gcs is not None else None,
+            "gcs_url": getattr(gcs, "url", None),
+            "gcs_local_address": getattr(gcs, "local_address", None),
+            **{k: doc[k] for k in ("gcs_seen", "outside_inputs")},
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "recording": self.sink.drop_counts(),
             "loop_cpu_s": loop_cpu_s(self._cpu0),
@@ -284,4 +287,4 @@ class AutopilotRunner:
                             reference_wall=np.frombuffer(rec.reference_wall, dtype=float).reshape(-1, 4),
                             loop_period_s=np.asarray(self.schedule.periods_s),
                             loop_step_s=np.asarray(self.schedule.durations_s))
-        (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
+        json_files.write(self.out_dir / "autopilot.json", self.summary())

@@ -28,12 +28,12 @@ Then the ESCs and the hull advance over ``[t_k, t_k + T]`` with the commands hel
 from __future__ import annotations
 
 import gc
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Callable
 
+from drivers import json_files
 from core.process_args import check_speedup, clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
@@ -231,4 +231,4 @@ class SitlRunner:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.plant.log.save(self.out_dir / "sitl.npz")
-        (self.out_dir / "sitl.json").write_text(json.dumps(summary, indent=2) + "\n")
+        json_files.write(self.out_dir / "sitl.json", summary)

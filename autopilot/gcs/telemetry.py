@@ -104,11 +104,12 @@ class Telemetry:
         self.boot_s: float | None = None
 
     def set_rate(self, name: str, rate_hz: float) -> bool:
-        """Change one stream's rate (0 stops it); False for a stream this vehicle has not. A
-        stream turned on goes out at the next call, then at its rate."""
+        """Change one stream's rate (0 stops it); False for a stream this vehicle has not. The
+        new rate applies at once: a stream turned on or re-timed goes out at the next call, then
+        at its rate (not after the old period)."""
         if name not in self.rates or not (rate_hz >= 0.0 and math.isfinite(rate_hz)):
             return False
-        if rate_hz > 0.0 and self.rates[name] <= 0.0:
+        if rate_hz > 0.0 and rate_hz != self.rates[name]:
             self._asked.add(name)
         self.rates[name] = rate_hz
         return True

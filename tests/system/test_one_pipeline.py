@@ -75,8 +75,13 @@ def through_the_wires(scenario: str, controller: str, tf: float, out: Path) -> d
     return doc
 
 
+def _no_value(x) -> bool:
+    """A figure without a value: NaN in process, null in summary.json (strict JSON)."""
+    return x is None or (isinstance(x, float) and math.isnan(x))
+
+
 def _same(a, b) -> bool:
-    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+    return a == b or (_no_value(a) and _no_value(b))
 
 
 def assert_same_figures(doc: dict, figures: dict) -> None:

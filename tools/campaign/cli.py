@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from drivers import json_files
+
 from .cases import DEFAULT_SCENARIO, build_cases, build_scenario, check_cases, read_scenario_data
 from .engines import default_workers, make_engine, run_cases
 from .grid import Axis, Distribution, SweepError, Threshold
@@ -128,7 +130,7 @@ def main(args: argparse.Namespace) -> int:
     def write_doc(state: str) -> None:
         d = dict(doc, state=state, counts=counts(store.rows, len(cases)), wall_s=round(time.monotonic() - t0, 3),
                  controllers=per_controller(store.rows, controllers, threshold))
-        (out / "sweep.json").write_text(json.dumps(d, indent=2, allow_nan=False) + "\n")
+        json_files.write(out / "sweep.json", d)
 
     store.open(existing)
     write_doc("running")
@@ -150,9 +152,8 @@ def main(args: argparse.Namespace) -> int:
         write_doc(state)
     paths = figures(out, store.rows, grid["axes"], controllers, bool(args.samples), threshold)
     summary = json.loads((out / "sweep.json").read_text())
-    print(json.dumps({"counts": summary["counts"], "threshold": str(threshold),
-                      "threshold_fraction": {c: v["threshold_fraction"] for c, v in summary["controllers"].items()}},
-                     indent=2))
+    print(json_files.dumps({"counts": summary["counts"], "threshold": str(threshold),
+                            "threshold_fraction": {c: v["threshold_fraction"] for c, v in summary["controllers"].items()}}))
     print(f"usv sweep: results.csv, results.parquet, sweep.json{', ' if paths else ''}"
           f"{', '.join(p.name for p in paths[:4])}{' ...' if len(paths) > 4 else ''} in {out}", file=sys.stderr)
     return 0
