@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 
-from drivers.dronecan_codec import RAW_COMMAND_DTID, message_filters
+from drivers.dronecan_codec import FORCE_COMMAND_DTID, RAW_COMMAND_DTID, message_filters
 from drivers.mavlink_link import MavlinkLink
 from core.recording_sink import RecordingSink, config_from_args
 from drivers.rerun_sink import add_rerun_arguments
@@ -41,7 +41,7 @@ def main(args: argparse.Namespace) -> int:
     nav_url = mavlink_url(args)
     with MavlinkLink(nav_url, source_system=1, source_component=mavutil.mavlink.MAV_COMP_ID_GPS) as mav, \
             open_can(args) as bus, RecordingSink(rr_cfg) as sink:
-        bus.set_filters(message_filters([RAW_COMMAND_DTID]))   # the ESCs read commands only
+        bus.set_filters(message_filters([RAW_COMMAND_DTID, FORCE_COMMAND_DTID]))   # the actuator reads commands only
         runner = SitlRunner(sc, mav, bus, lockstep=args.lockstep, speedup=args.speedup, out_dir=args.out,
                             stop=stop, t_final_s=args.tf, sink=sink)
         return runner.run()

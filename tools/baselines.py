@@ -51,9 +51,9 @@ COMMAND = "usv baselines --write"
 def reproduce_figures() -> dict:
     """``usv reproduce``'s table (``table3.json`` without descriptions and published values)."""
     from tools.compose import load_composed
-    from tools.reproduce import table
+    from tools.reproduce import SCENARIO, table
 
-    doc, _ = table(load_composed("paper_circle"), 600.0, progress=False)
+    doc, _ = table(load_composed(SCENARIO), 600.0, progress=False)     # the paper's setting (paper_ideal)
     keep = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction", "diverged_at_s")
     return {
         "command": "usv reproduce",
@@ -70,7 +70,7 @@ def scenario_figures() -> dict:
     from core import metrics
     from core.scenario import shipped_scenarios
     from tools.compose import load_composed
-    from tools.inprocess import run_inprocess
+    from tools.inprocess import FIGURES, run_inprocess
 
     out: dict[str, Any] = {
         "command": "tools.inprocess.run_inprocess",
@@ -84,7 +84,8 @@ def scenario_figures() -> dict:
         rows = {}
         for controller in CONTROLLERS:
             log = run_inprocess(both, controller, t_final_s=tf)
-            rows[controller] = dict(log.summary(steady), diverged_at_s=log.diverged_at_s)
+            # the case's summary.json figures (the one pipeline: a sweep case is the usv run)
+            rows[controller] = dict({k: log.figures[k] for k in FIGURES}, diverged_at_s=log.diverged_at_s)
         out["scenarios"][name] = {
             "scenario_controller": both.scenario.controller,
             "t_final_s": tf,

@@ -47,7 +47,7 @@ def test_scenario_rows_say_what_the_file_runs(capsys):
     rows = {r["name"]: r for r in _json(capsys, "scenarios")["scenarios"]}
     paper = rows["paper_circle"]
     assert (paper["vessel"], paper["controller"], paper["trajectory"], paper["t_final_s"]) == (
-        "cybership2_paper",
+        "cybership2_paper_twin",
         "asmc",
         "paper_circle",
         600.0,

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 METRICS = ("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction")
+#: the same figures from the simulator's truth (``summary.json`` ``truth``), reported beside them
+TRUTH_METRICS = ("truth_miac_x_m", "truth_miac_y_m", "truth_steady_max_error_m")
 #: how each case was flown (``tools.flight``; ``admissible`` 1 or 0): columns of results.csv
 FLIGHT_METRICS = ("max_abs_r_radps", "yaw_rate_demand_p99_radps", "yaw_at_limit_fraction", "reversals_per_s",
                   "energy_Wh", "admissible")
