@@ -23,7 +23,7 @@ from core.process_args import add_process_arguments, check_common, instance_of, 
 from .gcs.router import requires_signature
 
 from .clock import LockstepClock, WallClock
-from .navigation.estimator import MESSAGES as NAV_MESSAGES
+from .navigation.intake import source_messages
 from .runner import AutopilotRunner
 
 
@@ -90,7 +90,7 @@ def main(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         # what it reads is decoded, nothing else; the estimator keeps the state (no pymavlink bookkeeping)
         mav = stack.enter_context(MavlinkLink(nav_url, source_system=1, source_component=1, bookkeeping=False))
-        mav.accept_only((*NAV_MESSAGES, "HEARTBEAT"))
+        mav.accept_only((*source_messages(view.nav_model), "HEARTBEAT"))
         if sc.config.nav_require_signed:
             # pymavlink checks the signatures (a wrong one is dropped); unsigned messages are let
             # through to the estimator, which refuses and counts them (docs/trust.md)

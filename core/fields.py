@@ -112,6 +112,10 @@ def _kind(f: dataclasses.Field) -> str:
     for kind in ("bool", "int", "float", "str", "tuple"):
         if ann.startswith(kind):
             return kind
+    # a compiled (mypyc) class keeps no annotation it cannot represent (``tuple[float, ...]``
+    # becomes ``type``): a tuple default says the kind
+    if ann == "type" and isinstance(f.default, tuple):
+        return "tuple"
     return "other"
 
 

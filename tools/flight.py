@@ -161,48 +161,35 @@ def battery_energy_Wh(t_s, thrusts_N, vessel) -> float | None:
     return float(bat.stats["drawn_Wh"])
 
 
-def from_runlog(log, vessel, steady_after_s: float) -> dict:
-    """The figures of an in-process run (``tools.inprocess.RunLog``): its applied forces
-    allocated by the vessel's allocator for the commands and thrusts."""
-    from autopilot.allocation import TwinThrusterAllocator
-
-    s = log.signals
-    specs = vessel.thrusters
-    if len(specs) >= 2:
-        alloc = TwinThrusterAllocator(specs)
-        res = [alloc.allocate(u, r) for u, r in zip(s["tau_u_N"], s["tau_r_Nm"])]
-        commands = np.array([a.raw for a in res], dtype=float)
-        thrusts = np.array([[sp.steady_thrust_from_raw(c) for sp, c in zip(specs, a.raw)] for a in res])
-    else:
-        commands = np.zeros((len(log.t_s), 1))
-        thrusts = np.zeros((len(log.t_s), 0))
-    return figures(log.t_s, log.state[:, 5], s["tau_cr_Nm"], s["tau_r_Nm"], commands, vessel, steady_after_s,
-                   battery_energy_Wh(log.t_s, thrusts, vessel), distance_m(log.state[:, 0], log.state[:, 1]))
-
-
 def from_logs(out: Path, vessel) -> dict | None:
-    """The figures of a two-process run in ``out`` (``autopilot.npz``, ``autopilot.json``,
-    ``sitl.npz``, ``sitl.json``); None when a log is missing."""
+    """The figures of a run in ``out`` (``autopilot.npz``, ``autopilot.json``, ``sitl.npz``,
+    ``sitl.json``); None when a log is missing."""
     try:
         ap = np.load(out / "autopilot.npz")
         sitl = np.load(out / "sitl.npz")
         ap_doc = json.loads((out / "autopilot.json").read_text())
     except (OSError, ValueError):
         return None
-    cols, data = list(ap["columns"]), ap["data"]
-    if data.shape[0] < 2:
-        return None
-    t0 = ap_doc.get("t_start_s") or 0.0
-    steady = t0 + ap_doc.get("steady_after_s", 0.0)
-    raw = data[:, [i for i, c in enumerate(cols) if c.startswith("raw_")]]
-    t_ap = data[:, 0]
-    # the yaw rate from the truth, on the autopilot's steps (lockstep: the same instants)
-    r = np.interp(t_ap, sitl["t_s"], sitl["state"][:, 5])
     energy = None
     try:
         energy = json.loads((out / "sitl.json").read_text()).get("battery", {}).get("drawn_Wh")
     except (OSError, ValueError):
         pass
-    st = sitl["state"]
+    return from_arrays(list(ap["columns"]), ap["data"], ap_doc.get("t_start_s"), ap_doc.get("steady_after_s", 0.0),
+                       sitl["t_s"], sitl["state"], energy, vessel)
+
+
+def from_arrays(columns, data, t_start_s: float | None, steady_after_s: float, sitl_t_s, sitl_state,
+                energy_Wh: float | None, vessel) -> dict | None:
+    """:func:`from_logs` on the logs' arrays (an in-process run has them in memory): the
+    autopilot's per-step log, the SITL's truth and the energy its battery drew."""
+    cols = list(columns)
+    if data.shape[0] < 2:
+        return None
+    steady = (t_start_s or 0.0) + steady_after_s
+    raw = data[:, [i for i, c in enumerate(cols) if c.startswith("raw_")]]
+    t_ap = data[:, 0]
+    # the yaw rate from the truth, on the autopilot's steps (lockstep: the same instants)
+    r = np.interp(t_ap, sitl_t_s, sitl_state[:, 5])
     return figures(t_ap, r, data[:, cols.index("sig_tau_cr_Nm")], data[:, cols.index("sig_tau_r_Nm")], raw,
-                   vessel, steady, energy, distance_m(st[:, 0], st[:, 1]))
+                   vessel, steady, energy_Wh, distance_m(sitl_state[:, 0], sitl_state[:, 1]))

@@ -46,6 +46,8 @@ clock) and ``GPS_RAW_INT`` (its reported accuracy) are taken as side information
 
 from __future__ import annotations
 
+from core.native import mypyc_attr
+
 import math
 from typing import Any, NamedTuple
 
@@ -115,10 +117,27 @@ def _num(msg: Any, name: str) -> float:
 MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "HIGHRES_IMU", "SYSTEM_TIME", "GPS_RAW_INT")
 
 
+def is_foreign(msg: Any, source: tuple[int, int] | None, trust: NavTrust | None) -> bool:
+    """True if ``msg`` is not from ``source`` (a ``trust`` notes the sender); False without a
+    source. A message without a sender is malformed (``_Reject``)."""
+    if source is None:
+        return False
+    try:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+    except Exception:  # noqa: BLE001
+        raise _Reject("malformed") from None
+    if src == source:
+        return False
+    if trust is not None:
+        trust.foreign_senders.add(src)
+    return True
+
+
+@mypyc_attr(allow_interpreted_subclasses=True)   # a test's reference copy subclasses it
 class NavEstimator:
     """State machine from received navigation messages to ``Measurement`` (module doc)."""
 
-    def __init__(self, home: Home, *, max_age_s: float = 1.0, require_imu: bool = True,
+    def __init__(self, home: Any, *, max_age_s: float = 1.0, require_imu: bool = True,
                  max_range_m: float = 1.0e5, max_speed_mps: float = 100.0,
                  max_yaw_rate_radps: float = 20.0, max_accel_mps2: float = 160.0,
                  reorder_window_s: float = 5.0, source: tuple[int, int] | None = None,
@@ -134,7 +153,7 @@ class NavEstimator:
                           ("max_accel_mps2", max_accel_mps2), ("reorder_window_s", reorder_window_s)):
             if not (isinstance(val, (int, float)) and val > 0.0):
                 raise ValueError(f"navigation: {name} must be > 0, got {val!r}")
-        self.home = home
+        self.home: Home = home
         self.max_age_s = float(max_age_s)
         self.require_imu = bool(require_imu)
         self.max_range_m = float(max_range_m)
@@ -150,7 +169,7 @@ class NavEstimator:
         self.trust = trust
         if trust is not None:
             source = trust.limits.source
-        self.source = tuple(source) if source is not None else None
+        self.source: tuple[int, int] | None = (int(source[0]), int(source[1])) if source is not None else None
         self._handlers = {"GLOBAL_POSITION_INT": self._on_position, "ATTITUDE": self._on_attitude,
                           "HIGHRES_IMU": self._on_imu}
         if trust is not None:
@@ -169,10 +188,13 @@ class NavEstimator:
 
     # -- input ---------------------------------------------------------------------------
 
-    def feed(self, msg: Any, now_s: float) -> bool:
+    def feed(self, msg: Any, now_s: Any, from_source: bool = False) -> bool:
         """Take one received message at the caller's time ``now_s``; True if it was used.
+        ``from_source``: the caller has found it is the source's (``is_foreign`` false).
 
-        Never raises: whatever ``msg`` is, a rejection only increments a counter.
+        Never raises: whatever ``msg`` (or ``now_s``) is, a rejection only increments a
+        counter. (``home`` and ``now_s`` are typed ``Any`` so that the compiled build checks
+        them as the pure-Python one does, with a ``ValueError`` or a count.)
         """
         try:
             if type(now_s) is not float and not is_number(now_s):
@@ -186,7 +208,7 @@ class NavEstimator:
             handler = self._handlers.get(kind) if isinstance(kind, str) else None
             if handler is None:
                 raise _Reject("ignored")
-            if self.source is not None and self.is_foreign(msg):
+            if not from_source and self.source is not None and self.is_foreign(msg):
                 raise _Reject("foreign")
             if self.trust is not None and (why := self.trust.signature_problem(msg)) is not None:
                 raise _Reject(self.trust.reject(why, float(now_s)))
@@ -200,17 +222,7 @@ class NavEstimator:
 
     def is_foreign(self, msg: Any) -> bool:
         """True if ``msg`` is not from ``source`` (a trust notes the sender); False without a source."""
-        if self.source is None:
-            return False
-        try:
-            src = (msg.get_srcSystem(), msg.get_srcComponent())
-        except Exception:  # noqa: BLE001
-            raise _Reject("malformed") from None
-        if src == self.source:
-            return False
-        if self.trust is not None:
-            self.trust.foreign_senders.add(src)
-        return True
+        return is_foreign(msg, self.source, self.trust)
 
     def _check_order(self, kind: str, stamp_s: float) -> None:
         last = self._stamp_s.get(kind)
@@ -270,10 +282,14 @@ class NavEstimator:
             raise _Reject(self.trust.reject(why, now_s))
 
     def _on_clock(self, msg: Any, now_s: float) -> None:
-        self.trust.note_clock(_num(msg, "time_boot_ms") * 1e-3, now_s)
+        trust = self.trust
+        if trust is not None:   # registered only with a trust
+            trust.note_clock(_num(msg, "time_boot_ms") * 1e-3, now_s)
 
     def _on_accuracy(self, msg: Any, now_s: float) -> None:
-        self.trust.note_accuracy(_num(msg, "h_acc") * 1e-3)
+        trust = self.trust
+        if trust is not None:
+            trust.note_accuracy(_num(msg, "h_acc") * 1e-3)
 
     # -- output --------------------------------------------------------------------------
 

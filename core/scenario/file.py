@@ -112,6 +112,7 @@ class Scenario:
                              controller_table=self.controller_table, trajectory_table=self.trajectory_table,
                              settings_table=self.autopilot_table, design=design,
                              nav_rate_hz=_positive(self.sensors_table.get("nav_rate_hz")),
+                             nav_model=str(self.sensors_table.get("model", "gnss_ins")), actuator=vs.actuator,
                              r_max_radps=vs.r_max_radps)
 
     def sitl_view(self) -> SitlView:

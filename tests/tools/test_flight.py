@@ -44,12 +44,12 @@ def test_admissible_needs_all_three():
 
 
 def test_an_otter_circle_in_process_is_flown_admissibly():
-    """asmc_extended on otter_circle, 90 s: measured max |r| 0.078 rad/s, demand p99 0.15,
-    never at the yaw limit, no reversal, 53 Wh/km (on the Otter file before it was made the
-    reference model's reduction: 0.093, 0.11, 52); bounds with a margin."""
+    """asmc_extended on otter_circle, 90 s, the one pipeline (``figures["flight"]``: what
+    ``usv run`` writes to summary.json): measured max |r| 0.078 rad/s, demand p99 0.154,
+    never at the yaw limit, no reversal, 52.5 Wh/km; bounds with a margin."""
     sc = load_scenario("otter_circle")
     log = run_inprocess(sc, "asmc_extended", t_final_s=90.0)
-    f = flight.from_runlog(log, sc.vessel, sc.steady_after_s)
+    f = log.figures["flight"]
     assert set(flight.KEYS) <= set(f)
     assert 0.05 < f["max_abs_r_radps"] < 0.15 and f["yaw_rate_demand_p99_radps"] < 0.2
     assert f["yaw_at_limit_fraction"] == 0.0 and f["reversals_per_s"] == 0.0

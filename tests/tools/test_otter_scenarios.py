@@ -1,9 +1,11 @@
 """The realistic-vessel scenarios (docs/otter.md): ``otter_circle`` and ``otter_survey``.
 
-They load; their controller tables follow the documented scaling rule; and in process each
-controller does what docs/otter.md reports. The bounds state behaviour seen in the runs
-the report's tables come from: they are not tuned to pass. One short two-process run
-(los_pid, 60 s) checks the best controller through the SITL and autopilot processes too.
+They load; their controller tables follow the documented scaling rule; and each controller
+does what docs/otter.md reports, in process (``run_inprocess``: the one pipeline, the figures
+of ``usv run --lockstep`` to the last digit: 10 Hz GNSS/INS, allocation, propellers). The
+bounds state behaviour seen in the runs the report's tables come from (measured value and
+margin in each docstring): they are not tuned to pass. One short two-process run (los_pid,
+60 s) checks the best controller through the SITL and autopilot processes too.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from tools.compose import compose, load_composed
 from sitl.dynamics import Hull
 
 SCENARIOS = ("otter_circle", "otter_survey")
-CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid")
+CONTROLLERS = ("asmc", "asmc_corrected", "smc_baseline", "los_pid", "asmc_extended")
 
 
 @functools.lru_cache(maxsize=None)
@@ -160,19 +162,19 @@ def steady_turn(vs, u: float, r: float) -> tuple[float, float, float]:
     return lo, -loads[4], -loads[7]
 
 
-# -- in process: the acceptance -------------------------------------------------------------
+# -- the acceptance ---------------------------------------------------------------------------
 
-#: in process, los_pid, from steady_after_s to the end of the pattern: (steady max error [m],
+#: in process (the one pipeline: usv run's figures), los_pid, from steady_after_s to the end of the pattern: (steady max error [m],
 #: saturated fraction), measured (deterministic: the run gives them to the last digit; a change to
 #: the Otter's hull or the runner moves them, measure again); bounded at the figure + MARGIN
-LOS_PID_MEASURED = {"otter_circle": (0.1609221656694182, 0.0), "otter_survey": (0.3811335598094141, 0.010356403114063282)}
+LOS_PID_MEASURED = {"otter_circle": (0.16470997614903193, 0.0), "otter_survey": (0.3929235128037839, 0.010356403114063282)}
 MARGIN = 0.10
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
-    """Acceptance: within 1 m (circle 0.161 m, survey 0.381 m, each bounded at + 10 %; the
+    """Acceptance: within 1 m (circle 0.165 m, survey 0.393 m, each bounded at + 10 %; the
     saturated fraction at + 10 % or 0.001)."""
     err, sat_measured = LOS_PID_MEASURED[scenario]
     assert _steady_max(scenario, "los_pid") <= err * (1.0 + MARGIN) < 1.0
@@ -180,38 +182,32 @@ def test_best_controller_stays_within_1m_after_convergence(scenario):
     assert sat <= max(sat_measured * (1.0 + MARGIN), sat_measured + 0.001)
 
 
-# -- in process: what the other controllers do -----------------------------------------------
+# -- what the other controllers do -------------------------------------------------------------
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
 @pytest.mark.slow
-def test_circle_asmc_tracks_only_by_bang_bang_yaw_moment(controller):
-    """Within 1 m (0.96 / 0.73 m), but the yaw moment sits at +-74 N m for 85 % / 98 % of the
-    steady window (a relay limit cycle) and the disturbance-bound estimate grows without
-    bound (to ~320 at 300 s). smc_baseline and los_pid: never at the limit."""
-    measured = {"asmc": 0.9571321413052215, "asmc_corrected": 0.7306688536898358}[controller]
-    assert _steady_max("otter_circle", controller) <= measured * (1.0 + MARGIN)
-    sat, at_limit = _steady_sat("otter_circle", controller)
-    assert sat > 0.4 and at_limit > 0.4
-    _, log = _run("otter_circle", controller)
+def test_the_papers_law_starves_surge_on_the_otters_propellers(scenario, controller):
+    """Tens of metres (circle 64.6 / 62.0 m, survey 43.1 / 42.7 m; bound 30 m): the yaw moment
+    chatters at its limit (56-73 % of the steady window), the allocator keeps it and gives surge
+    way, the boat falls behind, commanded surge saturates (91-95 % of the steps; bound 85 %) and
+    the disturbance-bound estimate keeps growing (210-224 at 300 s)."""
+    assert _steady_max(scenario, controller) > 30.0
+    _, log = _run(scenario, controller)
+    assert log.figures["saturated_fraction"] > 0.85
+    assert _steady_sat(scenario, controller)[1] > 0.4
     dr = log.signals["dr_hat_Nm"]
     assert dr[-1] > 100.0 and dr[-1] > dr[len(dr) // 2]
 
 
 @pytest.mark.slow
-def test_circle_corrected_variant_chatters_more_than_the_faithful_one():
-    """Its coefficient g = alpha_u - (m11/m22) u is about half the faithful alpha_u, so the
-    same reaching term asks for about twice the yaw moment: a higher loop gain."""
-    assert _steady_sat("otter_circle", "asmc_corrected")[1] > _steady_sat("otter_circle", "asmc")[1]
-
-
-@pytest.mark.slow
-def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
-    """In process the force box (eq 2) is a rectangle; the Otter's two propellers realise a
-    parallelogram (yaw priority in allocation). 94-97 % of the ASMC steps are outside it
-    (smc_baseline, lost on this hull, 6.3 %)."""
+def test_asmc_asks_for_force_pairs_the_propellers_cannot_produce():
+    """The force box (eq 2) is a rectangle; the Otter's two propellers realise a parallelogram
+    (yaw priority in allocation): 96 % / 98 % of the ASMC's box-saturated commands lie outside
+    it (bound 90 %), 3 % of los_pid's and 5 % of smc_baseline's (lost on this hull; bounds 5 %, 7 %)."""
     sc, _ = _run("otter_circle", "los_pid")
     al = TwinThrusterAllocator(sc.vessel.thrusters)
-    for controller, lo, hi in (("asmc", 0.5, 1.0), ("asmc_corrected", 0.5, 1.0), ("los_pid", 0.0, 0.05),
+    for controller, lo, hi in (("asmc", 0.9, 1.0), ("asmc_corrected", 0.9, 1.0), ("los_pid", 0.0, 0.05),
                                ("smc_baseline", 0.0, 0.07)):
         s = _run("otter_circle", controller)[1].signals
         infeasible = np.mean([not al.is_feasible(u, r) for u, r in zip(s["tau_u_N"][::10], s["tau_r_Nm"][::10])])
@@ -222,7 +218,8 @@ def test_in_process_asmc_applies_force_pairs_the_propellers_cannot_produce():
 def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
     """With the paper's diagonal inertia (m23 = 0) the same gains stop chattering: the Otter's
     m23 = 12.25 kg m puts tau_r straight into the measured v_dot, i.e. into s2 (docs/otter.md).
-    Without the relay the faithful law runs wider (2.0 m), the corrected one holds 0.82 m."""
+    Without the relay the faithful law runs wider (1.94 m; bound 2.2 m), the corrected one
+    holds 0.82 m (bound 0.9 m), propellers and 10 Hz navigation included."""
     for controller, bound in (("asmc", 2.2), ("asmc_corrected", 0.9)):
         sat, at_limit = _steady_sat("otter_circle", controller, no_m23=True)
         assert sat < 0.05 and at_limit < 0.01
@@ -232,35 +229,25 @@ def test_chatter_comes_from_the_sway_yaw_inertia_coupling():
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_smc_baseline_is_lost_by_the_munk_moment_in_its_model(scenario):
-    """56 m (circle) and 76 m (survey) in process: its nominal model now carries the
+    """53.8 m (circle) and 80.0 m (survey; bound 20 m): its nominal model carries the
     reference's Munk moment (yaw coupling "uv"), which its yaw law cancels from the measured
     sway velocity; the same law with the model's coupling "none" on the same hull holds
-    2.3 m and 1.5 m (docs/otter.md)."""
+    3.30 m and 1.44 m (bounds 3.6 m, 1.6 m; docs/otter.md)."""
     assert _steady_max(scenario, "smc_baseline") > 20.0
     sc = load_scenario(scenario)
     nominal = dataclasses.replace(sc.vessel.nominal_model(), yaw_coupling="none")
     ctl = make_controller("smc_baseline", nominal, sc.vessel.force_box(), sc.dt_s, sc.controller_table,
                           compose(sc).autopilot.smc_gains())
     log = run_inprocess(sc, ctl)
-    assert log.summary(sc.steady_after_s)["steady_max_error_m"] < {"otter_circle": 2.5, "otter_survey": 1.65}[scenario]
-
-
-@pytest.mark.parametrize("controller", ["asmc", "asmc_corrected"])
-@pytest.mark.slow
-def test_survey_asmc_about_1m_with_bang_bang_yaw(controller):
-    """4.46 / 1.33 m over the pattern, both at 20 s: the window opens before the approach has
-    settled on this hull (the faithful law is above 1.1 m until 34 s); every turn within
-    1.07 m; the yaw moment at its limit for 88 % / 98 % of the steady window."""
-    assert 0.7 < _steady_max("otter_survey", controller) < {"asmc": 4.9, "asmc_corrected": 1.5}[controller]
-    assert _steady_sat("otter_survey", controller)[1] > 0.4
+    assert log.figures["steady_max_error_m"] < {"otter_circle": 3.6, "otter_survey": 1.6}[scenario]
 
 
 @pytest.mark.slow
 def test_survey_final_stop():
     """After 297.1 s the reference stops dead at the last waypoint (a 1.5 m/s step). With full
-    reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; the sliding-
-    mode controllers that track stop within 0.55-0.56 m, los_pid (a path follower with a 1 rad/s
-    speed loop that turns round instead of reversing) overshoots 1.2 m."""
+    reverse thrust (134 N) and drag the Otter needs 0.46 m to stop from 1.5 m/s; asmc_extended
+    stops within 0.79 m (bound 0.87 m), los_pid (a path follower with a 1 rad/s speed loop that
+    turns round instead of reversing) overshoots 2.79 m (bound: above 2 m)."""
     t1 = _windows("otter_survey")[1]
     m11, d11, reverse = 85.5, 77.55, 134.0
     u_inf = reverse / d11
@@ -268,12 +255,11 @@ def test_survey_final_stop():
     d_min = (1.5 + u_inf) * (m11 / d11) * (1.0 - math.exp(-t_stop * d11 / m11)) - u_inf * t_stop
     assert d_min == pytest.approx(0.463, abs=0.005)
     stop = {}
-    for controller in CONTROLLERS:
+    for controller in ("los_pid", "asmc_extended"):
         t, e = _error(_run("otter_survey", controller)[1])
         stop[controller] = float(e[t > t1].max())
-    for controller in ("asmc", "asmc_corrected"):
-        assert 0.95 * d_min < stop[controller] < 0.62, (controller, stop[controller])
-    assert stop["los_pid"] > 1.0
+    assert 0.95 * d_min < stop["asmc_extended"] < 0.87, stop
+    assert stop["los_pid"] > 2.0, stop
 
 
 # -- one short run through the two processes -------------------------------------------------
