@@ -21,7 +21,7 @@ from typing import Any
 from .failsafe import (Failsafe, FailsafeInputs, FailsafeLimits, Response, can_conflict, failsafes, first, nav_stale,
                        source_silent)
 from .failsafe_events import EXIT, FailsafeCounts, FailsafeSlot, TextLimiter
-from .gcs.mavlink_enums import Severity
+from autopilot.mavlink.enums import Severity
 
 # the enum is built from pymavlink's table at import: its members are not visible to a type checker (mypyc)
 _INFO = int(getattr(Severity, "INFO"))  # noqa: B009

@@ -23,51 +23,20 @@ Rover's values: 0 report only, 1 RTL, 2 HOLD); a breach ends when the boat is ba
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
-from core.fields import Param, check_fields, spec
 from core.geodesy import Home
 
 from .gcs.fence_items import (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, fence_from_items, rally_from_items,
                               validate_fence, validate_rally)
-from .gcs.mavlink_enums import Severity, mavlink
-from .gcs.mission_items import MissionItem, command_name
+from autopilot.mavlink.enums import Severity, mavlink
+from autopilot.mavlink.mission_items import MissionItem, command_name
 from .guidance.fence import Fence
+from .params.settings import FENCE_ACTIONS, FenceSettings, RallySettings  # noqa: F401  (declared with the parameters)
 
-#: FENCE_ACTION values, in wire order (ArduPilot Rover's 0 Report Only, 1 RTL or Hold, 2 Hold)
-FENCE_ACTIONS = ("report", "rtl", "hold")
 #: the FENCE_ACTION parameter's values as the vehicle's actions (``VehicleModes.fence_action``)
 FENCE_ACTION_OF_PARAM = {"report": "report", "rtl": "RTL", "hold": "HOLD"}
 GEOFENCE_BIT = mavlink.MAV_SYS_STATUS_GEOFENCE
-
-
-@dataclass(frozen=True, slots=True)
-class FenceSettings:
-    """``FENCE_ENABLE``, ``FENCE_ACTION``, ``FENCE_MARGIN`` (ArduPilot's names; its defaults:
-    off, RTL, 2 m)."""
-
-    enable: bool = spec(False, "", "Geofence on: a breach takes FENCE_ACTION once, a mission whose planned "
-                        "reference leaves the fence is refused", param=Param("ENABLE", 0, 1))
-    action: str = spec("rtl", "", "Action on a fence breach (once per breach; RTL goes to the nearest rally "
-                       "point or home, RALLY_INCL_HOME)", choices=FENCE_ACTIONS, param=Param("ACTION", 0, 2))
-    margin_m: float = spec(2.0, "m", "A mission's planned reference must keep this far inside the fence; "
-                           "0 to 100 m", ge=0.0, param=Param("MARGIN", 0.0, 100.0))
-
-    def __post_init__(self) -> None:
-        check_fields(self, "fence")
-
-
-@dataclass(frozen=True, slots=True)
-class RallySettings:
-    """``RALLY_INCL_HOME`` (ArduPilot's name and Rover's default: 1)."""
-
-    include_home: bool = spec(True, "", "Home is a rally point too: RTL goes home when it is nearer than the "
-                              "nearest rally point (0: to the nearest rally point however far)",
-                              param=Param("INCL_HOME", 0, 1))
-
-    def __post_init__(self) -> None:
-        check_fields(self, "rally")
 
 
 def fence_response(action: str, armed: bool, mode, reason: str) -> tuple[str, Severity, str | None]:

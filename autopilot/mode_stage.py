@@ -24,7 +24,7 @@ import functools
 import math
 from typing import Callable
 
-from .gcs.mission_items import MISSION_TYPE_MISSION
+from autopilot.mavlink.mission_items import MISSION_TYPE_MISSION
 from .gcs.vehicle import VehicleContext, vehicle_settings
 
 

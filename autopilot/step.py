@@ -51,7 +51,7 @@ from .control.stage import ControlStage
 from .failsafe_stage import FailsafeStage
 from .gcs.fence_items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from .gcs.identity import uid_for
-from .gcs.mavlink_enums import Severity
+from autopilot.mavlink.enums import Severity
 from .gcs.pilot import Pilot
 from .gcs.station import MAX_MISSION_ITEMS, GroundStation
 from .gcs.telemetry import TelemetryRates
@@ -87,7 +87,7 @@ def load_mission_file(path: Path) -> tuple:
     """A QGC WPL 110 or QGroundControl .plan mission, validated as an upload would be;
     a bad file is a ValueError naming it (the CLI's exit 2)."""
     from .gcs.mission_files import MissionFileError, load_mission
-    from .gcs.mission_items import validate_mission
+    from autopilot.mavlink.mission_items import validate_mission
 
     try:
         items = load_mission(path).items

@@ -22,7 +22,7 @@ from typing import Any, Sequence
 
 from core.fields import field_spec, kind_of, problem
 from core.thrusters import ThrusterSpec
-from core.vessel import VESSEL_DIR, VesselFileError
+from core.vessel_files import VESSEL_DIR, VesselFileError
 
 
 class ThrusterConfigError(VesselFileError):

@@ -26,14 +26,12 @@ from typing import Any
 from core.battery import BatterySpec, battery_from_table
 from core.fields import ConfigError, check_fields, field_spec, kind_of, problem, spec
 from core.interface import YAW_COUPLINGS, ForceBox, NominalModel
+from core.thruster_config import thrusters_from_toml
+from core.vessel_files import VESSEL_DIR, VesselFileError
 
 
 #: what a vessel's actuator can be (module doc)
 ACTUATORS = ("thrusters", "generalised_force")
-
-
-class VesselFileError(ValueError):
-    """A vessel file that cannot be used; the message names the file and the field."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,9 +174,6 @@ def vessel_from_dict(data: dict[str, Any], src: str = "<vessel>") -> VesselModel
         raise VesselFileError(f"{src}: {exc}") from None
 
 
-VESSEL_DIR = Path(__file__).resolve().parent / "vessels"
-
-
 def shipped_vessels() -> list[str]:
     return sorted(p.stem for p in VESSEL_DIR.glob("*.toml") if not p.stem.startswith("thrusters_"))
 
@@ -209,8 +204,6 @@ def _with_base(data: dict[str, Any], src: str) -> dict[str, Any]:
 def _thrusters(data: dict[str, Any], src: str) -> tuple:
     if "thrusters" not in data:
         return ()
-    from .thruster_config import thrusters_from_toml
-
     return thrusters_from_toml(data["thrusters"], src)
 
 

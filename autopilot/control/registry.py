@@ -202,3 +202,8 @@ register(ControllerEntry(
     "low-speed regularisation, velocity observer (issue 10)", ExtendedParams, build_asmc_extended,
     "asmc_extended", "ASMCX", {"*": "next step; rebuilt with the rule's gains, adaptive, auxiliary and observer "
                                "states kept"}, defaults=extended_defaults, retune=retune_extended))
+
+
+def member_of(table: str) -> str:
+    """The ``ParamConfigs`` member of a controller sub-table: its MAVLink prefix, lower case."""
+    return table_entry(table).param_prefix.lower()

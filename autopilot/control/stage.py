@@ -21,7 +21,7 @@ class ControlStage:
     def configure(self, configs, view, switched: bool) -> None:
         """The controller with the parameters in force (``configs``: ``params.configs.ParamConfigs``)."""
         from . import registry
-        from autopilot.params.configs import member_of
+        from .registry import member_of
 
         name = configs.controller
         params = getattr(configs, member_of(registry.entry(name).table))

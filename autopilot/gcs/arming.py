@@ -16,41 +16,13 @@ ArduPilot's other bits name sensors this vehicle has not and check nothing here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Iterable
 
-from core.fields import Param, check_fields, spec
+from autopilot.mavlink.enums import MavResult
+from autopilot.params.settings import ARMING_CHECKS, ArmingSettings  # noqa: F401  (declared with the parameters)
 
-from .mavlink_enums import MavResult
-
-ARMING_CHECKS = frozenset({"nav", "escs", "mission"})
 #: ARM_DISARM param2 that forces arming (skips the pre-arm checks) or disarming
 FORCE_MAGIC = 21196
-#: ArduPilot's ARMING_CHECK bits (AP_Arming::Check): ALL, and the bit of each check here
-ARMING_CHECK_ALL = 1 << 0
-ARMING_CHECK_BITS = {"nav": 1 << 3, "escs": 1 << 13, "mission": 1 << 14}   # GPS, SYSTEM, MISSION
-#: the highest bit ArduPilot defines (OSD, 1 << 20): ARMING_CHECK takes any mask below 1 << 21
-ARMING_CHECK_MAX = (1 << 21) - 1
-
-
-@dataclass(frozen=True, slots=True)
-class ArmingSettings:
-    """Which pre-arm checks run (``ARMING_CHECK``, ArduPilot's bitmask and default: all)."""
-
-    check: int = spec(ARMING_CHECK_ALL, "", "Pre-arm checks (ArduPilot's bitmask): 1 all; else 8 navigation (GPS), "
-                      "8192 ESCs reporting (SYSTEM), 16384 a mission for AUTO (MISSION); 0 none. Other bits name "
-                      "sensors this boat has not", ge=0, le=ARMING_CHECK_MAX,
-                      param=Param("CHECK", 0, ARMING_CHECK_MAX))
-
-    def __post_init__(self) -> None:
-        check_fields(self, "arming")
-
-    @property
-    def checks(self) -> frozenset[str]:
-        """The checks the mask selects (``VehicleModes.arming_checks``)."""
-        if self.check & ARMING_CHECK_ALL:
-            return ARMING_CHECKS
-        return frozenset(name for name, bit in ARMING_CHECK_BITS.items() if self.check & bit)
 
 
 def arming_checks(checks: Iterable[str]) -> frozenset[str]:

@@ -12,17 +12,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 from autopilot.modes import mode as find_mode
 
 from .arming import FORCE_MAGIC, arming_result
+from .context import VehicleContext
 from .home import home_at, home_from_geodetic
-from .mavlink_enums import MavResult, Severity, mavlink
-from .mission_items import GLOBAL_FRAMES
+from autopilot.mavlink.enums import MavResult, Severity, mavlink
+from autopilot.mavlink.mission_items import GLOBAL_FRAMES
 
-if TYPE_CHECKING:
-    from .vehicle import VehicleContext
 
 #: MAV_CMD -> the name of its ``VehicleCommands`` method
 COMMANDS: dict[int, str] = {}

@@ -32,8 +32,8 @@ from core.geodesy import ned_from_geodetic as _geodesy_ned
 
 from autopilot.guidance.fence import Fence, Vec, Zone, self_intersection
 
-from .mavlink_enums import MavMissionResult, mavlink
-from .mission_items import POSITION_FRAMES, MissionItem, Verdict, _OK, _is_integer
+from autopilot.mavlink.enums import MavMissionResult, mavlink
+from autopilot.mavlink.mission_items import POSITION_FRAMES, MissionItem, Verdict, _OK, _is_integer
 
 R = MavMissionResult
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic
 
 from .inputs import global_xy
-from .mission_items import FRAME_GLOBAL, NAV_WAYPOINT, MissionItem
+from autopilot.mavlink.mission_items import FRAME_GLOBAL, NAV_WAYPOINT, MissionItem
 
 #: ArduPilot's limit on the distance between home and the EKF origin (AP_AHRS, 50 km)
 MAX_HOME_DISTANCE_M = 50_000.0

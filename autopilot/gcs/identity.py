@@ -18,7 +18,7 @@ from importlib import metadata
 
 from autopilot.params.encoding import PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 
-from .mavlink_enums import mavlink
+from autopilot.mavlink.enums import mavlink
 from .mission_numbering import ARDUPILOT
 
 AUTOPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA

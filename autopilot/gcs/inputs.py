@@ -14,9 +14,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from .mavlink_enums import INT16_MAX, mavlink
-from .mission_items import GLOBAL_FRAMES
-from .rc_input import RcChannel, mode_switch_position
+from autopilot.mavlink.enums import INT16_MAX, mavlink
+from autopilot.mavlink.mission_items import GLOBAL_FRAMES
+from autopilot.params.rc_input import RcChannel, mode_switch_position
 
 #: RC_CHANNELS_OVERRIDE: 0 releases a channel, UINT16_MAX leaves it as it is
 RC_RELEASE = 0

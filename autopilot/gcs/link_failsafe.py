@@ -15,16 +15,12 @@ from __future__ import annotations
 
 import math
 
-from .mavlink_enums import Severity, mavlink
+from autopilot.mavlink.enums import Severity, mavlink
+from autopilot.params.settings import FS_ACTIONS, GCS_ENABLES  # noqa: F401  (declared with the parameters)
 
 GCS_ACTIONS = ("continue", "HOLD", "RTL")
-#: FS_ACTION values (``autopilot.params.settings.GcsFailsafe.action``) in ArduPilot Rover's wire
-#: order (0 Nothing, 1 RTL, 2 Hold; append only), and as the vehicle's actions
-FS_ACTIONS = ("none", "rtl", "hold")
+#: FS_ACTION values as the vehicle's actions
 GCS_ACTION_OF_PARAM = {"none": "continue", "rtl": "RTL", "hold": "HOLD"}
-#: FS_GCS_ENABLE values (``GcsFailsafe.enable``) in Rover's wire order (0 Disabled, 1 Enabled,
-#: 2 Enabled Continue with Mission in Auto; append only)
-GCS_ENABLES = ("off", "on", "on_except_auto")
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 
 

@@ -1,6 +1,6 @@
 """Mission files: QGC WPL 110 text and QGroundControl ``.plan`` JSON.
 
-Both read into (and write from) the normalised :class:`~autopilot.gcs.mission_items.MissionItem`
+Both read into (and write from) the normalised :class:`~autopilot.mavlink.mission_items.MissionItem`
 (degrees, items numbered 0..n-1) plus an optional planned home. Reading checks the format
 only; whether the vehicle can fly the items is ``validate_mission``'s business. Every error
 is a :class:`MissionFileError` naming the file and the line (WPL) or item (``.plan``).
@@ -57,7 +57,7 @@ from . import identity
 from .fence_items import (CIRCLE_EXCLUSION, CIRCLE_INCLUSION, FENCE_RETURN_POINT, MISSION_TYPE_FENCE,
                           MISSION_TYPE_RALLY, POLYGON_EXCLUSION, POLYGON_INCLUSION, RALLY_POINT,
                           polygons)
-from .mission_items import (
+from autopilot.mavlink.mission_items import (
     DO_JUMP,
     FRAME_GLOBAL,
     FRAME_GLOBAL_RELATIVE_ALT,

@@ -95,9 +95,9 @@ from typing import Any, Callable, Sequence
 
 from .fence_items import (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, validate_fence, validate_fence_item,
                           validate_rally, validate_rally_item)
-from .mavlink_enums import Severity, mavlink
+from autopilot.mavlink.enums import Severity, mavlink
 from .mission_numbering import STANDARD, MissionNumbering
-from .mission_items import (
+from autopilot.mavlink.mission_items import (
     DEFAULT_MAX_ITEMS,
     DEFAULT_MAX_JUMP_REPEAT,
     DEFAULT_MAX_SPEED_MPS,

@@ -22,12 +22,12 @@ trusted source's latest one as received; older than ``GPS_TIMEOUT_S`` it says NO
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 from autopilot.battery_monitor import TIMEOUT_S as BATTERY_TIMEOUT_S
 
-from .mavlink_enums import mavlink
+from autopilot.mavlink.enums import mavlink
+from autopilot.mavlink.gps_raw import GpsRaw, gps_raw_of  # noqa: F401  (the telemetry's record)
 
 UINT16_MAX = 0xFFFF
 INT16_MAX = 0x7FFF
@@ -39,27 +39,6 @@ _IMU = mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_
 _MOTORS = mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 _BATTERY = mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
 _PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
-
-_GPS_FIELDS = ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv", "vel", "cog", "satellites_visible",
-               "alt_ellipsoid", "h_acc", "v_acc", "vel_acc", "hdg_acc", "yaw")
-
-
-@dataclass(frozen=True, slots=True)
-class GpsRaw:
-    """A received ``GPS_RAW_INT``'s fields (``values``, in ``_GPS_FIELDS`` order) and when it arrived."""
-
-    t_s: float
-    values: tuple[int, ...]
-
-    @property
-    def fix_type(self) -> int:
-        return self.values[1]
-
-
-def gps_raw_of(msg: Any, now_s: float) -> GpsRaw:
-    """The fields of a ``GPS_RAW_INT`` (a MAVLink 1 one lacks the extensions: 0)."""
-    return GpsRaw(float(now_s), tuple(int(getattr(msg, f, 0)) for f in _GPS_FIELDS))
-
 
 def _fresh(t_s: float, now_s: float, timeout_s: float) -> bool:
     return now_s - t_s <= timeout_s

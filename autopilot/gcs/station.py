@@ -32,9 +32,9 @@ from . import identity
 from . import mission_protocol as mp
 from .ftp import FtpServer
 from .home import home_item, home_position
-from .mission_items import DEFAULT_MAX_SPEED_MPS, MISSION_TYPE_MISSION
+from autopilot.mavlink.mission_items import DEFAULT_MAX_SPEED_MPS, MISSION_TYPE_MISSION
 from .mission_protocol import MissionService
-from .mavlink_enums import MavResult, Severity, mavlink
+from autopilot.mavlink.enums import MavResult, Severity, mavlink
 from autopilot.params.packed import file_options, pack_params
 from autopilot.params.service import ParamService, ParamServiceConfig
 from autopilot.params.table import ParamTable

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .mavlink_enums import Severity
+from autopilot.mavlink.enums import Severity
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_MAX_CHUNKS = 256

@@ -17,7 +17,7 @@ from core.geodesy import Home, geodetic_from_ned
 from . import identity
 from . import sensor_status
 from .home import home_position
-from .mavlink_enums import ROVER_MODES, mavlink
+from autopilot.mavlink.enums import ROVER_MODES, mavlink
 
 _HOLD = ROVER_MODES["HOLD"]          # a mode without a Rover number is reported as HOLD
 

@@ -43,13 +43,14 @@ from autopilot.geofence import FENCE_ACTION_OF_PARAM, fence_response
 from .arming import ARMING_CHECKS, FORCE_MAGIC, prearm_failures
 from .arming import arming_checks as _valid_checks
 from .commands import COMMANDS, CommandArgs, VehicleCommands
+from .context import VehicleContext
 from .home import HomePoint, home_at
 from .inputs import ManualInputs, global_xy, target_from
 from .link_failsafe import GCS_ACTION_OF_PARAM, GCS_ACTIONS, GCS_ENABLES, MAV_TYPE_GCS, GcsLink, gcs_loss_response
-from .mavlink_enums import ROVER_MODES, MavMissionResult, MavResult, Severity, mavlink
-from .mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES, NAV_WAYPOINT, MissionItem, validate_item
+from autopilot.mavlink.enums import ROVER_MODES, MavMissionResult, MavResult, Severity, mavlink
+from autopilot.mavlink.mission_items import DEFAULT_MAX_SPEED_MPS, GLOBAL_FRAMES, NAV_WAYPOINT, MissionItem, validate_item
 from .mission_numbering import STANDARD, MissionNumbering
-from .rc_input import RC_CHANNELS, RcChannel, RcInput
+from autopilot.params.rc_input import RC_CHANNELS, RcChannel, RcInput
 from .router import SIGNED_MESSAGES, requires_signature
 from .statustext import StatusText
 
@@ -62,41 +63,6 @@ SET_MODE_MSG_ID = mavlink.MAVLINK_MSG_ID_SET_MODE
 DEFERRED_COMMANDS = frozenset({mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
                                mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
                                mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES})
-
-
-@dataclass(frozen=True, slots=True)
-class VehicleContext:
-    """What the checks need, from the autopilot process at the time of the message. The
-    defaults fail closed (no navigation, no mission, no ESCs, position unknown)."""
-
-    nav_fresh: bool = False
-    mission_valid: bool = False
-    escs_reporting: bool = False
-    x_m: float = math.nan
-    y_m: float = math.nan
-    psi_rad: float = math.nan
-    #: items in the active mission, when known (checks MISSION_START's first item)
-    mission_count: int | None = None
-    #: why the battery is low / critical (``autopilot.battery_monitor``, latched); None: fine or not known
-    battery_low: str | None = None
-    battery_critical: str | None = None
-    #: the geofence (``autopilot/geofence.py``): why the boat is outside it (None: inside or
-    #: no fence), the rally points (RTL), why the mission from ``start_seq`` (None: the
-    #: current item) may not be flown (None: no check)
-    fence_breach: str | None = None
-    rally_xy: tuple = ()
-    mission_refusal: Callable[[int | None], str | None] | None = None
-    start_seq: int | None = None
-    #: why a Go-to goal (NED x, y) may not be taken (``Geofence.goal_refusal`` from here); None: no check
-    goal_refusal: Callable[[tuple[float, float]], str | None] | None = None
-    #: ``RALLY_INCL_HOME``: home is a candidate of RTL's too (``modes/rtl.py`` ``rtl_target``)
-    rally_include_home: bool = False
-
-    @property
-    def position(self) -> tuple[float, float] | None:
-        if math.isfinite(self.x_m) and math.isfinite(self.y_m):
-            return (float(self.x_m), float(self.y_m))
-        return None
 
 
 @dataclass(frozen=True, slots=True)

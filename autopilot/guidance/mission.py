@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
-from autopilot.gcs.mission_items import (
+from autopilot.mavlink.mission_items import (
     DEFAULT_MAX_STEPS,
     DO_CHANGE_SPEED,
     LOITER_COMMANDS,

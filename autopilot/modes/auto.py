@@ -9,7 +9,7 @@ mission ends, with a request for ``when_done`` (HOLD), which the runner makes.
 
 from __future__ import annotations
 
-from autopilot.gcs.mavlink_enums import MavResult
+from autopilot.mavlink.enums import MavResult
 
 from .base import Demand, Mode, ModeInputs
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from core.interface import Reference
-from autopilot.gcs.mavlink_enums import ROVER_MODES, MavResult
+from autopilot.mavlink.enums import ROVER_MODES, MavResult
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,7 +9,7 @@ one ``register_mode`` line in ``autopilot/modes/__init__.py``.
 
 from __future__ import annotations
 
-from autopilot.gcs.mavlink_enums import ROVER_MODES
+from autopilot.mavlink.enums import ROVER_MODES
 
 from .base import Mode
 

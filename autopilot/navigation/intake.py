@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from autopilot.gcs.sensor_status import gps_raw_of
+from autopilot.mavlink.gps_raw import gps_raw_of
 
 from . import estimator, state_input
 from .estimator import NavEstimator
@@ -86,7 +86,7 @@ class NavigationIntake:
     @property
     def gps(self) -> Any:
         """The trusted source's last ``GPS_RAW_INT`` as the ground station is told it
-        (``gcs.sensor_status.gps_raw_of``, read when a link asks for it), or None."""
+        (``mavlink.gps_raw.gps_raw_of``, read when a link asks for it), or None."""
         if self._gps_state is None and self._gps is not None:
             self._gps_state = gps_raw_of(*self._gps)
         return self._gps_state

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 from core.fields import FieldSpec, kind_of, schema_rows
 
-from autopilot.gcs.rc_input import RC_CHANNELS
+from autopilot.params.rc_input import RC_CHANNELS
 
 from .configs import CONTROLLER_MEMBERS, SETTINGS_MEMBERS, ParamConfigs
 from .encoding import ParamType, format_value, to_float32

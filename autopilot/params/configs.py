@@ -5,8 +5,8 @@ Its members: ``controller`` (a registered name) and ``control_rate_hz``; one mem
 controller parameter class, named by its MAVLink prefix in lower case (``asmc``, ``smc``,
 ``los``: from ``autopilot.control.registry``, so a new controller adds its own); ``box``
 (``ForceBox``), ``autopilot`` (``AutopilotConfig``), ``gcs_failsafe``, ``guidance``,
-``manual`` (``settings``), ``battery`` (``battery_monitor``), ``fence`` (``geofence``), ``arming``
-(``gcs.arming``), ``rc`` and ``rc1`` .. ``rc8`` (``gcs.rc_input``), ``compass``
+``manual`` (``settings``), ``battery`` (``battery_monitor``), ``fence``, ``rally`` and ``arming``
+(``settings``), ``rc`` and ``rc1`` .. ``rc8`` (``params.rc_input``), ``compass``
 (``navigation.compass``). ``manual`` ``None`` means the box's maxima. When ``controller``
 fixes fields of its class (``asmc_corrected``: ``variant="corrected"``) they are set to match.
 """
@@ -21,21 +21,16 @@ from core.interface import ForceBox, NominalModel
 
 from autopilot.battery_monitor import BatteryFailsafe
 from autopilot.config import AutopilotConfig
-from autopilot.geofence import FenceSettings, RallySettings
 from autopilot.control import registry
-from autopilot.gcs.arming import ArmingSettings
-from autopilot.gcs.rc_input import RC_CHANNELS, RcChannel, RcInput
+from autopilot.control.registry import member_of
+from autopilot.params.rc_input import RC_CHANNELS, RcChannel, RcInput
 from autopilot.navigation.compass import CompassSettings
 
-from .settings import GcsFailsafe, GuidanceDefaults, ManualLimits, check_box_signs
+from .settings import (ArmingSettings, FenceSettings, GcsFailsafe, GuidanceDefaults, ManualLimits, RallySettings,
+                       check_box_signs)
 
 #: The control rate when a scenario gives none (the scenario loader's default).
 DEFAULT_CONTROL_RATE_HZ = 50.0
-
-
-def member_of(table: str) -> str:
-    """The ``ParamConfigs`` member of a controller sub-table: its MAVLink prefix, lower case."""
-    return registry.table_entry(table).param_prefix.lower()
 
 
 #: controller parameter members: member name -> the first registry entry of its sub-table

@@ -1,5 +1,8 @@
-"""Settings only the parameter table owns so far: ground-station failsafe, mission guidance
-defaults and manual limits, and the force box's sign rule."""
+"""Settings the parameter table declares for the layers above it (each field once, with its
+unit, range and MAVLink name): the ground-station failsafe, the pre-arm checks, the geofence
+and rally points, the mission guidance defaults, the manual limits, and the force box's sign
+rule. The layers that act on them (``gcs.link_failsafe``, ``gcs.arming``, ``geofence``)
+import them from here."""
 
 from __future__ import annotations
 
@@ -11,10 +14,44 @@ from typing import Any
 from core.fields import Param, check_fields, is_finite_number, spec
 from core.interface import ForceBox
 
-from autopilot.gcs.link_failsafe import FS_ACTIONS, GCS_ENABLES
 from autopilot.guidance.mission import MissionReference
 
 from .encoding import format_value
+
+#: FS_ACTION values (``autopilot.params.settings.GcsFailsafe.action``) in ArduPilot Rover's wire
+#: order (0 Nothing, 1 RTL, 2 Hold; append only), and as the vehicle's actions
+FS_ACTIONS = ("none", "rtl", "hold")
+#: FS_GCS_ENABLE values (``GcsFailsafe.enable``) in Rover's wire order (0 Disabled, 1 Enabled,
+#: 2 Enabled Continue with Mission in Auto; append only)
+GCS_ENABLES = ("off", "on", "on_except_auto")
+#: FENCE_ACTION values, in wire order (ArduPilot Rover's 0 Report Only, 1 RTL or Hold, 2 Hold)
+FENCE_ACTIONS = ("report", "rtl", "hold")
+ARMING_CHECKS = frozenset({"nav", "escs", "mission"})
+#: ArduPilot's ARMING_CHECK bits (AP_Arming::Check): ALL, and the bit of each check here
+ARMING_CHECK_ALL = 1 << 0
+ARMING_CHECK_BITS = {"nav": 1 << 3, "escs": 1 << 13, "mission": 1 << 14}   # GPS, SYSTEM, MISSION
+#: the highest bit ArduPilot defines (OSD, 1 << 20): ARMING_CHECK takes any mask below 1 << 21
+ARMING_CHECK_MAX = (1 << 21) - 1
+
+
+@dataclass(frozen=True, slots=True)
+class ArmingSettings:
+    """Which pre-arm checks run (``ARMING_CHECK``, ArduPilot's bitmask and default: all)."""
+
+    check: int = spec(ARMING_CHECK_ALL, "", "Pre-arm checks (ArduPilot's bitmask): 1 all; else 8 navigation (GPS), "
+                      "8192 ESCs reporting (SYSTEM), 16384 a mission for AUTO (MISSION); 0 none. Other bits name "
+                      "sensors this boat has not", ge=0, le=ARMING_CHECK_MAX,
+                      param=Param("CHECK", 0, ARMING_CHECK_MAX))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "arming")
+
+    @property
+    def checks(self) -> frozenset[str]:
+        """The checks the mask selects (``VehicleModes.arming_checks``)."""
+        if self.check & ARMING_CHECK_ALL:
+            return ARMING_CHECKS
+        return frozenset(name for name, bit in ARMING_CHECK_BITS.items() if self.check & bit)
 
 _MR_DEFAULTS = {k: p.default for k, p in inspect.signature(MissionReference.__init__).parameters.items()
                 if p.default is not inspect.Parameter.empty}
@@ -109,3 +146,31 @@ def check_box_signs(box: ForceBox) -> None:
         if not (lo < 0.0 < hi):
             raise ValueError(f"{axis} box needs min < 0 < max: "
                              f"[{format_value(float(lo))}, {format_value(float(hi))}] {unit}")
+
+
+@dataclass(frozen=True, slots=True)
+class FenceSettings:
+    """``FENCE_ENABLE``, ``FENCE_ACTION``, ``FENCE_MARGIN`` (ArduPilot's names; its defaults:
+    off, RTL, 2 m)."""
+
+    enable: bool = spec(False, "", "Geofence on: a breach takes FENCE_ACTION once, a mission whose planned "
+                        "reference leaves the fence is refused", param=Param("ENABLE", 0, 1))
+    action: str = spec("rtl", "", "Action on a fence breach (once per breach; RTL goes to the nearest rally "
+                       "point or home, RALLY_INCL_HOME)", choices=FENCE_ACTIONS, param=Param("ACTION", 0, 2))
+    margin_m: float = spec(2.0, "m", "A mission's planned reference must keep this far inside the fence; "
+                           "0 to 100 m", ge=0.0, param=Param("MARGIN", 0.0, 100.0))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "fence")
+
+
+@dataclass(frozen=True, slots=True)
+class RallySettings:
+    """``RALLY_INCL_HOME`` (ArduPilot's name and Rover's default: 1)."""
+
+    include_home: bool = spec(True, "", "Home is a rally point too: RTL goes home when it is nearer than the "
+                              "nearest rally point (0: to the nearest rally point however far)",
+                              param=Param("INCL_HOME", 0, 1))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "rally")

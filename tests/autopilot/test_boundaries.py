@@ -18,9 +18,9 @@ import pytest
 import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is imported)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
-from autopilot.gcs import mission_items as mi  # noqa: E402
-from autopilot.gcs.mission_items import MavMissionResult as R  # noqa: E402
-from autopilot.gcs.mission_items import MissionItem, execution_order, validate_item, validate_mission  # noqa: E402
+from autopilot.mavlink import mission_items as mi  # noqa: E402
+from autopilot.mavlink.mission_items import MavMissionResult as R  # noqa: E402
+from autopilot.mavlink.mission_items import MissionItem, execution_order, validate_item, validate_mission  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
 from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.encoding import to_float32  # noqa: E402

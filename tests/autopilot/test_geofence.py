@@ -9,9 +9,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.geofence import FenceSettings, Geofence, fence_response
 from autopilot.gcs import fence_items as fi
-from autopilot.gcs import mission_items as mi
-from autopilot.gcs.mavlink_enums import ROVER_MODES, mavlink
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink import mission_items as mi
+from autopilot.mavlink.enums import ROVER_MODES, mavlink
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.mission_protocol import MissionService
 from autopilot.gcs.pilot import Pilot
 from autopilot.gcs.telemetry import Telemetry, VehicleState

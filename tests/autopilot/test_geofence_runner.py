@@ -9,9 +9,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.gcs import fence_items as fi
-from autopilot.gcs import mission_items as mi
-from autopilot.gcs.mavlink_enums import ROVER_MODES
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink import mission_items as mi
+from autopilot.mavlink.enums import ROVER_MODES
+from autopilot.mavlink.mission_items import MissionItem
 from core.geodesy import geodetic_from_ned
 
 from fakes import RecordingLink

@@ -6,7 +6,7 @@ from pymavlink.dialects.v20 import ardupilotmega as m2
 
 from autopilot import modes
 from autopilot.config import AutopilotConfig
-from autopilot.gcs.mavlink_enums import ROVER_MODES, MavResult
+from autopilot.mavlink.enums import ROVER_MODES, MavResult
 from autopilot.gcs.pilot import Pilot
 from autopilot.gcs.telemetry import Telemetry, VehicleState
 from autopilot.gcs.vehicle import VehicleContext, VehicleModes

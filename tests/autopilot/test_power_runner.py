@@ -13,7 +13,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.gcs.mavlink_enums import ROVER_MODES
+from autopilot.mavlink.enums import ROVER_MODES
 from drivers.can_bus import open_bus
 from drivers.dronecan_codec import BATTERY_STATUS_FLAG_IN_USE, encode_battery_info
 

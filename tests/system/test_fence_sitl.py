@@ -10,7 +10,7 @@ import pytest
 
 from autopilot.gcs import fence_items as fi
 from autopilot.gcs.mission_files import save_plan
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MissionItem
 from core.geodesy import Home, geodetic_from_ned
 from core.scenario import load_scenario
 from tools.cli import main as usv

@@ -20,10 +20,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is imported)
-from autopilot.gcs import mission_items as mi  # noqa: E402
+from autopilot.mavlink import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_files import (MissionFileError, PlannedHome, load_mission, load_plan,  # noqa: E402
                                          load_wpl, save_plan, save_wpl)
-from autopilot.gcs.mission_items import MissionItem  # noqa: E402
+from autopilot.mavlink.mission_items import MissionItem  # noqa: E402
 from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.files import LoadReport, format_param_file, load_params, parse_param_file  # noqa: E402
 from core.scenario import SCENARIO_DIR, ScenarioError, scenario_from_data  # noqa: E402

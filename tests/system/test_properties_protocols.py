@@ -21,8 +21,8 @@ import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is i
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
 from autopilot.gcs import fence_items as fi  # noqa: E402
-from autopilot.gcs import mission_items as mi  # noqa: E402
-from autopilot.gcs.mission_items import MissionItem, validate_mission  # noqa: E402
+from autopilot.mavlink import mission_items as mi  # noqa: E402
+from autopilot.mavlink.mission_items import MissionItem, validate_mission  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
 from autopilot.params.apply import build_param_table  # noqa: E402
 from autopilot.params.service import ParamResponse, ParamService  # noqa: E402
@@ -370,7 +370,7 @@ def test_param_set_reply_is_the_value_in_force(name, value):
 
 # -- the ground station: router, vehicle commands and modes, telemetry --------------------
 
-from autopilot.gcs.mavlink_enums import ROVER_MODES, mavlink  # noqa: E402
+from autopilot.mavlink.enums import ROVER_MODES, mavlink  # noqa: E402
 from autopilot.gcs.station import GroundStation, StationEvents  # noqa: E402
 from autopilot.gcs.telemetry import VehicleState  # noqa: E402
 from autopilot.gcs.vehicle import VehicleContext  # noqa: E402

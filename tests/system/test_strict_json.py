@@ -151,7 +151,7 @@ def test_reproduce_sweep_and_baselines_write_strict_json(tmp_path, capsys):
 
 def test_a_mission_plan_is_strict_json(tmp_path):
     from autopilot.gcs.mission_files import save_plan
-    from autopilot.gcs.mission_items import MissionItem, NAV_WAYPOINT
+    from autopilot.mavlink.mission_items import MissionItem, NAV_WAYPOINT
 
     path = tmp_path / "m.plan"
     save_plan(path, [MissionItem(0, 3, NAV_WAYPOINT, x=63.43, y=10.39)])

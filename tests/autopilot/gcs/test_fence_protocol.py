@@ -7,10 +7,10 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.gcs import fence_items as fi
-from autopilot.gcs import mission_items as mi
+from autopilot.mavlink import mission_items as mi
 from autopilot.gcs.mission_files import load_plan, save_plan
-from autopilot.gcs.mission_items import MavMissionResult as R
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MavMissionResult as R
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.mission_protocol import MissionService
 from core.geodesy import Home, geodetic_from_ned
 from mavlink_wire import GCS, VEHICLE, Wire

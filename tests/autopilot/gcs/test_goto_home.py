@@ -12,7 +12,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as m2
 
 from autopilot.gcs import fence_items as fi
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.station import GroundStation
 from autopilot.gcs.telemetry import VehicleState
 from autopilot.gcs.vehicle import VehicleContext

@@ -11,7 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as m2
 
 from autopilot.gcs import identity
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.pilot import Pilot
 from autopilot.gcs.station import GroundStation
 from autopilot.gcs.telemetry import VehicleState

@@ -9,7 +9,7 @@ import drivers.mavlink_link  # noqa: F401  (sets MAVLINK20 before pymavlink is i
 from pymavlink import mavutil, mavwp  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
-from autopilot.gcs import mission_items as mi  # noqa: E402
+from autopilot.mavlink import mission_items as mi  # noqa: E402
 from autopilot.gcs.mission_files import (  # noqa: E402
     MissionFileError,
     PlannedHome,
@@ -19,7 +19,7 @@ from autopilot.gcs.mission_files import (  # noqa: E402
     save_plan,
     save_wpl,
 )
-from autopilot.gcs.mission_items import MissionItem  # noqa: E402
+from autopilot.mavlink.mission_items import MissionItem  # noqa: E402
 from autopilot.gcs.mission_protocol import MissionService  # noqa: E402
 from mavlink_wire import GCS, VEHICLE, encoder
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 import pytest
 
 from autopilot.gcs import identity
-from autopilot.gcs import mission_items as mi
+from autopilot.mavlink import mission_items as mi
 from autopilot.gcs.home import home_at, home_item
-from autopilot.gcs.mission_items import MavMissionResult as R
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MavMissionResult as R
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.mission_numbering import ARDUPILOT, STANDARD
 from autopilot.gcs.mission_protocol import MissionService
 from core.geodesy import Home

@@ -9,9 +9,9 @@ import math
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.gcs import mission_items as mi
-from autopilot.gcs.mission_items import MavMissionResult as R
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink import mission_items as mi
+from autopilot.mavlink.mission_items import MavMissionResult as R
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.mission_protocol import MissionService
 from mavlink_wire import GCS, VEHICLE, Wire, encoder
 

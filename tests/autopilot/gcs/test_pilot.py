@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink.mission_items import MissionItem
 from autopilot.gcs.pilot import Pilot
 from autopilot.guidance.trajectory import paper_circle
 from core.geodesy import Home, geodetic_from_ned

@@ -1,4 +1,4 @@
-"""The RC input described by ArduPilot's parameters (autopilot/gcs/rc_input.py), and the other
+"""The RC input described by ArduPilot's parameters (autopilot/params/rc_input.py), and the other
 vehicle settings QGroundControl's setup pages read, each changing what it names: RCMAP_* pick
 the channels of RC_CHANNELS_OVERRIDE, RCn_MIN/TRIM/MAX calibrate them, MODE_CH/MODE1..6 are
 the mode switch, ARMING_CHECK chooses the pre-arm checks, COMPASS_* are read-only zeros."""
@@ -11,7 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.gcs.arming import ArmingSettings
-from autopilot.gcs.rc_input import RcChannel, RcInput, mode_switch_position
+from autopilot.params.rc_input import RcChannel, RcInput, mode_switch_position
 from autopilot.gcs.vehicle import VehicleContext, vehicle_settings
 from autopilot.params.apply import apply_changes, build_param_table
 from autopilot.params.configs import ParamConfigs

@@ -46,7 +46,7 @@ def test_a_registration_is_one_line_and_needs_a_decision():
 
 def test_the_vehicle_commands_are_registrations():
     from autopilot.gcs import commands
-    from autopilot.gcs.mavlink_enums import mavlink
+    from autopilot.mavlink.enums import mavlink
 
     assert set(commands.COMMANDS) == {mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE,
                                       mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_MISSION_START,

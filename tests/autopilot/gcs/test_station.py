@@ -78,7 +78,7 @@ def test_arming_needs_fresh_navigation_and_mission_upload_clears(station):
 
 
 def _three_waypoints():
-    from autopilot.gcs.mission_items import MissionItem
+    from autopilot.mavlink.mission_items import MissionItem
     from core.geodesy import geodetic_from_ned
 
     items = []

@@ -10,7 +10,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.gcs import statustext, vehicle as vh
-from autopilot.gcs.mavlink_enums import INT16_MAX, ROVER_MODES, mavlink
+from autopilot.mavlink.enums import INT16_MAX, ROVER_MODES, mavlink
 from autopilot.gcs.vehicle import MavResult as R
 from autopilot.gcs.vehicle import Severity, VehicleContext, VehicleModes
 from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic

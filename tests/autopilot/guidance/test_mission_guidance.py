@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from reference_checks import check_derivatives
 
-from autopilot.gcs import mission_items as mi
+from autopilot.mavlink import mission_items as mi
 from autopilot.guidance.mission import MissionReference
-from autopilot.gcs.mission_items import MissionItem, execution_order, validate_mission
+from autopilot.mavlink.mission_items import MissionItem, execution_order, validate_mission
 from autopilot.guidance.path import WaypointPath
 from autopilot.guidance.trajectory import paper_circle
 from core.geodesy import Home, geodetic_from_ned, ned_from_geodetic

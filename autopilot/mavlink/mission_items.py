@@ -47,7 +47,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
-from .mavlink_enums import MavMissionResult, mavlink
+from autopilot.mavlink.enums import MavMissionResult, mavlink
 
 
 R = MavMissionResult
