@@ -36,7 +36,7 @@ from core.scheduler import FixedRateSchedule, steps_per_period
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     Publication, TransferIdCounter, frames_of)
 from drivers import json_files
-from drivers.mavlink_link import MavlinkLink
+from drivers.protocols import CanPort, Clock, MavlinkPort
 from drivers.tlog import TlogWriter
 
 from .recorder import columns
@@ -54,10 +54,10 @@ def _rss_mb() -> float:
 
 
 class AutopilotRunner:
-    def __init__(self, setup: AutopilotSetup, mav: MavlinkLink, bus, clock, controller: str | None = None,
+    def __init__(self, setup: AutopilotSetup, mav: MavlinkPort, bus: CanPort, clock: Clock, controller: str | None = None,
                  out_dir: Path | None = None, stop=None, log: Callable[[str], None] | None = None,
                  sink: RecordingSink | None = None, t_final_s: float | None = None,
-                 gcs: MavlinkLink | None = None, tlog: TlogWriter | None = None,
+                 gcs: MavlinkPort | None = None, tlog: TlogWriter | None = None,
                  param_file: Path | None = None, mission_file: Path | None = None) -> None:
         self.scenario = scenario = setup.view
         self.mav = mav
@@ -73,7 +73,7 @@ class AutopilotRunner:
                                       gcs=gcs, tlog=tlog, param_file=param_file, mission_file=mission_file,
                                       log=self.log, wall_s=time.monotonic())
         self.sink = self.pipeline.sink
-        self.schedule = FixedRateSchedule(scenario.dt_s, 0.0, tolerance_s=getattr(clock, "tolerance_s", None))
+        self.schedule = FixedRateSchedule(scenario.dt_s, 0.0, tolerance_s=clock.tolerance_s)
         self.decoder = Decoder()
         self.tid = TransferIdCounter()
         self.latency_s: list[float] = []

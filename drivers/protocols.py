@@ -2,7 +2,8 @@
 CAN bus, a clock. The real objects (``drivers.mavlink_link.MavlinkLink``, python-can's buses
 from ``drivers.can_bus.open_bus``, ``autopilot.clock``'s clocks) and the tests' fakes
 (``tests/fakes.py``) satisfy them; ``tests/drivers/test_protocols.py`` checks both, so a fake
-cannot drift from what it stands in for. They are runtime-checkable: ``isinstance`` checks
+cannot drift from what it stands in for; the runners (``autopilot.runner.AutopilotRunner``,
+``sitl.runner.SitlRunner``) take their links and clock as these types. They are runtime-checkable: ``isinstance`` checks
 that the members exist (not their signatures; a type checker checks those).
 """
 
@@ -69,10 +70,13 @@ class Clock(Protocol):
 
     ``now()`` is the run's time [s]; ``tick(t_s)`` is the simulator's tick (lockstep: the
     time advances to it; wall clock: ignored); ``receive_timeout(next_deadline_s)`` how long
-    [wall s] the loop may wait for input before its next step is due.
+    [wall s] the loop may wait for input before its next step is due; ``tolerance_s`` how
+    early [s] a deadline counts as due (lockstep: half the tick's millisecond; None: the
+    schedule's own).
     """
 
     lockstep: bool
+    tolerance_s: float | None
 
     def now(self) -> float: ...
 

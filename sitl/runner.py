@@ -37,7 +37,7 @@ from drivers import json_files
 from core.process_args import check_speedup, clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
-from drivers.mavlink_link import MavlinkLink
+from drivers.protocols import CanPort, MavlinkPublisher
 from drivers.signals import StopFlag
 
 from .setup import SitlSetup
@@ -47,7 +47,7 @@ from .step import SitlStep
 class SitlRunner:
     """One simulated run; ``run()`` returns the process exit code."""
 
-    def __init__(self, setup: SitlSetup, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
+    def __init__(self, setup: SitlSetup, mav: MavlinkPublisher, bus: CanPort, lockstep: bool = True, speedup: float | None = None,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
                  sink: RecordingSink | None = None) -> None:
