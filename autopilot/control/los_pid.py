@@ -93,20 +93,20 @@ class LosPidParams:
                               gt=0.0, param=Param("RATE_MAX", 1.0e-3, 10.0))
     # turn-rate PID (step 4)
     rate_kp_Nms_per_rad: float = spec(13.8, "N m s/rad", "Turn-rate PID: P gain; >= 0",
-                                      ge=0.0, param=Param("RATE_P", 0.0, 1.0e6))
+                                      ge=0.0, param=Param("RATE_P", 0.0, 1.0e9))
     rate_ki_Nm_per_rad: float = spec(17.25, "N m/rad", "Turn-rate PID: I gain; >= 0",
-                                     ge=0.0, param=Param("RATE_I", 0.0, 1.0e6))
+                                     ge=0.0, param=Param("RATE_I", 0.0, 1.0e9))
     rate_kd_Nms2_per_rad: float = spec(0.0, "N m s^2/rad", "Turn-rate PID: D gain; >= 0",
-                                       ge=0.0, param=Param("RATE_D", 0.0, 1.0e6))
+                                       ge=0.0, param=Param("RATE_D", 0.0, 1.0e9))
     rate_d_filter_hz: float = spec(10.0, "Hz", "Low-pass cut-off on the rate error's derivative; > 0",
                                    gt=0.0, param=Param("RATE_FLTD", 0.01, 500.0))
     rate_ff_coupling: bool = spec(True, "", "Turn-rate feed-forward: 1 -m33 f_r(u, v, r_cmd) with the hull "
                                   "coupling, 0 d33 r_cmd only", param=Param("RATE_FF_CPL", 0, 1))
     # speed PI (step 5)
     speed_kp_Ns_per_m: float = spec(25.8, "N s/m", "Speed PI: P gain; >= 0",
-                                    ge=0.0, param=Param("SPD_P", 0.0, 1.0e6))
+                                    ge=0.0, param=Param("SPD_P", 0.0, 1.0e9))
     speed_ki_N_per_m: float = spec(6.45, "N/m", "Speed PI: I gain; >= 0",
-                                   ge=0.0, param=Param("SPD_I", 0.0, 1.0e6))
+                                   ge=0.0, param=Param("SPD_I", 0.0, 1.0e9))
 
     def __post_init__(self) -> None:
         check_fields(self, "los_pid")

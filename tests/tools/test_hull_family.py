@@ -57,3 +57,23 @@ def test_the_family_scenario_scales_the_circle_and_the_environment(tmp_path):
 def test_a_sweep_axis_may_be_a_range():
     assert Axis.parse("hull_family.index=0..3").values == (0, 1, 2, 3)
     assert Axis.parse("hull_family.index=2,5").values == (2, 5)
+
+
+def test_the_largest_hulls_gains_fit_the_parameter_table():
+    """los_pid's gain rule on a family hull (up to 20 m: m33 ~ s^5) gives gains inside the
+    LOS_* parameter ranges, so the autopilot takes them (hulls 7, 12 and 13 of seed 1, 14-18 m
+    long, gave 3e6-1.2e7 N m s/rad against a range that ended at 1e6)."""
+    import dataclasses
+
+    from autopilot.control.los_pid import LosPidParams
+
+    worst = hf.generate(1, 13).vessel
+    s = 20.0 / hf.generate(1, 13).length_m                      # the family's longest hull, at +30 %
+    big = dataclasses.replace(worst, m11=worst.m11 * s ** 3 * 1.3, m33=worst.m33 * s ** 5 * 1.3)
+    for vessel in (hf.generate(1, 7).vessel, hf.generate(1, 12).vessel, worst, big):
+        gains = LosPidParams.from_model(vessel.nominal_model())
+        for f in dataclasses.fields(gains):
+            param = f.metadata["spec"].param if "spec" in f.metadata else None
+            value = getattr(gains, f.name)
+            if param is not None and isinstance(value, float):
+                assert param.min <= value <= param.max, (vessel.name, f.name, value, param)
