@@ -9,6 +9,10 @@ pilot (``gcs/pilot.py``: the modes' references, missions) and the geofence.
   feedback check is the ground station's); the mode's ``Demand`` (idle, manual forces or a
   reference to track); mission progress to the ground station; the pilot's events and the
   mode change a mode asks for (AUTO's mission complete: HOLD);
+* ``check_start(now_s, meas, ...)``: at the first fix, a scenario that starts in AUTO flies
+  what AUTO's entry would have checked (with the fence on, a mission or trajectory that
+  leaves it is not flown: HOLD); ``upload_refusal``: a mission uploaded while AUTO flies
+  whose planned reference leaves the fence is refused (MAV_MISSION_DENIED);
 * ``conflict_action``: a CAN conflict's configured action (HOLD or disarm);
 * ``configure(configs)``: the guidance, manual, failsafe, arming and RC settings of the
   parameters (``gcs.vehicle.vehicle_settings``).
@@ -21,6 +25,7 @@ import functools
 import math
 from typing import Callable
 
+from .gcs.mission_items import MISSION_TYPE_MISSION
 from .gcs.vehicle import VehicleContext, vehicle_settings
 
 
@@ -42,26 +47,57 @@ class ModeStage:
         self.event = event      # (t_s, text): the step's event log
         self.send = send        # messages to the ground station
         self._auto_armed = not start_armed
+        self.xy: tuple[float, float] | None = None      # the boat's last estimated position (NED)
+        station.missions.acceptance = self.upload_refusal
 
     def configure(self, configs) -> None:
         for obj, settings in ((self.pilot, pilot_settings), (self.station.vehicle, vehicle_settings)):
             for key, value in settings(configs).items():
                 setattr(obj, key, value)
-        self.geofence.settings = configs.fence
+        self.geofence.settings, self.geofence.rally = configs.fence, configs.rally
 
     def context(self, meas, nav_ok: bool, escs_reporting: bool, battery_low: str | None,
                 battery_critical: str | None = None) -> VehicleContext:
         fresh = meas is not None and nav_ok
         x, y, psi = (meas.x_m, meas.y_m, meas.psi_rad) if meas is not None else (math.nan, math.nan, math.nan)
+        if meas is not None:
+            self.xy = (x, y)
         fence = self.geofence
         return VehicleContext(nav_fresh=fresh, mission_valid=True, escs_reporting=escs_reporting,
                               x_m=x, y_m=y, psi_rad=psi, mission_count=len(self.pilot.mission) or None,
                               battery_low=battery_low, battery_critical=battery_critical,
                               fence_breach=fence.breach(x, y) if fence.active else None, rally_xy=fence.rally_xy,
+                              rally_include_home=fence.rally.include_home,
                               mission_refusal=functools.partial(self._mission_fence_refusal, (x, y))
                               if fence.active and meas is not None else None,
                               goal_refusal=functools.partial(fence.goal_refusal, (x, y))
                               if fence.active and meas is not None else None)
+
+    def check_start(self, now_s: float, meas, ctx: VehicleContext, trajectory, t_final_s: float) -> None:
+        """A scenario that starts in AUTO flies what AUTO's entry would have checked: with the
+        fence on, a mission (or the scenario's trajectory) that leaves it is not flown: HOLD."""
+        vm = self.station.vehicle
+        for text in self.geofence.sync(self.station.missions):
+            self.event(now_s, text, False)
+        if vm.mode != "AUTO" or not self.geofence.active or meas is None:
+            return
+        if self.pilot.mission:
+            why = self._mission_fence_refusal((meas.x_m, meas.y_m), None)
+        else:
+            why = self.geofence.trajectory_refusal(trajectory, t_final_s)
+        if why is not None:
+            vm.set_mode("HOLD", now_s, ctx, reason=f"AUTO refused at the start: {why}", force=True)
+            self.event(now_s, f"Fence: AUTO refused at the start: {why}")
+
+    def upload_refusal(self, items, mission_type: int) -> str | None:
+        """A mission uploaded while AUTO flies would replace the one flown at once: refused
+        (MAV_MISSION_DENIED) when its planned reference from where the boat is leaves the fence."""
+        if mission_type != MISSION_TYPE_MISSION or not items or self.station.vehicle.mode != "AUTO" \
+                or not self.geofence.active or self.xy is None:
+            return None
+        why = self.geofence.mission_refusal(self.pilot.plan_mission(self.xy, 0, items=items),
+                                            self.station.missions.numbering.offset)
+        return None if why is None else f"Mission refused in AUTO: {why}"
 
     def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
         """Why the active mission (the station's: an upload in this step counts), planned from

@@ -21,7 +21,6 @@ in lockstep stops the thrusters at once (the step's failsafe; docs/failsafes.md)
 from __future__ import annotations
 
 import gc
-import json
 import math
 import os
 import sys
@@ -33,6 +32,7 @@ import numpy as np
 
 from core.process_args import clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
+from drivers import json_files
 from core.scheduler import FixedRateSchedule, steps_per_period
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     Publication, TransferIdCounter, frames_of)
@@ -267,6 +267,10 @@ class AutopilotRunner:
             "events": doc["events"],
             "mavlink": dict(self.mav.stats),
             "gcs": dict(gcs.stats) if gcs is not None else None,
+            "gcs_url": getattr(gcs, "url", None),
+            "gcs_local_address": getattr(gcs, "local_address", None),
+            "gcs_seen": doc["gcs_seen"],
+            "outside_inputs": doc["outside_inputs"],
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "recording": self.sink.drop_counts(),
             "loop_cpu_s": loop_cpu_s(self._cpu0),
@@ -284,4 +288,4 @@ class AutopilotRunner:
                             reference_wall=np.frombuffer(rec.reference_wall, dtype=float).reshape(-1, 4),
                             loop_period_s=np.asarray(self.schedule.periods_s),
                             loop_step_s=np.asarray(self.schedule.durations_s))
-        (self.out_dir / "autopilot.json").write_text(json.dumps(self.summary(), indent=2, default=float) + "\n")
+        json_files.write(self.out_dir / "autopilot.json", self.summary())

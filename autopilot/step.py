@@ -60,6 +60,7 @@ from .gcs_stage import GcsStage
 from .geofence import Geofence, load_fence_file
 from .mode_stage import ModeStage, pilot_settings
 from .navigation.intake import NavigationIntake
+from .outside import OutsideChanges
 from .params.configs import effective_configs
 from .params.stage import ParameterStage
 from .recorder import Recorder
@@ -91,11 +92,11 @@ def load_mission_file(path: Path) -> tuple:
     try:
         items = load_mission(path).items
     except (MissionFileError, OSError) as exc:
-        raise ValueError(f"mission {path}: {exc}") from None
+        raise ValueError(f"--mission {exc}") from None      # the file's own message names it (and the line)
     # the limits the ground-station link enforces, so a file that loads here is installed there
     ok, _code, message = validate_mission(items, max_items=MAX_MISSION_ITEMS)
     if not ok:
-        raise ValueError(f"mission {path}: {message}")
+        raise ValueError(f"--mission {path}: {message}")
     load_fence_file(path)     # a .plan's fence and rally points: checked here too
     return tuple(items)
 
@@ -126,6 +127,7 @@ class AutopilotStep:
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
         self._surge_N = 0.0     # the surge force the thrusters were last asked for (HOLD measures it)
         self.t_start: float | None = None
+        self._start_checked = True      # False from the first fix to its AUTO check
         self.t_last_s: float | None = None     # the time of the last control step
         self.t_final_s = float(t_final_s) if t_final_s is not None else view.t_final_s
         self.steady_after_s = steady_start(view.steady_after_s, self.t_final_s)
@@ -140,7 +142,7 @@ class AutopilotStep:
         configs = self.params.configs
         home = view.home
         pilot = Pilot(self.trajectory, home, **pilot_settings(configs))
-        geofence = Geofence(home, configs.fence)
+        geofence = Geofence(home, configs.fence, rally=configs.rally)
         mission = load_mission_file(mission_file) if mission_file is not None else ()
         # without a link the services still run (modes, failsafes, events); its telemetry
         # streams, which nobody would receive, are off
@@ -227,8 +229,12 @@ class AutopilotStep:
     def _can_conflict(self, now_s: float, reason: str, wall_s: float) -> None:
         """Someone else on the thruster bus: the event, its STATUSTEXT and the configured action."""
         action = self.cfg.can_conflict_action
+        gcs = self.gcs
+        assert gcs is not None
+        before = gcs.mark()
         done = self._modes().conflict_action(now_s, reason, action, self._context(self.nav.measurement(now_s), wall_s))
         self.can_conflicts.append({"t_s": now_s, "reason": reason, "action": action, "result": done})
+        gcs.outside.compare(before, gcs.mark(), now_s, f"CAN ({reason})")
         self.failsafes.conflict(now_s, reason, f"FAILSAFE: {reason}: {done}")
 
     def source_silence(self, wall_s: float) -> str | None:
@@ -275,9 +281,13 @@ class AutopilotStep:
         if hit is None and self.t_start is None:
             self.t_start = now_s
             self.event(now_s, "first navigation fix: reference starts")
+            self._start_checked = False
         fs.set(now_s, hit)
         fs.texts_due(now_s)
         self._apply_params(now_s)
+        if not self._start_checked:
+            self._start_checked = True
+            self._modes().check_start(now_s, meas, self._context(meas, wall_s), self.trajectory, self.t_final_s)
         battery = self.can.battery
         battery.update(now_s, self.params.configs.battery)
         ctx = self._context(meas, wall_s)
@@ -342,6 +352,8 @@ class AutopilotStep:
             "failsafes": self.failsafe_counts(),
             "failsafe_texts_not_sent": self.failsafes.suppressed,
             "events": self.events,
+            "gcs_seen": self.gcs.seen.summary() if self.gcs is not None else [],
+            "outside_inputs": self.gcs.outside.summary() if self.gcs is not None else OutsideChanges().summary(),
             "navigation": dict(self.nav.stats),
             "battery": self.can.battery.summary(),
             "trust": {**self.nav.summary(), "can": self.can.monitor.summary(), "can_conflicts": self.can_conflicts},

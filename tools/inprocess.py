@@ -13,6 +13,8 @@ docs/campaigns.md).
 
 from __future__ import annotations
 
+import math
+
 import gc
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -59,8 +61,11 @@ class RunLog:
 
     def summary(self, steady_after_s: float) -> dict[str, float]:
         """The four figures from the logged arrays (``core.metrics.summary``: ``usv reproduce``'s
-        Table 3); ``figures`` are ``usv run``'s (the autopilot's running metrics)."""
+        Table 3); ``figures`` are ``usv run``'s (the autopilot's running metrics). A run that
+        never tracked (a scenario that waits disarmed for a ground station) has none: NaN."""
         s = self.signals
+        if not len(self.t_s):
+            return dict.fromkeys(("miac_x_m", "miac_y_m", "steady_max_error_m", "saturated_fraction"), math.nan)
         return metrics.summary(self.t_s, s["x_e_m"], s["y_e_m"], s["tau_cu_N"], s["tau_u_N"],
                                s["tau_cr_Nm"], s["tau_r_Nm"], steady_after_s)
 

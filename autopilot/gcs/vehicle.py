@@ -89,6 +89,8 @@ class VehicleContext:
     start_seq: int | None = None
     #: why a Go-to goal (NED x, y) may not be taken (``Geofence.goal_refusal`` from here); None: no check
     goal_refusal: Callable[[tuple[float, float]], str | None] | None = None
+    #: ``RALLY_INCL_HOME``: home is a candidate of RTL's too (``modes/rtl.py`` ``rtl_target``)
+    rally_include_home: bool = False
 
     @property
     def position(self) -> tuple[float, float] | None:

@@ -56,6 +56,7 @@ GROUPS: tuple[ParamGroup, ...] = (
 ) + tuple(ParamGroup(f"rc{n}", SETTINGS_MEMBERS[f"rc{n}"], f"RC{n}", {"*": _R_RC})
           for n in range(1, RC_CHANNELS + 1)) + (
     ParamGroup("compass", SETTINGS_MEMBERS["compass"], "COMPASS", {"*": "read-only: this boat has no compass"}),
+    ParamGroup("rally", SETTINGS_MEMBERS["rally"], "RALLY", {"*": "next RTL entry; an RTL in progress keeps its goal"}),
 )
 
 

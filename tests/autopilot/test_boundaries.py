@@ -185,6 +185,8 @@ FROZEN_RANGES = (
     ('COMPASS_USE', 0, 0),
     ('COMPASS_USE2', 0, 0),
     ('COMPASS_USE3', 0, 0),
+    # issue 19: home as a rally point (ArduPilot Rover's default 1)
+    ('RALLY_INCL_HOME', 0, 1),
 )
 
 TABLE = build_param_table()
@@ -193,8 +195,8 @@ SPECS = {s.name: s for s in TABLE.specs}
 
 # -- parameter ranges ---------------------------------------------------------------------
 
-def test_154_parameters_with_the_frozen_ranges():
-    assert len(FROZEN_RANGES) == 154
+def test_155_parameters_with_the_frozen_ranges():
+    assert len(FROZEN_RANGES) == 155
     # the ranges by name (param_index order is the table's, not pinned here)
     assert {s.name: (s.min, s.max) for s in TABLE.specs} == {n: (lo, hi) for n, lo, hi in FROZEN_RANGES}
     assert len(TABLE.specs) == len(FROZEN_RANGES)

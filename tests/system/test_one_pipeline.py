@@ -75,8 +75,13 @@ def through_the_wires(scenario: str, controller: str, tf: float, out: Path) -> d
     return doc
 
 
+def _nan(x) -> bool:
+    """No value: NaN, or the null strict JSON writes for it (``drivers.json_files``)."""
+    return x is None or (isinstance(x, float) and math.isnan(x))
+
+
 def _same(a, b) -> bool:
-    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+    return a == b or (_nan(a) and _nan(b))
 
 
 def assert_same_figures(doc: dict, figures: dict) -> None:
