@@ -25,6 +25,8 @@ import functools
 import math
 from typing import Callable
 
+from core.stage_times import AP_GUIDANCE, AP_MODES, StageTimes
+
 from .gcs.mission_items import MISSION_TYPE_MISSION
 from .gcs.vehicle import VehicleContext, vehicle_settings
 
@@ -40,8 +42,9 @@ def pilot_settings(configs) -> dict:
 
 class ModeStage:
     def __init__(self, station, pilot, geofence, start_armed: bool, event: Callable[..., None],
-                 send: Callable[[list], None]) -> None:
+                 send: Callable[[list], None], times: StageTimes | None = None) -> None:
         self.station = station
+        self.times = times if times is not None else StageTimes(())   # modes' and guidance's cost (laps)
         self.pilot = pilot
         self.geofence = geofence
         self.event = event      # (t_s, text): the step's event log
@@ -118,6 +121,8 @@ class ModeStage:
             # checked, the ESC-feedback pre-arm check is the ground station's
             result, _ = vm.arm(now_s, dataclasses.replace(ctx, escs_reporting=True))
             self._auto_armed = result == 0
+        times = self.times
+        times.lap(AP_MODES)
         demand = pilot.decide(now_s, (ctx.x_m, ctx.y_m), vm.mode, vm.armed and not stopped,
                               hold_xy=vm.hold_xy, guided_xy=vm.guided_target, rtl_xy=vm.rtl_goal,
                               manual=vm.manual_demand(now_s), psi_rad=ctx.psi_rad,
@@ -125,12 +130,14 @@ class ModeStage:
                               surge_N=surge_N,
                               station_heading_rad=vm.station_heading_rad if vm.station_heading_rad is not None
                               else math.nan)
+        times.lap(AP_GUIDANCE)
         self.send(self.station.progress(pilot.current_item(now_s), pilot.take_reached(now_s),
                                         complete=pilot.mission_complete))
         for t_ev, text in pilot.drain_events():
             self.event(t_ev, text)
         if (request := pilot.take_mode_request()) is not None:
             vm.set_mode(request[0], now_s, ctx, reason=request[1])
+        times.lap(AP_MODES)
         return demand
 
     def conflict_action(self, now_s: float, reason: str, action: str, ctx: VehicleContext) -> str:

@@ -33,7 +33,9 @@ import numpy as np
 from core.process_args import clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from drivers import json_files
+from core.recording import PATHS
 from core.scheduler import FixedRateSchedule, steps_per_period
+from core.stage_times import AP_RECEIVE, AUTOPILOT_STAGES
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     Publication, TransferIdCounter, frames_of)
 from drivers.mavlink_link import MavlinkLink
@@ -71,7 +73,8 @@ class AutopilotRunner:
         # recording and the running metrics keep memory flat in long real-time runs
         self.pipeline = AutopilotStep(setup, controller, keep_rows=clock.lockstep, t_final_s=t_final_s, sink=sink,
                                       gcs=gcs, tlog=tlog, param_file=param_file, mission_file=mission_file,
-                                      log=self.log, wall_s=time.monotonic())
+                                      log=self.log, wall_s=time.monotonic(), clock_ns=time.perf_counter_ns)
+        self.times = self.pipeline.times      # each stage's cost per step (core.stage_times)
         self.sink = self.pipeline.sink
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0, tolerance_s=getattr(clock, "tolerance_s", None))
         self.decoder = Decoder()
@@ -82,6 +85,9 @@ class AutopilotRunner:
         self._rss_every = int(round(10.0 / scenario.dt_s))   # a memory sample every 10 s
         self.rss_samples: list[tuple[float, float]] = []   # (t_s, resident MB) every 10 s
         self._last_step_wall: float | None = None
+        # the stages' mean cost [us] on the recording, once a simulated second
+        self._times_every = steps_per_period(1.0, scenario.dt_s)
+        self._rr_times = self.sink.series([PATHS.stage("autopilot", name) for name in AUTOPILOT_STAGES])
         self._cpu0: dict | None = None           # CPU seconds when the loop started (loop_cpu_s)
 
     # -- what the tests and tools read (the step's) -------------------------------------------
@@ -198,6 +204,9 @@ class AutopilotRunner:
             self.latency_s.append(time.monotonic() - step.nav.tick_wall)
         self.schedule.complete(start, now_s if lockstep else self.clock.now())
         n = step.counters["steps"]
+        if n % self._times_every == 0 and self.sink.enabled:
+            self.sink.set_time(now_s)
+            self._rr_times.append(tuple(self.times.window_means_us()))
         if n % self._rss_every == 1:
             self.rss_samples.append((now_s, _rss_mb()))
         if n % self._node_every == 0:
@@ -219,17 +228,23 @@ class AutopilotRunner:
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
         self._cpu0 = loop_cpu_s()
+        clock_ns = time.perf_counter_ns
+        mav, times = self.mav, self.times
         while not (self.stop is not None and self.stop.stop):
-            msg = self.mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
+            t0, w0 = clock_ns(), mav.waited_ns
+            msg = mav.recv(timeout_s=self.clock.receive_timeout(self.schedule.next_deadline_s))
             if msg is not None:
                 self._feed(msg)
                 silent_logged = False
+            times.pending(AP_RECEIVE, clock_ns() - t0 - (mav.waited_ns - w0))   # the wait left out
             stepped = False
             while self.schedule.due(self.clock.now()):
                 self.step(self.schedule.next_deadline_s if self.clock.lockstep else self.clock.now())
                 stepped = True
             if stepped or msg is None:
+                t0 = clock_ns()
                 self._drain_can()  # ESC feedback, off the sensor-to-command path
+                times.pending(AP_RECEIVE, clock_ns() - t0)
             # before the first fix the state is "waiting for navigation" (whenever the SITL starts)
             if self.clock.lockstep and not silent_logged:
                 reason = step.source_silence(time.monotonic())
@@ -258,7 +273,7 @@ class AutopilotRunner:
             "scenario": doc["scenario"],
             "controller": doc["controller"],
             "mode": "lockstep" if self.clock.lockstep else "realtime",
-            "loop": self.schedule.stats(),
+            "loop": {**self.schedule.stats(), "stages_us": self.times.summary()},
             **{k: doc[k] for k in ("tracking", "steady_after_s", "t_start_s", "t_last_s")},
             "stopped_by": self.stop.reason if self.stop is not None and self.stop.stop else None,
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},

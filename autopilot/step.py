@@ -22,6 +22,10 @@ feedback, battery, bus trust), then ``after_can(now_s, wall_s)`` (a CAN conflict
 7. ground station (``gcs_stage``): telemetry, services, their changes;
 8. record (``recorder``): tracking figures, the per-step log, the Rerun rows.
 
+Each stage's cost per step goes to ``times`` (``core.stage_times``: a running histogram per
+stage, ``AUTOPILOT_STAGES``) when the runner gives a clock (``clock_ns``); without one
+(in process) nothing is timed.
+
 ``wall_s`` is the monotonic wall time (the silent-source failsafe, the ESC-feedback check,
 the real-time log); an in-process run gives the simulated time, which a link in the same
 process never lets fall silent.
@@ -43,6 +47,8 @@ from core.interface import ControlOutput, Controller, Measurement
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from core.metrics import steady_start
+from core.stage_times import (AP_ALLOCATION, AP_CAN_OUT, AP_CONTROL, AP_FAILSAFES, AP_NAVIGATION, AP_RECORDING,
+                              AP_TELEMETRY, AUTOPILOT_STAGES, StageTimes)
 
 from . import failsafe
 from .can_intake import CanIntake
@@ -105,8 +111,10 @@ class AutopilotStep:
     def __init__(self, setup: AutopilotSetup, controller: str | Controller | None = None, *, keep_rows: bool = True,
                  t_final_s: float | None = None, sink: RecordingSink | None = None, gcs=None, tlog=None,
                  param_file: Path | None = None, mission_file: Path | None = None,
-                 log: Callable[[str], None] | None = None, wall_s: float = 0.0) -> None:
+                 log: Callable[[str], None] | None = None, wall_s: float = 0.0,
+                 clock_ns: Callable[[], int] | None = None) -> None:
         self.setup = setup
+        self.times = StageTimes(AUTOPILOT_STAGES, clock_ns)
         self.view = view = setup.view     # the autopilot's view of the scenario, nothing more
         self.cfg = setup.config
         self.log = log or (lambda line: print(f"autopilot: {line}", file=sys.stderr, flush=True))
@@ -151,7 +159,8 @@ class AutopilotStep:
                                      rates=None if gcs is not None else no_streams,
                                      initial_mode=self.cfg.start_mode, mission=mission,
                                      uid=uid_for(view.vessel_name), **vehicle_settings(configs))
-        self.modes = ModeStage(self.station, pilot, geofence, self.cfg.start_armed, self.event, self._send_gcs)
+        self.modes = ModeStage(self.station, pilot, geofence, self.cfg.start_armed, self.event, self._send_gcs,
+                               self.times)
         self.gcs = GcsStage(self.station, pilot, geofence, gcs, tlog, self.n_esc, self.event, self.counters)
         if mission_file is not None:       # a .plan's geoFence and rallyPoints
             for mission_type, items in zip((MISSION_TYPE_FENCE, MISSION_TYPE_RALLY), load_fence_file(mission_file)):
@@ -273,9 +282,12 @@ class AutopilotStep:
     def step(self, now_s: float, send: Callable, wall_s: float, period_s: float = 0.0, overruns: int = 0) -> None:
         """One control step at ``now_s`` (module doc); ``send(publication)`` sends the command."""
         self.t_last_s = now_s
+        tm = self.times
+        tm.start()
         nav = self.nav
         meas = nav.measurement(now_s)
         age = nav.age_s(now_s)
+        tm.lap(AP_NAVIGATION)
         fs = self.failsafes
         hit = fs.check(now_s, nav.trust.condition(now_s), age, self.t_start is not None, wall_s - nav.last_input_wall)
         if hit is None and self.t_start is None:
@@ -292,13 +304,15 @@ class AutopilotStep:
         battery.update(now_s, self.params.configs.battery)
         ctx = self._context(meas, wall_s)
         stopped = self.failsafe is not None
-        demand = self._modes().decide(now_s, meas, ctx, stopped, self._surge_N)
+        tm.lap(AP_FAILSAFES)
+        demand = self._modes().decide(now_s, meas, ctx, stopped, self._surge_N)   # laps modes, guidance
         cmd: Any = self.command
         out: ControlOutput | None = None
         ref = demand.reference
         values: Any
         if demand.kind == "track" and meas is not None and ref is not None:
             out = self.control.step(meas, ref)
+            tm.lap(AP_CONTROL)
             values, self._surge_N = cmd.allocate(out.tau_u_N, out.tau_r_Nm)
         elif demand.kind == "manual":
             tu, tr = self.params.configs.box.saturate(demand.tau_u_N, demand.tau_r_Nm)
@@ -310,18 +324,24 @@ class AutopilotStep:
         if demand.kind != "track":
             self._surge_N = 0.0
         values = cmd.guard(values, now_s, demand.reversal_interval_s)
-        send(cmd.publication(values))
+        pub = cmd.publication(values)
+        tm.lap(AP_ALLOCATION)
+        send(pub)
+        tm.lap(AP_CAN_OUT)
         raw = values if self.n_esc else ()
         tracked = out is not None and ref is not None and meas is not None
         ref_row = (ref.x_m, ref.y_m) if tracked and ref is not None else None
         gcs = self.gcs
         assert gcs is not None
         gcs.step(now_s, meas, ctx, raw, ref_row, stopped, battery, nav, ctx.escs_reporting)
+        tm.lap(AP_TELEMETRY)
         self.counters["steps"] += 1
         t_start = self.t_start
         if out is not None and ref is not None and meas is not None and t_start is not None:
             self.recorder.track(now_s, now_s - t_start, meas, ref, out, values, self.can.esc_rpm, age, wall_s,
                                 period_s, overruns)
+            tm.lap(AP_RECORDING)
+        tm.commit()
 
     def stop_command(self):
         """The all-stop command's publication (the silent-source failsafe)."""

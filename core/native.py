@@ -53,6 +53,7 @@ COMPILED_MODULES = (
     "core.interface",
     "core.metrics",
     "core.scheduler",
+    "core.stage_times",
     "core.thrusters",
     "sitl.actuators",
     "sitl.battery",

@@ -97,6 +97,12 @@ class EntityPaths:
         return f"/thrusters/{int(i)}/{what}"
 
     @staticmethod
+    def stage(process: str, name: str) -> str:
+        """``/loop/stages/<autopilot|sitl>/<stage>``: a stage's mean cost per step over the
+        last simulated second [us] (``core.stage_times``)."""
+        return f"/loop/stages/{process}/{name}"
+
+    @staticmethod
     def trial(manoeuvre: str, what: str) -> str:
         """``/trials/<manoeuvre>/<what>`` (``usv trials``): ``track`` (map frame, static),
         ``heading_change_deg``, ``yaw_rate_degps``, ``differential``."""

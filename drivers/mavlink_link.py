@@ -134,6 +134,8 @@ class MavlinkLink:
         self._dialect: Any = None
         self._closed = False
         self._ready: deque = deque()        # decoded messages of the last datagram, not yet returned
+        #: the time ``recv`` spent waiting for data [ns] (a loop's receive cost is its time less this)
+        self.waited_ns = 0
         self._accept: frozenset[int] | None = None   # accept_only's message ids (None: all)
         # pymavlink's per-message connection bookkeeping (UDP; a stream transport always runs it)
         self._post = self._conn.post_message if bookkeeping else _no_bookkeeping
@@ -423,12 +425,14 @@ class MavlinkLink:
         mav.expected_length = mavutil.mavlink.HEADER_LEN_V1 + 2
 
     def _wait(self, remaining_s: float) -> None:
+        t0 = time.perf_counter_ns()
         try:
             self._conn.select(remaining_s)
         except Exception as exc:  # noqa: BLE001
             self.stats["io_errors"] += 1
             self.last_error = exc
             time.sleep(min(remaining_s, 0.01))
+        self.waited_ns += time.perf_counter_ns() - t0
 
     # -- lifetime -----------------------------------------------------------------------
 

@@ -33,6 +33,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from core.recording import PATHS
+from core.scheduler import steps_per_period
+from core.stage_times import SITL_CAN_FEEDBACK, SITL_MAVLINK_OUT, SITL_NAVIGATION, SITL_RECEIVE, SITL_STAGES
 from core.process_args import check_speedup, clock_name, loop_cpu_s
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
@@ -54,7 +57,10 @@ class SitlRunner:
         check_speedup(speedup)
         self.setup = setup
         self.scenario = scenario = setup.view        # the SITL's view of the scenario, nothing more
-        self.plant = SitlStep(setup, sink)
+        self.plant = SitlStep(setup, sink, clock_ns=time.perf_counter_ns)
+        self.times = self.plant.times        # each stage's cost per step (core.stage_times)
+        self._times_every = steps_per_period(1.0, scenario.dt_s)
+        self._rr_times = self.plant.sink.series([PATHS.stage("sitl", name) for name in SITL_STAGES])
         self.mav = mav
         self.bus = bus
         self.lockstep = lockstep
@@ -77,23 +83,29 @@ class SitlRunner:
 
     # -- CAN -------------------------------------------------------------------------------
 
-    def _take_frame(self, msg, t_s: float) -> bool:
+    def _take_frame(self, msg, t_s: float, timed: bool = True) -> bool:
         """Feed one received frame; True if it completed the autopilot's command (the plant's
-        command intake: ``sitl/command_intake.py``)."""
+        command intake: ``sitl/command_intake.py``); ``timed``: its cost is the receive stage's."""
         if msg is None:
             return False
+        t0 = time.perf_counter_ns()
         self.counters["can_frames_in"] += 1
         dec = self.decoder.feed(msg)
-        return dec is not None and self.plant.command(dec, t_s)
+        ok = dec is not None and self.plant.command(dec, t_s)
+        if timed:
+            self.times.pending(SITL_RECEIVE, time.perf_counter_ns() - t0)
+        return ok
 
     def _drain(self, t_s: float) -> int:
         """Take every frame already received; returns the number of the autopilot's commands."""
         n = 0
+        t0 = time.perf_counter_ns()
         while True:
             msg = self.bus.recv(timeout=0.0)
             if msg is None:
+                self.times.pending(SITL_RECEIVE, time.perf_counter_ns() - t0)
                 return n
-            n += self._take_frame(msg, t_s)
+            n += self._take_frame(msg, t_s, False)
 
     def _wait_command(self, t_s: float) -> None:
         """Lockstep: block until the autopilot's command arrives (or the wall timeout)."""
@@ -157,6 +169,7 @@ class SitlRunner:
         plant = self.plant
         dt = self.dt
         n = self.n_steps
+        times = self.times
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
         self._cpu0 = loop_cpu_s()
@@ -169,13 +182,18 @@ class SitlRunner:
                 break
             t = k * dt
             self._drain(t)
-            self._send_mav(plant.publish(k))  # the step's sensor messages and its tick, one datagram
+            times.start()
+            msgs = plant.publish(k)
+            times.lap(SITL_NAVIGATION)
+            self._send_mav(msgs)  # the step's sensor messages and its tick, one datagram
             plant.log.add_wall(time.monotonic())
             sent_epoch_s = time.time() if self.sink.enabled else None   # the recording's wall time of x_k
             # off the critical path: the autopilot is computing this step's command now
             if (hb := plant.heartbeat(k)) is not None:
                 self._send_mav(hb)
+            times.lap(SITL_MAVLINK_OUT)
             self._publish_can(k)
+            times.lap(SITL_CAN_FEEDBACK)
             if k == n:  # the final state: nothing more is applied
                 k_done = k
                 plant.finish(k, sent_epoch_s)
@@ -194,6 +212,10 @@ class SitlRunner:
                 else:
                     self._wait_deadline(wall0 + (k + 1) * dt / self.speedup, t)
             ok = plant.advance(k, sent_epoch_s)
+            times.commit()
+            if k % self._times_every == 0 and self.sink.enabled:
+                self.sink.set_time(t, wall_s=sent_epoch_s)
+                self._rr_times.append(tuple(times.window_means_us()))
             k_done = k
             if not ok:
                 self.log(f"t={t:.2f} s: the simulation diverged (non-finite state or beyond 1e9)")
@@ -216,6 +238,7 @@ class SitlRunner:
             "stopped_by": self.stop.reason or None,
             "wall_s": wall,
             "lockstep_wait_s": self.wait_s,
+            "loop": {"steps": m, "stages_us": self.times.summary()},
             "realtime_factor": (float(t_final) / wall) if m and wall > 0 else None,
             "counters": counters,
             **self.plant.summary(),

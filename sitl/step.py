@@ -17,16 +17,21 @@ Step ``k`` at ``t_k = k T``, in the lockstep order:
    recorded (Rerun, when a sink is on). Returns False when the state has diverged
    (non-finite or beyond 1e9: the run stops);
 5. after the last step ``finish(k)`` logs the final state (nothing more is applied).
+
+Each stage's cost per step goes to ``times`` (``core.stage_times``, ``SITL_STAGES``; the
+runner laps the ones it calls) when the runner gives a clock (``clock_ns``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
 from core.recording import PATHS
 from core.recording_sink import RecordingConfig, RecordingSink
 from core.scheduler import steps_per_period
+from core.stage_times import SITL_ACTUATOR, SITL_BATTERY, SITL_HULL, SITL_RECORDING, SITL_STAGES, SITL_TRUTH_LOG, \
+    StageTimes
 
 from .actuators import make_actuator
 from .battery import Battery
@@ -42,8 +47,10 @@ DIVERGED_ABOVE = 1e9
 
 
 class SitlStep:
-    def __init__(self, setup: SitlSetup, sink: RecordingSink | None = None) -> None:
+    def __init__(self, setup: SitlSetup, sink: RecordingSink | None = None,
+                 clock_ns: Callable[[], int] | None = None) -> None:
         self.setup = setup
+        self.times = StageTimes(SITL_STAGES, clock_ns)
         view = setup.view
         vessel = view.vessel
         assert vessel is not None   # a SITL's view always has its vessel
@@ -97,19 +104,26 @@ class SitlStep:
     def advance(self, k: int, wall_s: float | None = None) -> bool:
         """Step ``k`` over ``[t_k, t_k + T]`` (module doc, 4); False when the state diverged."""
         t = k * self.dt
+        tm = self.times
+        tm.start()
         act = self.actuator
         self.tau = tau = act.step(t, self.dt)
         thrusts = act.thrusts_N()
+        tm.lap(SITL_ACTUATOR)
         x = self.x
         self.log.add(t, x, tau, thrusts, self._dist, act.timed_out, act.last_command_s)
+        tm.lap(SITL_TRUTH_LOG)
         if self.sink.enabled:
             self._record(k, t, x, thrusts, wall_s)
+            tm.lap(SITL_RECORDING)
         bat = self.battery
         if bat is not None:
             bat.step(act.power_W() + bat.spec.hotel_power_W, self.dt)
             if self._rr_battery is not None:
                 self._rr_battery.append((bat.voltage_V, bat.current_A, 100.0 * bat.soc))
+            tm.lap(SITL_BATTERY)
         self.x = x = self.hull.step(t, x, tau[0], tau[1], self.dt, self.substeps, self._loads)
+        tm.lap(SITL_HULL)
         x0, x1, x2, x3, x4, x5 = x
         lim = DIVERGED_ABOVE
         return (-lim < x0 < lim and -lim < x1 < lim and -lim < x2 < lim and -lim < x3 < lim

@@ -10,6 +10,11 @@
   machine still measures honestly; target >= 1000 for the campaigns, issue 9);
 - ``lockstep_realtime_factor``: the same through the two processes (``usv run``, lockstep,
   ``--lockstep-tf`` simulated seconds): simulated seconds per wall second of the SITL loop;
+- ``stages_us``: in that run, each stage's cost per step, p50 and p99 [us], of the
+  autopilot's step (receive, navigation, failsafes, modes, guidance, control, allocation,
+  CAN out, telemetry, recording) and the SITL's (receive, navigation, MAVLink out, CAN
+  feedback, actuator, battery, truth log, recording, hull): ``core.stage_times``; the
+  real-time run's the same (``realtime_loop.stages_us``);
 - ``latency_tick_to_can_s``: in that run, from the autopilot receiving a step's tick
   (``SYSTEM_TIME``, sent right after the step's sensor messages) to its ``RawCommand``
   handed to the CAN bus, median and p99;
@@ -303,6 +308,7 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
         s = json.loads((lock / "summary.json").read_text())
         out["lockstep_realtime_factor"] = round(s["sitl"]["realtime_factor"], 1)
         out["latency_tick_to_can_s"] = {k: s["latency_tick_to_can_s"][k] for k in ("p50", "p99")}
+        out["stages_us"] = stage_figures(s)
         bare = Path(tmp) / "lockstep-no-rerun"
         if usv(["run", scenario, "--lockstep", "--no-rerun", "--tf", repr(lockstep_tf), "--out", str(bare)]) != 0:
             raise RuntimeError(f"the lockstep run without Rerun failed: see {bare}")
@@ -318,6 +324,7 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
             out["realtime_loop"] = {k: loop[k] for k in ("rate_hz", "steps", "overruns", "missed", "period_p50_s",
                                                          "period_p99_s", "jitter_p99_s", "step_p50_s", "step_p99_s")}
             out["realtime_loop"]["recording_drops"] = _drops(rs)
+            out["realtime_loop"]["stages_us"] = stage_figures(rs)
             out["realtime_loop"]["pace_error"] = round(rs["sitl"]["wall_s"] / realtime_tf - 1.0, 4)
             if speedup_long_tf > 0:
                 long = Path(tmp) / "realtime-long"
@@ -333,6 +340,13 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
     if realtime_tf > 0 and flood_frames > 0:
         out["gcs_flood"] = gcs_flood_figures(flood_frames, max(realtime_tf, flood_frames / 3000.0 + 5.0))
     return out
+
+
+def stage_figures(summary: dict) -> dict:
+    """``{process: {stage: {p50, p99}}}`` [us] from a run's ``summary.json`` ``loop.stages_us``."""
+    stages = (summary.get("loop") or {}).get("stages_us") or {}
+    return {proc: {name: {"p50": v["p50"], "p99": v["p99"]} for name, v in (part or {}).items()}
+            for proc, part in stages.items()}
 
 
 def _drops(summary: dict) -> int:

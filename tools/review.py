@@ -99,6 +99,9 @@ def review(rec: Recording, steady_after_s: float | None = None) -> dict:
         "saturated_time_s": m["saturated_fraction"] * t.size * dt,
         "truth": truth.from_recording(rec, steady),   # the same figures from the SITL's truth
         "loop_overruns": int(overruns.values[-1]) if overruns is not None and len(overruns) else None,
+        # the loop of usv run's autopilot: steps run and missed, each stage's cost [us]
+        "loop": {k: (run.get("loop") or {}).get(k) for k in ("steps", "missed", "overruns", "stages_us")}
+        if run.get("loop") else None,
         "flight": run.get("flight"),           # how it was flown (tools.flight), from usv run
         "failsafes": [e for e in events if "FAILSAFE" in e["text"]],
         "events": events,
@@ -127,6 +130,15 @@ def print_summary(s: dict) -> None:
               f"{100 * fl['yaw_at_limit_fraction']:.1f} %, {fl['reversals_per_s']:.2f} reversals/s; energy {wh}{per_km}; "
               f"{'admissible' if fl['admissible'] else 'NOT admissible'}")
     print(f"  loop overruns {s['loop_overruns']}; failsafes {len(s['failsafes'])}")
+    if (lp := s.get("loop")) is not None and lp.get("steps") is not None:
+        missed = lp.get("missed") or 0
+        due = lp["steps"] + missed
+        print(f"  loop: {lp['steps']} control steps run, {missed} missed"
+              + (f" ({100.0 * missed / due:.2f} %: the boat ran on held commands meanwhile)" if missed else ""))
+        for proc, stages in (lp.get("stages_us") or {}).items():
+            if stages:
+                print(f"  {proc} stages p50/p99 [us]: " + ", ".join(
+                    f"{n} {v['p50']:g}/{v['p99']:g}" for n, v in stages.items() if v.get("p50") is not None))
     for e in s["events"]:
         print(f"  t={e['t_s']:8.2f} s  {e['level']:<5} {e['text']}")
 

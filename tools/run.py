@@ -135,7 +135,7 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
     doc["truth"] = None   # the same figures from the SITL's truth: filled in by _truth
     if ap is not None:
         doc["steady_after_s"] = ap["steady_after_s"]
-        doc["loop"] = ap["loop"]
+        doc["loop"] = dict(ap["loop"])
         doc["latency_tick_to_can_s"] = ap["latency_tick_to_can_s"]
         doc["failsafe_steps"] = ap["counters"]["failsafe_steps"]
         doc["failsafes"] = ap.get("failsafes")   # per failsafe: entries, total_s, longest_s, active
@@ -150,6 +150,10 @@ def summarize(out: Path, scenario, codes: dict, tf: float, ending: Ending | None
     doc["processes"] = codes
     doc["flight"] = _flight(out, scenario)
     s = _read_json(out / "sitl.json")
+    if "loop" in doc:
+        # each stage's cost per step [us], both processes (core.stage_times)
+        doc["loop"]["stages_us"] = {"autopilot": doc["loop"].get("stages_us"),
+                                    "sitl": (s or {}).get("loop", {}).get("stages_us")}
     if s is not None:
         doc["sitl"] = {"wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"], "counters": s["counters"],
                        "can_decoder": s["can_decoder"]}
@@ -260,7 +264,7 @@ def _record_ending(out: Path, recording_id: str, doc: dict) -> Path:
 
     path = out / "usv_run.rrd"
     keys = ("status", "failed_process", "failure", "signal", "exit_code", "t_reached_s", "t_final_s", "processes",
-            "flight")
+            "flight", "loop")
     with RecordingSink(RecordingConfig(path=path, recording_id=recording_id, process="run", blueprint=False,
                                        meta_extra={k: doc.get(k) for k in keys})):
         pass
@@ -544,11 +548,19 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
         log = f"; its log: {out / (ending.process + '.log')}" if ending.process in ("autopilot", "sitl") else ""
         print(f"usv run: FAILED{at}: {_one_line(ending.message)}{log}; {where}", file=sys.stderr)
         return ending.exit_code
-    missed = doc["loop"]["missed"]
-    if not args.lockstep and missed > 0.01 * (doc["loop"]["steps"] + missed):
-        print(f"usv run: warning: the host did not keep up with {clock_name(False, args.speedup)}: {missed} control "
-              f"steps missed (the boat ran on held commands meanwhile); --lockstep --speedup N keeps the pace "
-              f"without losing steps", file=sys.stderr)
     print(json_files.dumps({k: doc[k] for k in ("scenario", "controller", "t_final_s", "miac_x_m", "miac_y_m",
                                                 "steady_max_error_m", "saturated_fraction")}))
+    if (line := missed_line(doc, clock_name(args.lockstep, args.speedup))) is not None:
+        print(line, file=sys.stderr)     # the last line: a run that lost steps says so
     return 0
+
+
+def missed_line(doc: dict, clock: str) -> str | None:
+    """``usv run: N of M control steps missed ...`` for a run that missed steps, else None."""
+    loop = doc.get("loop") or {}
+    missed = loop.get("missed") or 0
+    if not missed:
+        return None
+    due = loop.get("steps", 0) + missed
+    return (f"usv run: {missed} of {due} control steps missed ({100.0 * missed / due:.2f} %, {clock}): the boat ran "
+            f"on held commands meanwhile; --lockstep --speedup N keeps the pace without losing steps")
