@@ -30,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-from core.process_args import clock_name, loop_cpu_s
+from core.process_args import clock_name, loop_cpu_s, stage_clock
 from core.recording_sink import RecordingSink
 from drivers import json_files
 from core.recording import PATHS
@@ -71,9 +71,10 @@ class AutopilotRunner:
         self.tlog = tlog
         # the full per-step log (autopilot.npz) only for runs with an end (lockstep); the
         # recording and the running metrics keep memory flat in long real-time runs
+        self._stage_clock, self._stage_cpu = stage_clock()
         self.pipeline = AutopilotStep(setup, controller, keep_rows=clock.lockstep, t_final_s=t_final_s, sink=sink,
                                       gcs=gcs, tlog=tlog, param_file=param_file, mission_file=mission_file,
-                                      log=self.log, wall_s=time.monotonic(), clock_ns=time.perf_counter_ns)
+                                      log=self.log, wall_s=time.monotonic(), clock_ns=self._stage_clock)
         self.times = self.pipeline.times      # each stage's cost per step (core.stage_times)
         self.sink = self.pipeline.sink
         self.schedule = FixedRateSchedule(scenario.dt_s, 0.0, tolerance_s=getattr(clock, "tolerance_s", None))
@@ -228,7 +229,8 @@ class AutopilotRunner:
         gc.collect()
         gc.freeze()  # start-up objects out of the collector's way: no pauses in the loop
         self._cpu0 = loop_cpu_s()
-        clock_ns = time.perf_counter_ns
+        clock_ns = self._stage_clock
+        waits = 0 if self._stage_cpu else 1      # a CPU clock does not run while the link waits
         mav, times = self.mav, self.times
         while not (self.stop is not None and self.stop.stop):
             t0, w0 = clock_ns(), mav.waited_ns
@@ -236,7 +238,7 @@ class AutopilotRunner:
             if msg is not None:
                 self._feed(msg)
                 silent_logged = False
-            times.pending(AP_RECEIVE, clock_ns() - t0 - (mav.waited_ns - w0))   # the wait left out
+            times.pending(AP_RECEIVE, clock_ns() - t0 - waits * (mav.waited_ns - w0))   # the wait left out
             stepped = False
             while self.schedule.due(self.clock.now()):
                 self.step(self.schedule.next_deadline_s if self.clock.lockstep else self.clock.now())
@@ -273,7 +275,8 @@ class AutopilotRunner:
             "scenario": doc["scenario"],
             "controller": doc["controller"],
             "mode": "lockstep" if self.clock.lockstep else "realtime",
-            "loop": {**self.schedule.stats(), "stages_us": self.times.summary()},
+            "loop": {**self.schedule.stats(), "stages_us": self.times.summary(),
+                     "stages_clock": "thread_cpu" if self._stage_cpu else "monotonic"},
             **{k: doc[k] for k in ("tracking", "steady_after_s", "t_start_s", "t_last_s")},
             "stopped_by": self.stop.reason if self.stop is not None and self.stop.stop else None,
             "latency_tick_to_can_s": {"p50": q(0.5), "p99": q(0.99), "samples": len(lat)},

@@ -9,6 +9,7 @@ an explicit ``--mavlink`` / ``--can-channel`` / ``--gcs`` is taken as given.
 from __future__ import annotations
 
 import argparse
+import os
 import math
 import sys
 import time
@@ -21,7 +22,7 @@ from drivers.mavlink_link import check_url
 from .instance import MAX_INSTANCE, Instance, check_instance
 from .scenario import DEFAULT_SCENARIO
 
-DEFAULT_CAN_INTERFACE = "remote"
+DEFAULT_CAN_INTERFACE = "udp_multicast"   # one host, no relay; "remote" for a bus on another host
 
 
 def add_process_arguments(p: argparse.ArgumentParser, listening: bool, mavlink_help: str,
@@ -41,11 +42,12 @@ def add_process_arguments(p: argparse.ArgumentParser, listening: bool, mavlink_h
     p.add_argument("--mavlink", default=None,
                    help=f"{mavlink_help} (default: {Instance().navigation_url(listening)}, + 10 N with --instance N)")
     p.add_argument("--can-interface", default=DEFAULT_CAN_INTERFACE,
-                   help="python-can interface: remote (the relay, default), udp_multicast (no relay, loopback only), "
-                        "socketcan (a boat, or vcan), virtual, ...")
+                   help="python-can interface: udp_multicast (one host, no relay, loopback only; default), remote "
+                        "(the python-can-remote relay, for a bus on another host), socketcan (a boat, or vcan), "
+                        "virtual, ...")
     p.add_argument("--can-channel", default=None,
-                   help=f"python-can channel: {Instance().can_relay_url} (remote), "
-                        f"{Instance().can_multicast_channel} (udp_multicast; both the instance's by default), "
+                   help=f"python-can channel: {Instance().can_multicast_channel} (udp_multicast), "
+                        f"{Instance().can_relay_url} (remote; both the instance's by default), "
                         f"can0 or vcan0 (socketcan)")
     p.add_argument("--out", type=Path, default=None, help="folder for this process's logs")
 
@@ -112,6 +114,17 @@ def loop_cpu_s(since: dict | None = None) -> dict:
     if since is None:
         return now
     return {k: now[k] - since[k] for k in now}
+
+
+def stage_clock():
+    """The clock the loops time their stages with (``core.stage_times``): the monotonic
+    ``time.perf_counter_ns`` (wall time, what a deadline sees), or with
+    ``USV_STAGE_CLOCK=cpu`` this thread's CPU time (``time.thread_time_ns``: what a stage
+    costs whatever else the machine runs; waits and preemption left out). Returns
+    ``(clock_ns, is_cpu)``."""
+    if os.environ.get("USV_STAGE_CLOCK", "").strip().lower() == "cpu":
+        return time.thread_time_ns, True
+    return time.perf_counter_ns, False
 
 
 def can_config(args: argparse.Namespace) -> CanConfig:

@@ -36,7 +36,7 @@ from typing import Callable
 from core.recording import PATHS
 from core.scheduler import steps_per_period
 from core.stage_times import SITL_CAN_FEEDBACK, SITL_MAVLINK_OUT, SITL_NAVIGATION, SITL_RECEIVE, SITL_STAGES
-from core.process_args import check_speedup, clock_name, loop_cpu_s
+from core.process_args import check_speedup, clock_name, loop_cpu_s, stage_clock
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
 from drivers.mavlink_link import MavlinkLink
@@ -57,7 +57,8 @@ class SitlRunner:
         check_speedup(speedup)
         self.setup = setup
         self.scenario = scenario = setup.view        # the SITL's view of the scenario, nothing more
-        self.plant = SitlStep(setup, sink, clock_ns=time.perf_counter_ns)
+        self._stage_clock, self._stage_cpu = stage_clock()
+        self.plant = SitlStep(setup, sink, clock_ns=self._stage_clock)
         self.times = self.plant.times        # each stage's cost per step (core.stage_times)
         self._times_every = steps_per_period(1.0, scenario.dt_s)
         self._rr_times = self.plant.sink.series([PATHS.stage("sitl", name) for name in SITL_STAGES])
@@ -88,22 +89,22 @@ class SitlRunner:
         command intake: ``sitl/command_intake.py``); ``timed``: its cost is the receive stage's."""
         if msg is None:
             return False
-        t0 = time.perf_counter_ns()
+        t0 = self._stage_clock()
         self.counters["can_frames_in"] += 1
         dec = self.decoder.feed(msg)
         ok = dec is not None and self.plant.command(dec, t_s)
         if timed:
-            self.times.pending(SITL_RECEIVE, time.perf_counter_ns() - t0)
+            self.times.pending(SITL_RECEIVE, self._stage_clock() - t0)
         return ok
 
     def _drain(self, t_s: float) -> int:
         """Take every frame already received; returns the number of the autopilot's commands."""
         n = 0
-        t0 = time.perf_counter_ns()
+        t0 = self._stage_clock()
         while True:
             msg = self.bus.recv(timeout=0.0)
             if msg is None:
-                self.times.pending(SITL_RECEIVE, time.perf_counter_ns() - t0)
+                self.times.pending(SITL_RECEIVE, self._stage_clock() - t0)
                 return n
             n += self._take_frame(msg, t_s, False)
 
@@ -238,7 +239,8 @@ class SitlRunner:
             "stopped_by": self.stop.reason or None,
             "wall_s": wall,
             "lockstep_wait_s": self.wait_s,
-            "loop": {"steps": m, "stages_us": self.times.summary()},
+            "loop": {"steps": m, "stages_us": self.times.summary(),
+                     "stages_clock": "thread_cpu" if self._stage_cpu else "monotonic"},
             "realtime_factor": (float(t_final) / wall) if m and wall > 0 else None,
             "counters": counters,
             **self.plant.summary(),

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import time
@@ -74,9 +75,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--instance", type=int, default=None, metavar="N",
                    help=f"the run's ports, each + 10 N as ArduPilot's SITL (0 to {MAX_INSTANCE}; default: the first "
                         f"instance whose ports are free, printed)")
-    p.add_argument("--can", choices=CAN_TRANSPORTS, default="relay",
-                   help="the thruster bus between the processes: 'relay' (python-can-remote, a TCP relay process; "
-                        "default) or 'multicast' (UDP multicast on the loopback interface, no relay)")
+    p.add_argument("--no-calibrate", action="store_true",
+                   help="--realtime --speedup N: run at N without first measuring which speed-up this host holds")
+    p.add_argument("--can", choices=CAN_TRANSPORTS, default="multicast",
+                   help="the thruster bus between the processes: 'multicast' (UDP multicast on the loopback "
+                        "interface, no relay; default) or 'relay' (python-can-remote, a TCP relay process: the "
+                        "transport for a bus on another host)")
 
 
 #: exit codes of ``usv run``: 0 completed, 1 failed (a process failed or the run could not be
@@ -397,6 +401,12 @@ def main(args: argparse.Namespace) -> int:
     if args.params is not None and args.params.is_dir():
         raise ValueError(f"--params {args.params} is a folder, not a parameter file")
     check_out_folder(args.out)
+    calibration = None
+    if not args.lockstep and args.speedup is not None and args.speedup > 1.0 and not args.no_calibrate:
+        calibration = calibrate(args, sc)
+        print(calibration["line"], file=sys.stderr)     # one line: the speed-up this host holds, and the one run
+        args.speedup = calibration["speedup"]
+    args.calibration = calibration
     needs = ("navigation",) + (("can_relay",) if args.can == "relay" else ()) \
         + (("web", "grpc") if args.viewer and args.viewer[0] == "web" and len(args.viewer) == 1 else ()) \
         + (("grpc",) if args.viewer == ["spawn"] else ())
@@ -537,6 +547,8 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
     doc["truth"] = _truth(out, doc.get("recording"))
     doc["wall_s"] = time.monotonic() - wall0
     doc["speedup"] = args.speedup
+    if getattr(args, "calibration", None) is not None:
+        doc["calibration"] = {k: v for k, v in args.calibration.items() if k != "line"}
     json_files.write(out / "summary.json", doc)
     where = f"record in {out} (summary.json{', run.rrd' if doc.get('recording') else ''})"
     t_reached = doc["t_reached_s"]
@@ -553,6 +565,83 @@ def _keep_record(args, sc, tf: float, out: Path, rerun_args: list[str], codes: d
     if (line := missed_line(doc, clock_name(args.lockstep, args.speedup))) is not None:
         print(line, file=sys.stderr)     # the last line: a run that lost steps says so
     return 0
+
+
+#: wall seconds of each real-time probe of ``calibrate``, at most this many probes, and the
+#: missed fraction a speed-up may lose and still count as held
+PROBE_WALL_S = 3.0
+MAX_PROBES = 3
+HELD_MISSED_FRACTION = 0.001
+
+
+def next_speedup(speedup: float, missed_fraction: float) -> float:
+    """The speed-up to probe after one that missed ``missed_fraction`` of its steps: what it
+    kept up with (``1 - missed``), with a fifth in hand; one decimal, at least 1."""
+    return max(1.0, math.floor(10.0 * speedup * (1.0 - missed_fraction) * 0.8) / 10.0)
+
+
+def calibrate(args: argparse.Namespace, sc) -> dict:
+    """Which speed-up this host holds for ``usv run --realtime --speedup N``, measured: a
+    real-time probe of ``PROBE_WALL_S`` wall seconds at N (the same scenario, controller,
+    recording and transport; no ground station; its own instance); while it misses more than
+    ``HELD_MISSED_FRACTION`` of its steps, a probe at ``next_speedup`` (at most ``MAX_PROBES``).
+    The line says which speed-up is run, and the probes that found it."""
+    import contextlib
+    import tempfile
+
+    requested = float(args.speedup)
+    speedup = requested
+    probes: list[dict] = []
+    for _ in range(MAX_PROBES):
+        argv = [sc.source if sc.source.endswith(".toml") else sc.name, "--realtime", "--speedup", repr(speedup),
+                "--tf", repr(round(PROBE_WALL_S * speedup, 3)), "--gcs", "none", "--can", args.can, "--no-calibrate"]
+        argv += ["--controller", args.controller] if args.controller else []
+        argv += ["--no-rerun"] if args.no_rerun else []
+        loop = None
+        with tempfile.TemporaryDirectory(prefix="usv-calibrate-") as tmp:
+            try:
+                with open(os.devnull, "w") as null, contextlib.redirect_stdout(null), \
+                        contextlib.redirect_stderr(null):
+                    code = main(add_parsed([*argv, "--out", tmp]))
+                if code == 0:
+                    loop = json.loads((Path(tmp) / "summary.json").read_text())["loop"]
+            except Exception:  # noqa: BLE001 - a probe that failed leaves the speed-up as it is
+                loop = None
+        if loop is None:
+            break
+        due = loop["steps"] + loop["missed"]
+        missed = loop["missed"] / due if due else 1.0
+        probes.append({"speedup": speedup, "steps": loop["steps"], "missed": loop["missed"],
+                       "step_p99_s": loop.get("step_p99_s")})
+        if missed <= HELD_MISSED_FRACTION or speedup <= 1.0:
+            break
+        speedup = next_speedup(speedup, missed)
+    if not probes:
+        return {"requested": requested, "speedup": requested, "probes": [],
+                "line": f"usv run: x{requested:g} real time (the calibration probe failed: not checked)"}
+    for pr in probes:
+        pr["missed_fraction"] = pr["missed"] / max(1, pr["steps"] + pr["missed"])
+    kept = [pr for pr in probes if pr["missed_fraction"] <= HELD_MISSED_FRACTION]
+    # the fastest probe that kept up; if none did, the one that lost the smallest share
+    held = kept[0] if kept else min(probes, key=lambda pr: (pr["missed_fraction"], -pr["speedup"]))
+    tried = "; ".join(f"x{pr['speedup']:g} missed {pr['missed']} of {pr['steps'] + pr['missed']}" for pr in probes)
+    why = f"{PROBE_WALL_S:g} s real-time probes: {tried}"
+    if not kept:
+        line = f"usv run: this host keeps up with no speed-up it tried ({why}): running at x{held['speedup']:g}, " \
+               f"which lost the fewest steps"
+    elif held["speedup"] < requested:
+        line = f"usv run: this host holds x{held['speedup']:g} real time, not x{requested:g} ({why}): " \
+               f"running at x{held['speedup']:g}"
+    else:
+        line = f"usv run: x{requested:g} real time: this host keeps up ({why})"
+    return {"requested": requested, "speedup": held["speedup"], "probes": probes, "line": line}
+
+
+def add_parsed(argv: list[str]) -> argparse.Namespace:
+    """``usv run ARGV``'s parsed arguments."""
+    p = argparse.ArgumentParser(prog="usv run")
+    add_arguments(p)
+    return p.parse_args(argv)
 
 
 def missed_line(doc: dict, clock: str) -> str | None:

@@ -186,6 +186,8 @@ def test_a_missing_can_bus_says_how_to_get_one(capsys):
 
     port = find_free_port()
     argv = [
+        "--can-interface",
+        "remote",
         "--can-channel",
         f"ws://127.0.0.1:{port}/",
         "--mavlink",

@@ -115,7 +115,7 @@ def test_two_runs_at_once_take_two_instances_and_each_gets_the_figures_of_a_run_
     tmp_path, held_instance
 ):
     a = _start(tmp_path / "a")
-    b = _start(tmp_path / "b", "--can", "multicast")  # the relay-free bus, bit for bit the same
+    b = _start(tmp_path / "b", "--can", "relay")  # the relay (default: multicast), bit for bit the same
     listeners = []
     try:
         (na, pa, lines_a), (nb, pb, lines_b) = _instance_line(a), _instance_line(b)
@@ -133,12 +133,12 @@ def test_two_runs_at_once_take_two_instances_and_each_gets_the_figures_of_a_run_
             terminate(p)
     sa, sb = _summary(tmp_path / "a"), _summary(tmp_path / "b")
     assert sa["links"]["instance"] == na and sb["links"]["instance"] == nb
-    assert sa["links"]["can"] == f"ws://127.0.0.1:{54701 + 10 * na}/"
+    assert sb["links"]["can"] == f"ws://127.0.0.1:{54701 + 10 * nb}/"
     assert (
-        sb["links"]["can"] == f"239.255.76.1:{54702 + 10 * nb}"
-        and sb["links"]["can_transport"] == "multicast"
+        sa["links"]["can"] == f"239.255.76.1:{54702 + 10 * na}"
+        and sa["links"]["can_transport"] == "multicast"
     )
-    assert "can_server" not in sb["processes"]
+    assert "can_server" not in sa["processes"]
     alone = _alone()
     for s in (sa, sb):
         assert baselines.differences(alone, baselines.run_figures(s)) == []
