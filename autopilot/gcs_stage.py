@@ -9,9 +9,9 @@ it), takes at most
 overflows it is lost, not the loop's rate) and answers each (``gcs/station.py``: parameters,
 missions, commands and modes; SETUP_SIGNING turns signing on), streams what is due, and
 brings the services' changes to the pilot and the geofence (a new mission or current item,
-DO_CHANGE_SPEED). Everything on the link goes to the ``.tlog``. Who was heard on the link
-(``outside.GcsSeen``) and what each message, or a ground-station-link failsafe, changed on
-the vehicle (``outside.OutsideChanges`` over ``mark()`` before and after): ``summary.json``.
+DO_CHANGE_SPEED). Everything on the link goes to the ``.tlog``; who was heard (``seen``)
+and what each outside message or link failsafe changed (``outside``, by ``mark`` before and
+after) go to ``summary.json`` (``autopilot/outside.py``).
 """
 
 from __future__ import annotations
@@ -45,8 +45,7 @@ class GcsStage:
 
     def mark(self) -> VehicleMark:
         """What an outside input can change, now (``autopilot.outside``)."""
-        st = self.station
-        vm = st.vehicle
+        vm, st = self.station.vehicle, self.station
         mode = find_mode(vm.mode)
         return VehicleMark(vm.mode, vm.armed, st.missions.changed, st.param_service.stats["sets_accepted"],
                            vm.guided_seq, vm.speed_changes, bool(getattr(self.gcs, "signing", False)),
@@ -82,10 +81,8 @@ class GcsStage:
         # what they would send. A link failsafe can only trip once a ground station was heard.
         before = self.mark() if vm.gcs_seen else None
         self.send(station.poll(now_s, ctx, v))
-        if before is not None:
-            after = self.mark()
-            if after.link_failsafes != before.link_failsafes:
-                self.outside.compare(before, after, now_s, "ground-station link failsafe")
+        if before is not None and (after := self.mark()).link_failsafes != before.link_failsafes:
+            self.outside.compare(before, after, now_s, "ground-station link failsafe")
         ev = station.drain_events()
         for t_ev, text in ev.texts:
             self.event(t_ev, text, False)  # the services announced them already

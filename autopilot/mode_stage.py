@@ -9,10 +9,9 @@ pilot (``gcs/pilot.py``: the modes' references, missions) and the geofence.
   feedback check is the ground station's); the mode's ``Demand`` (idle, manual forces or a
   reference to track); mission progress to the ground station; the pilot's events and the
   mode change a mode asks for (AUTO's mission complete: HOLD);
-* ``check_start(now_s, meas, ...)``: at the first fix, a scenario that starts in AUTO flies
-  what AUTO's entry would have checked (with the fence on, a mission or trajectory that
-  leaves it is not flown: HOLD); ``upload_refusal``: a mission uploaded while AUTO flies
-  whose planned reference leaves the fence is refused (MAV_MISSION_DENIED);
+* ``check_start_in_auto``: a run that starts in AUTO with a mission or trajectory leaving
+  the fence holds instead; ``upload_refusal``: a mission uploaded in AUTO that leaves it is
+  refused (the mission service's ``acceptance``);
 * ``conflict_action``: a CAN conflict's configured action (HOLD or disarm);
 * ``configure(configs)``: the guidance, manual, failsafe, arming and RC settings of the
   parameters (``gcs.vehicle.vehicle_settings``).
@@ -51,7 +50,6 @@ class ModeStage:
         self.send = send        # messages to the ground station
         self._auto_armed = not start_armed
         self.xy: tuple[float, float] | None = None      # the boat's last estimated position (NED)
-        station.missions.acceptance = self.upload_refusal
 
     def configure(self, configs) -> None:
         for obj, settings in ((self.pilot, pilot_settings), (self.station.vehicle, vehicle_settings)):
@@ -76,13 +74,24 @@ class ModeStage:
                               goal_refusal=functools.partial(fence.goal_refusal, (x, y))
                               if fence.active and meas is not None else None)
 
-    def check_start(self, now_s: float, meas, ctx: VehicleContext, trajectory, t_final_s: float) -> None:
+    def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
+        """Why the active mission (the station's: an upload in this step counts), planned from
+        ``start_xy`` and item ``start_seq`` (None: its current one), may not start."""
+        missions = self.station.missions
+        if not missions.mission:
+            return None
+        seq = missions.current_seq if start_seq is None else start_seq
+        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission),
+                                             missions.numbering.offset)
+
+    def check_start_in_auto(self, now_s: float, meas, ctx: VehicleContext | None, trajectory,
+                            t_final_s: float) -> None:
         """A scenario that starts in AUTO flies what AUTO's entry would have checked: with the
         fence on, a mission (or the scenario's trajectory) that leaves it is not flown: HOLD."""
         vm = self.station.vehicle
         for text in self.geofence.sync(self.station.missions):
             self.event(now_s, text, False)
-        if vm.mode != "AUTO" or not self.geofence.active or meas is None:
+        if vm.mode != "AUTO" or not self.geofence.active or meas is None or ctx is None:
             return
         if self.pilot.mission:
             why = self._mission_fence_refusal((meas.x_m, meas.y_m), None)
@@ -101,16 +110,6 @@ class ModeStage:
         why = self.geofence.mission_refusal(self.pilot.plan_mission(self.xy, 0, items=items),
                                             self.station.missions.numbering.offset)
         return None if why is None else f"Mission refused in AUTO: {why}"
-
-    def _mission_fence_refusal(self, start_xy: tuple[float, float], start_seq: int | None) -> str | None:
-        """Why the active mission (the station's: an upload in this step counts), planned from
-        ``start_xy`` and item ``start_seq`` (None: its current one), may not start."""
-        missions = self.station.missions
-        if not missions.mission:
-            return None
-        seq = missions.current_seq if start_seq is None else start_seq
-        return self.geofence.mission_refusal(self.pilot.plan_mission(start_xy, seq, items=missions.mission),
-                                             missions.numbering.offset)
 
     def decide(self, now_s: float, meas, ctx: VehicleContext, stopped: bool, surge_N: float):
         """The demand of this step (module doc); ``stopped``: a STOP failsafe holds."""

@@ -31,13 +31,13 @@ from typing import Callable
 import numpy as np
 
 from core.process_args import clock_name, loop_cpu_s, stage_clock
-from core.recording_sink import RecordingSink
-from drivers import json_files
 from core.recording import PATHS
+from core.recording_sink import RecordingSink
 from core.scheduler import FixedRateSchedule, steps_per_period
 from core.stage_times import AP_RECEIVE, AUTOPILOT_STAGES
 from drivers.dronecan_codec import (HEALTH_OK, HEALTH_WARNING, MODE_OPERATIONAL, NODE_STATUS_DTID, Decoder,
                                     Publication, TransferIdCounter, frames_of)
+from drivers import json_files
 from drivers.mavlink_link import MavlinkLink
 from drivers.tlog import TlogWriter
 
@@ -287,8 +287,7 @@ class AutopilotRunner:
             "gcs": dict(gcs.stats) if gcs is not None else None,
             "gcs_url": getattr(gcs, "url", None),
             "gcs_local_address": getattr(gcs, "local_address", None),
-            "gcs_seen": doc["gcs_seen"],
-            "outside_inputs": doc["outside_inputs"],
+            **{k: doc[k] for k in ("gcs_seen", "outside_inputs")},
             "tlog": str(self.tlog.path) if self.tlog is not None else None,
             "recording": self.sink.drop_counts(),
             "loop_cpu_s": loop_cpu_s(self._cpu0),

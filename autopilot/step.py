@@ -135,7 +135,6 @@ class AutopilotStep:
         self.can_conflicts: list[dict] = []   # each trip: when, why, what was done (summary)
         self._surge_N = 0.0     # the surge force the thrusters were last asked for (HOLD measures it)
         self.t_start: float | None = None
-        self._start_checked = True      # False from the first fix to its AUTO check
         self.t_last_s: float | None = None     # the time of the last control step
         self.t_final_s = float(t_final_s) if t_final_s is not None else view.t_final_s
         self.steady_after_s = steady_start(view.steady_after_s, self.t_final_s)
@@ -162,6 +161,8 @@ class AutopilotStep:
         self.modes = ModeStage(self.station, pilot, geofence, self.cfg.start_armed, self.event, self._send_gcs,
                                self.times)
         self.gcs = GcsStage(self.station, pilot, geofence, gcs, tlog, self.n_esc, self.event, self.counters)
+        self.station.missions.acceptance = self.modes.upload_refusal
+        self._start_checked = True      # False from the first fix to its AUTO check
         if mission_file is not None:       # a .plan's geoFence and rallyPoints
             for mission_type, items in zip((MISSION_TYPE_FENCE, MISSION_TYPE_RALLY), load_fence_file(mission_file)):
                 self.station.missions.install(items, mission_type)
@@ -299,7 +300,8 @@ class AutopilotStep:
         self._apply_params(now_s)
         if not self._start_checked:
             self._start_checked = True
-            self._modes().check_start(now_s, meas, self._context(meas, wall_s), self.trajectory, self.t_final_s)
+            self._modes().check_start_in_auto(now_s, meas, self._context(meas, wall_s) if meas is not None else None,
+                                              self.trajectory, self.t_final_s)
         battery = self.can.battery
         battery.update(now_s, self.params.configs.battery)
         ctx = self._context(meas, wall_s)
@@ -372,9 +374,9 @@ class AutopilotStep:
             "failsafes": self.failsafe_counts(),
             "failsafe_texts_not_sent": self.failsafes.suppressed,
             "events": self.events,
-            "gcs_seen": self.gcs.seen.summary() if self.gcs is not None else [],
-            "outside_inputs": self.gcs.outside.summary() if self.gcs is not None else OutsideChanges().summary(),
             "navigation": dict(self.nav.stats),
             "battery": self.can.battery.summary(),
             "trust": {**self.nav.summary(), "can": self.can.monitor.summary(), "can_conflicts": self.can_conflicts},
+            "gcs_seen": self.gcs.seen.summary() if self.gcs is not None else [],
+            "outside_inputs": self.gcs.outside.summary() if self.gcs is not None else OutsideChanges().summary(),
         }

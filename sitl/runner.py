@@ -33,14 +33,14 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from drivers import json_files
+from core.process_args import check_speedup, clock_name, loop_cpu_s, stage_clock
 from core.recording import PATHS
 from core.scheduler import steps_per_period
 from core.stage_times import SITL_CAN_FEEDBACK, SITL_MAVLINK_OUT, SITL_NAVIGATION, SITL_RECEIVE, SITL_STAGES
-from core.process_args import check_speedup, clock_name, loop_cpu_s, stage_clock
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
 from drivers.mavlink_link import MavlinkLink
-from drivers import json_files
 from drivers.signals import StopFlag
 
 from .setup import SitlSetup

@@ -90,11 +90,11 @@ def table_markdown(tf: float, results: dict[str, dict[str, float]], diverged: di
     return "\n".join(lines) + "\n"
 
 
-def table(sc, tf: float, progress: bool = True) -> tuple[dict, dict[str, RunLog]]:
-    """``table3.json``'s document and each controller's log: the scenario ``sc`` run in process
-    for ``t_f = tf`` by every registered controller (``VESSEL_OF``: on its vessel; a progress
-    line each on stderr unless ``progress`` is False)."""
-    both = compose(sc)
+def table(both, tf: float, progress: bool = True) -> tuple[dict, dict[str, RunLog]]:
+    """``table3.json``'s document and each controller's log: the scenario ``both`` (composed)
+    run in process for ``t_f = tf`` by every registered controller (``VESSEL_OF``'s on their
+    vessel; a progress line each on stderr unless ``progress`` is False)."""
+    sc = both.scenario
     scenarios = {name: compose(sc.with_overrides(vessel=load_vessel(VESSEL_OF[name]))) if name in VESSEL_OF else both
                  for name in NAMES}
     steady = metrics.steady_start(sc.steady_after_s, tf)
@@ -127,12 +127,13 @@ def table(sc, tf: float, progress: bool = True) -> tuple[dict, dict[str, RunLog]
 
 
 def main(args: argparse.Namespace) -> int:
-    sc = load_scenario(args.scenario)
+    both = compose(load_scenario(args.scenario))
+    sc = both.scenario
     tf = sc.run_length_s(args.tf)
     out: Path = check_out_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"usv reproduce: {sc.description} (t_f = {tf:g} s, {sc.control_rate_hz:g} Hz) -> {out}", file=sys.stderr)
-    doc, logs = table(sc, tf)
+    doc, logs = table(both, tf)
     json_files.write(out / "table3.json", doc)
     md = table_markdown(tf, {n: r for n, r in doc["controllers"].items()},
                         {n: r["diverged_at_s"] for n, r in doc["controllers"].items()})
@@ -141,6 +142,6 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_figures:
         from tools.figures import write_figures
 
-        paths = write_figures(logs, out, compose(sc).autopilot.view.force_box)
+        paths = write_figures(logs, out, both.autopilot.view.force_box)
         print(f"figures: {', '.join(p.name for p in paths)}", file=sys.stderr)
     return 0

@@ -164,15 +164,22 @@ def steady_turn(vs, u: float, r: float) -> tuple[float, float, float]:
 
 # -- the acceptance ---------------------------------------------------------------------------
 
+#: in process (the one pipeline: usv run's figures), los_pid, from steady_after_s to the end of the pattern: (steady max error [m],
+#: saturated fraction), measured (deterministic: the run gives them to the last digit; a change to
+#: the Otter's hull or the runner moves them, measure again); bounded at the figure + MARGIN
+LOS_PID_MEASURED = {"otter_circle": (0.16470997614903193, 0.0), "otter_survey": (0.3929235128037839, 0.010356403114063282)}
+MARGIN = 0.10
+
+
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.slow
 def test_best_controller_stays_within_1m_after_convergence(scenario):
-    """Acceptance: los_pid, from steady_after_s to the end of the pattern (circle: 0.165 m,
-    survey: 0.393 m; bound 1 m), its commands clipped in under 5 % of the steady steps
-    (measured 0 % and 1.0 %)."""
-    assert _steady_max(scenario, "los_pid") < 1.0
+    """Acceptance: within 1 m (circle 0.165 m, survey 0.393 m, each bounded at + 10 %; the
+    saturated fraction at + 10 % or 0.001)."""
+    err, sat_measured = LOS_PID_MEASURED[scenario]
+    assert _steady_max(scenario, "los_pid") <= err * (1.0 + MARGIN) < 1.0
     sat, _ = _steady_sat(scenario, "los_pid")
-    assert sat < 0.05
+    assert sat <= max(sat_measured * (1.0 + MARGIN), sat_measured + 0.001)
 
 
 # -- what the other controllers do -------------------------------------------------------------
