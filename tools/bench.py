@@ -328,7 +328,7 @@ def two_process_figures(scenario: str, lockstep_tf: float, realtime_tf: float, s
             out["realtime_loop"]["pace_error"] = round(rs["sitl"]["wall_s"] / realtime_tf - 1.0, 4)
             if speedup_long_tf > 0:
                 long = Path(tmp) / "realtime-long"
-                if usv(["run", scenario, "--realtime", "--speedup", "10", "--tf", repr(speedup_long_tf),
+                if usv(["run", scenario, "--realtime", "--speedup", "10", "--no-calibrate", "--tf", repr(speedup_long_tf),
                         "--out", str(long)]) != 0:
                     raise RuntimeError(f"the long real-time run failed: see {long}")
                 rss = json.loads((long / "autopilot.json").read_text())["rss_mb"]
