@@ -26,7 +26,7 @@ from typing import Callable
 
 from core.stage_times import AP_GUIDANCE, AP_MODES, StageTimes
 
-from .gcs.mission_items import MISSION_TYPE_MISSION
+from autopilot.mavlink.mission_items import MISSION_TYPE_MISSION
 from .gcs.vehicle import VehicleContext, vehicle_settings
 
 

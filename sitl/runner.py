@@ -40,7 +40,7 @@ from core.scheduler import steps_per_period
 from core.stage_times import SITL_CAN_FEEDBACK, SITL_MAVLINK_OUT, SITL_NAVIGATION, SITL_RECEIVE, SITL_STAGES
 from core.recording_sink import RecordingSink
 from drivers.dronecan_codec import Decoder, TransferIdCounter, frames_of
-from drivers.mavlink_link import MavlinkLink
+from drivers.protocols import CanPort, MavlinkPublisher
 from drivers.signals import StopFlag
 
 from .setup import SitlSetup
@@ -50,7 +50,7 @@ from .step import SitlStep
 class SitlRunner:
     """One simulated run; ``run()`` returns the process exit code."""
 
-    def __init__(self, setup: SitlSetup, mav: MavlinkLink, bus, lockstep: bool = True, speedup: float | None = None,
+    def __init__(self, setup: SitlSetup, mav: MavlinkPublisher, bus: CanPort, lockstep: bool = True, speedup: float | None = None,
                  out_dir: Path | None = None, stop: StopFlag | None = None,
                  log: Callable[[str], None] | None = None, t_final_s: float | None = None,
                  sink: RecordingSink | None = None) -> None:

@@ -9,19 +9,20 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.gcs import fence_items as fi
-from autopilot.gcs import mission_items as mi
-from autopilot.gcs.mavlink_enums import ROVER_MODES
-from autopilot.gcs.mission_items import MissionItem
+from autopilot.mavlink import mission_items as mi
+from autopilot.mavlink.enums import ROVER_MODES
+from autopilot.mavlink.mission_items import MissionItem
 from core.geodesy import geodetic_from_ned
 
-from test_failsafe_outage import FakeGcs, Rig
+from fakes import RecordingLink
+from test_failsafe_outage import Rig
 from test_nav_trust import wire
 
 GCS = (255, 190)
 GEOFENCE = mavlink2.MAV_SYS_STATUS_GEOFENCE
 
 
-class TalkingGcs(FakeGcs):
+class TalkingGcs(RecordingLink):
     """A fake ground-station link whose messages the test queues."""
 
     def __init__(self) -> None:
