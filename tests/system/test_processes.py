@@ -51,7 +51,7 @@ def test_lockstep_matches_inprocess_runner(paper_lockstep):
     assert s["truth"] == ref["truth"]
     assert s["steady_max_error_m"] < 1.0
     assert s["controller"] == "asmc" and s["scenario"] == "paper_circle" and s["t_final_s"] == 600.0
-    assert s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}
+    assert s["processes"] == {"autopilot": 0, "sitl": 0}   # multicast CAN: no relay process
     assert s["loop"]["rate_hz"] == 50.0 and s["loop"]["overruns"] == 0 and s["loop"]["steps"] == 30001
     assert s["failsafe_steps"] == 0
 

@@ -34,7 +34,7 @@ class Run:
         self.out = out
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "tools.cli", "run", "--lockstep", "--speedup", "2", "--tf", str(TF_S),
-             "--gcs", "none", "--out", str(out)],
+             "--gcs", "none", "--can", "relay", "--out", str(out)],   # the relay: a third child to stop in order
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             start_new_session=True)
 

@@ -13,7 +13,7 @@ from autopilot.control.registry import CONTROLLERS
 from drivers import json_files
 from tools.cli import main as usv
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+PERFORMANCE = Path(__file__).resolve().parents[2] / "docs" / "performance.md"
 SMALL = ["--steps", "100", "--tf", "2"]
 
 
@@ -93,6 +93,7 @@ def test_every_figure_in_a_few_steps(capsys):
         "step_p99_s",
         "recording_drops",
         "pace_error",
+        "stages_us",
     }
     assert rt["steps"] > 0 and _number(rt["pace_error"])
     mem = doc["realtime_memory_mb"]
@@ -109,12 +110,14 @@ def test_every_figure_in_a_few_steps(capsys):
         "spin_gaps_over_2ms_per_s",
         "spin_worst_gap_s",
     }
-    # every key the README's table names is printed
-    table = README.read_text().split("## Benchmarks", 1)[1].split("\n## ", 1)[0]
-    for key in re.findall(r"\(`([a-z_0-9.]+)`", table):
+    # every key the benchmark table (docs/performance.md) names is printed
+    table = PERFORMANCE.read_text().split("## Headline figures", 1)[1].split("\n## ", 1)[0]
+    keys = [k for k in re.findall(r"\(`([a-z_0-9.]+)`", table) if not k.endswith((".json", ".md", ".toml", ".csv"))]
+    assert len(keys) >= 8, keys
+    for key in keys:
         node = doc
         for part in key.split("."):
-            assert part in node, f"README's bench key {key} is not printed"
+            assert part in node, f"docs/performance.md's bench key {key} is not printed"
             node = node[part]
     for key in doc["targets"]:
         node = doc

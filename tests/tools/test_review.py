@@ -83,5 +83,5 @@ def test_no_rerun_writes_no_recording(tmp_path):
     assert usv(["run", "--tf", "5", "--no-rerun", "--out", str(out)]) == 0
     assert not list(out.glob("*.rrd"))
     s = json.loads((out / "summary.json").read_text())
-    assert s["loop"]["steps"] == 251 and s["processes"] == {"autopilot": 0, "sitl": 0, "can_server": 0}
+    assert s["loop"]["steps"] == 251 and s["processes"] == {"autopilot": 0, "sitl": 0}
     assert "recording" not in s and s["miac_x_m"] > 0
