@@ -120,7 +120,10 @@ def test_two_runs_at_once_take_two_instances_and_each_gets_the_figures_of_a_run_
     try:
         (na, pa, lines_a), (nb, pb, lines_b) = _instance_line(a), _instance_line(b)
         assert na != nb and held_instance not in (na, nb)
-        assert f"instance {held_instance}" in "".join(lines_a + lines_b)  # "(instance K in use)"
+        # "(instance K in use)", or "(instances J, K in use)" when another run holds one too
+        skipped = {int(n) for m in re.finditer(r"\(instances? ([\d, ]+) in use\)", "".join(lines_a + lines_b))
+                   for n in m.group(1).split(", ")}
+        assert held_instance in skipped, lines_a + lines_b
         assert pa == 14550 + 10 * na and pb == 14550 + 10 * nb
         listeners = [Listener(pa), Listener(pb)]
         for li in listeners:
