@@ -95,6 +95,8 @@ class StageTimes:
 
     def commit(self) -> None:
         """The end of a step: each stage that ran is one sample of its time in the step."""
+        if not self.enabled:      # no clock: nothing lapped (an in-process campaign's step)
+            return
         ran = self._ran
         step = self._step_ns
         for i in range(self.n):
